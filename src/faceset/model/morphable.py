@@ -1,0 +1,214 @@
+"""The linear 3D morphable model (sec 3.3, eq 3.4-3.5) with expression blendshapes.
+
+    S(alpha, w) = S_mean + sum_i alpha_i s_i + sum_j w_j e_j
+    T(beta)     = T_mean + sum_i beta_i t_i
+
+The shape and colour bases s_i, t_i carry their per-mode standard deviations sigma_i, so the
+coefficients of the API are standard normal: the prior of eq 3.5, exp(-1/2 sum (a_i/sigma_i)^2)
+in the paper's units, is exp(-1/2 |alpha|^2) here. Expression weights w_j scale blendshape
+deltas e_j (ICT's ARKit-style shapes, weights in [0, 1]); for models whose expression basis is
+a PCA (BFM 2017) they are standard normal like alpha.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import ModelFormatError, ParameterError
+
+# Colour of a model without a colour basis: a mid skin tone (linear RGB in [0, 1]).
+DEFAULT_SKIN = (0.78, 0.60, 0.50)
+
+
+@dataclass(frozen=True, eq=False)
+class MorphableModel:
+    """A morphable face model: arrays in model space (centimetres, +y up, +z to the camera).
+
+    ``regions`` maps a part name to its vertex indices; ``landmarks`` holds the vertex of each
+    of the 68 iBUG points (None when the model has no such markup).
+    """
+
+    name: str
+    mean: np.ndarray  # (N, 3) float32
+    shape_basis: np.ndarray  # (K, N, 3) float32, sigma folded in
+    triangles: np.ndarray  # (T, 3) int32, counter-clockwise seen from outside
+    expression_basis: np.ndarray = field(default=None)  # (E, N, 3) float32
+    expression_names: tuple[str, ...] = ()
+    colour_mean: np.ndarray | None = None  # (N, 3) float32 RGB in [0, 1]
+    colour_basis: np.ndarray | None = None  # (Kc, N, 3) float32, sigma folded in
+    uv: np.ndarray | None = None  # (U, 2) float32
+    triangle_uv: np.ndarray | None = None  # (T, 3) int32 indices into uv
+    landmarks: np.ndarray | None = None  # (68,) int32 vertex indices
+    regions: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self):
+        n = self.mean.shape[0]
+        if self.mean.shape != (n, 3):
+            raise ModelFormatError(f"model {self.name}: mean shape must be (N, 3)")
+        if self.expression_basis is None:
+            object.__setattr__(self, "expression_basis", np.zeros((0, n, 3), np.float32))
+        for name in ("shape_basis", "expression_basis", "colour_basis"):
+            basis = getattr(self, name)
+            if basis is not None and basis.shape[1:] != (n, 3):
+                raise ModelFormatError(f"model {self.name}: {name} must be (K, {n}, 3)")
+        if len(self.expression_names) != len(self.expression_basis):
+            raise ModelFormatError(f"model {self.name}: one name per expression is needed")
+        if self.colour_basis is not None and self.colour_mean is None:
+            raise ModelFormatError(f"model {self.name}: a colour basis needs a colour mean")
+        if self.triangles.size and (self.triangles.min() < 0 or self.triangles.max() >= n):
+            raise ModelFormatError(f"model {self.name}: triangle indices out of range")
+        if (self.uv is None) != (self.triangle_uv is None):
+            raise ModelFormatError(f"model {self.name}: uv and triangle_uv go together")
+        if self.landmarks is not None and (self.landmarks.min() < 0 or self.landmarks.max() >= n):
+            raise ModelFormatError(f"model {self.name}: landmark indices out of range")
+
+    # --- sizes -----------------------------------------------------------------------
+    @property
+    def n_vertices(self) -> int:
+        return self.mean.shape[0]
+
+    @property
+    def n_shape_modes(self) -> int:
+        return self.shape_basis.shape[0]
+
+    @property
+    def n_expressions(self) -> int:
+        return self.expression_basis.shape[0]
+
+    @property
+    def n_colour_modes(self) -> int:
+        return 0 if self.colour_basis is None else self.colour_basis.shape[0]
+
+    @property
+    def corner_uv(self) -> np.ndarray | None:
+        """Texture coordinates of each triangle corner, (T, 3, 2), or None."""
+        return None if self.uv is None else self.uv[self.triangle_uv]
+
+    # --- instances -------------------------------------------------------------------
+    @staticmethod
+    def _combine(mean, basis, coefficients, what: str) -> np.ndarray:
+        c = np.asarray(coefficients if coefficients is not None else (), dtype=np.float32).ravel()
+        if len(c) > len(basis):
+            raise ParameterError(f"{len(c)} {what} coefficients given, the model has {len(basis)}")
+        if len(c) == 0:
+            return mean.copy()
+        return mean + np.tensordot(c, basis[: len(c)], axes=1)
+
+    def shape(self, alpha=None, expression=None) -> np.ndarray:
+        """Vertices (N, 3) for shape coefficients alpha and expression weights (eq 3.4);
+        shorter vectors than the bases use the first modes."""
+        vertices = self._combine(self.mean, self.shape_basis, alpha, "shape")
+        if expression is not None and len(np.ravel(expression)):
+            w = np.asarray(expression, dtype=np.float32).ravel()
+            if len(w) > self.n_expressions:
+                raise ParameterError(
+                    f"{len(w)} expression weights given, the model has {self.n_expressions}"
+                )
+            vertices += np.tensordot(w, self.expression_basis[: len(w)], axes=1)
+        return vertices
+
+    def colour(self, beta=None) -> np.ndarray:
+        """Per-vertex RGB (N, 3) in [0, 1] for colour coefficients beta (eq 3.4); a uniform
+        skin tone where the model has no colour model (colour then comes from the photo)."""
+        if self.colour_mean is None:
+            if beta is not None and len(np.ravel(beta)):
+                raise ParameterError(f"model {self.name} has no colour basis")
+            return np.broadcast_to(np.float32(DEFAULT_SKIN), (self.n_vertices, 3)).copy()
+        return np.clip(self._combine(self.colour_mean, self.colour_basis, beta, "colour"), 0, 1)
+
+    def instance(self, alpha=None, expression=None, beta=None) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices, colours) of one face: eq 3.4 for shape and colour, plus expressions."""
+        return self.shape(alpha, expression), self.colour(beta)
+
+    def sample(
+        self,
+        rng: np.random.Generator,
+        shape_modes: int | None = None,
+        colour_modes: int | None = None,
+        scale: float = 1.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Random coefficients (alpha, beta) ~ N(0, scale^2) for the first modes (Fig 5.7b)."""
+        k = self.n_shape_modes if shape_modes is None else min(shape_modes, self.n_shape_modes)
+        kc = self.n_colour_modes if colour_modes is None else min(colour_modes, self.n_colour_modes)
+        return (
+            (rng.standard_normal(k) * scale).astype(np.float32),
+            (rng.standard_normal(kc) * scale).astype(np.float32),
+        )
+
+    def expression_weights(self, weights: dict[str, float]) -> np.ndarray:
+        """The weight vector for named expressions, e.g. {"jawOpen": 0.5}."""
+        index = {name: i for i, name in enumerate(self.expression_names)}
+        w = np.zeros(self.n_expressions, dtype=np.float32)
+        for name, value in weights.items():
+            if name not in index:
+                raise ParameterError(
+                    f"model {self.name} has no expression {name!r} "
+                    f"(it has {', '.join(self.expression_names) or 'none'})"
+                )
+            w[index[name]] = value
+        return w
+
+    # --- lighter versions ----------------------------------------------------------
+    def truncate(self, shape_modes: int | None = None, colour_modes: int | None = None):
+        """The model with only the first K shape (and colour) modes (the paper used K = 70)."""
+        for k in (shape_modes, colour_modes):
+            if k is not None and k < 0:
+                raise ParameterError(f"a mode count must be >= 0, got {k}")
+        changes = {}
+        if shape_modes is not None:
+            changes["shape_basis"] = self.shape_basis[:shape_modes]
+        if colour_modes is not None and self.colour_basis is not None:
+            changes["colour_basis"] = self.colour_basis[:colour_modes]
+        return replace(self, **changes)
+
+    def restrict(self, region_names: str | list[str] | tuple[str, ...]) -> MorphableModel:
+        """The model on the union of named regions: vertices re-indexed, triangles kept when
+        all three corners remain, landmarks mapped (None if any landmark falls outside)."""
+        names = [region_names] if isinstance(region_names, str) else list(region_names)
+        unknown = [n for n in names if n not in self.regions]
+        if unknown:
+            raise ParameterError(
+                f"model {self.name} has no region {unknown[0]!r} "
+                f"(it has {', '.join(sorted(self.regions))})"
+            )
+        keep = np.zeros(self.n_vertices, dtype=bool)
+        for n in names:
+            keep[self.regions[n]] = True
+        return self.subset(keep, name=f"{self.name}[{'+'.join(names)}]")
+
+    def subset(self, keep: np.ndarray, name: str | None = None) -> MorphableModel:
+        """The model on the vertices where the boolean mask ``keep`` is True."""
+        new_index = np.full(self.n_vertices, -1, dtype=np.int64)
+        new_index[keep] = np.arange(int(keep.sum()))
+        tri_keep = np.all(keep[self.triangles], axis=1)
+        triangles = new_index[self.triangles[tri_keep]].astype(np.int32)
+        landmarks = None
+        if self.landmarks is not None and np.all(keep[self.landmarks]):
+            landmarks = new_index[self.landmarks].astype(np.int32)
+        regions = {}
+        for region, idx in self.regions.items():
+            mapped = new_index[idx]
+            mapped = mapped[mapped >= 0]
+            if len(mapped):
+                regions[region] = mapped.astype(np.int32)
+        return replace(
+            self,
+            name=name or self.name,
+            mean=self.mean[keep],
+            shape_basis=self.shape_basis[:, keep],
+            expression_basis=self.expression_basis[:, keep],
+            colour_mean=None if self.colour_mean is None else self.colour_mean[keep],
+            colour_basis=None if self.colour_basis is None else self.colour_basis[:, keep],
+            triangles=triangles,
+            triangle_uv=None if self.triangle_uv is None else self.triangle_uv[tri_keep],
+            landmarks=landmarks,
+            regions=regions,
+        )
+
+    def narrow_face(self) -> MorphableModel:
+        """The lighter "narrow face area" level (ICT: 6,706 vertices), where the model has it."""
+        if "narrow_face" not in self.regions:
+            raise ParameterError(f"model {self.name} has no narrow face area")
+        return self.restrict("narrow_face")

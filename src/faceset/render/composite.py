@@ -1,0 +1,40 @@
+"""Anti-aliasing by supersampling, and alpha compositing over a background."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def downsample(image: np.ndarray, factor: int) -> np.ndarray:
+    """Box-filter an (H*f, W*f, ...) array down to (H, W, ...): the mean of each f x f block."""
+    if factor == 1:
+        return image
+    h, w = image.shape[0] // factor, image.shape[1] // factor
+    blocks = image[: h * factor, : w * factor].reshape((h, factor, w, factor) + image.shape[2:])
+    return blocks.mean(axis=(1, 3), dtype=np.float32)
+
+
+def background_image(background, height: int, width: int) -> np.ndarray:
+    """A float32 (H, W, 3) background from an RGB colour (floats in [0, 1]) or an image
+    (uint8 or float, resized to the output size)."""
+    arr = np.asarray(background)
+    if arr.ndim == 1:
+        if arr.shape != (3,):
+            raise ValueError(f"a background colour needs 3 values, got {arr.shape[0]}")
+        return np.broadcast_to(arr.astype(np.float32), (height, width, 3))
+    if arr.dtype == np.uint8:
+        arr = arr.astype(np.float32) / 255.0
+    arr = arr.astype(np.float32)
+    if arr.ndim == 2:
+        arr = np.repeat(arr[:, :, None], 3, axis=2)
+    if arr.shape[:2] != (height, width):
+        arr = cv2.resize(arr, (width, height), interpolation=cv2.INTER_AREA)
+    return arr[:, :, :3]
+
+
+def over(foreground: np.ndarray, alpha: np.ndarray, background) -> np.ndarray:
+    """Porter-Duff "over" with a premultiplied foreground: out = fg + (1 - alpha) bg."""
+    h, w = alpha.shape
+    bg = background_image(background, h, w)
+    return foreground + (1.0 - alpha)[:, :, None] * bg

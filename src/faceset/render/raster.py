@@ -1,0 +1,121 @@
+"""Z-buffer triangle rasterizer (numba): per-pixel depth, triangle id and barycentrics.
+
+Pixel centres are at integer coordinates (pixel (row, col) covers x in [col - 0.5, col + 0.5]).
+A pixel belongs to a triangle when its centre lies inside it (edge functions, Pineda 1988);
+the nearest triangle wins. Barycentrics are perspective-correct for the perspective camera:
+screen-space weights b_i become (b_i / d_i) / sum_j (b_j / d_j), and the depth test uses the
+interpolated 1/d; for the parallel projections both are plain linear interpolation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Raster:
+    """Rasterizer buffers of one image."""
+
+    depth: np.ndarray  # (H, W) float32, +inf where empty
+    triangle: np.ndarray  # (H, W) int32, -1 where empty
+    barycentric: np.ndarray  # (H, W, 3) float32
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.triangle >= 0
+
+
+@numba.njit(cache=True)
+def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf):
+    """Rasterize into preallocated buffers (depth_buf must hold +inf, tri_buf -1).
+
+    ``cull_back`` skips triangles whose front (counter-clockwise in model space) faces away
+    from the camera; in the y-down image such a triangle has a positive signed area.
+    """
+    height, width = depth_buf.shape
+    for t in range(triangles.shape[0]):
+        i0 = triangles[t, 0]
+        i1 = triangles[t, 1]
+        i2 = triangles[t, 2]
+        x0 = np.float64(xy[i0, 0])
+        y0 = np.float64(xy[i0, 1])
+        x1 = np.float64(xy[i1, 0])
+        y1 = np.float64(xy[i1, 1])
+        x2 = np.float64(xy[i2, 0])
+        y2 = np.float64(xy[i2, 1])
+        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        if area == 0.0 or (cull_back and area > 0.0):
+            continue
+        xmin = max(int(np.ceil(min(x0, x1, x2))), 0)
+        xmax = min(int(np.floor(max(x0, x1, x2))), width - 1)
+        ymin = max(int(np.ceil(min(y0, y1, y2))), 0)
+        ymax = min(int(np.floor(max(y0, y1, y2))), height - 1)
+        if xmin > xmax or ymin > ymax:
+            continue
+        d0 = np.float64(depth[i0])
+        d1 = np.float64(depth[i1])
+        d2 = np.float64(depth[i2])
+        inv_area = 1.0 / area
+        for row in range(ymin, ymax + 1):
+            py = np.float64(row)
+            for col in range(xmin, xmax + 1):
+                px = np.float64(col)
+                w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv_area
+                w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv_area
+                w2 = 1.0 - w0 - w1
+                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                    continue
+                if perspective:
+                    inv_d = w0 / d0 + w1 / d1 + w2 / d2
+                    z = 1.0 / inv_d
+                    b0 = w0 / d0 * z
+                    b1 = w1 / d1 * z
+                    b2 = w2 / d2 * z
+                else:
+                    z = w0 * d0 + w1 * d1 + w2 * d2
+                    b0 = w0
+                    b1 = w1
+                    b2 = w2
+                if z < depth_buf[row, col]:
+                    depth_buf[row, col] = z
+                    tri_buf[row, col] = t
+                    bary_buf[row, col, 0] = b0
+                    bary_buf[row, col, 1] = b1
+                    bary_buf[row, col, 2] = b2
+
+
+def empty_buffers(height: int, width: int, batch: int | None = None):
+    """Cleared (depth, triangle, barycentric) buffers, optionally with a batch axis."""
+    lead = () if batch is None else (batch,)
+    return (
+        np.full(lead + (height, width), np.inf, dtype=np.float32),
+        np.full(lead + (height, width), -1, dtype=np.int32),
+        np.zeros(lead + (height, width, 3), dtype=np.float32),
+    )
+
+
+def rasterize(
+    xy: np.ndarray,
+    depth: np.ndarray,
+    triangles: np.ndarray,
+    height: int,
+    width: int,
+    perspective: bool = False,
+    cull_back: bool = False,
+) -> Raster:
+    """Rasterize a projected mesh (pixel coordinates and depths, see ``geometry.view``)."""
+    depth_buf, tri_buf, bary_buf = empty_buffers(height, width)
+    rasterize_into(
+        np.ascontiguousarray(xy, dtype=np.float32),
+        np.ascontiguousarray(depth, dtype=np.float32),
+        np.ascontiguousarray(triangles, dtype=np.int32),
+        bool(perspective),
+        bool(cull_back),
+        depth_buf,
+        tri_buf,
+        bary_buf,
+    )
+    return Raster(depth=depth_buf, triangle=tri_buf, barycentric=bary_buf)

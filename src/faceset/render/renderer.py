@@ -1,0 +1,354 @@
+"""Render a posed, lit, coloured or textured mesh: single images and batches (numba).
+
+One fused kernel per image: rasterize (``raster.rasterize_into``), then for each covered pixel
+interpolate the normal (Phong shading: per-pixel normals), the albedo (per-vertex colour or a
+bilinear UV texture lookup) and, for the perspective camera, the view direction, and apply
+eq 3.7 (``shading.shading_terms_into``). The batched kernel runs many parameter sets over one
+topology in parallel (``prange``), for the optimizer's populations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..geometry.normals import _vertex_normals_into, vertex_normals
+from ..geometry.projection import Projected, view
+from ..scene import Camera, Scene
+from .composite import downsample, over
+from .raster import Raster, empty_buffers, rasterize_into
+from .shading import LightingArrays, shading_terms_into
+from .texture import bilinear_into
+
+DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
+
+
+@numba.njit(cache=True)
+def _render_into(
+    xy,
+    depth,
+    world,
+    normals,
+    triangles,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    image,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
+    rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf)
+    height, width = tri_buf.shape
+    albedo = np.empty(3, dtype=np.float32)
+    diffuse = np.empty(3, dtype=np.float32)
+    specular = np.empty(3, dtype=np.float32)
+    for row in range(height):
+        for col in range(width):
+            t = tri_buf[row, col]
+            if t < 0:
+                continue
+            b0 = bary_buf[row, col, 0]
+            b1 = bary_buf[row, col, 1]
+            b2 = bary_buf[row, col, 2]
+            i0 = triangles[t, 0]
+            i1 = triangles[t, 1]
+            i2 = triangles[t, 2]
+            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
+            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
+            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
+            length = np.sqrt(nx * nx + ny * ny + nz * nz)
+            if length > 0.0:
+                nx /= length
+                ny /= length
+                nz /= length
+            vx = 0.0
+            vy = 0.0
+            vz = 1.0
+            if perspective:
+                vx = -(b0 * world[i0, 0] + b1 * world[i1, 0] + b2 * world[i2, 0])
+                vy = -(b0 * world[i0, 1] + b1 * world[i1, 1] + b2 * world[i2, 1])
+                vz = camera_z - (b0 * world[i0, 2] + b1 * world[i1, 2] + b2 * world[i2, 2])
+                length = np.sqrt(vx * vx + vy * vy + vz * vz)
+                vx /= length
+                vy /= length
+                vz /= length
+            if use_texture:
+                u = b0 * corner_uv[t, 0, 0] + b1 * corner_uv[t, 1, 0] + b2 * corner_uv[t, 2, 0]
+                v = b0 * corner_uv[t, 0, 1] + b1 * corner_uv[t, 1, 1] + b2 * corner_uv[t, 2, 1]
+                bilinear_into(texture, u, v, albedo)
+            else:
+                for k in range(3):
+                    albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
+            shading_terms_into(
+                nx,
+                ny,
+                nz,
+                vx,
+                vy,
+                vz,
+                ambient,
+                directions,
+                intensities,
+                ks,
+                shininess,
+                sh,
+                use_sh,
+                diffuse,
+                specular,
+            )
+            for k in range(3):
+                image[row, col, k] = albedo[k] * diffuse[k] + specular[k]
+
+
+@numba.njit(cache=True, parallel=True)
+def _render_batch_into(
+    xy,
+    depth,
+    world,
+    triangles,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    normals,
+    image,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
+    for b in numba.prange(xy.shape[0]):
+        _vertex_normals_into(world[b], triangles, normals[b])
+        _render_into(
+            xy[b],
+            depth[b],
+            world[b],
+            normals[b],
+            triangles,
+            corner_uv,
+            texture,
+            colours[b],
+            use_texture,
+            perspective,
+            cull_back,
+            camera_z,
+            ambient[b],
+            directions[b],
+            intensities[b],
+            ks[b],
+            shininess[b],
+            sh[b],
+            use_sh[b],
+            image[b],
+            depth_buf[b],
+            tri_buf[b],
+            bary_buf[b],
+        )
+
+
+@dataclass(frozen=True)
+class Rendering:
+    """One rendered image and what produced it."""
+
+    image: np.ndarray  # (H, W, 3) float32; composited when a background was given
+    alpha: np.ndarray  # (H, W) float32 coverage in [0, 1] (fractional with supersampling)
+    raster: Raster  # buffers at the rendering resolution (supersampled grid if any)
+    projected: Projected  # the vertices as seen at the output resolution
+
+
+class MeshRenderer:
+    """Renders one mesh topology (triangles and optional per-corner UVs) many times.
+
+    ``corner_uv`` is (T, 3, 2): the texture coordinate of each triangle corner, so that UV
+    seams need no duplicated vertices. ``cull_back`` skips triangles facing away from the
+    camera (right for closed, outward-oriented meshes; it also hides the inside of open ones).
+    """
+
+    def __init__(
+        self, triangles: np.ndarray, corner_uv: np.ndarray | None = None, cull_back: bool = True
+    ):
+        self.triangles = np.ascontiguousarray(triangles, dtype=np.int32)
+        if corner_uv is None:
+            self.corner_uv = np.zeros((0, 3, 2), dtype=np.float32)
+        else:
+            self.corner_uv = np.ascontiguousarray(corner_uv, dtype=np.float32)
+            if self.corner_uv.shape != (len(self.triangles), 3, 2):
+                raise ValueError("corner_uv must have shape (triangles, 3, 2)")
+        self.cull_back = cull_back
+
+    def _albedo_source(self, n_vertices: int, colours, texture):
+        if texture is not None:
+            if len(self.corner_uv) == 0:
+                raise ValueError("this renderer has no UVs, so it cannot apply a texture")
+            tex = np.asarray(texture)
+            tex = tex.astype(np.float32) / 255.0 if tex.dtype == np.uint8 else tex
+            return np.ascontiguousarray(tex[:, :, :3], dtype=np.float32), None, True
+        if colours is None:
+            colours = np.broadcast_to(np.float32(DEFAULT_ALBEDO), (n_vertices, 3))
+        return np.zeros((1, 1, 3), np.float32), np.asarray(colours, dtype=np.float32), False
+
+    def render(
+        self,
+        vertices: np.ndarray,
+        scene: Scene,
+        colours: np.ndarray | None = None,
+        texture: np.ndarray | None = None,
+        supersample: int = 1,
+        background=None,
+    ) -> Rendering:
+        """Render model-space vertices (N, 3) under a scene.
+
+        Albedo comes from ``texture`` (H, W, 3, via the UVs) if given, else per-vertex
+        ``colours`` (N, 3) in [0, 1], else a neutral grey. ``supersample`` renders on a grid
+        that many times finer and box-filters it (anti-aliased edges). ``background`` (an RGB
+        colour or an image) is composited under the face; without it the image is
+        premultiplied by ``alpha`` (black where empty).
+        """
+        if supersample < 1:
+            raise ValueError("supersample must be >= 1")
+        camera = scene.camera
+        fine = camera if supersample == 1 else camera.scaled(supersample)
+        fine_scene = scene.replace(camera=fine)
+        projected = view(vertices, fine_scene.pose, fine)
+        normals = vertex_normals(projected.world, self.triangles)
+        texture_arr, colour_arr, use_texture = self._albedo_source(len(vertices), colours, texture)
+        if colour_arr is None:
+            colour_arr = np.zeros((1, 3), np.float32)
+        light = LightingArrays.of(scene.lighting)
+        image = np.zeros((fine.height, fine.width, 3), dtype=np.float32)
+        depth_buf, tri_buf, bary_buf = empty_buffers(fine.height, fine.width)
+        _render_into(
+            projected.xy,
+            projected.depth,
+            projected.world,
+            normals,
+            self.triangles,
+            self.corner_uv,
+            texture_arr,
+            colour_arr,
+            use_texture,
+            camera.projection == "perspective",
+            self.cull_back,
+            np.float32(camera.distance),
+            light.ambient,
+            light.directions,
+            light.intensities,
+            light.specular,
+            light.shininess,
+            light.sh,
+            light.use_sh,
+            image,
+            depth_buf,
+            tri_buf,
+            bary_buf,
+        )
+        coverage = (tri_buf >= 0).astype(np.float32)
+        image = downsample(image, supersample)
+        alpha = downsample(coverage, supersample)
+        if supersample > 1:
+            projected = view(vertices, scene.pose, camera)
+        image = np.clip(image, 0.0, 1.0)
+        if background is not None:
+            image = np.clip(over(image, alpha, background), 0.0, 1.0)
+        return Rendering(
+            image=image,
+            alpha=alpha,
+            raster=Raster(depth=depth_buf, triangle=tri_buf, barycentric=bary_buf),
+            projected=projected,
+        )
+
+    def render_batch(
+        self,
+        vertices: np.ndarray,
+        scenes: Sequence[Scene],
+        colours: np.ndarray | None = None,
+        texture: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Render B parameter sets at once: vertices (B, N, 3) or (N, 3) shared, one scene
+        each (all with the same camera), colours (B, N, 3) or (N, 3) shared.
+
+        Returns premultiplied images (B, H, W, 3) in [0, 1] and coverage masks (B, H, W).
+        The batch is split over numba's threads (``NUMBA_NUM_THREADS``).
+        """
+        scenes = list(scenes)
+        batch = len(scenes)
+        camera: Camera = scenes[0].camera
+        if any(s.camera != camera for s in scenes):
+            raise ValueError("all scenes of a batch must share one camera")
+        vertices = np.asarray(vertices, dtype=np.float32)
+        if vertices.ndim == 2:
+            vertices = np.broadcast_to(vertices, (batch,) + vertices.shape)
+        n = vertices.shape[1]
+        views = [view(vertices[b], scenes[b].pose, camera) for b in range(batch)]
+        xy = np.stack([v.xy for v in views])
+        depth = np.stack([v.depth for v in views])
+        world = np.stack([v.world for v in views])
+        texture_arr, colour_arr, use_texture = self._albedo_source(n, colours, texture)
+        if colour_arr is None:
+            colour_arr = np.zeros((1, 1, 3), np.float32)
+        colour_arr = np.broadcast_to(colour_arr, (batch,) + colour_arr.shape[-2:])
+        lights = [LightingArrays.of(s.lighting) for s in scenes]
+        n_lights = max(len(a.directions) for a in lights)
+        ambient = np.stack([a.ambient for a in lights])
+        directions = np.zeros((batch, n_lights, 3), np.float32)
+        intensities = np.zeros((batch, n_lights, 3), np.float32)
+        for b, a in enumerate(lights):
+            directions[b, : len(a.directions)] = a.directions
+            intensities[b, : len(a.directions)] = a.intensities
+        ks = np.array([a.specular for a in lights], np.float32)
+        shininess = np.array([a.shininess for a in lights], np.float32)
+        sh = np.stack([a.sh for a in lights])
+        use_sh = np.array([a.use_sh for a in lights])
+        normals = np.empty_like(world)
+        image = np.zeros((batch, camera.height, camera.width, 3), np.float32)
+        depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width, batch)
+        _render_batch_into(
+            xy,
+            depth,
+            world,
+            self.triangles,
+            self.corner_uv,
+            texture_arr,
+            colour_arr,
+            use_texture,
+            camera.projection == "perspective",
+            self.cull_back,
+            np.float32(camera.distance),
+            ambient,
+            directions,
+            intensities,
+            ks,
+            shininess,
+            sh,
+            use_sh,
+            normals,
+            image,
+            depth_buf,
+            tri_buf,
+            bary_buf,
+        )
+        return np.clip(image, 0.0, 1.0), (tri_buf >= 0).astype(np.float32)

@@ -1,0 +1,181 @@
+"""The scene: every parameter that turns a morphable-model face into an image.
+
+One immutable object holds the whole scene (after scalismo-faces): pose, camera, lighting and
+model coefficients. Fitting proposes scenes and evaluates them; ``scene.replace(pose=...)``
+gives a changed copy. Angles are degrees here, as at every interface (DESIGN.md):
+
+- yaw > 0 turns the face toward the image's left (the subject's right);
+- pitch > 0 looks up; roll > 0 tilts the head counter-clockwise in the image;
+- light azimuth > 0 puts the light on the subject's right (the image's left), elevation > 0
+  above the horizon, and (0, 0) is the camera direction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .errors import ParameterError
+
+Projection = Literal["orthographic", "weak_perspective", "perspective"]
+PROJECTIONS: tuple[str, ...] = ("orthographic", "weak_perspective", "perspective")
+
+
+class _Replaceable:
+    def replace(self, **changes):
+        """A copy with the named fields changed (the object itself never changes)."""
+        return dataclasses.replace(self, **changes)
+
+
+def _rgb(value, name: str) -> tuple[float, float, float]:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,))
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+@dataclass(frozen=True)
+class Pose(_Replaceable):
+    """Rigid head pose plus per-axis scale (sec 5.1.2), in model centimetres.
+
+    The model vertex X becomes ``R(yaw, pitch, roll) @ (scale * X) + translation``.
+    """
+
+    yaw: float = 0.0
+    pitch: float = 0.0
+    roll: float = 0.0
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def __post_init__(self):
+        for name in ("yaw", "pitch", "roll"):
+            if not np.isfinite(getattr(self, name)):
+                raise ParameterError(f"pose {name} must be finite")
+        object.__setattr__(self, "translation", _rgb(self.translation, "pose translation"))
+        object.__setattr__(self, "scale", _rgb(self.scale, "pose scale"))
+        if min(self.scale) <= 0:
+            raise ParameterError(f"pose scale must be positive, got {self.scale}")
+
+
+@dataclass(frozen=True)
+class Camera(_Replaceable):
+    """A pinhole camera at (0, 0, distance) looking down -z, with square pixels.
+
+    ``focal`` is in pixels; the principal point defaults to the image centre
+    ((width - 1) / 2, (height - 1) / 2), pixel centres being at integer coordinates.
+    ``projection`` selects eq 3.8 (orthographic, scaled by focal / distance), eq 3.10
+    (weak perspective, focal / Z_avg) or eq 3.9 (perspective).
+    """
+
+    width: int = 256
+    height: int = 256
+    focal: float = 1000.0
+    distance: float = 100.0
+    projection: Projection = "weak_perspective"
+    principal_point: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        if self.projection not in PROJECTIONS:
+            raise ParameterError(
+                f"projection must be one of {', '.join(PROJECTIONS)}, got {self.projection!r}"
+            )
+        if int(self.width) < 1 or int(self.height) < 1:
+            raise ParameterError(f"image size must be positive, got {self.width}x{self.height}")
+        if not (self.focal > 0 and np.isfinite(self.focal)):
+            raise ParameterError(f"focal length must be positive, got {self.focal}")
+        if not (self.distance > 0 and np.isfinite(self.distance)):
+            raise ParameterError(f"camera distance must be positive, got {self.distance}")
+        object.__setattr__(self, "width", int(self.width))
+        object.__setattr__(self, "height", int(self.height))
+
+    @property
+    def center(self) -> tuple[float, float]:
+        """The principal point (cx, cy) in pixels."""
+        if self.principal_point is not None:
+            return (float(self.principal_point[0]), float(self.principal_point[1]))
+        return ((self.width - 1) / 2.0, (self.height - 1) / 2.0)
+
+    def scaled(self, factor: int) -> Camera:
+        """The same view on a grid ``factor`` times finer (for supersampling)."""
+        cx, cy = self.center
+        return self.replace(
+            width=self.width * factor,
+            height=self.height * factor,
+            focal=self.focal * factor,
+            principal_point=((cx + 0.5) * factor - 0.5, (cy + 0.5) * factor - 0.5),
+        )
+
+
+@dataclass(frozen=True)
+class DirectionalLight(_Replaceable):
+    """A distant light from (azimuth, elevation) degrees with an RGB intensity I_dir."""
+
+    azimuth: float = 0.0
+    elevation: float = 0.0
+    intensity: tuple[float, float, float] = (0.7, 0.7, 0.7)
+
+    def __post_init__(self):
+        if not (np.isfinite(self.azimuth) and np.isfinite(self.elevation)):
+            raise ParameterError("light azimuth and elevation must be finite")
+        if not -90.0 <= self.elevation <= 90.0:
+            raise ParameterError(f"light elevation must be in [-90, 90], got {self.elevation}")
+        object.__setattr__(self, "intensity", _rgb(self.intensity, "light intensity"))
+
+
+@dataclass(frozen=True)
+class Lighting(_Replaceable):
+    """Phong illumination (eq 3.7): ambient I_a, directional lights, specular K_s and n.
+
+    ``spherical_harmonics`` optionally replaces ambient + diffuse by a 9-coefficient
+    irradiance per channel (shape (9, 3), Ramamoorthi & Hanrahan 2001); specular terms of the
+    directional lights still apply.
+    """
+
+    ambient: tuple[float, float, float] = (0.35, 0.35, 0.35)
+    lights: tuple[DirectionalLight, ...] = (DirectionalLight(),)
+    specular: float = 0.05
+    shininess: float = 20.0
+    spherical_harmonics: tuple[tuple[float, float, float], ...] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "ambient", _rgb(self.ambient, "ambient light"))
+        object.__setattr__(self, "lights", tuple(self.lights))
+        if self.specular < 0:
+            raise ParameterError(f"specular reflectance must be >= 0, got {self.specular}")
+        if self.shininess <= 0:
+            raise ParameterError(f"shininess must be positive, got {self.shininess}")
+        if self.spherical_harmonics is not None:
+            sh = np.asarray(self.spherical_harmonics, dtype=float)
+            if sh.shape != (9, 3):
+                raise ParameterError(f"spherical harmonics need shape (9, 3), got {sh.shape}")
+            object.__setattr__(self, "spherical_harmonics", tuple(map(tuple, sh.tolist())))
+
+
+@dataclass(frozen=True)
+class Coefficients(_Replaceable):
+    """Model coefficients: shape alpha and colour beta (~N(0, 1), eq 3.4-3.5) and the
+    expression weights. Shorter vectors than the model's bases mean "the first modes"."""
+
+    shape: tuple[float, ...] = ()
+    expression: tuple[float, ...] = ()
+    colour: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        for name in ("shape", "expression", "colour"):
+            values = tuple(float(v) for v in np.ravel(getattr(self, name)))
+            if not all(np.isfinite(values)):
+                raise ParameterError(f"{name} coefficients must be finite")
+            object.__setattr__(self, name, values)
+
+
+@dataclass(frozen=True)
+class Scene(_Replaceable):
+    """Everything needed to render one image of a model face."""
+
+    pose: Pose = field(default_factory=Pose)
+    camera: Camera = field(default_factory=Camera)
+    lighting: Lighting = field(default_factory=Lighting)
+    coefficients: Coefficients = field(default_factory=Coefficients)
