@@ -18,8 +18,21 @@ import numpy as np
 
 from ..errors import ModelFormatError, ParameterError
 
-# Colour of a model without a colour basis: a mid skin tone (linear RGB in [0, 1]).
+# Colour of a model without a colour basis: a mid skin tone (RGB in [0, 1]), and of the parts
+# that are not skin, by region-name prefix (ICT-FaceKit's part names).
 DEFAULT_SKIN = (0.78, 0.60, 0.50)
+PART_COLOURS = {
+    "eyeball": (0.86, 0.84, 0.80),
+    "teeth": (0.90, 0.88, 0.80),
+    "gums_and_tongue": (0.70, 0.35, 0.35),
+    "mouth_socket": (0.45, 0.20, 0.20),
+    "eye_socket": (0.55, 0.38, 0.34),
+}
+IRIS = (0.28, 0.18, 0.12)
+IRIS_DEPTH_CM = 0.25  # eyeball vertices this close to its front are iris
+# Overlay shells (tear film, eye blending and occlusion, eyelash cards) that need a
+# transparent texture to look right; without one they are left out of renders.
+OVERLAY_PREFIXES = ("lacrimal_fluid", "eye_blend", "eye_occlusion", "eyelashes")
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,8 +128,29 @@ class MorphableModel:
         if self.colour_mean is None:
             if beta is not None and len(np.ravel(beta)):
                 raise ParameterError(f"model {self.name} has no colour basis")
-            return np.broadcast_to(np.float32(DEFAULT_SKIN), (self.n_vertices, 3)).copy()
+            return self.default_colours()
         return np.clip(self._combine(self.colour_mean, self.colour_basis, beta, "colour"), 0, 1)
+
+    def default_colours(self) -> np.ndarray:
+        """Uniform skin with the non-skin parts painted by name (eyeballs with an iris,
+        teeth, mouth): the colour of a model that has no colour basis."""
+        colours = np.broadcast_to(np.float32(DEFAULT_SKIN), (self.n_vertices, 3)).copy()
+        for region, idx in self.regions.items():
+            for prefix, rgb in PART_COLOURS.items():
+                if region.startswith(prefix):
+                    colours[idx] = rgb
+            if region.startswith("eyeball") and len(idx):
+                front = self.mean[idx, 2] > self.mean[idx, 2].max() - IRIS_DEPTH_CM
+                colours[idx[front]] = IRIS
+        return colours
+
+    def surfaces(self) -> MorphableModel:
+        """The model without the transparent overlay shells (ICT's tear film, eye blend and
+        occlusion meshes), for rendering; unchanged when it has none."""
+        keep = [r for r in self.regions if not r.startswith(OVERLAY_PREFIXES)]
+        if len(keep) == len(self.regions):
+            return self
+        return self.restrict(keep)
 
     def instance(self, alpha=None, expression=None, beta=None) -> tuple[np.ndarray, np.ndarray]:
         """(vertices, colours) of one face: eq 3.4 for shape and colour, plus expressions."""

@@ -11,7 +11,7 @@ Keys (N vertices, P polygons, U texture coordinates):
 | uv | (U, 2) | texture coordinates |
 | landmarks68 | (68,) | optional: vertex of each iBUG point |
 | geometry_names, geometry_vertex_range | (R,), (R, 2) | optional contiguous parts |
-| region_names, region_offsets, region_vertices | (R,), (R + 1,), (M,) | optional parts as index lists |
+| region_names, region_offsets, region_vertices | (R,), (R+1,), (M,) | optional parts |
 | colour_mean, colour_basis | (N, 3), (Kc, N, 3) | optional colour model (RGB in [0, 1]) |
 | name | () | optional model name |
 """
