@@ -85,3 +85,23 @@ def default_focal(width: int, height: int) -> float:
     """A focal-length guess for an unknown photo: the image diagonal in pixels
     (a field of view of about 53 degrees, typical of phone and webcam photos)."""
     return float(np.hypot(width, height))
+
+
+def frame(
+    vertices: np.ndarray,
+    width: int,
+    height: int,
+    fill: float = 0.85,
+    distance: float = 100.0,
+    projection: str = "weak_perspective",
+) -> tuple[Camera, np.ndarray]:
+    """A camera and a centring translation that show ``vertices`` (the part to frame, e.g.
+    the face region) filling ``fill`` of the image's smaller side, seen frontally."""
+    lo, hi = np.min(vertices, axis=0), np.max(vertices, axis=0)
+    centre = (lo + hi) / 2.0
+    extent = max(hi[0] - lo[0], hi[1] - lo[1])
+    focal = fill * min(width, height) * distance / extent
+    camera = Camera(
+        width=width, height=height, focal=focal, distance=distance, projection=projection
+    )
+    return camera, -centre

@@ -1,0 +1,178 @@
+"""The ``faceset`` command: parses arguments, calls the library, reports. Nothing else."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import FacesetError, ParameterError
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _model_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--model",
+        metavar="NAME|PATH",
+        help="morphable model: a name (ict, synthetic) or a .npz/.mat/.h5/FaceXModel path "
+        "(default: $FACESET_MODEL or ict)",
+    )
+
+
+def _cmd_models_list(args) -> int:
+    from .model.store import list_models
+
+    rows = list_models()
+    width = max(len(r["name"]) for r in rows)
+    for r in rows:
+        print(f"{r['name']:<{width}}  {r['status']:<13}  {r['location']}")
+        print(f"{'':<{width}}  {r['description']}")
+    return 0
+
+
+def _cmd_models_info(args) -> int:
+    from .model.store import describe, load_model, locate
+
+    location = locate(args.name)
+    info = describe(load_model(args.name))
+    info["location"] = str(location.path) if location.path else "built-in"
+    info["source"] = location.source
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"model       {info['name']}  ({info['source']}: {info['location']})")
+    print(f"mesh        {info['vertices']:,} vertices, {info['triangles']:,} triangles, "
+          f"extent {' x '.join(map(str, info['extent_cm']))} cm")  # fmt: skip
+    print(f"shape       {info['shape_modes']} modes (coefficients ~ N(0, 1))")
+    colour = (
+        f"{info['colour_modes']} modes" if info["has_colour_model"] else "none (from the photo)"
+    )
+    print(f"colour      {colour}")
+    names = ", ".join(info["expression_names"][:8])
+    more = ", ..." if info["expressions"] > 8 else ""
+    print(f"expressions {info['expressions']}" + (f" ({names}{more})" if names else ""))
+    print(f"uv          {'yes' if info['has_uv'] else 'no'}")
+    print(f"landmarks   {info['landmarks'] or 'none'}")
+    regions = ", ".join(f"{k} ({v:,})" for k, v in info["regions"].items())
+    print(f"regions     {regions or 'none'}")
+    return 0
+
+
+def _cmd_models_install(args) -> int:
+    from .model.store import install
+
+    path = install(args.name, source=args.source, progress=not args.quiet)
+    print(f"installed {args.name} to {path}")
+    return 0
+
+
+def _cmd_sample(args) -> int:
+    from .model.store import load_model
+    from .samples import parse_modes, render_samples
+
+    modes = parse_modes(args.modes) if args.modes else None
+    model = load_model(args.model)
+    rows = render_samples(
+        model, args.output, args.count, size=args.size, seed=args.seed, modes=modes,
+        progress=not args.quiet,
+    )  # fmt: skip
+    print(f"wrote {len(rows)} renders of model {model.name} to {args.output}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from .errors import ModelNotFoundError
+    from .model.store import DEFAULT_MODEL, install, load_model, locate
+    from .samples import render_samples
+
+    spec = args.model
+    try:
+        locate(spec)
+    except ModelNotFoundError:
+        if spec not in (None, DEFAULT_MODEL):
+            raise
+        print(f"model {DEFAULT_MODEL} is not installed; installing it first")
+        install(DEFAULT_MODEL, progress=not args.quiet)
+    model = load_model(spec)
+    out = Path(args.output)
+    render_samples(model, out, count=8, size=256, seed=args.seed, progress=not args.quiet)
+    render_samples(model, out / "modes", count=2, size=192, seed=args.seed,
+                   modes=[m for m in (5, 10, 20, 30, 40, 50) if m <= model.n_shape_modes],
+                   progress=not args.quiet)  # fmt: skip
+    print(
+        f"demo: random faces of model {model.name} in {out} (look at {out / 'contact_sheet.png'})"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="faceset",
+        description="One face photo in, a large labelled face dataset out.",
+    )
+    parser.add_argument("--version", action="version", version=f"faceset {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    models = sub.add_parser("models", help="list, describe and install morphable models")
+    models_sub = models.add_subparsers(dest="models_command", required=True, metavar="ACTION")
+    p = models_sub.add_parser("list", help="known and installed models")
+    p.set_defaults(func=_cmd_models_list)
+    p = models_sub.add_parser("info", help="describe a model")
+    p.add_argument("name", nargs="?", default=None, metavar="NAME|PATH")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_cmd_models_info)
+    p = models_sub.add_parser("install", help="download (or take from a file) and convert a model")
+    p.add_argument("name", choices=["ict"])
+    p.add_argument("--from", dest="source", metavar="PATH|URL",
+                   help="a FaceXModel folder, a repository archive or a URL")  # fmt: skip
+    p.set_defaults(func=_cmd_models_install)
+
+    p = sub.add_parser("sample", help="render random faces of the model (Fig 5.7b, Fig 3.5)")
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
+    p.add_argument("--count", type=_positive_int, default=8, metavar="N")
+    p.add_argument("--size", type=_positive_int, default=256, metavar="PIXELS")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--modes", metavar="K|K1,K2,...",
+                   help="shape modes; a list renders one face with each count")  # fmt: skip
+    _model_option(p)
+    p.set_defaults(func=_cmd_sample)
+
+    p = sub.add_parser("demo", help="the main job on the demo photo (for now: model samples)")
+    p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")
+    p.add_argument("--seed", type=int, default=0)
+    _model_option(p)
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (FacesetError, ParameterError) as exc:
+        print(f"faceset: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"faceset: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("faceset: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

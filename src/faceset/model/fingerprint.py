@@ -1,0 +1,57 @@
+"""Fingerprints of converted model arrays, to catch a changed or corrupt model download.
+
+Integer arrays (topology, UV indices, landmarks) are hashed exactly. Float arrays are
+summarised by their sum, sum of absolute values and sum of squares in float64: robust to the
+rounding of a re-conversion (float16 versus float32 deltas), sensitive to any changed vertex.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+from .morphable import MorphableModel
+
+RELATIVE_TOLERANCE = 2e-3
+
+
+def fingerprint(model: MorphableModel) -> dict:
+    """A JSON-friendly summary of a model's arrays (see the module docstring)."""
+    digest = hashlib.sha256()
+    for arr in (model.triangles, model.triangle_uv, model.landmarks):
+        if arr is not None:
+            digest.update(np.ascontiguousarray(arr, dtype=np.int32).tobytes())
+    stats = {}
+    for key in ("mean", "shape_basis", "expression_basis", "uv"):
+        arr = getattr(model, key)
+        if arr is None:
+            continue
+        a = np.asarray(arr, dtype=np.float64)
+        stats[key] = [float(a.sum()), float(np.abs(a).sum()), float(np.square(a).sum())]
+    return {
+        "vertices": model.n_vertices,
+        "shape_modes": model.n_shape_modes,
+        "expressions": model.n_expressions,
+        "topology_sha256": digest.hexdigest(),
+        "stats": stats,
+    }
+
+
+def mismatch(actual: dict, expected: dict) -> str | None:
+    """Why ``actual`` differs from ``expected`` (None when they agree)."""
+    for key in ("vertices", "shape_modes", "expressions", "topology_sha256"):
+        if actual[key] != expected[key]:
+            return f"{key} is {actual[key]}, expected {expected[key]}"
+    for key, want in expected["stats"].items():
+        got = actual["stats"].get(key)
+        if got is None:
+            return f"{key} is missing"
+        total, absolute, squares = want
+        if (
+            abs(got[0] - total) > RELATIVE_TOLERANCE * max(absolute, 1e-12)
+            or abs(got[1] - absolute) > RELATIVE_TOLERANCE * max(absolute, 1e-12)
+            or abs(got[2] - squares) > RELATIVE_TOLERANCE * max(squares, 1e-12)
+        ):
+            return f"the values of {key} differ from the published model"
+    return None
