@@ -100,7 +100,10 @@ def frame(
     lo, hi = np.min(vertices, axis=0), np.max(vertices, axis=0)
     centre = (lo + hi) / 2.0
     extent = max(hi[0] - lo[0], hi[1] - lo[1])
-    focal = fill * min(width, height) * distance / extent
+    # after the shift the centre sits at depth D; weak perspective divides by the depth of
+    # the model origin instead, D - t_z = D + centre_z
+    depth = distance + centre[2] if projection == "weak_perspective" else distance
+    focal = fill * min(width, height) * depth / extent
     camera = Camera(
         width=width, height=height, focal=focal, distance=distance, projection=projection
     )

@@ -15,6 +15,11 @@ import numba
 import numpy as np
 
 
+# Pixel centres this close (in barycentric units) outside a triangle still count as inside,
+# so that centres lying exactly on a mesh border are not lost to float rounding.
+EDGE_TOLERANCE = 1e-6
+
+
 @dataclass(frozen=True)
 class Raster:
     """Rasterizer buffers of one image."""
@@ -66,7 +71,7 @@ def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_
                 w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv_area
                 w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv_area
                 w2 = 1.0 - w0 - w1
-                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                if w0 < -EDGE_TOLERANCE or w1 < -EDGE_TOLERANCE or w2 < -EDGE_TOLERANCE:
                     continue
                 if perspective:
                     inv_d = w0 / d0 + w1 / d1 + w2 / d2

@@ -1,0 +1,175 @@
+import numpy as np
+import pytest
+
+from faceset.geometry import view
+from faceset.render import MeshRenderer, light_vector, rasterize, sample_texture, sh_basis
+from faceset.render.composite import downsample, over
+from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
+
+from .meshes import grid_plane, uv_sphere
+
+RADIUS = 5.0
+ORTHO = Camera(width=128, height=128, focal=1000.0, distance=100.0, projection="orthographic")
+SCALE = ORTHO.focal / ORTHO.distance  # pixels per cm
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    return uv_sphere(RADIUS, 96, 192)
+
+
+def pixel_normals(camera: Camera):
+    """The analytic unit normal of the centred sphere at each pixel (orthographic)."""
+    rows, cols = np.mgrid[0 : camera.height, 0 : camera.width]
+    cx, cy = camera.center
+    x = (cols - cx) / SCALE
+    y = -(rows - cy) / SCALE
+    z2 = RADIUS**2 - x**2 - y**2
+    inside = z2 > 0
+    n = np.stack([x, y, np.sqrt(np.maximum(z2, 0))], axis=-1) / RADIUS
+    return n, inside
+
+
+def test_sphere_mask_area(sphere):
+    vertices, triangles = sphere
+    p = view(vertices, Pose(), ORTHO)
+    raster = rasterize(p.xy, p.depth, triangles, 128, 128)
+    expected = np.pi * (RADIUS * SCALE) ** 2
+    assert raster.mask.sum() == pytest.approx(expected, rel=0.01)
+
+
+def test_plane_depth_orthographic_and_perspective():
+    tilt = lambda x, y: 0.3 * x - 0.2 * y + 1.0  # noqa: E731
+    vertices, triangles, _ = grid_plane(8.0, 6, tilt)
+    for projection in ("orthographic", "perspective"):
+        camera = ORTHO.replace(projection=projection, focal=500.0, distance=40.0)
+        p = view(vertices, Pose(), camera)
+        raster = rasterize(p.xy, p.depth, triangles, 128, 128, perspective=projection == "perspective")
+        rows, cols = np.nonzero(raster.mask)
+        cx, cy = camera.center
+        # the ray from the camera (0, 0, D) through pixel (col, row) meets the plane
+        # z = 0.3 x - 0.2 y + 1 at depth d with x = (col - cx) s, y = -(row - cy) s,
+        # where s = d / f (perspective) or D / f (orthographic)
+        a, b = (cols - cx) / camera.focal, -(rows - cy) / camera.focal
+        if projection == "perspective":
+            d = (camera.distance - 1.0) / (1.0 + 0.3 * a - 0.2 * b)
+        else:
+            x, y = a * camera.distance, b * camera.distance
+            d = camera.distance - tilt(x, y)
+        assert np.abs(raster.depth[rows, cols] - d).max() < 1e-3
+
+
+def test_lambert_sphere_matches_closed_form(sphere):
+    vertices, triangles = sphere
+    light = DirectionalLight(azimuth=30, elevation=20, intensity=(0.8, 0.8, 0.8))
+    scene = Scene(camera=ORTHO, lighting=Lighting(ambient=(0.2,) * 3, lights=(light,), specular=0))
+    out = MeshRenderer(triangles).render(vertices, scene, colours=np.ones_like(vertices))
+    n, inside = pixel_normals(ORTHO)
+    expected = 0.2 + 0.8 * np.clip(n @ light_vector(30, 20), 0, None)
+    interior = inside & (n[..., 2] > 0.3)
+    error = np.abs(out.image[..., 0] - expected)[interior]
+    assert error.mean() < 0.003 and error.max() < 0.03
+
+
+def test_light_azimuth_positive_lights_the_subjects_right(sphere):
+    vertices, triangles = sphere
+    light = DirectionalLight(azimuth=60, elevation=0, intensity=(1, 1, 1))
+    scene = Scene(camera=ORTHO, lighting=Lighting(ambient=(0,) * 3, lights=(light,), specular=0))
+    image = MeshRenderer(triangles).render(vertices, scene).image[..., 0]
+    # the subject's right is the image's left
+    assert image[:, :64].sum() > 3 * image[:, 64:].sum()
+
+
+def test_specular_highlight_at_the_mirror_point(sphere):
+    vertices, triangles = sphere
+    light = DirectionalLight(azimuth=0, elevation=0, intensity=(1, 1, 1))
+    lighting = Lighting(ambient=(0,) * 3, lights=(light,), specular=0.5, shininess=50)
+    out = MeshRenderer(triangles).render(
+        vertices, Scene(camera=ORTHO, lighting=lighting), colours=np.zeros_like(vertices)
+    )
+    row, col = np.unravel_index(np.argmax(out.image[..., 0]), (128, 128))
+    assert abs(row - 63.5) <= 1 and abs(col - 63.5) <= 1
+    assert out.image[..., 0].max() == pytest.approx(0.5, abs=0.02)
+
+
+def test_spherical_harmonics_band_zero_is_uniform(sphere):
+    vertices, triangles = sphere
+    sh = np.zeros((9, 3))
+    sh[0] = 1.0 / 0.282095
+    lighting = Lighting(lights=(), spherical_harmonics=sh, specular=0)
+    colours = np.full_like(vertices, 0.6)
+    out = MeshRenderer(triangles).render(vertices, Scene(camera=ORTHO, lighting=lighting), colours)
+    assert np.allclose(out.image[out.raster.mask], 0.6, atol=1e-4)
+    assert sh_basis(np.array([[0.0, 0.0, 1.0]]))[0, 2] == pytest.approx(0.488603)
+
+
+def test_texture_maps_exactly_on_a_frontal_plane():
+    size = 32
+    camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
+    # the plane spans pixel centres 0..31: side (size - 1) pixels = (size - 1) cm at 1 px/cm
+    vertices, triangles, uv = grid_plane(size - 1.0, 5)
+    rng = np.random.default_rng(0)
+    texture = rng.random((size, size, 3)).astype(np.float32)
+    lighting = Lighting(ambient=(1, 1, 1), lights=(), specular=0)
+    out = MeshRenderer(triangles, uv[triangles]).render(
+        vertices, Scene(camera=camera, lighting=lighting), texture=texture
+    )
+    assert out.raster.mask.all()
+    assert np.abs(out.image - texture).max() < 1e-4
+
+
+def test_sample_texture_bilinear():
+    texture = np.arange(12, dtype=np.float32).reshape(2, 6, 1)
+    # u = 0.1 is column 0.5; v = 1 is the top row
+    assert sample_texture(texture, np.array([[0.1, 1.0]]))[0, 0] == pytest.approx(0.5)
+    assert sample_texture(texture, np.array([[0.1, 0.5]]))[0, 0] == pytest.approx(3.5)
+
+
+def test_supersampling_gives_fractional_edges_and_keeps_area(sphere):
+    vertices, triangles = sphere
+    out = MeshRenderer(triangles).render(vertices, Scene(camera=ORTHO), supersample=4)
+    alpha = out.alpha
+    assert ((alpha > 0.05) & (alpha < 0.95)).sum() > 100
+    assert alpha.sum() == pytest.approx(np.pi * (RADIUS * SCALE) ** 2, rel=0.005)
+    assert out.image.shape == (128, 128, 3)
+
+
+def test_compositing_over_a_background(sphere):
+    vertices, triangles = sphere
+    out = MeshRenderer(triangles).render(
+        vertices, Scene(camera=ORTHO), supersample=2, background=(0.0, 1.0, 0.0)
+    )
+    assert out.image[0, 0] == pytest.approx([0, 1, 0])
+    assert out.image[64, 64, 1] < 1.0
+    assert np.allclose(over(np.zeros((2, 2, 3)), np.zeros((2, 2)), (1, 0, 0))[..., 0], 1)
+    assert downsample(np.ones((4, 4)), 2).shape == (2, 2)
+
+
+def test_back_face_culling_hides_the_inside():
+    vertices, triangles, _ = grid_plane(6.0, 4)
+    renderer = MeshRenderer(triangles, cull_back=True)
+    front = renderer.render(vertices, Scene(camera=ORTHO))
+    back = renderer.render(vertices, Scene(camera=ORTHO, pose=Pose(yaw=180)))
+    assert front.raster.mask.sum() > 1000 and back.raster.mask.sum() == 0
+
+
+def test_batch_equals_single(synthetic):
+    model = synthetic
+    renderer = MeshRenderer(model.triangles, model.corner_uv)
+    camera = Camera(width=96, height=96, focal=420.0, distance=100.0)
+    rng = np.random.default_rng(3)
+    scenes, shapes, colours = [], [], []
+    for _ in range(5):
+        alpha, beta = model.sample(rng)
+        vertices, colour = model.instance(alpha, None, beta)
+        shapes.append(vertices)
+        colours.append(colour)
+        light = DirectionalLight(azimuth=rng.uniform(-60, 60), elevation=rng.uniform(-30, 30))
+        scenes.append(
+            Scene(pose=Pose(yaw=rng.uniform(-40, 40)), camera=camera, lighting=Lighting(lights=(light,)))
+        )
+    images, masks = renderer.render_batch(np.stack(shapes), scenes, colours=np.stack(colours))
+    for b in range(5):
+        single = renderer.render(shapes[b], scenes[b], colours=colours[b])
+        assert np.abs(images[b] - single.image).max() < 1e-5
+        assert (masks[b] > 0).sum() == single.raster.mask.sum() > 1000
