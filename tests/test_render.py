@@ -44,7 +44,9 @@ def test_plane_depth_orthographic_and_perspective():
     for projection in ("orthographic", "perspective"):
         camera = ORTHO.replace(projection=projection, focal=500.0, distance=40.0)
         p = view(vertices, Pose(), camera)
-        raster = rasterize(p.xy, p.depth, triangles, 128, 128, perspective=projection == "perspective")
+        raster = rasterize(
+            p.xy, p.depth, triangles, 128, 128, perspective=projection == "perspective"
+        )
         rows, cols = np.nonzero(raster.mask)
         cx, cy = camera.center
         # the ray from the camera (0, 0, D) through pixel (col, row) meets the plane
@@ -166,7 +168,11 @@ def test_batch_equals_single(synthetic):
         colours.append(colour)
         light = DirectionalLight(azimuth=rng.uniform(-60, 60), elevation=rng.uniform(-30, 30))
         scenes.append(
-            Scene(pose=Pose(yaw=rng.uniform(-40, 40)), camera=camera, lighting=Lighting(lights=(light,)))
+            Scene(
+                pose=Pose(yaw=rng.uniform(-40, 40)),
+                camera=camera,
+                lighting=Lighting(lights=(light,)),
+            )
         )
     images, masks = renderer.render_batch(np.stack(shapes), scenes, colours=np.stack(colours))
     for b in range(5):

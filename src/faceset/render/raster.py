@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-
 # Pixel centres this close (in barycentric units) outside a triangle still count as inside,
 # so that centres lying exactly on a mesh border are not lost to float rounding.
 EDGE_TOLERANCE = 1e-6

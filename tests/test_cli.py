@@ -1,0 +1,105 @@
+import csv
+import subprocess
+import sys
+
+import cv2
+import pytest
+
+from faceset.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_sample_writes_images_and_parameters(tmp_path, capsys):
+    code, out, _ = run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path),
+                       "--count", "3", "--size", "64", "--seed", "5")  # fmt: skip
+    assert code == 0 and "wrote 3 renders" in out
+    rows = list(csv.DictReader((tmp_path / "samples.csv").read_text().splitlines()))
+    assert len(rows) == 3
+    for row in rows:
+        image = cv2.imread(str(tmp_path / row["file"]))
+        assert image.shape == (64, 64, 3)
+        assert image.std() > 5  # a face, not a blank
+        assert -40 <= float(row["yaw"]) <= 40
+    assert (tmp_path / "coefficients.npz").is_file()
+    assert (tmp_path / "contact_sheet.png").is_file()
+
+
+def test_sample_is_deterministic(tmp_path, capsys):
+    for name in ("a", "b"):
+        run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path / name),
+            "--count", "2", "--size", "48", "--seed", "9")  # fmt: skip
+    a = (tmp_path / "a" / "sample_0001.png").read_bytes()
+    assert a == (tmp_path / "b" / "sample_0001.png").read_bytes()
+
+
+def test_sample_modes_side_by_side(tmp_path, capsys):
+    code, *_ = run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path),
+                   "--count", "1", "--size", "48", "--modes", "0,5,30")  # fmt: skip
+    assert code == 0
+    image = cv2.imread(str(tmp_path / "sample_0000_modes_0-5-30.png"))
+    assert image.shape == (48, 3 * 48, 3)
+    first, last = image[:, :48].astype(float), image[:, 96:].astype(float)
+    assert abs(first - last).mean() > 0.5  # more modes change the face
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["sample", "-o", "X", "--modes", "a,b", "--model", "synthetic"], "--modes takes"),
+        (["sample", "-o", "X", "--size", "8", "--model", "synthetic"], "size must be"),
+        (["sample", "-o", "X", "--modes", "99", "--model", "synthetic"], "has 30 shape modes"),
+        (["sample", "-o", "X", "--model", "/no/such/model.npz"], "does not exist"),
+        (["models", "info", "nosuch"], "is not installed"),
+    ],
+)
+def test_bad_parameters_are_one_line_errors(tmp_path, capsys, argv, message):
+    argv = [str(tmp_path / a) if a == "X" else a for a in argv]
+    code, _, err = run(capsys, *argv)
+    assert code == 1
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_argument_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["sample", "-o", "x", "--count", "0"])
+    assert exc.value.code == 2
+    assert "must be at least 1" in capsys.readouterr().err
+
+
+def test_models_info_and_list(capsys):
+    code, out, _ = run(capsys, "models", "info", "synthetic")
+    assert code == 0 and "6,913 vertices" in out and "landmarks   68" in out
+    code, out, _ = run(capsys, "models", "list")
+    assert code == 0 and "synthetic" in out and "ict" in out
+
+
+def test_models_info_ict(capsys, ict):
+    code, out, _ = run(capsys, "models", "info", "ict")
+    assert code == 0
+    assert "26,719 vertices" in out and "100 modes" in out and "expressions 53" in out
+
+
+def test_install_offline_message(capsys):
+    code, _, err = run(
+        capsys, "-q", "models", "install", "ict", "--from", "http://127.0.0.1:9/x.zip"
+    )
+    assert code == 1 and "cannot download" in err
+
+
+def test_demo_with_the_synthetic_model(tmp_path, capsys):
+    code, out, _ = run(capsys, "-q", "demo", "--model", "synthetic", "-o", str(tmp_path))
+    assert code == 0 and (tmp_path / "contact_sheet.png").is_file()
+    assert len(list(tmp_path.glob("sample_*.png"))) == 8
+    assert len(list((tmp_path / "modes").glob("sample_*_modes_*.png"))) == 2
+
+
+def test_console_script_runs():
+    result = subprocess.run(
+        [sys.executable, "-m", "faceset.cli", "--version"], capture_output=True, text=True
+    )
+    assert result.returncode == 0 and "faceset" in result.stdout
