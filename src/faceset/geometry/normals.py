@@ -5,8 +5,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
 
-@numba.njit(cache=True)
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def _vertex_normals_into(vertices, triangles, out):
     out[:] = 0.0
     for t in range(triangles.shape[0]):

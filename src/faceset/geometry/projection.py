@@ -16,8 +16,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Pose
 from .rotation import rotation_matrix
 
@@ -31,11 +33,64 @@ class Projected:
     depth: np.ndarray  # (N,) float32 distance along the viewing axis, smaller is nearer
 
 
+PROJECTION_CODES = {"orthographic": 0, "weak_perspective": 1, "perspective": 2}
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def project_into(vertices, R, translation, focal, cx, cy, distance, code, z_avg, world, xy, depth):
+    """Pose and project in one pass: world = R X + t (R carries the per-axis scale), then
+    eq 3.8 (code 0), 3.10 (code 1, dividing by ``z_avg``) or 3.9 (code 2)."""
+    for i in range(vertices.shape[0]):
+        x = vertices[i, 0]
+        y = vertices[i, 1]
+        z = vertices[i, 2]
+        wx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + translation[0]
+        wy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + translation[1]
+        wz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + translation[2]
+        world[i, 0] = wx
+        world[i, 1] = wy
+        world[i, 2] = wz
+        d = distance - wz
+        if code == 2:
+            scale = focal / d
+        elif code == 1:
+            scale = focal / z_avg
+        else:
+            scale = focal / distance
+        xy[i, 0] = cx + scale * wx
+        xy[i, 1] = cy - scale * wy
+        depth[i] = d
+
+
+def pose_matrix(pose: Pose) -> np.ndarray:
+    """R(yaw, pitch, roll) diag(scale): the linear part of the model-to-world map."""
+    return rotation_matrix(pose.yaw, pose.pitch, pose.roll) * np.asarray(pose.scale)[None, :]
+
+
+def _project(vertices, R, translation, camera: Camera, z_avg: float) -> Projected:
+    if camera.projection == "weak_perspective" and z_avg <= 0:
+        raise ValueError("the face lies behind the camera (Z_avg <= 0)")
+    vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+    n = len(vertices)
+    world = np.empty((n, 3), np.float32)
+    xy = np.empty((n, 2), np.float32)
+    depth = np.empty(n, np.float32)
+    cx, cy = camera.center
+    project_into(
+        vertices, np.asarray(R, np.float32), np.asarray(translation, np.float32),
+        float(camera.focal), float(cx), float(cy), float(camera.distance),
+        PROJECTION_CODES[camera.projection], float(z_avg), world, xy, depth,
+    )  # fmt: skip
+    if camera.projection == "perspective" and n and depth.min() <= 1e-6:
+        raise ValueError("a vertex lies at or behind the perspective camera")
+    return Projected(world=world, xy=xy, depth=depth)
+
+
 def transform(vertices: np.ndarray, pose: Pose) -> np.ndarray:
     """World positions R (s * X) + t of model vertices under a pose (sec 5.1.2)."""
-    R = rotation_matrix(pose.yaw, pose.pitch, pose.roll)
-    scaled = np.asarray(vertices, dtype=np.float64) * np.asarray(pose.scale)
-    return scaled @ R.T + np.asarray(pose.translation)
+    return np.asarray(vertices, np.float32) @ pose_matrix(pose).T.astype(np.float32) + np.asarray(
+        pose.translation, np.float32
+    )
 
 
 def project(
@@ -46,32 +101,15 @@ def project(
     ``reference_depth`` is Z_avg for the weak-perspective camera; it defaults to the camera
     distance (the model origin at the world origin).
     """
-    world = np.asarray(world, dtype=np.float64)
-    cx, cy = camera.center
-    depth = camera.distance - world[:, 2]
-    if camera.projection == "perspective":
-        if np.any(depth <= 1e-6):
-            raise ValueError("a vertex lies at or behind the perspective camera")
-        scale = camera.focal / depth
-    elif camera.projection == "weak_perspective":
-        z_avg = camera.distance if reference_depth is None else reference_depth
-        if z_avg <= 0:
-            raise ValueError("the face lies behind the camera (Z_avg <= 0)")
-        scale = np.full(len(world), camera.focal / z_avg)
-    else:
-        scale = np.full(len(world), camera.focal / camera.distance)
-    xy = np.empty((len(world), 2))
-    xy[:, 0] = cx + scale * world[:, 0]
-    xy[:, 1] = cy - scale * world[:, 1]
-    return xy, depth
+    z_avg = camera.distance if reference_depth is None else reference_depth
+    p = _project(world, np.eye(3), np.zeros(3), camera, z_avg)
+    return p.xy, p.depth
 
 
 def view(vertices: np.ndarray, pose: Pose, camera: Camera) -> Projected:
     """Pose, then project, model vertices: the single entry point used by renderer and fit."""
-    world = transform(vertices, pose)
-    xy, depth = project(world, camera, reference_depth=camera.distance - pose.translation[2])
-    return Projected(
-        world=world.astype(np.float32), xy=xy.astype(np.float32), depth=depth.astype(np.float32)
+    return _project(
+        vertices, pose_matrix(pose), pose.translation, camera, camera.distance - pose.translation[2]
     )
 
 

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
+
 # Pixel centres this close (in barycentric units) outside a triangle still count as inside,
 # so that centres lying exactly on a mesh border are not lost to float rounding.
 EDGE_TOLERANCE = 1e-6
@@ -32,7 +34,7 @@ class Raster:
         return self.triangle >= 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf):
     """Rasterize into preallocated buffers (depth_buf must hold +inf, tri_buf -1).
 
@@ -91,14 +93,18 @@ def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_
                     bary_buf[row, col, 2] = b2
 
 
-def empty_buffers(height: int, width: int, batch: int | None = None):
-    """Cleared (depth, triangle, barycentric) buffers, optionally with a batch axis."""
+def empty_buffers(height: int, width: int, batch: int | None = None, clear: bool = False):
+    """(depth, triangle, barycentric) buffers, optionally with a batch axis; ``clear`` fills
+    them for :func:`rasterize_into` (the renderer's kernels clear their own, in parallel)."""
     lead = () if batch is None else (batch,)
-    return (
-        np.full(lead + (height, width), np.inf, dtype=np.float32),
-        np.full(lead + (height, width), -1, dtype=np.int32),
-        np.zeros(lead + (height, width, 3), dtype=np.float32),
-    )
+    depth = np.empty(lead + (height, width), dtype=np.float32)
+    triangle = np.empty(lead + (height, width), dtype=np.int32)
+    bary = np.empty(lead + (height, width, 3), dtype=np.float32)
+    if clear:
+        depth.fill(np.inf)
+        triangle.fill(-1)
+        bary.fill(0.0)
+    return depth, triangle, bary
 
 
 def rasterize(
@@ -111,7 +117,7 @@ def rasterize(
     cull_back: bool = False,
 ) -> Raster:
     """Rasterize a projected mesh (pixel coordinates and depths, see ``geometry.view``)."""
-    depth_buf, tri_buf, bary_buf = empty_buffers(height, width)
+    depth_buf, tri_buf, bary_buf = empty_buffers(height, width, clear=True)
     rasterize_into(
         np.ascontiguousarray(xy, dtype=np.float32),
         np.ascontiguousarray(depth, dtype=np.float32),

@@ -16,7 +16,8 @@ import numba
 import numpy as np
 
 from ..geometry.normals import _vertex_normals_into, vertex_normals
-from ..geometry.projection import Projected, view
+from ..geometry.projection import PROJECTION_CODES, Projected, pose_matrix, project_into, view
+from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
 from .composite import downsample, over
 from .raster import Raster, empty_buffers, rasterize_into
@@ -26,32 +27,17 @@ from .texture import bilinear_into
 DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def _render_into(
-    xy,
-    depth,
-    world,
-    normals,
-    triangles,
-    corner_uv,
-    texture,
-    colours,
-    use_texture,
-    perspective,
-    cull_back,
-    camera_z,
-    ambient,
-    directions,
-    intensities,
-    ks,
-    shininess,
-    sh,
-    use_sh,
-    image,
-    depth_buf,
-    tri_buf,
-    bary_buf,
-):
+    xy, depth, world, normals, triangles, corner_uv, texture, colours, use_texture, perspective,
+    cull_back, camera_z, ambient, directions, intensities, ks, shininess, sh, use_sh,
+    image, coverage, depth_buf, tri_buf, bary_buf,
+):  # fmt: skip
+    """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1])."""
+    depth_buf[:] = np.inf
+    tri_buf[:] = -1
+    image[:] = 0.0
+    coverage[:] = 0.0
     rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf)
     height, width = tri_buf.shape
     albedo = np.empty(3, dtype=np.float32)
@@ -62,6 +48,7 @@ def _render_into(
             t = tri_buf[row, col]
             if t < 0:
                 continue
+            coverage[row, col] = 1.0
             b0 = bary_buf[row, col, 0]
             b1 = bary_buf[row, col, 1]
             b2 = bary_buf[row, col, 2]
@@ -95,79 +82,32 @@ def _render_into(
                 for k in range(3):
                     albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
             shading_terms_into(
-                nx,
-                ny,
-                nz,
-                vx,
-                vy,
-                vz,
-                ambient,
-                directions,
-                intensities,
-                ks,
-                shininess,
-                sh,
-                use_sh,
-                diffuse,
-                specular,
-            )
+                nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh,
+                use_sh, diffuse, specular,
+            )  # fmt: skip
             for k in range(3):
-                image[row, col, k] = albedo[k] * diffuse[k] + specular[k]
+                image[row, col, k] = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, **KERNEL_OPTIONS)
 def _render_batch_into(
-    xy,
-    depth,
-    world,
-    triangles,
-    corner_uv,
-    texture,
-    colours,
-    use_texture,
-    perspective,
-    cull_back,
-    camera_z,
-    ambient,
-    directions,
-    intensities,
-    ks,
-    shininess,
-    sh,
-    use_sh,
-    normals,
-    image,
-    depth_buf,
-    tri_buf,
+    vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, corner_uv,
+    texture, colours, use_texture, cull_back, camera_z, ambient, directions, intensities, ks,
+    shininess, sh, use_sh, xy, depth, world, normals, image, coverage, depth_buf, tri_buf,
     bary_buf,
-):
-    for b in numba.prange(xy.shape[0]):
+):  # fmt: skip
+    for b in numba.prange(vertices.shape[0]):
+        project_into(
+            vertices[b], R[b], translation[b], focal, cx, cy, camera_z, projection_code,
+            z_avg[b], world[b], xy[b], depth[b],
+        )  # fmt: skip
         _vertex_normals_into(world[b], triangles, normals[b])
         _render_into(
-            xy[b],
-            depth[b],
-            world[b],
-            normals[b],
-            triangles,
-            corner_uv,
-            texture,
-            colours[b],
-            use_texture,
-            perspective,
-            cull_back,
-            camera_z,
-            ambient[b],
-            directions[b],
-            intensities[b],
-            ks[b],
-            shininess[b],
-            sh[b],
-            use_sh[b],
-            image[b],
-            depth_buf[b],
-            tri_buf[b],
-            bary_buf[b],
-        )
+            xy[b], depth[b], world[b], normals[b], triangles, corner_uv, texture, colours[b],
+            use_texture, projection_code == 2, cull_back, camera_z, ambient[b], directions[b],
+            intensities[b], ks[b], shininess[b], sh[b], use_sh[b], image[b], coverage[b],
+            depth_buf[b], tri_buf[b], bary_buf[b],
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -239,39 +179,20 @@ class MeshRenderer:
         if colour_arr is None:
             colour_arr = np.zeros((1, 3), np.float32)
         light = LightingArrays.of(scene.lighting)
-        image = np.zeros((fine.height, fine.width, 3), dtype=np.float32)
+        image = np.empty((fine.height, fine.width, 3), dtype=np.float32)
+        coverage = np.empty((fine.height, fine.width), dtype=np.float32)
         depth_buf, tri_buf, bary_buf = empty_buffers(fine.height, fine.width)
         _render_into(
-            projected.xy,
-            projected.depth,
-            projected.world,
-            normals,
-            self.triangles,
-            self.corner_uv,
-            texture_arr,
-            colour_arr,
-            use_texture,
-            camera.projection == "perspective",
-            self.cull_back,
-            np.float32(camera.distance),
-            light.ambient,
-            light.directions,
-            light.intensities,
-            light.specular,
-            light.shininess,
-            light.sh,
-            light.use_sh,
-            image,
-            depth_buf,
-            tri_buf,
-            bary_buf,
-        )
-        coverage = (tri_buf >= 0).astype(np.float32)
+            projected.xy, projected.depth, projected.world, normals, self.triangles,
+            self.corner_uv, texture_arr, colour_arr, use_texture,
+            camera.projection == "perspective", self.cull_back, np.float32(camera.distance),
+            light.ambient, light.directions, light.intensities, light.specular, light.shininess,
+            light.sh, light.use_sh, image, coverage, depth_buf, tri_buf, bary_buf,
+        )  # fmt: skip
         image = downsample(image, supersample)
         alpha = downsample(coverage, supersample)
         if supersample > 1:
             projected = view(vertices, scene.pose, camera)
-        image = np.clip(image, 0.0, 1.0)
         if background is not None:
             image = np.clip(over(image, alpha, background), 0.0, 1.0)
         return Rendering(
@@ -303,10 +224,14 @@ class MeshRenderer:
         if vertices.ndim == 2:
             vertices = np.broadcast_to(vertices, (batch,) + vertices.shape)
         n = vertices.shape[1]
-        views = [view(vertices[b], scenes[b].pose, camera) for b in range(batch)]
-        xy = np.stack([v.xy for v in views])
-        depth = np.stack([v.depth for v in views])
-        world = np.stack([v.world for v in views])
+        R = np.stack([pose_matrix(s.pose) for s in scenes]).astype(np.float32)
+        translation = np.array([s.pose.translation for s in scenes], np.float32)
+        z_avg = (camera.distance - translation[:, 2]).astype(np.float32)
+        if camera.projection == "weak_perspective" and z_avg.min() <= 0:
+            raise ValueError("a face lies behind the camera (Z_avg <= 0)")
+        xy = np.empty((batch, n, 2), np.float32)
+        depth = np.empty((batch, n), np.float32)
+        world = np.empty((batch, n, 3), np.float32)
         texture_arr, colour_arr, use_texture = self._albedo_source(n, colours, texture)
         if colour_arr is None:
             colour_arr = np.zeros((1, 1, 3), np.float32)
@@ -324,31 +249,15 @@ class MeshRenderer:
         sh = np.stack([a.sh for a in lights])
         use_sh = np.array([a.use_sh for a in lights])
         normals = np.empty_like(world)
-        image = np.zeros((batch, camera.height, camera.width, 3), np.float32)
+        image = np.empty((batch, camera.height, camera.width, 3), np.float32)
+        coverage = np.empty((batch, camera.height, camera.width), np.float32)
         depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width, batch)
+        cx, cy = camera.center
         _render_batch_into(
-            xy,
-            depth,
-            world,
-            self.triangles,
-            self.corner_uv,
-            texture_arr,
-            colour_arr,
-            use_texture,
-            camera.projection == "perspective",
-            self.cull_back,
-            np.float32(camera.distance),
-            ambient,
-            directions,
-            intensities,
-            ks,
-            shininess,
-            sh,
-            use_sh,
-            normals,
-            image,
-            depth_buf,
-            tri_buf,
-            bary_buf,
-        )
-        return np.clip(image, 0.0, 1.0), (tri_buf >= 0).astype(np.float32)
+            vertices, R, translation, z_avg, float(camera.focal), float(cx), float(cy),
+            PROJECTION_CODES[camera.projection], self.triangles, self.corner_uv, texture_arr,
+            colour_arr, use_texture, self.cull_back, np.float32(camera.distance), ambient,
+            directions, intensities, ks, shininess, sh, use_sh, xy, depth, world, normals,
+            image, coverage, depth_buf, tri_buf, bary_buf,
+        )  # fmt: skip
+        return image, coverage

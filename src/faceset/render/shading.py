@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
 from ..scene import Lighting
 
 
@@ -83,47 +84,27 @@ class LightingArrays:
         )
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def sh_irradiance(nx, ny, nz, sh, c):
+    """E_c(N) = sum_k s_k,c Y_k(N) over the 9 real SH basis functions (bands 0-2)."""
+    return (
+        0.282095 * sh[0, c]
+        + 0.488603 * (ny * sh[1, c] + nz * sh[2, c] + nx * sh[3, c])
+        + 1.092548 * (nx * ny * sh[4, c] + ny * nz * sh[5, c] + nx * nz * sh[7, c])
+        + 0.315392 * (3.0 * nz * nz - 1.0) * sh[6, c]
+        + 0.546274 * (nx * nx - ny * ny) * sh[8, c]
+    )
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def shading_terms_into(
-    nx,
-    ny,
-    nz,
-    vx,
-    vy,
-    vz,
-    ambient,
-    directions,
-    intensities,
-    ks,
-    shininess,
-    sh,
-    use_sh,
-    diffuse,
+    nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh, use_sh, diffuse,
     specular,
-):
+):  # fmt: skip
     """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V."""
-    if use_sh:
-        basis = (
-            0.282095,
-            0.488603 * ny,
-            0.488603 * nz,
-            0.488603 * nx,
-            1.092548 * nx * ny,
-            1.092548 * ny * nz,
-            0.315392 * (3.0 * nz * nz - 1.0),
-            1.092548 * nx * nz,
-            0.546274 * (nx * nx - ny * ny),
-        )
-        for c in range(3):
-            total = 0.0
-            for k in range(9):
-                total += sh[k, c] * basis[k]
-            diffuse[c] = max(total, 0.0)
-            specular[c] = 0.0
-    else:
-        for c in range(3):
-            diffuse[c] = ambient[c]
-            specular[c] = 0.0
+    for c in range(3):
+        diffuse[c] = max(sh_irradiance(nx, ny, nz, sh, c), 0.0) if use_sh else ambient[c]
+        specular[c] = 0.0
     for j in range(directions.shape[0]):
         lx = directions[j, 0]
         ly = directions[j, 1]
@@ -135,16 +116,16 @@ def shading_terms_into(
             for c in range(3):
                 diffuse[c] += intensities[j, c] * ndl
         if ks > 0.0:
-            fv = (
-                (2.0 * ndl * nx - lx) * vx + (2.0 * ndl * ny - ly) * vy + (2.0 * ndl * nz - lz) * vz
-            )
+            # F . V with the reflected direction F = 2 (N . L) N - L
+            fv = (2.0 * ndl * nx - lx) * vx + (2.0 * ndl * ny - ly) * vy
+            fv += (2.0 * ndl * nz - lz) * vz
             if fv > 0.0:
                 highlight = ks * fv**shininess
                 for c in range(3):
                     specular[c] += intensities[j, c] * highlight
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def _shade_normals_into(normals, views, ambient, directions, intensities, ks, n, sh, use_sh, d, s):
     for i in range(normals.shape[0]):
         shading_terms_into(

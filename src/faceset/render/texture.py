@@ -9,8 +9,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
 
-@numba.njit(cache=True, inline="always")
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def bilinear_into(texture, u, v, out):
     """Write the bilinear sample of ``texture`` (H, W, C) at (u, v) into ``out`` (C,)."""
     height = texture.shape[0]
@@ -29,7 +31,7 @@ def bilinear_into(texture, u, v, out):
         out[k] = top * (1.0 - fy) + bottom * fy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def _sample_into(texture, uv, out):
     for i in range(uv.shape[0]):
         bilinear_into(texture, uv[i, 0], uv[i, 1], out[i])

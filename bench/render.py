@@ -1,0 +1,98 @@
+"""Renders per second: single and batched, at 128, 256 and 512 pixels.
+
+The ICT face region (or the synthetic head without ../shared) with Phong shading (one light,
+specular on) and a 512x512 UV texture, random poses and lights. Run:
+
+    python bench/render.py [--model ict] [--seconds 2]
+
+Numba threads: the serial figures use one thread; the batched ones all of NUMBA_NUM_THREADS.
+Targets (issue 2): >= 500 renders/s at 128x128 serial; batched >= 1.7x serial on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+
+from faceset.geometry.projection import frame
+from faceset.model import load_model
+from faceset.render import MeshRenderer
+from faceset.scene import DirectionalLight, Lighting, Pose, Scene
+
+
+def scenes_for(camera, centre, count, rng):
+    out = []
+    for _ in range(count):
+        light = DirectionalLight(azimuth=rng.uniform(-60, 60), elevation=rng.uniform(-30, 30))
+        out.append(
+            Scene(
+                pose=Pose(yaw=rng.uniform(-30, 30), pitch=rng.uniform(-10, 10), translation=centre),
+                camera=camera,
+                lighting=Lighting(lights=(light,), specular=0.1),
+            )
+        )
+    return out
+
+
+def rate(fn, seconds):
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        count += fn()
+    return count / (time.perf_counter() - start)
+
+
+def side_by_side(serial, batched, seconds, rounds=5):
+    """Median rates of the two, measured in alternating short rounds so that machine noise
+    hits both alike."""
+    serial(), batched()  # warm-up: numba compiles (or loads its cache) on the first call
+    s, b = [], []
+    for _ in range(rounds):
+        s.append(rate(serial, seconds / rounds))
+        b.append(rate(batched, seconds / rounds))
+    return float(np.median(s)), float(np.median(b))
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--model", default=None)
+    parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--batch", type=int, default=32)
+    args = parser.parse_args()
+    try:
+        model = load_model(args.model)
+    except Exception as exc:  # noqa: BLE001 - a bench falls back to the built-in model
+        print(f"({exc}; using the synthetic model)")
+        model = load_model("synthetic")
+    face = model.restrict("face") if "face" in model.regions else model
+    vertices = face.shape()
+    texture = np.random.default_rng(0).random((512, 512, 3)).astype(np.float32)
+    renderer = MeshRenderer(face.triangles, face.corner_uv)
+    threads = numba.config.NUMBA_NUM_THREADS
+    print(f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "
+          f"Phong + specular, 512^2 UV texture; numba threads: {threads}")  # fmt: skip
+    print(f"{'size':>6} {'serial/s':>10} {'batched/s':>10} {'ratio':>6}")
+    for size in (128, 256, 512):
+        camera, shift = frame(vertices, size, size)
+        rng = np.random.default_rng(1)
+        scenes = scenes_for(camera, shift, args.batch, rng)
+
+        def serial():
+            numba.set_num_threads(1)
+            for s in scenes[:8]:
+                renderer.render(vertices, s, texture=texture)
+            return 8
+
+        def batched():
+            numba.set_num_threads(threads)
+            renderer.render_batch(vertices, scenes, texture=texture)
+            return len(scenes)
+
+        s, b = side_by_side(serial, batched, args.seconds)
+        print(f"{size:>6} {s:>10.0f} {b:>10.0f} {b / s:>6.2f}")
+
+
+if __name__ == "__main__":
+    main()
