@@ -79,13 +79,13 @@ def main():
         rng = np.random.default_rng(1)
         scenes = scenes_for(camera, shift, args.batch, rng)
 
-        def serial():
+        def serial(scenes=scenes):
             numba.set_num_threads(1)
             for s in scenes[:8]:
                 renderer.render(vertices, s, texture=texture)
             return 8
 
-        def batched():
+        def batched(scenes=scenes):
             numba.set_num_threads(threads)
             renderer.render_batch(vertices, scenes, texture=texture)
             return len(scenes)
