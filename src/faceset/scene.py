@@ -1,8 +1,8 @@
 """The scene: every parameter that turns a morphable-model face into an image.
 
-One immutable object holds the whole scene (after scalismo-faces): pose, camera, lighting and
-model coefficients. Fitting proposes scenes and evaluates them; ``scene.replace(pose=...)``
-gives a changed copy. Angles are degrees here, as at every interface (DESIGN.md):
+One immutable object holds the whole scene (after scalismo-faces): pose, camera, lighting,
+model coefficients and the colour transform. Fitting proposes scenes and evaluates them;
+``scene.replace(pose=...)`` gives a changed copy. Angles are degrees here, as at every interface (DESIGN.md):
 
 - yaw > 0 turns the face toward the image's left (the subject's right);
 - pitch > 0 looks up; roll > 0 tilts the head counter-clockwise in the image;
@@ -155,6 +155,37 @@ class Lighting(_Replaceable):
 
 
 @dataclass(frozen=True)
+class ColourTransform(_Replaceable):
+    """The six HSI offset / amplifier parameters of sec 5.1.3 (hue in degrees, saturation
+    and intensity in [0, 1] units): X' = (X + offset) * gain for X in H, S, I."""
+
+    hue_offset: float = 0.0
+    hue_gain: float = 1.0
+    saturation_offset: float = 0.0
+    saturation_gain: float = 1.0
+    intensity_offset: float = 0.0
+    intensity_gain: float = 1.0
+
+    def __post_init__(self):
+        values = dataclasses.astuple(self)
+        if not all(np.isfinite(values)):
+            raise ParameterError("colour transform parameters must be finite")
+        if min(self.hue_gain, self.saturation_gain, self.intensity_gain) <= 0:
+            raise ParameterError("colour transform gains must be positive")
+
+    @property
+    def is_identity(self) -> bool:
+        return self == ColourTransform()
+
+    def as_vector(self) -> np.ndarray:
+        return np.array(dataclasses.astuple(self), dtype=float)
+
+    @classmethod
+    def from_vector(cls, v) -> ColourTransform:
+        return cls(*(float(x) for x in v))
+
+
+@dataclass(frozen=True)
 class Coefficients(_Replaceable):
     """Model coefficients: shape alpha and colour beta (~N(0, 1), eq 3.4-3.5) and the
     expression weights. Shorter vectors than the model's bases mean "the first modes"."""
@@ -179,3 +210,4 @@ class Scene(_Replaceable):
     camera: Camera = field(default_factory=Camera)
     lighting: Lighting = field(default_factory=Lighting)
     coefficients: Coefficients = field(default_factory=Coefficients)
+    colour_transform: ColourTransform = field(default_factory=ColourTransform)

@@ -1,0 +1,74 @@
+"""The HSI colour space (sec 5.1.3) and its inverse, and the paper's colour transform.
+
+Forward (Gonzalez & Woods, the formulas of sec 5.1.3), for RGB in [0, 1]:
+
+    i = (R + G + B) / 3
+    s = 1 - min(R, G, B) / i
+    h = acos( ((R - G) + (R - B)) / 2 / sqrt((R - G)^2 + (R - B)(G - B)) ),  h = 360 - h if B > G
+
+with h in degrees [0, 360), s and i in [0, 1]. The inverse works per 120-degree sector; in the
+red-green sector (0 <= h < 120): B = i (1 - s), R = i (1 + s cos h / cos(60 - h)),
+G = 3 i - (R + B), and the other sectors rotate the roles of R, G, B.
+
+The colour transform of sec 5.1.3 adjusts each channel by an offset and an amplifier,
+H' = (H + o_h) a_h, S' = (S + o_s) a_s, I' = (I + o_i) a_i (hue wrapped to [0, 360)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene import ColourTransform
+
+EPS = 1e-8
+
+
+def rgb_to_hsi(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) RGB in [0, 1] -> (..., 3) HSI: hue in degrees, saturation and intensity in
+    [0, 1]. Grey pixels (s = 0) get hue 0."""
+    rgb = np.asarray(rgb, dtype=np.float64)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    i = (r + g + b) / 3.0
+    s = np.where(i > EPS, 1.0 - np.minimum(np.minimum(r, g), b) / np.maximum(i, EPS), 0.0)
+    num = 0.5 * ((r - g) + (r - b))
+    den = np.sqrt((r - g) ** 2 + (r - b) * (g - b))
+    h = np.degrees(np.arccos(np.clip(num / np.maximum(den, EPS), -1.0, 1.0)))
+    h = np.where(b > g, 360.0 - h, h)
+    h = np.where(den > EPS, h, 0.0)
+    return np.stack([h % 360.0, s, i], axis=-1)
+
+
+def _sector(h, s, i):
+    """Primary (boosted) and secondary channel values within one 120-degree sector."""
+    low = i * (1.0 - s)
+    high = i * (1.0 + s * np.cos(np.radians(h)) / np.cos(np.radians(60.0 - h)))
+    return high, low, 3.0 * i - (high + low)
+
+
+def hsi_to_rgb(hsi: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`rgb_to_hsi` (RGB clipped to [0, 1])."""
+    hsi = np.asarray(hsi, dtype=np.float64)
+    h, s, i = hsi[..., 0] % 360.0, np.clip(hsi[..., 1], 0, 1), hsi[..., 2]
+    rgb = np.empty(hsi.shape, dtype=np.float64)
+    for k, (primary, low, rest) in enumerate(((0, 2, 1), (1, 0, 2), (2, 1, 0))):
+        in_sector = (h >= 120.0 * k) & (h < 120.0 * (k + 1))
+        high_v, low_v, rest_v = _sector(h - 120.0 * k, s, i)
+        rgb[..., primary] = np.where(in_sector, high_v, rgb[..., primary])
+        rgb[..., low] = np.where(in_sector, low_v, rgb[..., low])
+        rgb[..., rest] = np.where(in_sector, rest_v, rgb[..., rest])
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def apply_colour_transform(rgb: np.ndarray, transform: ColourTransform) -> np.ndarray:
+    """Colours after the offset/amplifier transform of sec 5.1.3, applied in HSI."""
+    if transform.is_identity:
+        return np.asarray(rgb, dtype=np.float32)
+    hsi = rgb_to_hsi(rgb)
+    hsi[..., 0] = ((hsi[..., 0] + transform.hue_offset) * transform.hue_gain) % 360.0
+    hsi[..., 1] = np.clip(
+        (hsi[..., 1] + transform.saturation_offset) * transform.saturation_gain, 0, 1
+    )
+    hsi[..., 2] = np.clip(
+        (hsi[..., 2] + transform.intensity_offset) * transform.intensity_gain, 0, None
+    )
+    return hsi_to_rgb(hsi).astype(np.float32)

@@ -1,0 +1,134 @@
+"""The 68 facial landmarks (iBUG / Multi-PIE markup): dlib's shape predictor, and annotation
+files in JSON, CSV and iBUG ``.pts`` so a user can correct landmarks by hand and re-run.
+
+Coordinates are (x, y) pixels with pixel centres at integers. iBUG's ``.pts`` files count
+from 1 (the 300-W convention), so 1 is subtracted on reading and added on writing.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import importlib.util
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import write_text
+from ..errors import FacesetError
+from .detect import FaceBox
+
+N_LANDMARKS = 68
+FORMATS = (".json", ".csv", ".pts")
+# The groups of the markup, for drawing and for weighting.
+JAW = slice(0, 17)
+INTERIOR = slice(17, 68)
+
+
+def _models_folder() -> Path:
+    # face_recognition_models imports pkg_resources, gone from setuptools 82+: locate the
+    # package folder without importing it.
+    spec = importlib.util.find_spec("face_recognition_models")
+    if spec is None or spec.origin is None:
+        raise FacesetError("the face_recognition_models package is missing: pip install it")
+    return Path(spec.origin).parent / "models"
+
+
+@functools.cache
+def _predictor():
+    import dlib
+
+    path = _models_folder() / "shape_predictor_68_face_landmarks.dat"
+    if not path.is_file():
+        raise FacesetError(f"dlib's landmark model is missing at {path}")
+    return dlib.shape_predictor(str(path))
+
+
+def predict_landmarks(rgb: np.ndarray, box: FaceBox) -> np.ndarray:
+    """dlib's 68 landmarks (68, 2) for the face in ``box`` (Kazemi & Sullivan 2014)."""
+    import dlib
+
+    rect = dlib.rectangle(
+        int(round(box.x)), int(round(box.y)),
+        int(round(box.x + box.width)), int(round(box.y + box.height)),
+    )  # fmt: skip
+    shape = _predictor()(rgb, rect)
+    return np.array([(p.x, p.y) for p in shape.parts()], dtype=np.float64)
+
+
+def _check(points: np.ndarray, path: Path) -> np.ndarray:
+    points = np.asarray(points, dtype=np.float64)
+    if points.shape != (N_LANDMARKS, 2):
+        raise FacesetError(
+            f"{path}: expected {N_LANDMARKS} (x, y) landmarks, found {points.shape[0]} "
+            f"values of width {points.shape[1] if points.ndim == 2 else '?'}"
+        )
+    if not np.all(np.isfinite(points)):
+        raise FacesetError(f"{path}: landmarks must be finite numbers")
+    return points
+
+
+def read_landmarks(path: str | os.PathLike) -> np.ndarray:
+    """68 landmarks from a .json (a list of [x, y] or {"landmarks": ...}), .csv (x, y columns,
+    optionally an index column, optionally a header) or iBUG .pts file."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise FacesetError(f"{path}: landmark files are {', '.join(FORMATS)}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FacesetError(f"cannot read landmarks from {path}: {exc}") from None
+    try:
+        if suffix == ".json":
+            data = json.loads(text)
+            points = data["landmarks"] if isinstance(data, dict) else data
+        elif suffix == ".csv":
+            rows = [r for r in csv.reader(io.StringIO(text)) if r and r[0].strip()]
+            if rows and not _is_number(rows[0][0]):
+                header = [h.strip().lower() for h in rows[0]]
+                ix, iy = header.index("x"), header.index("y")
+                rows = rows[1:]
+            else:
+                ix, iy = (1, 2) if rows and len(rows[0]) >= 3 else (0, 1)
+            points = [(float(r[ix]), float(r[iy])) for r in rows]
+        else:
+            body = text[text.index("{") + 1 : text.index("}")]
+            points = np.array(body.split(), dtype=float).reshape(-1, 2) - 1.0
+    except (ValueError, KeyError, IndexError, TypeError) as exc:
+        raise FacesetError(f"{path}: not a landmark file in the expected layout ({exc})") from None
+    return _check(np.asarray(points, dtype=float), path)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def write_landmarks(path: str | os.PathLike, points: np.ndarray, **extra) -> Path:
+    """Write landmarks in the format of the suffix (atomically); JSON carries ``extra``."""
+    path = Path(path)
+    points = _check(points, path)
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        text = json.dumps({"landmarks": np.round(points, 3).tolist(), **extra}, indent=1)
+    elif suffix == ".csv":
+        text = "index,x,y\n" + "".join(f"{i},{x:.3f},{y:.3f}\n" for i, (x, y) in enumerate(points))
+    elif suffix == ".pts":
+        body = "".join(f"{x + 1:.3f} {y + 1:.3f}\n" for x, y in points)
+        text = f"version: 1\nn_points: {N_LANDMARKS}\n{{\n{body}}}\n"
+    else:
+        raise FacesetError(f"{path}: landmark files are {', '.join(FORMATS)}")
+    write_text(path, text)
+    return path
+
+
+def inter_ocular(points: np.ndarray) -> float:
+    """Distance between the outer eye corners (points 36 and 45), the usual NME normaliser."""
+    return float(np.linalg.norm(points[36] - points[45]))
