@@ -2,7 +2,8 @@
 
 One immutable object holds the whole scene (after scalismo-faces): pose, camera, lighting,
 model coefficients and the colour transform. Fitting proposes scenes and evaluates them;
-``scene.replace(pose=...)`` gives a changed copy. Angles are degrees here, as at every interface (DESIGN.md):
+``scene.replace(pose=...)`` gives a changed copy. Angles are degrees here, as at every
+interface (DESIGN.md):
 
 - yaw > 0 turns the face toward the image's left (the subject's right);
 - pitch > 0 looks up; roll > 0 tilts the head counter-clockwise in the image;
