@@ -121,3 +121,20 @@ def test_sphere_normals_are_radial():
     normals = vertex_normals(vertices, triangles)
     radial = vertices / np.linalg.norm(vertices, axis=1, keepdims=True)
     assert np.einsum("ij,ij->i", normals, radial).min() > 0.99
+
+
+def test_rotation_matches_the_elementary_product():
+    def rx(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+    def ry(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+    def rz(a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+    y, p, r = np.radians([25.0, -12.0, 40.0])
+    assert np.allclose(rotation_matrix(25, -12, 40), rz(r) @ rx(-p) @ ry(-y))

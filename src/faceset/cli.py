@@ -91,6 +91,57 @@ def _cmd_sample(args) -> int:
     return 0
 
 
+def _cmd_fit(args) -> int:
+    from .fit.pipeline import FitOptions, Fitter
+    from .fit.report import save_fit
+    from .image.detect import parse_face_box
+    from .image.io import read_image
+    from .image.landmarks import read_landmarks
+    from .model.store import load_model
+
+    options = FitOptions(
+        detector=args.detector,
+        face_index=args.face,
+        face_box=parse_face_box(args.face_box) if args.face_box else None,
+        diffusion=args.diffusion,
+        optimizer=args.optimizer,
+        projection=args.projection,
+        focal=args.focal,
+        shape_modes=args.modes,
+        population=args.population,
+        generations=args.generations,
+        time_budget=args.time_budget,
+        seed=args.seed,
+    )
+    landmarks = read_landmarks(args.landmarks) if args.landmarks else None
+    photo = read_image(args.photo)
+    model = load_model(args.model)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="fitting", unit="step", leave=False)
+
+    def progress(stage, step, cost):
+        if bar is not None:
+            bar.set_postfix_str(f"{stage} {step}: {cost:.4f}")
+            bar.update(1)
+
+    try:
+        result = Fitter(model, options).fit(photo, landmarks, progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    save_fit(result, model, photo, args.output)
+    for message in result.messages:
+        print(f"faceset: note: {message}", file=sys.stderr)
+    p = result.pose
+    print(f"fitted {args.photo} with {model.name}: yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
+          f"roll {p.roll:+.1f} degrees, landmark NME {result.nme:.3f}, "
+          f"{result.seconds:.2f} s -> {args.output}")  # fmt: skip
+    return 0
+
+
 def _cmd_demo(args) -> int:
     from .errors import ModelNotFoundError
     from .model.store import DEFAULT_MODEL, install, load_model, locate
@@ -148,6 +199,31 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shape modes; a list renders one face with each count")  # fmt: skip
     _model_option(p)
     p.set_defaults(func=_cmd_sample)
+
+    p = sub.add_parser("fit", help="fit the morphable model to one photo")
+    p.add_argument("photo", type=Path, metavar="PHOTO")
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
+    p.add_argument("--detector", choices=["hog", "viola-jones"], default="hog")
+    p.add_argument("--face", type=int, default=None, metavar="INDEX",
+                   help="which face when there are several (0 = largest)")  # fmt: skip
+    p.add_argument("--face-box", metavar="x,y,w,h|full", help="skip detection: this box")
+    p.add_argument("--landmarks", type=Path, metavar="FILE",
+                   help="68 landmarks (.json, .csv, .pts) instead of dlib's")  # fmt: skip
+    p.add_argument("--diffusion", type=int, default=20, metavar="N",
+                   help="anisotropic diffusion iterations (0: off)")  # fmt: skip
+    p.add_argument("--optimizer", choices=["lm", "de", "de+lm"], default="de+lm")
+    p.add_argument("--projection", choices=["weak_perspective", "perspective", "orthographic"],
+                   default="weak_perspective")  # fmt: skip
+    p.add_argument("--focal", type=float, default=None, metavar="PIXELS",
+                   help="focal length (default: the image diagonal)")  # fmt: skip
+    p.add_argument("--modes", type=int, default=70, metavar="K", help="shape modes to fit")
+    p.add_argument("--population", type=int, default=50, metavar="NP")
+    p.add_argument("--generations", type=int, default=40, metavar="G",
+                   help="DE generations per stage")  # fmt: skip
+    p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS")
+    p.add_argument("--seed", type=int, default=0)
+    _model_option(p)
+    p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("demo", help="the main job on the demo photo (for now: model samples)")
     p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")

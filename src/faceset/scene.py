@@ -212,3 +212,38 @@ class Scene(_Replaceable):
     lighting: Lighting = field(default_factory=Lighting)
     coefficients: Coefficients = field(default_factory=Coefficients)
     colour_transform: ColourTransform = field(default_factory=ColourTransform)
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """A JSON-ready description of a scene (angles in degrees, lengths in cm)."""
+    return {
+        "pose": dataclasses.asdict(scene.pose),
+        "camera": dataclasses.asdict(scene.camera),
+        "lighting": {
+            "ambient": list(scene.lighting.ambient),
+            "lights": [dataclasses.asdict(light) for light in scene.lighting.lights],
+            "specular": scene.lighting.specular,
+            "shininess": scene.lighting.shininess,
+            "spherical_harmonics": scene.lighting.spherical_harmonics,
+        },
+        "coefficients": dataclasses.asdict(scene.coefficients),
+        "colour_transform": dataclasses.asdict(scene.colour_transform),
+    }
+
+
+def scene_from_dict(data: dict) -> Scene:
+    """The inverse of :func:`scene_to_dict`."""
+    lighting = data["lighting"]
+    return Scene(
+        pose=Pose(**data["pose"]),
+        camera=Camera(**data["camera"]),
+        lighting=Lighting(
+            ambient=lighting["ambient"],
+            lights=tuple(DirectionalLight(**light) for light in lighting["lights"]),
+            specular=lighting["specular"],
+            shininess=lighting["shininess"],
+            spherical_harmonics=lighting.get("spherical_harmonics"),
+        ),
+        coefficients=Coefficients(**data["coefficients"]),
+        colour_transform=ColourTransform(**data.get("colour_transform", {})),
+    )

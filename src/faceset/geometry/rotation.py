@@ -15,25 +15,32 @@ from __future__ import annotations
 import numpy as np
 
 
-def _rx(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+def rotation_matrices(yaw, pitch, roll) -> np.ndarray:
+    """Rotations (n, 3, 3) for arrays of angles in degrees (see the module docstring).
 
-
-def _ry(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rz(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    Written out from R = Rz(r) Rx(a) Ry(b) with a = -pitch, b = -yaw.
+    """
+    y, p, r = (np.radians(np.atleast_1d(np.asarray(v, dtype=float))) for v in (yaw, pitch, roll))
+    ca, sa = np.cos(-p), np.sin(-p)
+    cb, sb = np.cos(-y), np.sin(-y)
+    cr, sr = np.cos(r), np.sin(r)
+    # Rx(a) Ry(b) rows: (cb, 0, sb), (sa sb, ca, -sa cb), (-ca sb, sa, ca cb)
+    m = np.empty(np.broadcast(y, p, r).shape + (3, 3))
+    m[..., 0, 0] = cr * cb - sr * sa * sb
+    m[..., 0, 1] = -sr * ca
+    m[..., 0, 2] = cr * sb + sr * sa * cb
+    m[..., 1, 0] = sr * cb + cr * sa * sb
+    m[..., 1, 1] = cr * ca
+    m[..., 1, 2] = sr * sb - cr * sa * cb
+    m[..., 2, 0] = -ca * sb
+    m[..., 2, 1] = sa
+    m[..., 2, 2] = ca * cb
+    return m
 
 
 def rotation_matrix(yaw: float, pitch: float, roll: float) -> np.ndarray:
     """The 3x3 head rotation for angles in degrees (see the module docstring)."""
-    y, p, r = np.radians([yaw, pitch, roll])
-    return _rz(r) @ _rx(-p) @ _ry(-y)
+    return rotation_matrices(yaw, pitch, roll)[0]
 
 
 def angles_from_matrix(R: np.ndarray) -> tuple[float, float, float]:

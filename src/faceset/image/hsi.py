@@ -59,16 +59,19 @@ def hsi_to_rgb(hsi: np.ndarray) -> np.ndarray:
     return np.clip(rgb, 0.0, 1.0)
 
 
+def transform_hsi(hsi: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """The sec 5.1.3 transform of HSI values (..., 3) by parameter vectors (..., 6) ordered
+    (hue offset, hue gain, saturation offset, saturation gain, intensity offset, gain);
+    both broadcast, so a population (P, 1, 6) transforms pixels (M, 3) into (P, M, 3)."""
+    p = np.asarray(params, dtype=np.float64)
+    h = ((hsi[..., 0] + p[..., 0]) * p[..., 1]) % 360.0
+    s = np.clip((hsi[..., 1] + p[..., 2]) * p[..., 3], 0.0, 1.0)
+    i = np.clip((hsi[..., 2] + p[..., 4]) * p[..., 5], 0.0, None)
+    return np.stack([h, s, i], axis=-1)
+
+
 def apply_colour_transform(rgb: np.ndarray, transform: ColourTransform) -> np.ndarray:
     """Colours after the offset/amplifier transform of sec 5.1.3, applied in HSI."""
     if transform.is_identity:
         return np.asarray(rgb, dtype=np.float32)
-    hsi = rgb_to_hsi(rgb)
-    hsi[..., 0] = ((hsi[..., 0] + transform.hue_offset) * transform.hue_gain) % 360.0
-    hsi[..., 1] = np.clip(
-        (hsi[..., 1] + transform.saturation_offset) * transform.saturation_gain, 0, 1
-    )
-    hsi[..., 2] = np.clip(
-        (hsi[..., 2] + transform.intensity_offset) * transform.intensity_gain, 0, None
-    )
-    return hsi_to_rgb(hsi).astype(np.float32)
+    return hsi_to_rgb(transform_hsi(rgb_to_hsi(rgb), transform.as_vector())).astype(np.float32)

@@ -57,6 +57,11 @@ class MorphableModel:
     regions: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self):
+        # contiguous float32 arrays: the bases are used as (K, 3N) matrices in every instance
+        for name in ("mean", "shape_basis", "expression_basis", "colour_mean", "colour_basis"):
+            arr = getattr(self, name)
+            if arr is not None:
+                object.__setattr__(self, name, np.ascontiguousarray(arr, dtype=np.float32))
         n = self.mean.shape[0]
         if self.mean.shape != (n, 3):
             raise ModelFormatError(f"model {self.name}: mean shape must be (N, 3)")
@@ -107,7 +112,7 @@ class MorphableModel:
             raise ParameterError(f"{len(c)} {what} coefficients given, the model has {len(basis)}")
         if len(c) == 0:
             return mean.copy()
-        return mean + np.tensordot(c, basis[: len(c)], axes=1)
+        return mean + (c @ basis[: len(c)].reshape(len(c), -1)).reshape(mean.shape)
 
     def shape(self, alpha=None, expression=None) -> np.ndarray:
         """Vertices (N, 3) for shape coefficients alpha and expression weights (eq 3.4);
@@ -119,7 +124,9 @@ class MorphableModel:
                 raise ParameterError(
                     f"{len(w)} expression weights given, the model has {self.n_expressions}"
                 )
-            vertices += np.tensordot(w, self.expression_basis[: len(w)], axes=1)
+            vertices += (w @ self.expression_basis[: len(w)].reshape(len(w), -1)).reshape(
+                vertices.shape
+            )
         return vertices
 
     def colour(self, beta=None) -> np.ndarray:

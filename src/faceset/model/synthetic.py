@@ -7,8 +7,9 @@ The head is a latitude-longitude grid over an ellipsoid (longitude theta = 0 at 
 - per-corner UVs (u = longitude, v = latitude; the seam at the back needs no duplicated
   vertices), the face centred at u = 0.5;
 - shape modes: orthonormalised smooth displacement fields (mostly left-right symmetric
-  polynomials plus feature-size bumps), scaled to decreasing standard deviations, so
-  coefficients are ~N(0, 1) as in the real models;
+  polynomials plus feature-size bumps) without rigid or scale motion (as after Procrustes
+  alignment), scaled to decreasing standard deviations, so coefficients are ~N(0, 1) as in
+  the real models;
 - a colour model (skin, lips, brows, eyes, hair) with smooth colour modes;
 - expression blendshapes with ICT's names (jawOpen, mouthSmile_L/R, browInnerUp_L/R);
 - the 68 iBUG landmarks at anatomically placed points (nearest grid vertices);
@@ -21,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.normals import triangle_normals
+from ..geometry.visibility import edge_adjacency
 from .morphable import MorphableModel
 
 RADII = (7.6, 10.5, 9.8)  # half width (x), half height (y), half depth (z), cm
@@ -137,6 +140,20 @@ def _topology():
     return np.array(tris, np.int32), np.array(tri_uv, np.int32), uv.astype(np.float32)
 
 
+def _without_similarity(fields: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Fields with their similarity-motion part removed (3 translations, 3 rotations w x X and
+    a scale X, in least squares), as Procrustes alignment leaves a real model's modes: a mode
+    that partly rotates the head would make pose and shape ambiguous."""
+    c = points - points.mean(axis=0)
+    motions = [np.broadcast_to(np.eye(3)[k], c.shape) for k in range(3)]
+    motions += [np.cross(np.eye(3)[k], c) for k in range(3)]
+    motions.append(c)
+    basis = np.stack([m.ravel() for m in motions], axis=1)  # (3N, 7)
+    flat = fields.reshape(len(fields), -1).T  # (3N, M)
+    coef, *_ = np.linalg.lstsq(basis, flat, rcond=None)
+    return (flat - basis @ coef).T.reshape(fields.shape)
+
+
 def _orthonormal_modes(fields: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """PCA-like modes: orthonormalise the fields (SVD), then give mode k an RMS
     per-vertex displacement of sigma_k."""
@@ -214,7 +231,9 @@ def _colour_modes(points, rng, count):
 
 def _expressions(points, front):
     px, py = points[:, 0], points[:, 1]
-    lower = np.clip((-4.3 - py) / 2.0, 0, 1) * np.exp(-0.5 * (px / 4.5) ** 2) * front
+    # the jaw moves everything below the mouth, round to the chin's underside
+    lower = np.clip((-4.3 - py) / 2.0, 0, 1) * np.exp(-0.5 * (px / 4.5) ** 2)
+    lower *= np.clip((points[:, 2] + 3.0) / 4.0, 0, 1)
     jaw = np.zeros_like(points)
     jaw[:, 1] = -1.2 * lower
     jaw[:, 2] = -0.3 * lower
@@ -234,6 +253,17 @@ def _expressions(points, front):
     return names, np.array([shapes[n] for n in names], dtype=np.float32)
 
 
+def _frontal_outline(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Vertices on the occluding contour of the frontal view, below the eyes and in front of
+    the ears."""
+    normals = triangle_normals(points, triangles)
+    facing = normals[:, 2] > 0
+    edges, faces = edge_adjacency(triangles)
+    both = faces[:, 1] >= 0
+    rim = np.unique(edges[both & (facing[faces[:, 0]] != facing[np.maximum(faces[:, 1], 0)])])
+    return rim[(points[rim, 1] < 3.0) & (points[rim, 1] > -10.5)]
+
+
 def synthetic_model(shape_modes: int = 30, colour_modes: int = 10) -> MorphableModel:
     """The procedural head model (deterministic)."""
     phi, theta = _grid()
@@ -247,15 +277,22 @@ def synthetic_model(shape_modes: int = 30, colour_modes: int = 10) -> MorphableM
     front = np.clip(np.cos(theta) * 1.6 - 0.3, 0, 1) ** 2
     rng = np.random.default_rng(20120101)
     shape_basis = _orthonormal_modes(
-        _shape_fields(points, normals, front, rng, shape_modes),
+        _without_similarity(_shape_fields(points, normals, front, rng, shape_modes), points),
         0.35 * 0.88 ** np.arange(shape_modes),
     )
     names, expression_basis = _expressions(points, front)
-    is_front = (points[:, 2] > 0) & (points[:, 1] > -10) & (points[:, 1] < 7.5)
+    # like ICT's face part, the face region wraps round the cheeks to the ears, so the jaw's
+    # outline lies inside it for moderate head turns
+    is_front = (points[:, 2] > -3.0) & (points[:, 1] > -10) & (points[:, 1] < 7.5)
     narrow = is_front & (np.abs(points[:, 0]) < 5.5) & (points[:, 1] > -9) & (points[:, 1] < 6.5)
     front_idx = np.flatnonzero(points[:, 2] > 0)
     distance = np.linalg.norm(points[front_idx, None, :2] - LANDMARK_POSITIONS[None, :, :], axis=2)
     landmarks = front_idx[np.argmin(distance, axis=0)].astype(np.int32)
+    # the jaw points (0-16) sit on the outline of the frontal view, as dlib marks them
+    outline = _frontal_outline(points, triangles)
+    jaw = np.linalg.norm(points[outline, None, :2] - LANDMARK_POSITIONS[None, :17], axis=2)
+    near = jaw.min(axis=0) < 1.0  # where the outline passes the target (not at the chin)
+    landmarks[:17][near] = outline[np.argmin(jaw, axis=0)][near]
     return MorphableModel(
         name="synthetic",
         mean=points.astype(np.float32),

@@ -1,0 +1,1 @@
+"""Fitting the morphable model to a photo: optimizers, cost functions, the staged pipeline."""

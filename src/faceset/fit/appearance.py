@@ -1,0 +1,261 @@
+"""The photometric cost E_I (eq 5.1, second) and the appearance stages of the fit.
+
+    E_I = sum_{x, y in mask} rho( |I_input(x, y) - I_model(x, y)|^2 )
+
+over a face mask at a working resolution (the face crop resized to ``WORK_SIZE`` pixels),
+with the Geman-McClure loss rho(e) = e / (e + c^2): bounded, so hair, glasses and shadows the
+model cannot explain do not pull the fit (DESIGN.md, "Only skin drives the photometric cost").
+Mask pixels the model does not cover count as the loss's maximum, 1. The mask is the landmark
+hull extended up over the forehead, minus the eyes, brows and mouth interior.
+
+For stages that keep the geometry fixed (colour, light) the face is rasterised once and each
+candidate is shaded from that G-buffer (per-pixel vertex weights and normals); the shape stage
+renders every candidate in one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..geometry.normals import vertex_normals
+from ..image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi, transform_hsi
+from ..image.preprocess import DEFAULT_ITERATIONS, anisotropic_diffusion
+from ..model.morphable import MorphableModel
+from ..render import MeshRenderer, shading_terms
+from ..scene import Camera, ColourTransform, DirectionalLight, Lighting, Scene
+
+WORK_SIZE = 96
+CROP_MARGIN = 1.6  # crop side over the face box side
+ROBUST_SCALE = 0.1  # c of the Geman-McClure loss, in [0, 1] intensity units
+
+
+@dataclass(frozen=True)
+class WorkingView:
+    """The photo's face crop at working resolution, with its camera, landmarks and mask."""
+
+    image: np.ndarray  # (S, S, 3) float32 in [0, 1]
+    camera: Camera
+    landmarks: np.ndarray  # (68, 2) working pixels
+    mask: np.ndarray  # (S, S) bool
+
+
+def _polygon_mask(shape, polygons, dilate: int = 0) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    for poly in polygons:
+        cv2.fillPoly(mask, [np.round(poly).astype(np.int32)], 1)
+    if dilate:
+        mask = cv2.dilate(mask, np.ones((2 * dilate + 1,) * 2, np.uint8))
+    return mask.astype(bool)
+
+
+def face_mask(landmarks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Skin mask: the hull of the jaw and the brows raised over the forehead, minus eyes,
+    brows and mouth interior."""
+    up = landmarks[27] - landmarks[8]
+    up /= max(np.linalg.norm(up), 1e-6)
+    nose = np.linalg.norm(landmarks[30] - landmarks[27])
+    forehead = landmarks[17:27] + 0.9 * nose * up
+    hull = cv2.convexHull(np.concatenate([landmarks[:17], forehead]).astype(np.float32))
+    mask = _polygon_mask(shape, [hull[:, 0, :]])
+    iod = np.linalg.norm(landmarks[36] - landmarks[45])
+    pad = max(1, int(round(0.04 * iod)))
+    holes = _polygon_mask(shape, [landmarks[36:42], landmarks[42:48], landmarks[60:68]], pad)
+    brows = np.zeros(shape, np.uint8)
+    for brow in (landmarks[17:22], landmarks[22:27]):
+        cv2.polylines(brows, [np.round(brow).astype(np.int32)], False, 1, thickness=2 * pad + 1)
+    return mask & ~holes & ~brows.astype(bool)
+
+
+def working_view(
+    photo: np.ndarray,
+    camera: Camera,
+    landmarks: np.ndarray,
+    box,
+    size: int = WORK_SIZE,
+    diffusion: int = DEFAULT_ITERATIONS,
+) -> WorkingView:
+    """The face crop (CROP_MARGIN times the box) of an RGB uint8 photo, diffused at the photo's
+    resolution (sec 5.1.4), resized to ``size``; the camera and landmarks follow:
+    x_work = (x - x0 + 1/2) r - 1/2 and f_work = f r."""
+    side = CROP_MARGIN * max(box.width, box.height)
+    x0 = box.x + box.width / 2 - side / 2
+    y0 = box.y + box.height / 2 - side / 2
+    # integer crop at the photo's resolution, padded where it leaves the image
+    ix0, iy0 = int(np.floor(x0)), int(np.floor(y0))
+    n = int(np.ceil(side)) + 2
+    h, w = photo.shape[:2]
+    pad = max(0, -ix0, -iy0, ix0 + n - w, iy0 + n - h)
+    padded = cv2.copyMakeBorder(photo, pad, pad, pad, pad, cv2.BORDER_REPLICATE) if pad else photo
+    crop = padded[iy0 + pad : iy0 + pad + n, ix0 + pad : ix0 + pad + n]
+    crop = anisotropic_diffusion(np.ascontiguousarray(crop), diffusion)
+    r = size / side
+    affine = np.array([[r, 0, (0.5 - (x0 - ix0)) * r - 0.5], [0, r, (0.5 - (y0 - iy0)) * r - 0.5]])
+    work = cv2.warpAffine(crop, affine, (size, size), flags=cv2.INTER_AREA,
+                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    cx, cy = camera.center
+    work_camera = camera.replace(
+        width=size,
+        height=size,
+        focal=camera.focal * r,
+        principal_point=((cx - x0 + 0.5) * r - 0.5, (cy - y0 + 0.5) * r - 0.5),
+    )
+    lm = (landmarks - np.array([x0, y0]) + 0.5) * r - 0.5
+    return WorkingView(
+        work.astype(np.float32) / 255.0, work_camera, lm, face_mask(lm, (size, size))
+    )
+
+
+def robust_error(images: np.ndarray, coverage: np.ndarray, target: np.ndarray, mask: np.ndarray):
+    """Mean Geman-McClure loss over the mask (B,) for renders (B, S, S, 3)."""
+    e = np.sum((images[:, mask] - target[mask][None]) ** 2, axis=-1) / 3.0
+    rho = e / (e + ROBUST_SCALE**2)
+    rho = np.where(coverage[:, mask] > 0.5, rho, 1.0)
+    return rho.mean(axis=1)
+
+
+@dataclass(frozen=True)
+class GBuffer:
+    """A rasterised face at fixed geometry: per-pixel vertex weights and normals on the mask."""
+
+    pixels: np.ndarray  # (M,) flat indices of covered mask pixels
+    corners: np.ndarray  # (M, 3) vertex indices
+    weights: np.ndarray  # (M, 3) barycentrics
+    normals: np.ndarray  # (M, 3) unit normals
+    covered: float  # fraction of the mask covered
+
+
+def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, mask: np.ndarray) -> GBuffer:
+    """Rasterise once and keep what shading needs, on the mask."""
+    renderer = MeshRenderer(model.triangles)
+    out = renderer.render(vertices, scene)
+    tri = out.raster.triangle
+    valid = (tri >= 0) & mask
+    pixels = np.flatnonzero(valid)
+    t = tri.ravel()[pixels]
+    corners = model.triangles[t]
+    weights = out.raster.barycentric.reshape(-1, 3)[pixels]
+    vn = vertex_normals(out.projected.world, model.triangles)
+    n = np.einsum("mk,mkc->mc", weights, vn[corners])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
+    return GBuffer(pixels, corners, weights, n.astype(np.float32), valid.sum() / max(mask.sum(), 1))
+
+
+def shade_gbuffer(g: GBuffer, colours: np.ndarray, lighting: Lighting) -> np.ndarray:
+    """Shaded colours (M, 3) of the G-buffer's pixels for per-vertex albedo ``colours``."""
+    albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
+    diffuse, specular = shading_terms(g.normals, lighting)
+    return np.clip(albedo * diffuse + specular, 0.0, 1.0)
+
+
+def gbuffer_cost(g: GBuffer, shaded: np.ndarray, view_: WorkingView) -> float:
+    """E_I of G-buffer shading: robust loss on covered pixels, 1 on uncovered mask pixels."""
+    target = view_.image.reshape(-1, 3)[g.pixels]
+    e = np.sum((shaded - target) ** 2, axis=1) / 3.0
+    rho = e / (e + ROBUST_SCALE**2)
+    n_mask = max(int(view_.mask.sum()), 1)
+    return float((rho.sum() + (n_mask - len(g.pixels))) / n_mask)
+
+
+def colour_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """Box of the six HSI parameters: hue offset, gain; saturation offset, gain; intensity
+    offset, gain."""
+    return (
+        np.array([-40.0, 0.8, -0.4, 0.4, -0.4, 0.4]),
+        np.array([40.0, 1.25, 0.4, 2.5, 0.4, 2.5]),
+    )
+
+
+def transformed_colours(colours: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    return apply_colour_transform(colours, ColourTransform.from_vector(vector))
+
+
+class ColourCost:
+    """E_I of a population of HSI colour transforms (P, 6) at fixed geometry and light:
+    the G-buffer's albedo is converted to HSI once, each candidate only transforms it."""
+
+    def __init__(self, g: GBuffer, colours: np.ndarray, lighting: Lighting, view_: WorkingView):
+        albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
+        self.hsi = rgb_to_hsi(albedo)
+        self.diffuse, self.specular = shading_terms(g.normals, lighting)
+        self.target = view_.image.reshape(-1, 3)[g.pixels]
+        self.uncovered = int(view_.mask.sum()) - len(g.pixels)
+        self.n_mask = max(int(view_.mask.sum()), 1)
+
+    def __call__(self, population: np.ndarray) -> np.ndarray:
+        rgb = hsi_to_rgb(transform_hsi(self.hsi[None], np.asarray(population)[:, None, :]))
+        shaded = np.clip(rgb * self.diffuse + self.specular, 0.0, 1.0)
+        e = np.sum((shaded - self.target[None]) ** 2, axis=2) / 3.0
+        rho = e / (e + ROBUST_SCALE**2)
+        return (rho.sum(axis=1) + self.uncovered) / self.n_mask
+
+
+def lighting_from_vector(v: np.ndarray) -> Lighting:
+    """Phong parameters (ambient RGB, directional RGB, azimuth, elevation, K_s, n)."""
+    light = DirectionalLight(azimuth=float(v[6]), elevation=float(v[7]), intensity=tuple(v[3:6]))
+    return Lighting(ambient=tuple(v[:3]), lights=(light,), specular=float(v[8]),
+                    shininess=float(v[9]))  # fmt: skip
+
+
+def lighting_to_vector(lighting: Lighting) -> np.ndarray:
+    light = lighting.lights[0] if lighting.lights else DirectionalLight(intensity=(0, 0, 0))
+    return np.array([*lighting.ambient, *light.intensity, light.azimuth, light.elevation,
+                     lighting.specular, lighting.shininess])  # fmt: skip
+
+
+def light_bounds() -> tuple[np.ndarray, np.ndarray]:
+    return (
+        np.array([0.0] * 6 + [-90.0, -80.0, 0.0, 2.0]),
+        np.array([1.5] * 6 + [90.0, 80.0, 0.6, 60.0]),
+    )
+
+
+def linear_light(g: GBuffer, colours: np.ndarray, view_: WorkingView) -> Lighting:
+    """Closed-form start for Stage II: per channel I / A = a + n . l over the face pixels
+    (Lambert with ambient, the clamp ignored), solved by least squares twice, the second time
+    without the pixels that face away from the first estimate's light."""
+    albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
+    target = view_.image.reshape(-1, 3)[g.pixels]
+    ratio = target / np.maximum(albedo, 0.05)
+    design = np.c_[np.ones(len(g.normals)), g.normals]
+    keep = np.ones(len(design), bool)
+    for _ in range(2):
+        coef, *_ = np.linalg.lstsq(design[keep], ratio[keep], rcond=None)  # (4, 3)
+        direction = coef[1:].mean(axis=1)
+        keep = g.normals @ direction > 0.05
+        if keep.sum() < 20:
+            break
+    strength = float(np.linalg.norm(direction))
+    d = direction / max(strength, 1e-9)
+    azimuth = float(np.degrees(np.arctan2(-d[0], d[2])))
+    elevation = float(np.degrees(np.arcsin(np.clip(d[1], -1, 1))))
+    per_channel = np.clip(coef[1:].T @ d, 0.0, 1.5)
+    ambient = np.clip(coef[0], 0.0, 1.5)
+    return Lighting(
+        ambient=tuple(ambient),
+        lights=(DirectionalLight(azimuth=float(np.clip(azimuth, -90, 90)),
+                                 elevation=float(np.clip(elevation, -80, 80)),
+                                 intensity=tuple(per_channel)),),
+        specular=0.02,
+        shininess=10.0,
+    )  # fmt: skip
+
+
+class BatchAppearance:
+    """E_I of many shapes at once (the shape stage): one batched render per population."""
+
+    def __init__(self, model: MorphableModel):
+        self.renderer = MeshRenderer(model.triangles)
+
+    def __call__(self, vertices, colours, scene: Scene, view_: WorkingView) -> np.ndarray:
+        images, coverage = self.renderer.render_batch(vertices, [scene] * len(vertices),
+                                                      colours=colours)  # fmt: skip
+        return robust_error(images, coverage, view_.image, view_.mask)
+
+
+def render_at(model: MorphableModel, vertices, colours, scene: Scene, supersample: int = 1):
+    """A render of the fitted face (for overlays and fidelity)."""
+    return MeshRenderer(model.triangles).render(vertices, scene, colours=colours,
+                                                supersample=supersample)  # fmt: skip

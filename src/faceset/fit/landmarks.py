@@ -1,0 +1,116 @@
+"""Landmark correspondence and the landmark cost E_marks (eq 5.1).
+
+    E_marks = sum_k | L_img,k - proj(M_3d L_model,k) |^2
+
+Here normalised by the inter-ocular distance (so costs compare across image sizes) and
+weighted per point. The interior points (17-67) correspond to fixed model vertices. The jaw
+points (0-16) lie on the visible outline, which moves over the mesh as the head turns, so
+they *slide*: once the head turns more than ``FRONTAL_YAW``, each jaw point of the side
+turning away from the camera takes the silhouette vertex of the lower face whose projection is
+nearest to it (the contour fitting of eos / Zhu et al. 2015). The chin (point 8), the near
+side and near-frontal faces keep the fixed vertices, which lie on the frontal outline. Measured
+on synthetic faces: sliding the chin too traded pitch for outline (5-7 degrees off looking
+down), and sliding both sides near frontal fell into ICP-like local minima (15 degrees off).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..geometry.projection import view
+from ..geometry.visibility import edge_adjacency, silhouette_vertices
+from ..image.landmarks import inter_ocular
+from ..model.morphable import MorphableModel
+from ..scene import Camera, Pose
+
+JAW = np.arange(17)
+RIGHT_CONTOUR = np.arange(0, 8)  # the subject's right jaw (image left); 8 is the chin
+LEFT_CONTOUR = np.arange(9, 17)
+FRONTAL_YAW = 10.0
+# Relative weight of the jaw points: they are the least precise of dlib's markup (the ICT
+# README measured 0.04-0.16 inter-ocular distances of residual on the jaw vs 0.02-0.07 inside).
+JAW_WEIGHT = 0.5
+# The jaw points never match vertices inside the hull of the interior landmarks (scaled by
+# this about its centre): the nose's own outline would otherwise attract them.
+INNER_SHRINK = 1.1
+
+
+@dataclass(frozen=True)
+class Correspondence:
+    """Model vertex of each of the 68 landmarks and the weight of each."""
+
+    vertices: np.ndarray  # (68,) int
+    weights: np.ndarray  # (68,) float
+
+
+class ContourMatcher:
+    """Finds the silhouette vertices of a model's lower face for the sliding jaw points."""
+
+    def __init__(self, model: MorphableModel):
+        if model.landmarks is None:
+            raise ValueError(f"model {model.name} has no 68-point landmarks")
+        self.model = model
+        self.fixed = model.landmarks.astype(np.int64)
+        mean = model.mean
+        lm = mean[model.landmarks]
+        ear_level = max(lm[0, 1], lm[16, 1]) + 1.0
+        chin = lm[8, 1] - 2.0
+        face = model.regions.get("face", np.arange(model.n_vertices))
+        in_face = np.zeros(model.n_vertices, dtype=bool)
+        in_face[face] = True
+        candidate = in_face & (mean[:, 1] <= ear_level) & (mean[:, 1] >= chin)
+        # not the inner face: the nose, mouth and eyes have silhouettes of their own
+        inner = lm[17:]
+        centre = inner[:, :2].mean(axis=0)
+        hull = cv2.convexHull(((inner[:, :2] - centre) * INNER_SHRINK + centre).astype(np.float32))
+        inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
+                           for x, y in mean[:, :2]])  # fmt: skip
+        self.candidate = candidate & ~inside
+        tri_keep = np.all(in_face[model.triangles], axis=1)
+        self.triangles = model.triangles[tri_keep]
+        self.adjacency = edge_adjacency(self.triangles)
+
+    def correspondence(
+        self,
+        vertices: np.ndarray,
+        pose: Pose,
+        camera: Camera,
+        image_landmarks: np.ndarray,
+        sliding: bool = True,
+    ) -> Correspondence:
+        """The landmark vertices for this pose: jaw points moved to the nearest silhouette
+        vertex (in the image) when ``sliding``."""
+        chosen = self.fixed.copy()
+        weights = np.ones(68)
+        weights[JAW] = JAW_WEIGHT
+        if sliding:
+            p = view(vertices, pose, camera)
+            rim = silhouette_vertices(p.world, self.triangles, camera, adjacency=self.adjacency)
+            rim = rim[self.candidate[rim]]
+            sides = []
+            if pose.yaw > FRONTAL_YAW:  # turned toward the image left: the right cheek recedes
+                sides.append(RIGHT_CONTOUR)
+            if pose.yaw < -FRONTAL_YAW:
+                sides.append(LEFT_CONTOUR)
+            if len(rim) and sides:
+                slide = np.concatenate(sides)
+                d = np.linalg.norm(p.xy[rim][None] - image_landmarks[slide][:, None], axis=2)
+                chosen[slide] = rim[np.argmin(d, axis=1)]
+        return Correspondence(vertices=chosen, weights=weights)
+
+
+def landmark_residuals(
+    projected_xy: np.ndarray, image_landmarks: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """Weighted residuals (136,) of eq 5.1 in units of the inter-ocular distance."""
+    scale = max(inter_ocular(image_landmarks), 1e-6)
+    return ((projected_xy - image_landmarks) * np.sqrt(weights)[:, None] / scale).ravel()
+
+
+def nme(projected_xy: np.ndarray, image_landmarks: np.ndarray) -> float:
+    """Landmark NME: mean point distance over the inter-ocular distance."""
+    d = np.linalg.norm(projected_xy - image_landmarks, axis=1)
+    return float(d.mean() / max(inter_ocular(image_landmarks), 1e-6))

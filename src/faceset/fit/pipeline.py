@@ -1,0 +1,467 @@
+"""The staged fit of a morphable model to one photo (sec 5.2.3).
+
+1. Face and landmarks: detection with fallbacks and dlib's 68 points, or the user's file.
+2. Stage I, rigid + colour: closed-form affine pose, refined on E_marks by DE and/or LM with
+   the jaw points sliding on the silhouette, alternating with the linear shape-from-landmarks
+   solve; then the six HSI colour parameters on E_I (sec 5.1.3).
+3. Stage II, light: Phong ambient and directional intensities, direction, K_s and n on E_I,
+   from a closed-form Lambertian start.
+4. Stage III, shape: DE over the first K shape modes and the expression weights (Gaussian
+   population, sec 5.2.1, centred on the landmark solution) on E_I + landmark term + prior;
+   then the colour coefficients beta where the model has a colour basis.
+
+The photometric stages work on the face crop at a working resolution, diffused first
+(sec 5.1.4). Each stage keeps a record (cost, time, learning curve, scene) for
+``learning_curve.png`` and ``stages.png``. Optimizers: ``lm`` is the fast path (closed form,
+LM, linear shape, closed-form light; no DE); ``de`` runs Differential Evolution in every stage;
+``de+lm`` does too and polishes stages I and II by LM.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..geometry.projection import default_focal, view
+from ..image.detect import FaceBox, find_face
+from ..image.io import check_image, read_image
+from ..image.landmarks import inter_ocular, predict_landmarks
+from ..image.preprocess import DEFAULT_ITERATIONS
+from ..model.morphable import MorphableModel
+from ..scene import Camera, Coefficients, ColourTransform, Lighting, Pose, Scene
+from . import appearance as ap
+from .landmarks import ContourMatcher, Correspondence, landmark_residuals, nme
+from .linear_shape import LANDMARK_NOISE, fit_shape_to_landmarks
+from .optimize import DESettings, differential_evolution, levenberg_marquardt
+from .rigid import affine_start, refine_pose
+
+OPTIMIZERS = ("lm", "de", "de+lm")
+# Expressions fitted (by name prefix): movements of the face's shape, not of the gaze.
+FIT_EXPRESSION_PREFIXES = ("jaw", "mouth", "brow", "eyeBlink", "eyeSquint", "eyeWide", "cheek",
+                           "nose")  # fmt: skip
+LANDMARK_WEIGHT = 0.05  # weight of the landmark term (in units of its noise) beside E_I
+PRIOR_WEIGHT = 0.01  # weight of |alpha|^2 / K beside E_I
+POOR_FIT_NME = 0.12  # above this landmark NME the fit is flagged as poor
+# The shape population is Gaussian (sec 5.2.1) but centred on the landmark solution with this
+# spread, not N(0, 1): in 70+ dimensions a prior-wide population never improves on the seed
+# within a few dozen generations (measured: a flat learning curve), a local one does.
+SHAPE_SPREAD = 0.3
+Progress = Callable[[str, int, float], None]
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Everything that steers a fit (the command line's options)."""
+
+    detector: str = "hog"
+    face_index: int | None = None
+    face_box: str | tuple[float, float, float, float] | None = None
+    diffusion: int = DEFAULT_ITERATIONS
+    optimizer: str = "de+lm"
+    projection: str = "weak_perspective"
+    focal: float | None = None
+    shape_modes: int = 70
+    population: int = 50
+    generations: int = 40
+    f: float = 0.8
+    cr: float = 0.5
+    strategy: str = "rand/1"
+    time_budget: float | None = None
+    contour_iterations: int = 12
+    work_size: int = ap.WORK_SIZE
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.optimizer not in OPTIMIZERS:
+            raise ParameterError(f"--optimizer must be one of {', '.join(OPTIMIZERS)}")
+        if self.shape_modes < 0:
+            raise ParameterError(f"--modes must be >= 0, got {self.shape_modes}")
+        if self.focal is not None and self.focal <= 0:
+            raise ParameterError(f"--focal must be positive, got {self.focal}")
+        if self.time_budget is not None and self.time_budget <= 0:
+            raise ParameterError(f"--time-budget must be positive, got {self.time_budget}")
+        if not 32 <= self.work_size <= 512:
+            raise ParameterError(f"the working size must be in [32, 512], got {self.work_size}")
+        if self.contour_iterations < 1:
+            raise ParameterError("at least one rigid iteration is needed")
+        DESettings(
+            population=self.population,
+            f=self.f,
+            cr=self.cr,
+            strategy=self.strategy,
+            generations=self.generations,
+        )  # fmt: skip  (validates the DE settings)
+
+    @property
+    def uses_de(self) -> bool:
+        return "de" in self.optimizer
+
+    @property
+    def uses_lm(self) -> bool:
+        return "lm" in self.optimizer
+
+
+@dataclass
+class StageRecord:
+    """One stage's outcome: final cost, time, evaluations, learning curve and the scene."""
+
+    name: str
+    cost: float
+    seconds: float
+    evaluations: int
+    curve: list[float]
+    scene: Scene
+    detail: dict = field(default_factory=dict)
+
+
+@dataclass
+class FitResult:
+    """A fitted scene for one photo and how it was reached."""
+
+    model_name: str
+    image_size: tuple[int, int]  # (width, height)
+    face_box: FaceBox
+    landmarks: np.ndarray  # (68, 2) detected or given
+    landmarks_source: str  # "dlib" or "file"
+    scene: Scene  # at the photo's resolution
+    vertices: np.ndarray  # (N, 3) fitted vertices of the full model (model space)
+    reprojected: np.ndarray  # (68, 2) the fitted model's landmarks in the photo
+    landmark_vertices: np.ndarray  # (68,) full-model vertices used (jaw slid to the outline)
+    nme: float
+    stages: list[StageRecord]
+    messages: list[str]
+    seconds: float
+
+    @property
+    def pose(self) -> Pose:
+        return self.scene.pose
+
+    @classmethod
+    def load(cls, fit_dir) -> FitResult:
+        """A fit written by ``faceset fit`` (``fit.json`` + ``fit.npz``)."""
+        from .report import load_fit
+
+        return load_fit(fit_dir)
+
+
+@dataclass
+class _State:
+    """What the stages hand on to each other."""
+
+    camera: Camera
+    pose: Pose
+    alpha: np.ndarray
+    weights: np.ndarray
+    vertices: np.ndarray
+    corr: Correspondence
+    colour: np.ndarray = field(default_factory=lambda: ColourTransform().as_vector())
+    lighting: Lighting = field(default_factory=Lighting)
+    beta: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+
+    def scene(self, camera: Camera | None = None) -> Scene:
+        return Scene(
+            pose=self.pose,
+            camera=camera or self.camera,
+            lighting=self.lighting,
+            coefficients=Coefficients(shape=self.alpha, expression=self.weights, colour=self.beta),
+            colour_transform=ColourTransform.from_vector(self.colour),
+        )
+
+
+class _Clock:
+    """Splits an optional total time budget over the DE stages."""
+
+    SHARES = {"rigid": 0.1, "colour": 0.1, "light": 0.2, "shape": 0.5, "albedo": 0.1}
+
+    def __init__(self, budget: float | None):
+        self.budget = budget
+
+    def settings(self, options: FitOptions, stage: str) -> DESettings:
+        return DESettings(
+            population=options.population, f=options.f, cr=options.cr,
+            strategy=options.strategy, generations=options.generations,
+            time_budget=None if self.budget is None else self.budget * self.SHARES[stage],
+        )  # fmt: skip
+
+
+def _reporter(progress: Progress | None, name: str):
+    if progress is None:
+        return None
+    return lambda generation, best, x: progress(name, generation, best)
+
+
+class Fitter:
+    """A model prepared for fitting (the face region, truncated modes, contour candidates);
+    fit many photos with one."""
+
+    def __init__(self, model: MorphableModel, options: FitOptions = FitOptions()):
+        if model.landmarks is None:
+            raise ParameterError(f"model {model.name} has no 68-point landmarks to fit with")
+        self.model = model
+        self.options = options
+        region = model.restrict("face") if "face" in model.regions else model
+        if region.landmarks is None:
+            region = model
+        self.face_indices = (
+            np.sort(model.regions["face"]) if region is not model else np.arange(model.n_vertices)
+        )
+        self.fit_model = region.truncate(shape_modes=min(options.shape_modes, model.n_shape_modes))
+        self.k_modes = self.fit_model.n_shape_modes
+        names = self.fit_model.expression_names
+        self.expressions = np.array(
+            [i for i, n in enumerate(names) if n.startswith(FIT_EXPRESSION_PREFIXES)], np.int64
+        )
+        self.matcher = ContourMatcher(self.fit_model)
+        self.base_colours = self.fit_model.colour()
+        lm = model.mean[model.landmarks]
+        self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
+        self.batch = None
+
+    # --- the whole fit ---------------------------------------------------------------
+    def fit(self, image, landmarks: np.ndarray | None = None, progress: Progress | None = None):
+        """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection."""
+        started = time.perf_counter()
+        options = self.options
+        rgb = check_image(image) if isinstance(image, np.ndarray) else read_image(image)
+        height, width = rgb.shape[:2]
+        messages: list[str] = []
+        rng = np.random.default_rng(options.seed)
+        clock = _Clock(options.time_budget)
+
+        t0 = time.perf_counter()
+        if landmarks is not None:
+            landmarks = np.asarray(landmarks, dtype=np.float64)
+            lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
+            box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
+            source = "file"
+        else:
+            detection = find_face(rgb, options.detector, options.face_index, options.face_box)
+            if detection.message:
+                messages.append(detection.message)
+            box = detection.box
+            landmarks = predict_landmarks(rgb, box)
+            source = "dlib"
+        detect_seconds = time.perf_counter() - t0
+
+        focal = options.focal or default_focal(width, height)
+        camera = Camera(
+            width=width, height=height, focal=focal,
+            distance=focal * self.model_iod / max(inter_ocular(landmarks), 1.0),
+            projection=options.projection,
+        )  # fmt: skip
+        state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress)
+        rigid.detail["detection_seconds"] = detect_seconds
+        stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
+        work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
+        stages.append(self._colour(state, work, rng, clock, progress))
+        stages.append(self._light(state, work, rng, clock, progress))
+        if options.uses_de:
+            stages.append(self._shape(state, work, rng, clock, progress))
+            if self.fit_model.n_colour_modes:
+                stages.append(self._albedo(state, work, rng, clock, progress))
+
+        corr = self.matcher.correspondence(state.vertices, state.pose, camera, landmarks)
+        reprojected = view(state.vertices[corr.vertices], state.pose, camera).xy.astype(float)
+        error = nme(reprojected, landmarks)
+        if error > POOR_FIT_NME:
+            messages.append(
+                f"the model fits the landmarks poorly (NME {error:.3f} > {POOR_FIT_NME}); "
+                "check overlay.png and correct the landmarks with --landmarks"
+            )
+        return FitResult(
+            model_name=self.model.name,
+            image_size=(width, height),
+            face_box=box,
+            landmarks=landmarks,
+            landmarks_source=source,
+            scene=state.scene(),
+            vertices=self.model.shape(state.alpha, state.weights),
+            reprojected=reprojected,
+            landmark_vertices=self.face_indices[corr.vertices],
+            nme=error,
+            stages=stages,
+            messages=messages,
+            seconds=time.perf_counter() - started,
+        )
+
+    # --- stage I: rigid registration and landmark shape -------------------------------
+    def _rigid(self, landmarks, camera, rng, clock, progress):
+        t0 = time.perf_counter()
+        options, m = self.options, self.fit_model
+        vertices = m.shape()
+        interior = np.arange(17, 68)
+        pose = affine_start(vertices[m.landmarks[interior]], landmarks[interior], camera)
+        start_scene = Scene(pose=pose, camera=camera)
+        curve: list[float] = []
+        evaluations = 0
+        alpha = np.zeros(self.k_modes, np.float32)
+        weights = np.zeros(m.n_expressions, np.float32)
+        cost = float("nan")
+        for iteration in range(options.contour_iterations):
+            corr = self.matcher.correspondence(vertices, pose, camera, landmarks)
+            before = np.array([pose.yaw, pose.pitch, pose.roll])
+            method = options.optimizer if iteration == 0 else "lm"
+            pose, result = refine_pose(
+                vertices[corr.vertices], landmarks, corr.weights, pose, camera, method,
+                clock.settings(options, "rigid"), rng, self.model_iod * 3,
+            )  # fmt: skip
+            curve += result.curve
+            evaluations += result.evaluations
+            cost = result.cost
+            alpha, weights = fit_shape_to_landmarks(
+                m, corr.vertices, corr.weights, landmarks, pose, camera, self.k_modes,
+                self.expressions,
+            )  # fmt: skip
+            vertices = m.shape(alpha, weights)
+            if progress:
+                progress("rigid", iteration + 1, cost)
+            if (
+                iteration
+                and np.abs(np.array([pose.yaw, pose.pitch, pose.roll]) - before).max() < 0.05
+            ):
+                break  # pose, shape and sliding jaw points have settled
+        corr = self.matcher.correspondence(vertices, pose, camera, landmarks)
+        state = _State(camera=camera, pose=pose, alpha=alpha, weights=weights, vertices=vertices,
+                       corr=corr)  # fmt: skip
+        record = StageRecord("rigid", cost, time.perf_counter() - t0, evaluations, curve,
+                             state.scene())  # fmt: skip
+        return state, start_scene, record
+
+    # --- stage I, second half: the HSI colour transform -------------------------------
+    def _colour(self, state: _State, work, rng, clock, progress) -> StageRecord:
+        t0 = time.perf_counter()
+        g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work.mask)
+        cost = ap.ColourCost(g, self.base_colours, state.lighting, work)
+        x0 = state.colour
+        curve, evaluations = [], 0
+        if self.options.uses_de:
+            lower, upper = ap.colour_bounds()
+            result = differential_evolution(
+                cost, lower, upper, clock.settings(self.options, "colour"), rng=rng, centre=x0,
+                spread=np.array([10.0, 0.1, 0.1, 0.2, 0.1, 0.2]), seed_members=x0[None],
+                callback=_reporter(progress, "colour"),
+            )  # fmt: skip
+            x0, curve, evaluations = result.x, result.curve, result.evaluations
+        state.colour = x0
+        return StageRecord("colour", float(cost(x0[None])[0]), time.perf_counter() - t0,
+                           evaluations, curve, state.scene())  # fmt: skip
+
+    # --- stage II: light ----------------------------------------------------------------
+    def _light(self, state: _State, work, rng, clock, progress) -> StageRecord:
+        t0 = time.perf_counter()
+        g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work.mask)
+        colours = ap.transformed_colours(self.base_colours, state.colour)
+        lower, upper = ap.light_bounds()
+        x0 = np.clip(ap.lighting_to_vector(ap.linear_light(g, colours, work)), lower, upper)
+
+        def cost(pop):
+            return np.array([
+                ap.gbuffer_cost(g, ap.shade_gbuffer(g, colours, ap.lighting_from_vector(v)), work)
+                for v in pop
+            ])  # fmt: skip
+
+        curve, evaluations = [float(cost(x0[None])[0])], 1
+        if self.options.uses_de:
+            result = differential_evolution(
+                cost, lower, upper, clock.settings(self.options, "light"), rng=rng, centre=x0,
+                spread=(upper - lower) / 8, seed_members=x0[None],
+                callback=_reporter(progress, "light"),
+            )  # fmt: skip
+            x0, curve, evaluations = (
+                result.x,
+                curve + result.curve,
+                evaluations + result.evaluations,
+            )
+        if self.options.uses_lm and self.options.uses_de:
+            target = work.image.reshape(-1, 3)[g.pixels]
+            n_mask = max(int(work.mask.sum()), 1)
+
+            def residuals(v):
+                shaded = ap.shade_gbuffer(g, colours, ap.lighting_from_vector(v))
+                e = np.sum((shaded - target) ** 2, axis=1) / 3.0
+                return np.sqrt(e / (e + ap.ROBUST_SCALE**2) / n_mask)
+
+            polished = levenberg_marquardt(residuals, x0, lower, upper, max_evaluations=60)
+            evaluations += polished.evaluations
+            if cost(polished.x[None])[0] <= cost(x0[None])[0]:
+                x0 = polished.x
+                curve.append(float(cost(x0[None])[0]))
+        state.lighting = ap.lighting_from_vector(x0)
+        return StageRecord("light", float(cost(x0[None])[0]), time.perf_counter() - t0,
+                           evaluations, curve, state.scene())  # fmt: skip
+
+    # --- stage III: shape and expression, then colour coefficients --------------------
+    def _shape(self, state: _State, work, rng, clock, progress) -> StageRecord:
+        t0 = time.perf_counter()
+        m, k, expr = self.fit_model, self.k_modes, self.expressions
+        if self.batch is None:
+            self.batch = ap.BatchAppearance(m)
+        colours = ap.transformed_colours(self.base_colours, state.colour)
+        scene = state.scene(work.camera)
+        basis = np.concatenate([m.shape_basis, m.expression_basis[expr]]).reshape(k + len(expr), -1)
+        corr = state.corr
+        landmark_basis = np.concatenate(
+            [m.shape_basis[:, corr.vertices], m.expression_basis[expr][:, corr.vertices]]
+        ).reshape(k + len(expr), -1)
+        landmark_mean = m.mean[corr.vertices]
+
+        def cost(pop):
+            pop32 = pop.astype(np.float32)
+            verts = m.mean[None] + (pop32 @ basis).reshape(len(pop), -1, 3)
+            e_image = self.batch(verts, colours, scene, work)
+            points = landmark_mean[None] + (pop32 @ landmark_basis).reshape(len(pop), -1, 3)
+            e_marks = np.array([
+                np.mean(landmark_residuals(view(p, scene.pose, work.camera).xy, work.landmarks,
+                                           corr.weights) ** 2)
+                for p in points
+            ]) / LANDMARK_NOISE**2  # fmt: skip
+            prior = np.sum(pop[:, :k] ** 2, axis=1) / max(k, 1)
+            return e_image + LANDMARK_WEIGHT * e_marks + PRIOR_WEIGHT * prior
+
+        x0 = np.concatenate([state.alpha, state.weights[expr]])
+        lower = np.concatenate([np.full(k, -4.0), np.zeros(len(expr))])
+        upper = np.concatenate([np.full(k, 4.0), np.ones(len(expr))])
+        result = differential_evolution(
+            cost, lower, upper, clock.settings(self.options, "shape"), rng=rng,
+            centre=x0, spread=np.concatenate([np.full(k, SHAPE_SPREAD), np.full(len(expr), 0.1)]),
+            seed_members=x0[None], callback=_reporter(progress, "shape"),
+        )  # fmt: skip
+        state.alpha = result.x[:k].astype(np.float32)
+        state.weights = np.zeros(m.n_expressions, np.float32)
+        state.weights[expr] = result.x[k:]
+        state.vertices = m.shape(state.alpha, state.weights)
+        return StageRecord("shape", result.cost, time.perf_counter() - t0, result.evaluations,
+                           result.curve, state.scene())  # fmt: skip
+
+    def _albedo(self, state: _State, work, rng, clock, progress) -> StageRecord:
+        t0 = time.perf_counter()
+        m = self.fit_model
+        kc = m.n_colour_modes
+        g = ap.gbuffer(m, state.vertices, state.scene(work.camera), work.mask)
+
+        def cost(pop):
+            return np.array([
+                ap.gbuffer_cost(g, ap.shade_gbuffer(
+                    g, ap.transformed_colours(m.colour(b), state.colour), state.lighting), work)
+                + PRIOR_WEIGHT * float(b @ b) / kc
+                for b in pop
+            ])  # fmt: skip
+
+        result = differential_evolution(
+            cost, np.full(kc, -4.0), np.full(kc, 4.0), clock.settings(self.options, "albedo"),
+            rng=rng, centre=np.zeros(kc), spread=1.0, seed_members=np.zeros((1, kc)),
+            callback=_reporter(progress, "albedo"),
+        )  # fmt: skip
+        state.beta = result.x.astype(np.float32)
+        return StageRecord("albedo", result.cost, time.perf_counter() - t0, result.evaluations,
+                           result.curve, state.scene())  # fmt: skip
+
+
+def fit(image, model: MorphableModel, options: FitOptions = FitOptions(), landmarks=None,
+        progress: Progress | None = None) -> FitResult:  # fmt: skip
+    """Fit ``model`` to one photo: ``Fitter(model, options).fit(image, landmarks)``."""
+    return Fitter(model, options).fit(image, landmarks, progress)

@@ -1,0 +1,93 @@
+"""The fit on synthetic ground truth (model faces rendered at known poses and lights)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from faceset.fit.pipeline import FitOptions, FitResult, Fitter
+from faceset.fit.report import save_fit
+from faceset.render.shading import light_vector
+
+from .synthetic_faces import synthetic_photo
+
+
+def similarity_aligned_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean vertex distance between a and b after the best similarity transform of a onto b."""
+    ca, cb = a - a.mean(0), b - b.mean(0)
+    u, s, vt = np.linalg.svd(ca.T @ cb)
+    d = np.sign(np.linalg.det(u @ vt))
+    D = np.diag([1, 1, d])
+    R = u @ D @ vt
+    scale = np.trace(np.diag(s) @ D) / np.sum(ca**2)
+    return float(np.linalg.norm(scale * ca @ R - cb, axis=1).mean())
+
+
+@pytest.fixture(scope="module")
+def lm_fitter(synthetic):
+    return Fitter(synthetic, FitOptions(optimizer="lm", shape_modes=30))
+
+
+def test_pose_is_recovered_from_landmarks(synthetic, lm_fitter):
+    rng = np.random.default_rng(11)
+    errors = []
+    for _ in range(16):
+        photo = synthetic_photo(synthetic, rng)
+        result = lm_fitter.fit(photo.image, landmarks=photo.landmarks)
+        truth, got = photo.scene.pose, result.pose
+        errors += [
+            abs(got.yaw - truth.yaw),
+            abs(got.pitch - truth.pitch),
+            abs(got.roll - truth.roll),
+        ]
+        assert np.sign(got.yaw) == np.sign(truth.yaw) or abs(truth.yaw) < 3
+    assert np.median(errors) < 2.0, f"median pose error {np.median(errors):.2f} degrees"
+    assert np.max(errors) < 10.0
+
+
+def test_full_fit_recovers_light_and_shape(synthetic):
+    fitter = Fitter(synthetic, FitOptions(optimizer="de+lm", shape_modes=20, generations=25))
+    rng = np.random.default_rng(3)
+    light_errors, shape_ratio = [], []
+    for _ in range(3):
+        photo = synthetic_photo(synthetic, rng)
+        result = fitter.fit(photo.image, landmarks=photo.landmarks)
+        truth = photo.scene.lighting.lights[0]
+        got = result.scene.lighting.lights[0]
+        cosine = light_vector(truth.azimuth, truth.elevation) @ light_vector(
+            got.azimuth, got.elevation
+        )
+        light_errors.append(np.degrees(np.arccos(np.clip(cosine, -1, 1))))
+        face = synthetic.regions["face"]
+        fitted = similarity_aligned_distance(result.vertices[face], photo.vertices[face])
+        mean = similarity_aligned_distance(synthetic.mean[face], photo.vertices[face])
+        shape_ratio.append(fitted / mean)
+        assert [s.name for s in result.stages] == ["start", "rigid", "colour", "light", "shape",
+                                                   "albedo"]  # fmt: skip
+        assert all(np.all(np.diff(s.curve) <= 1e-12) for s in result.stages if s.name != "rigid")
+    assert max(light_errors) < 10.0, light_errors
+    assert np.mean(shape_ratio) < 0.5, shape_ratio
+
+
+def test_outputs_and_reload(tmp_path, synthetic, lm_fitter):
+    photo = synthetic_photo(synthetic, np.random.default_rng(4))
+    result = lm_fitter.fit(photo.image, landmarks=photo.landmarks)
+    save_fit(result, synthetic, photo.image, tmp_path)
+    for name in ("fit.json", "fit.npz", "overlay.png", "learning_curve.png", "stages.png",
+                 "mesh.obj", "landmarks.json"):  # fmt: skip
+        assert (tmp_path / name).is_file(), name
+    data = json.loads((tmp_path / "fit.json").read_text())
+    assert data["yaw"] == pytest.approx(result.pose.yaw)
+    assert len(data["landmarks"]) == 68 and "landmark_nme" in data
+    assert {s["name"] for s in data["stages"]} >= {"rigid", "colour", "light"}
+    loaded = FitResult.load(tmp_path)
+    assert loaded.pose == result.pose
+    assert np.allclose(loaded.vertices, result.vertices)
+    assert loaded.scene.lighting == result.scene.lighting
+
+
+def test_poor_landmarks_give_a_warning(synthetic, lm_fitter):
+    photo = synthetic_photo(synthetic, np.random.default_rng(5))
+    scrambled = photo.landmarks[np.random.default_rng(0).permutation(68)]
+    result = lm_fitter.fit(photo.image, landmarks=scrambled)
+    assert any("poorly" in m for m in result.messages)
