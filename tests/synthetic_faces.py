@@ -33,8 +33,8 @@ def synthetic_photo(model: MorphableModel, rng: np.random.Generator, size: int =
     light = DirectionalLight(azimuth=rng.uniform(-50, 50), elevation=rng.uniform(-30, 30),
                              intensity=(0.6, 0.6, 0.6))  # fmt: skip
     camera = Camera(width=size, height=size, focal=size * 100 / 30, distance=100)
-    scene = Scene(pose=pose, camera=camera,
-                  lighting=Lighting(ambient=(0.4,) * 3, lights=(light,), specular=0.05))  # fmt: skip
+    lighting = Lighting(ambient=(0.4,) * 3, lights=(light,), specular=0.05)
+    scene = Scene(pose=pose, camera=camera, lighting=lighting)
     image = MeshRenderer(model.triangles).render(vertices, scene, colours=colours, supersample=2,
                                                  background=(0.5, 0.5, 0.5)).image  # fmt: skip
     face = np.sort(model.regions["face"])
