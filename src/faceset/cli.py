@@ -203,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fit", help="fit the morphable model to one photo")
     p.add_argument("photo", type=Path, metavar="PHOTO")
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
-    p.add_argument("--detector", choices=["hog", "viola-jones"], default="hog")
+    p.add_argument("--detector", choices=["hog", "viola-jones", "cnn"], default="hog")
     p.add_argument("--face", type=int, default=None, metavar="INDEX",
                    help="which face when there are several (0 = largest)")  # fmt: skip
     p.add_argument("--face-box", metavar="x,y,w,h|full", help="skip detection: this box")

@@ -77,24 +77,17 @@ def working_view(
     size: int = WORK_SIZE,
     diffusion: int = DEFAULT_ITERATIONS,
 ) -> WorkingView:
-    """The face crop (CROP_MARGIN times the box) of an RGB uint8 photo, diffused at the photo's
-    resolution (sec 5.1.4), resized to ``size``; the camera and landmarks follow:
-    x_work = (x - x0 + 1/2) r - 1/2 and f_work = f r."""
+    """The face crop (CROP_MARGIN times the box) of an RGB uint8 photo, resized to ``size``
+    and diffused there (sec 5.1.4: the noise that matters is the noise at the scale the cost
+    sees); the camera and landmarks follow: x_work = (x - x0 + 1/2) r - 1/2, f_work = f r."""
     side = CROP_MARGIN * max(box.width, box.height)
     x0 = box.x + box.width / 2 - side / 2
     y0 = box.y + box.height / 2 - side / 2
-    # integer crop at the photo's resolution, padded where it leaves the image
-    ix0, iy0 = int(np.floor(x0)), int(np.floor(y0))
-    n = int(np.ceil(side)) + 2
-    h, w = photo.shape[:2]
-    pad = max(0, -ix0, -iy0, ix0 + n - w, iy0 + n - h)
-    padded = cv2.copyMakeBorder(photo, pad, pad, pad, pad, cv2.BORDER_REPLICATE) if pad else photo
-    crop = padded[iy0 + pad : iy0 + pad + n, ix0 + pad : ix0 + pad + n]
-    crop = anisotropic_diffusion(np.ascontiguousarray(crop), diffusion)
     r = size / side
-    affine = np.array([[r, 0, (0.5 - (x0 - ix0)) * r - 0.5], [0, r, (0.5 - (y0 - iy0)) * r - 0.5]])
-    work = cv2.warpAffine(crop, affine, (size, size), flags=cv2.INTER_AREA,
+    affine = np.array([[r, 0, (0.5 - x0) * r - 0.5], [0, r, (0.5 - y0) * r - 0.5]])
+    work = cv2.warpAffine(photo, affine, (size, size), flags=cv2.INTER_AREA,
                           borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    work = anisotropic_diffusion(work, diffusion)
     cx, cy = camera.center
     work_camera = camera.replace(
         width=size,

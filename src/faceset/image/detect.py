@@ -1,11 +1,14 @@
-"""Face detection: dlib's HOG detector (default) and Viola-Jones (OpenCV Haar cascades,
-the dissertation's Appendix A), with fallbacks for tightly cropped faces.
+"""Face detection: dlib's HOG detector (default), Viola-Jones (OpenCV Haar cascades, the
+dissertation's Appendix A) and dlib's CNN (MMOD) detector, with fallbacks.
 
 Face datasets often ship tight crops (Extended Yale B: 168x192) on which detectors miss the
-face because it touches the border. ``find_face`` therefore tries, in order: the chosen
-detector; the same on the image padded by a replicated border; the other detector; and only
-then reports "no face". The whole image can be taken as the face box on request
-(``face_box="full"``), never silently: on a photo without a face that would invent one.
+face because it touches the border, and frontal detectors miss turned heads (Pointing'04 at
++45 degrees with hair over the cheek). ``find_face`` therefore tries, in order: the chosen
+detector; the same on the image padded by a replicated border; Viola-Jones / HOG (the other
+one), also padded; the CNN detector (slower, about 1 s a photo on one core, but it finds
+turned faces); and only then reports "no face". The whole image can be taken as the face box
+on request (``face_box="full"``), never silently: on a photo without a face that would invent
+one.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 from ..errors import FacesetError
 
-METHODS = ("hog", "viola-jones")
+METHODS = ("hog", "viola-jones", "cnn")
 PAD_FRACTION = 0.3
 # When a detector finds several faces, candidates scoring below this fraction of the best are
 # dropped: on a photo of two people HOG also fires weakly on a round badge (score 0.13 beside
@@ -65,6 +68,22 @@ def _cascade():
     return cascade
 
 
+@functools.cache
+def _cnn():
+    import dlib
+
+    from .landmarks import models_folder
+
+    return dlib.cnn_face_detection_model_v1(str(models_folder() / "mmod_human_face_detector.dat"))
+
+
+def _detect_cnn(rgb: np.ndarray) -> list[FaceBox]:
+    return [
+        FaceBox(d.rect.left(), d.rect.top(), d.rect.width(), d.rect.height(), "cnn", d.confidence)
+        for d in _cnn()(rgb, 0)
+    ]
+
+
 def _detect_hog(rgb: np.ndarray) -> list[FaceBox]:
     detector = _hog()
     for upsample in (0, 1):  # a second, finer pass finds faces smaller than 80 px
@@ -90,7 +109,8 @@ def detect_faces(rgb: np.ndarray, method: str = "hog") -> list[FaceBox]:
     """All faces one detector finds, largest first."""
     if method not in METHODS:
         raise FacesetError(f"unknown detector {method!r}: choose {' or '.join(METHODS)}")
-    boxes = _detect_hog(rgb) if method == "hog" else _detect_viola_jones(rgb)
+    detector = {"hog": _detect_hog, "viola-jones": _detect_viola_jones, "cnn": _detect_cnn}
+    boxes = detector[method](rgb)
     if method == "hog" and len(boxes) > 1:
         best = max(b.score for b in boxes)
         boxes = [b for b in boxes if b.score >= RELATIVE_SCORE * best]
@@ -154,21 +174,22 @@ def find_face(
             )
         box = FaceBox(float(x), float(y), float(bw), float(bh), "given")
         return Detection(box, (box,), None)
-    other = METHODS[1] if method == METHODS[0] else METHODS[0]
+    order = [method] + [m for m in METHODS if m != method]
+    attempts = []
+    for m in order:
+        attempts.append(lambda m=m: detect_faces(rgb, m))
+        if m != "cnn":
+            attempts.append(lambda m=m: _detect_padded(rgb, m))
     candidates: list[FaceBox] = []
-    for attempt in (
-        lambda: detect_faces(rgb, method),
-        lambda: _detect_padded(rgb, method),
-        lambda: detect_faces(rgb, other),
-        lambda: _detect_padded(rgb, other),
-    ):
+    for attempt in attempts:
         candidates = attempt()
         if candidates:
             break
     if not candidates:
         raise NoFaceError(
-            "no face found (tried HOG and Viola-Jones, with and without padding); for a tight "
-            "face crop pass --face-box full, or give the box as --face-box x,y,w,h"
+            "no face found (tried HOG, Viola-Jones and the CNN detector, with and without "
+            "padding); for a tight face crop pass --face-box full, or give the box as "
+            "--face-box x,y,w,h"
         )
     index = 0 if face_index is None else face_index
     if not 0 <= index < len(candidates):

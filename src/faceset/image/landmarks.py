@@ -28,7 +28,7 @@ JAW = slice(0, 17)
 INTERIOR = slice(17, 68)
 
 
-def _models_folder() -> Path:
+def models_folder() -> Path:
     # face_recognition_models imports pkg_resources, gone from setuptools 82+: locate the
     # package folder without importing it.
     spec = importlib.util.find_spec("face_recognition_models")
@@ -41,7 +41,7 @@ def _models_folder() -> Path:
 def _predictor():
     import dlib
 
-    path = _models_folder() / "shape_predictor_68_face_landmarks.dat"
+    path = models_folder() / "shape_predictor_68_face_landmarks.dat"
     if not path.is_file():
         raise FacesetError(f"dlib's landmark model is missing at {path}")
     return dlib.shape_predictor(str(path))

@@ -1,0 +1,30 @@
+"""Shared helpers of the bench scripts: where the development data is."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def shared_dir() -> Path:
+    """``../shared`` beside the checkout, or exit with a clear message."""
+    for parent in REPO.parents:
+        candidate = parent / "shared"
+        if (candidate / "data").is_dir():
+            return candidate
+    sys.exit("this benchmark needs ../shared/data (the development photos); it is not here")
+
+
+def pointing04_rows(series: tuple[int, ...] = (1,), max_pan: float = 45.0) -> list[dict]:
+    """Pointing'04 dev images with tilt 0 and |pan| <= max_pan."""
+    root = shared_dir() / "data" / "pointing04-dev"
+    rows = []
+    for row in csv.DictReader((root / "labels.csv").read_text().splitlines()):
+        if int(row["series"]) in series and float(row["tilt_deg"]) == 0:
+            if abs(float(row["pan_deg"])) <= max_pan:
+                row["file"] = str(root / row["path"])
+                rows.append(row)
+    return rows

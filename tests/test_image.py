@@ -1,0 +1,173 @@
+import csv
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+
+from faceset.errors import FacesetError
+from faceset.image.detect import find_face, parse_face_box
+from faceset.image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi
+from faceset.image.io import ImageError, read_image
+from faceset.image.landmarks import read_landmarks, write_landmarks
+from faceset.image.preprocess import anisotropic_diffusion
+from faceset.scene import ColourTransform
+
+from .conftest import shared_dir
+
+
+def test_read_image_conversions(tmp_path):
+    rgb = (np.random.default_rng(0).random((40, 50, 3)) * 255).astype(np.uint8)
+    Image.fromarray(rgb).save(tmp_path / "a.png")
+    assert np.array_equal(read_image(tmp_path / "a.png"), rgb)
+    grey16 = (np.arange(40 * 50).reshape(40, 50) * 30).astype(np.uint16)
+    Image.fromarray(grey16).save(tmp_path / "g16.png")
+    out = read_image(tmp_path / "g16.png")
+    assert out.shape == (40, 50, 3) and out.dtype == np.uint8
+    assert out[0, 0, 0] == 0 and out.max() == round(grey16.max() / 65535 * 255)
+    rgba = np.dstack([rgb, np.zeros((40, 50), np.uint8)])  # fully transparent: white
+    Image.fromarray(rgba, "RGBA").save(tmp_path / "t.png")
+    assert (read_image(tmp_path / "t.png") == 255).all()
+
+
+def test_exif_orientation_is_applied(tmp_path):
+    rgb = np.zeros((40, 60, 3), np.uint8)
+    rgb[:, :30] = 255  # left half white
+    image = Image.fromarray(rgb)
+    exif = image.getexif()
+    exif[0x0112] = 6  # rotate 90 degrees clockwise to display
+    image.save(tmp_path / "r.jpg", exif=exif.tobytes(), quality=95)
+    out = read_image(tmp_path / "r.jpg")
+    assert out.shape == (60, 40, 3)
+    assert out[:30].mean() > 200 and out[30:].mean() < 50  # the white half is now on top
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [(b"", "empty"), (b"hello, not an image", "not an image"), (None, "no such file")],
+)
+def test_unreadable_files(tmp_path, content, message):
+    path = tmp_path / "x.jpg"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(ImageError, match=message):
+        read_image(path)
+
+
+def test_tiny_and_huge_images(tmp_path):
+    Image.fromarray(np.zeros((1, 1, 3), np.uint8)).save(tmp_path / "one.png")
+    with pytest.raises(ImageError, match="at least 32"):
+        read_image(tmp_path / "one.png")
+    # a PNG whose header declares 20000 x 20000 pixels; refused before decoding
+    big = Image.new("1", (20000, 20000))
+    big.save(tmp_path / "big.png", optimize=True)
+    with pytest.raises(ImageError, match="MP"):
+        read_image(tmp_path / "big.png")
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared/data/bad-inputs")
+def test_bad_inputs_behave_as_expected():
+    folder = shared_dir() / "data" / "bad-inputs"
+    for row in csv.DictReader((folder / "expect.csv").read_text().splitlines()):
+        path = folder / row["file"]
+        try:
+            rgb = read_image(path)
+            find_face(rgb)
+            outcome = "ok"
+        except FacesetError as exc:
+            assert "\n" not in str(exc)
+            outcome = "error"
+        assert row["expect"] in (outcome, "either"), f"{row['file']}: {outcome} ({row['why']})"
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared/data/bad-inputs")
+def test_two_faces_uses_the_largest_and_says_so():
+    rgb = read_image(shared_dir() / "data/bad-inputs/two_faces.jpg")
+    detection = find_face(rgb)
+    assert detection.box.area == max(c.area for c in detection.candidates)
+    assert "using the largest" in detection.message
+    other = find_face(rgb, face_index=1)
+    assert other.box.area < detection.box.area
+    with pytest.raises(FacesetError, match="numbered 0 to"):
+        find_face(rgb, face_index=7)
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared/data/yaleb-dev")
+def test_tight_crops_are_found_with_fallbacks():
+    files = sorted((shared_dir() / "data/yaleb-dev").glob("*/*_P00A+0[01]0E+00.pgm"))
+    assert files
+    for path in files:
+        detection = find_face(read_image(path))
+        assert detection.box.width > 60  # a face-sized box on the 168 x 192 crop
+
+
+def test_face_box_option():
+    assert parse_face_box("full") == "full"
+    assert parse_face_box("1,2,30,40") == (1.0, 2.0, 30.0, 40.0)
+    with pytest.raises(FacesetError):
+        parse_face_box("1,2,-3,4")
+    rgb = np.zeros((64, 80, 3), np.uint8)
+    assert find_face(rgb, face_box="full").box.width == 80
+    with pytest.raises(FacesetError, match="outside"):
+        find_face(rgb, face_box=(50, 0, 40, 10))
+
+
+def test_no_face_is_a_clear_error():
+    with pytest.raises(FacesetError, match="no face found"):
+        find_face(np.full((120, 120, 3), 90, np.uint8))
+
+
+@pytest.mark.parametrize("suffix", [".json", ".csv", ".pts"])
+def test_landmark_files_round_trip(tmp_path, suffix):
+    points = np.random.default_rng(0).random((68, 2)) * 300
+    path = write_landmarks(tmp_path / f"l{suffix}", points)
+    assert np.allclose(read_landmarks(path), points, atol=1e-3)
+
+
+def test_landmark_formats_by_hand(tmp_path):
+    lines = "\n".join(f"{i + 1} {2 * i + 1}" for i in range(68))
+    (tmp_path / "a.pts").write_text(f"version: 1\nn_points: 68\n{{\n{lines}\n}}\n")
+    pts = read_landmarks(tmp_path / "a.pts")
+    assert pts[0].tolist() == [0.0, 0.0] and pts[3].tolist() == [3.0, 6.0]  # 1-based
+    (tmp_path / "b.csv").write_text("".join(f"{i},{i * 2}\n" for i in range(68)))
+    assert read_landmarks(tmp_path / "b.csv")[5].tolist() == [5.0, 10.0]
+    (tmp_path / "c.json").write_text(str([[1, 2]] * 67).replace("'", ""))
+    with pytest.raises(FacesetError, match="expected 68"):
+        read_landmarks(tmp_path / "c.json")
+    with pytest.raises(FacesetError, match="landmark files are"):
+        read_landmarks(tmp_path / "d.txt")
+
+
+def test_hsi_round_trip_and_known_values():
+    rgb = np.random.default_rng(1).random((500, 3))
+    assert np.abs(hsi_to_rgb(rgb_to_hsi(rgb)) - rgb).max() < 1e-9
+    hsi = rgb_to_hsi(np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [1, 1, 0]]))
+    assert hsi[:, 0] == pytest.approx([0, 120, 240, 60])
+    assert hsi[:, 1] == pytest.approx([1, 1, 1, 1]) and hsi[:, 2] == pytest.approx(
+        [1 / 3] * 3 + [2 / 3]
+    )
+
+
+def test_colour_transform():
+    rgb = np.random.default_rng(2).random((50, 3)).astype(np.float32)
+    assert np.allclose(apply_colour_transform(rgb, ColourTransform()), rgb)
+    brighter = apply_colour_transform(rgb * 0.5, ColourTransform(intensity_gain=1.5))
+    assert rgb_to_hsi(brighter)[:, 2] == pytest.approx(rgb_to_hsi(rgb * 0.5)[:, 2] * 1.5, abs=1e-4)
+    shifted = apply_colour_transform(np.array([[0.8, 0.2, 0.2]]), ColourTransform(hue_offset=120))
+    assert np.argmax(shifted[0]) == 1  # red turned green
+
+
+def test_diffusion_smooths_noise_but_keeps_edges():
+    rng = np.random.default_rng(0)
+    step = np.zeros((64, 64), np.float32)
+    step[:, 32:] = 200.0
+    noisy = np.clip(step + rng.normal(0, 8, step.shape), 0, 255).astype(np.uint8)
+    rgb = np.repeat(noisy[:, :, None], 3, axis=2)
+    diffused = anisotropic_diffusion(rgb, 20)[:, :, 0].astype(float)
+    blurred = cv2.GaussianBlur(rgb, (0, 0), 1.5)[:, :, 0].astype(float)
+    flat = slice(4, 28)
+    assert diffused[:, flat].std() < 0.6 * noisy[:, flat].std()  # noise is smoothed
+    edge_diffused = diffused[:, 33].mean() - diffused[:, 30].mean()
+    edge_blurred = blurred[:, 33].mean() - blurred[:, 30].mean()
+    assert edge_diffused > edge_blurred  # the step stays sharper than under a Gaussian
+    assert anisotropic_diffusion(rgb, 0) is rgb
