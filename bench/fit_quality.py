@@ -16,13 +16,12 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import cv2
 import numpy as np
 from common import pointing04_rows, shared_dir
 
-from faceset.fit.pipeline import FitOptions, Fitter
+from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.geometry.projection import default_focal
 from faceset.geometry.rotation import angles_from_matrix
 from faceset.image.detect import find_face
@@ -39,7 +38,9 @@ def eos_fitter():
         return None
     share = shared_dir() / "anchors" / "eos-sfm"
     shape = eos.morphablemodel.load_model(str(share / "sfm_shape_3448.bin"))
-    blendshapes = eos.morphablemodel.load_blendshapes(str(share / "expression_blendshapes_3448.bin"))
+    blendshapes = eos.morphablemodel.load_blendshapes(
+        str(share / "expression_blendshapes_3448.bin")
+    )
     model = eos.morphablemodel.MorphableModel(
         shape.get_shape_model(), blendshapes, color_model=eos.morphablemodel.PcaModel(),
         vertex_definitions=None, texture_coordinates=shape.get_texture_coordinates(),
@@ -90,12 +91,13 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--series", type=int, nargs="+", default=[1])
     parser.add_argument("--max-pan", type=float, default=45.0)
+    parser.add_argument("--generations", type=int, default=40, help="DE generations per stage")
     args = parser.parse_args()
     rows = pointing04_rows(tuple(args.series), args.max_pan)
     model = load_model("ict")
     methods = {
         "faceset lm": Fitter(model, FitOptions(optimizer="lm")),
-        "faceset de+lm": Fitter(model, FitOptions(optimizer="de+lm")),
+        "faceset de+lm": Fitter(model, FitOptions(optimizer="de+lm", generations=args.generations)),
     }
     others = {"eos": eos_fitter(), "solvePnP mean face": pnp_fitter(model)}
     errors = {k: [] for k in [*methods, *others]}
@@ -126,7 +128,9 @@ def main():
         if errors[name]:
             summarise(name, errors[name], pans, seconds[name])
     for name, values in nmes.items():
-        print(f"{name:<18} landmark NME of the fit: mean {np.mean(values):.4f}, max {np.max(values):.4f}")
+        print(
+            f"{name:<18} landmark NME of the fit: mean {np.mean(values):.4f}, max {np.max(values):.4f}"
+        )
     print("(labels are nominal: the subjects looked at wall marks, several degrees off)")
 
 

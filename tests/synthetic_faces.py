@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from faceset.fit.landmarks import ContourMatcher
+from faceset.fitting.landmarks import ContourMatcher
 from faceset.geometry.projection import view
 from faceset.model.morphable import MorphableModel
 from faceset.render import MeshRenderer

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from faceset.fit.pipeline import FitOptions, FitResult, Fitter
-from faceset.fit.report import save_fit
+from faceset.fitting.pipeline import FitOptions, FitResult, Fitter
+from faceset.fitting.report import save_fit
 from faceset.render.shading import light_vector
 
 from .synthetic_faces import synthetic_photo

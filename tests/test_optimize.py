@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from faceset.errors import ParameterError
-from faceset.fit.optimize import (
+from faceset.fitting.optimize import (
     STRATEGIES,
     DESettings,
     differential_evolution,

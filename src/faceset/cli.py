@@ -92,8 +92,8 @@ def _cmd_sample(args) -> int:
 
 
 def _cmd_fit(args) -> int:
-    from .fit.pipeline import FitOptions, Fitter
-    from .fit.report import save_fit
+    from .fitting.pipeline import FitOptions, Fitter
+    from .fitting.report import save_fit
     from .image.detect import parse_face_box
     from .image.io import read_image
     from .image.landmarks import read_landmarks

@@ -47,8 +47,25 @@ def _predictor():
     return dlib.shape_predictor(str(path))
 
 
-def predict_landmarks(rgb: np.ndarray, box: FaceBox) -> np.ndarray:
-    """dlib's 68 landmarks (68, 2) for the face in ``box`` (Kazemi & Sullivan 2014)."""
+# Where dlib's HOG detector puts its box relative to the interior landmarks (17-67): centre
+# offset and side in units of their RMS radius (measured on 274 Pointing'04 dev photos:
+# offsets -0.01, -0.04 +- 0.2, side 3.67 +- 0.3). The shape predictor was trained on HOG boxes.
+HOG_BOX_OFFSET = (-0.01, -0.04)
+HOG_BOX_SIDE = 3.67
+
+
+def hog_like_box(landmarks: np.ndarray) -> FaceBox:
+    """The box the HOG detector would give for a face with these landmarks."""
+    interior = landmarks[INTERIOR]
+    centre = interior.mean(axis=0)
+    radius = float(np.sqrt(np.sum((interior - centre) ** 2, axis=1).mean()))
+    cx = centre[0] + HOG_BOX_OFFSET[0] * radius
+    cy = centre[1] + HOG_BOX_OFFSET[1] * radius
+    side = HOG_BOX_SIDE * radius
+    return FaceBox(cx - side / 2, cy - side / 2, side, side, "hog-like")
+
+
+def _predict(rgb: np.ndarray, box: FaceBox) -> np.ndarray:
     import dlib
 
     rect = dlib.rectangle(
@@ -57,6 +74,23 @@ def predict_landmarks(rgb: np.ndarray, box: FaceBox) -> np.ndarray:
     )  # fmt: skip
     shape = _predictor()(rgb, rect)
     return np.array([(p.x, p.y) for p in shape.parts()], dtype=np.float64)
+
+
+def predict_landmarks(rgb: np.ndarray, box: FaceBox, refinements: int | None = None) -> np.ndarray:
+    """dlib's 68 landmarks (68, 2) for the face in ``box`` (Kazemi & Sullivan 2014).
+
+    dlib's predictor expects boxes as its HOG detector draws them; for a box from elsewhere
+    (Viola-Jones, the CNN detector, padding, the whole image) the landmarks are predicted
+    again from the HOG-like box of the first estimate (``refinements`` times, default 2 for
+    such boxes and 0 for HOG's). Measured: a CNN box on a +45 degree Pointing'04 face gave
+    landmarks that fitted to yaw -8; refined, they fit to +47.
+    """
+    if refinements is None:
+        refinements = 0 if box.method == "hog" else 2
+    landmarks = _predict(rgb, box)
+    for _ in range(refinements):
+        landmarks = _predict(rgb, hog_like_box(landmarks))
+    return landmarks
 
 
 def _check(points: np.ndarray, path: Path) -> np.ndarray:

@@ -23,7 +23,9 @@ from ..model.morphable import MorphableModel
 from ..scene import Camera, Pose
 
 LANDMARK_NOISE = 0.03  # expected landmark error, in inter-ocular distances
-EXPRESSION_SCALE = 0.5  # prior spread of the expression weights
+EXPRESSION_SCALE = (
+    0.1  # prior spread of the expression weights (0.5: yaw MAE 5.2 on Pointing04, 0.1: 5.1)
+)
 
 
 def fit_shape_to_landmarks(

@@ -1,1 +1,0 @@
-"""Fitting the morphable model to a photo: optimizers, cost functions, the staged pipeline."""
