@@ -23,8 +23,8 @@ def pointing04_rows(series: tuple[int, ...] = (1,), max_pan: float = 45.0) -> li
     root = shared_dir() / "data" / "pointing04-dev"
     rows = []
     for row in csv.DictReader((root / "labels.csv").read_text().splitlines()):
-        if int(row["series"]) in series and float(row["tilt_deg"]) == 0:
-            if abs(float(row["pan_deg"])) <= max_pan:
-                row["file"] = str(root / row["path"])
-                rows.append(row)
+        wanted = int(row["series"]) in series and float(row["tilt_deg"]) == 0
+        if wanted and abs(float(row["pan_deg"])) <= max_pan:
+            row["file"] = str(root / row["path"])
+            rows.append(row)
     return rows

@@ -83,8 +83,9 @@ def summarise(name, errors, pans, seconds):
     yaw, pitch = np.abs(e[:, 0]), np.abs(e[:, 1])
     by_pan = {p: yaw[np.array(pans) == p].mean() for p in sorted(set(pans))}
     bins = "  ".join(f"{p:+.0f}:{v:4.1f}" for p, v in by_pan.items())
+    ms = 1000 * np.mean(seconds)
     print(f"{name:<18} yaw MAE {yaw.mean():5.2f} median {np.median(yaw):5.2f} | pitch MAE "
-          f"{pitch.mean():5.2f} | {1000 * np.mean(seconds):6.1f} ms/fit | yaw MAE by pan {bins}")  # fmt: skip
+          f"{pitch.mean():5.2f} | {ms:6.1f} ms/fit | yaw MAE by pan {bins}")  # fmt: skip
 
 
 def main():
@@ -128,9 +129,8 @@ def main():
         if errors[name]:
             summarise(name, errors[name], pans, seconds[name])
     for name, values in nmes.items():
-        print(
-            f"{name:<18} landmark NME of the fit: mean {np.mean(values):.4f}, max {np.max(values):.4f}"
-        )
+        mean, worst = np.mean(values), np.max(values)
+        print(f"{name:<18} landmark NME of the fit: mean {mean:.4f}, max {worst:.4f}")
     print("(labels are nominal: the subjects looked at wall marks, several degrees off)")
 
 
