@@ -152,6 +152,30 @@ def gbuffer_cost(g: GBuffer, shaded: np.ndarray, view_: WorkingView) -> float:
     return float((rho.sum() + (n_mask - len(g.pixels))) / n_mask)
 
 
+class LightCost:
+    """E_I of a population of Phong parameter vectors (see :func:`lighting_from_vector`) at
+    fixed geometry and albedo; ``residuals`` gives the per-pixel square roots for LM."""
+
+    def __init__(self, g: GBuffer, colours: np.ndarray, view_: WorkingView):
+        self.g = g
+        self.albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
+        self.target = view_.image.reshape(-1, 3)[g.pixels]
+        self.uncovered = int(view_.mask.sum()) - len(g.pixels)
+        self.n_mask = max(int(view_.mask.sum()), 1)
+
+    def _rho(self, v: np.ndarray) -> np.ndarray:
+        diffuse, specular = shading_terms(self.g.normals, lighting_from_vector(v))
+        shaded = np.clip(self.albedo * diffuse + specular, 0.0, 1.0)
+        e = np.sum((shaded - self.target) ** 2, axis=1) / 3.0
+        return e / (e + ROBUST_SCALE**2)
+
+    def __call__(self, population: np.ndarray) -> np.ndarray:
+        return np.array([(self._rho(v).sum() + self.uncovered) / self.n_mask for v in population])
+
+    def residuals(self, v: np.ndarray) -> np.ndarray:
+        return np.sqrt(self._rho(v) / self.n_mask)
+
+
 def colour_bounds() -> tuple[np.ndarray, np.ndarray]:
     """Box of the six HSI parameters: hue offset, gain; saturation offset, gain; intensity
     offset, gain."""

@@ -176,17 +176,33 @@ def differential_evolution(
     )
 
 
+def batched_jacobian(batch_residuals: Callable[[np.ndarray], np.ndarray], step: float = 1e-6):
+    """A forward-difference Jacobian from one call of a residual function that takes a whole
+    population (P, D) -> (P, R): x and its D perturbations are evaluated together."""
+
+    def jacobian(x):
+        h = step * np.maximum(1.0, np.abs(x))
+        points = np.vstack([x, x + np.diag(h)])
+        r = batch_residuals(points)
+        return ((r[1:] - r[0]) / h[:, None]).T
+
+    return jacobian
+
+
 def levenberg_marquardt(
     residuals: Callable[[np.ndarray], np.ndarray],
     x0: np.ndarray,
     lower: np.ndarray | None = None,
     upper: np.ndarray | None = None,
     max_evaluations: int = 200,
+    jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> OptimizeResult:
     """Minimise 1/2 |r(x)|^2 by Levenberg-Marquardt (scipy's MINPACK ``lm``), or by its
-    bounded trust-region cousin (``trf``) when bounds are given. The cost reported is |r|^2."""
+    bounded trust-region cousin (``trf``) when bounds are given. The cost reported is |r|^2.
+    ``jacobian`` (e.g. :func:`batched_jacobian`) replaces scipy's one-by-one differences."""
     start = time.perf_counter()
     curve: list[float] = []
+    jac = "2-point" if jacobian is None else jacobian
 
     def tracked(x):
         r = residuals(x)
@@ -195,11 +211,11 @@ def levenberg_marquardt(
 
     x0 = np.asarray(x0, float)
     if lower is None:
-        result = least_squares(tracked, x0, method="lm", max_nfev=max_evaluations)
+        result = least_squares(tracked, x0, jac=jac, method="lm", max_nfev=max_evaluations)
     else:
         x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
         result = least_squares(
-            tracked, x0, bounds=(lower, upper), method="trf", max_nfev=max_evaluations
+            tracked, x0, jac=jac, bounds=(lower, upper), method="trf", max_nfev=max_evaluations
         )
     best_so_far = list(np.minimum.accumulate(curve)) if curve else []
     return OptimizeResult(

@@ -358,11 +358,7 @@ class Fitter:
         lower, upper = ap.light_bounds()
         x0 = np.clip(ap.lighting_to_vector(ap.linear_light(g, colours, work)), lower, upper)
 
-        def cost(pop):
-            return np.array([
-                ap.gbuffer_cost(g, ap.shade_gbuffer(g, colours, ap.lighting_from_vector(v)), work)
-                for v in pop
-            ])  # fmt: skip
+        cost = ap.LightCost(g, colours, work)
 
         curve, evaluations = [float(cost(x0[None])[0])], 1
         if self.options.uses_de:
@@ -377,15 +373,7 @@ class Fitter:
                 evaluations + result.evaluations,
             )
         if self.options.uses_lm and self.options.uses_de:
-            target = work.image.reshape(-1, 3)[g.pixels]
-            n_mask = max(int(work.mask.sum()), 1)
-
-            def residuals(v):
-                shaded = ap.shade_gbuffer(g, colours, ap.lighting_from_vector(v))
-                e = np.sum((shaded - target) ** 2, axis=1) / 3.0
-                return np.sqrt(e / (e + ap.ROBUST_SCALE**2) / n_mask)
-
-            polished = levenberg_marquardt(residuals, x0, lower, upper, max_evaluations=60)
+            polished = levenberg_marquardt(cost.residuals, x0, lower, upper, max_evaluations=60)
             evaluations += polished.evaluations
             if cost(polished.x[None])[0] <= cost(x0[None])[0]:
                 x0 = polished.x

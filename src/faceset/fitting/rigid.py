@@ -16,7 +16,13 @@ import numpy as np
 from ..geometry.rotation import angles_from_matrix, rotation_matrices
 from ..image.landmarks import inter_ocular
 from ..scene import Camera, Pose
-from .optimize import DESettings, OptimizeResult, differential_evolution, levenberg_marquardt
+from .optimize import (
+    DESettings,
+    OptimizeResult,
+    batched_jacobian,
+    differential_evolution,
+    levenberg_marquardt,
+)
 
 # Soft prior on the per-axis scales: their logs should not differ by much more than this.
 ANISOTROPY_SIGMA = 0.005
@@ -155,10 +161,13 @@ def refine_pose(
         x0 = result.x
         curve += result.curve
     if "lm" in optimizer:
+
+        def terms(pop):
+            return pose_cost_terms(pop, points, image_landmarks, weights, pv, camera)
+
         polished = levenberg_marquardt(
-            lambda v: pose_cost_terms(v[None], points, image_landmarks, weights, pv, camera)[0],
-            x0, lower, upper,
-        )  # fmt: skip
+            lambda v: terms(v[None])[0], x0, lower, upper, jacobian=batched_jacobian(terms)
+        )
         if result is None or polished.cost <= result.cost:
             x0 = polished.x
         curve += polished.curve
