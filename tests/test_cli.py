@@ -7,6 +7,8 @@ import pytest
 
 from faceset.cli import main
 
+from .conftest import shared_dir
+
 
 def run(capsys, *argv):
     code = main(list(argv))
@@ -103,3 +105,95 @@ def test_console_script_runs():
         [sys.executable, "-m", "faceset.cli", "--version"], capture_output=True, text=True
     )
     assert result.returncode == 0 and "faceset" in result.stdout
+
+
+def test_fit_command_with_a_landmark_file(tmp_path, capsys, synthetic):
+    import numpy as np
+
+    from faceset.image.io import write_image
+    from faceset.image.landmarks import write_landmarks
+    from faceset.model.npz import save_npz
+
+    from .synthetic_faces import synthetic_photo
+
+    photo = synthetic_photo(synthetic, np.random.default_rng(8))
+    write_image(tmp_path / "face.png", photo.image)
+    write_landmarks(tmp_path / "face.pts", photo.landmarks)
+    model = save_npz(synthetic, tmp_path / "synthetic.npz")
+    argv = ["-q", "fit", str(tmp_path / "face.png"), "-o", str(tmp_path / "fit"),
+            "--landmarks", str(tmp_path / "face.pts"), "--model", str(model),
+            "--optimizer", "lm", "--modes", "20"]  # fmt: skip
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    assert "yaw" in out and (tmp_path / "fit" / "overlay.png").is_file()
+    import json
+
+    data = json.loads((tmp_path / "fit" / "fit.json").read_text())
+    assert abs(data["yaw"] - photo.scene.pose.yaw) < 5
+    assert data["landmarks_source"] == "file"
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--optimizer", "sgd"], "invalid choice"),
+        (["--modes", "-3"], "--modes must be"),
+        (["--face-box", "1,2,3"], "--face-box takes"),
+        (["--landmarks", "missing.pts"], "cannot read landmarks"),
+    ],
+)
+def test_fit_bad_options(tmp_path, capsys, argv, message):
+    import numpy as np
+
+    from faceset.image.io import write_image
+
+    write_image(tmp_path / "p.png", np.full((64, 64, 3), 100, np.uint8))
+    try:
+        code, _, err = run(capsys, "fit", str(tmp_path / "p.png"), "-o", str(tmp_path / "o"),
+                           "--model", "synthetic", *argv)  # fmt: skip
+    except SystemExit as exc:  # argparse's own errors
+        code, err = exc.code, capsys.readouterr().err
+    assert code in (1, 2) and message in err and "Traceback" not in err
+
+
+def test_fit_no_face(tmp_path, capsys):
+    import numpy as np
+
+    from faceset.image.io import write_image
+
+    write_image(tmp_path / "flat.png", np.full((80, 80, 3), 120, np.uint8))
+    code, _, err = run(capsys, "-q", "fit", str(tmp_path / "flat.png"), "-o", str(tmp_path / "o"),
+                       "--model", "synthetic")  # fmt: skip
+    assert code == 1 and "no face found" in err and err.count("\n") == 1
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared (the ICT model and photos)")
+@pytest.mark.parametrize("name, pan", [("person01146+0+0.jpg", 0), ("person01144+0-30.jpg", -30)])
+def test_fit_real_photo(tmp_path, capsys, ict, name, pan):
+    photo = shared_dir() / "data/pointing04-dev/Person01" / name
+    code, out, err = run(capsys, "-q", "fit", str(photo), "-o", str(tmp_path), "--optimizer", "lm")
+    assert code == 0, err
+    import json
+
+    data = json.loads((tmp_path / "fit.json").read_text())
+    assert abs(data["yaw"] - pan) < 10  # the labels are nominal, several degrees off
+    assert data["landmark_nme"] < 0.05
+
+
+@pytest.mark.skipif(
+    shared_dir() is None, reason="needs ../shared/data/bad-inputs and the ICT model"
+)
+def test_fit_bad_inputs_from_the_command_line(tmp_path, capsys, ict):
+    import csv as csv_module
+
+    folder = shared_dir() / "data" / "bad-inputs"
+    for row in csv_module.DictReader((folder / "expect.csv").read_text().splitlines()):
+        if row["file"] == "no_face.png":
+            continue  # covered by the detector tests (the CNN fallback takes seconds)
+        code, _, err = run(capsys, "-q", "fit", str(folder / row["file"]), "-o",
+                           str(tmp_path / row["file"]), "--optimizer", "lm")  # fmt: skip
+        outcome = "ok" if code == 0 else "error"
+        assert row["expect"] in (outcome, "either"), f"{row['file']}: {err}"
+        assert "Traceback" not in err
+        if outcome == "error":
+            assert err.strip().count("\n") == 0
