@@ -163,6 +163,7 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
             colour=np.asarray(result.scene.coefficients.colour), **curves,
         )  # fmt: skip
     write_landmarks(out / "landmarks.json", result.landmarks, source=result.landmarks_source)
+    write_landmarks(out / "landmarks.pts", result.landmarks)
     write_image(out / "overlay.png", overlay(photo, model, result))
     write_image(out / "stages.png", stages_image(photo, model, result))
     learning_curves(result, out / "learning_curve.png")
