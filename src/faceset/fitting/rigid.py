@@ -16,6 +16,7 @@ import numpy as np
 from ..geometry.rotation import angles_from_matrix, rotation_matrices
 from ..image.landmarks import inter_ocular
 from ..scene import Camera, Pose
+from .linear_shape import LANDMARK_NOISE
 from .optimize import (
     DESettings,
     OptimizeResult,
@@ -25,7 +26,10 @@ from .optimize import (
 )
 
 # Soft prior on the per-axis scales: their logs should not differ by much more than this.
-ANISOTROPY_SIGMA = 0.005
+# Measured on Pointing'04 (yaw MAE, 35 photos): 0.003 -> 5.1, 0.03 -> 4.85, 0.06 -> 4.70,
+# 0.12 -> 5.8 degrees: real faces are deeper or flatter than the mean face, and the depth
+# scale s_z lets the pose stop compensating for it.
+ANISOTROPY_SIGMA = 0.06
 ANGLE_LIMITS = (89.0, 75.0, 75.0)  # |yaw|, |pitch|, |roll| bounds, degrees
 
 
@@ -126,7 +130,8 @@ def pose_cost_terms(
     )
     k = 6 if pv.perspective else 5
     logs = np.atleast_2d(vectors)[:, k : k + 3]
-    prior = (logs - logs.mean(axis=1, keepdims=True)) / ANISOTROPY_SIGMA * 0.05
+    # in landmark-noise units, like the landmark residuals beside it (a MAP weighting)
+    prior = (logs - logs.mean(axis=1, keepdims=True)) / ANISOTROPY_SIGMA * LANDMARK_NOISE
     return np.concatenate([lm, prior], axis=1)
 
 
