@@ -59,7 +59,10 @@ def test_full_fit_recovers_light_and_shape(synthetic):
         )
         light_errors.append(np.degrees(np.arccos(np.clip(cosine, -1, 1))))
         face = synthetic.regions["face"]
-        fitted = similarity_aligned_distance(result.vertices[face], photo.vertices[face])
+        # the fitted geometry includes the pose's per-axis scale, relative to its mean
+        anisotropy = np.asarray(result.pose.scale) / np.cbrt(np.prod(result.pose.scale))
+        fitted_shape = result.vertices[face] * anisotropy
+        fitted = similarity_aligned_distance(fitted_shape, photo.vertices[face])
         mean = similarity_aligned_distance(synthetic.mean[face], photo.vertices[face])
         shape_ratio.append(fitted / mean)
         assert [s.name for s in result.stages] == ["start", "rigid", "colour", "light", "shape",
