@@ -68,10 +68,17 @@ class ContourMatcher:
         hull = cv2.convexHull(((inner[:, :2] - centre) * INNER_SHRINK + centre).astype(np.float32))
         inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
                            for x, y in mean[:, :2]])  # fmt: skip
-        self.candidate = candidate & ~inside
-        tri_keep = np.all(in_face[model.triangles], axis=1)
-        self.triangles = model.triangles[tri_keep]
+        candidate &= ~inside
+        # the silhouette is only needed near candidates: the triangles that touch one (every
+        # edge with a candidate end has both its triangles among them), re-indexed
+        triangles = model.triangles[np.all(in_face[model.triangles], axis=1)]
+        near = triangles[np.any(candidate[triangles], axis=1)]
+        self.vertices = np.unique(near)
+        local = np.full(model.n_vertices, -1, dtype=np.int64)
+        local[self.vertices] = np.arange(len(self.vertices))
+        self.triangles = local[near]
         self.adjacency = edge_adjacency(self.triangles)
+        self.candidate = candidate[self.vertices]
 
     def correspondence(
         self,
@@ -86,19 +93,19 @@ class ContourMatcher:
         chosen = self.fixed.copy()
         weights = np.ones(68)
         weights[JAW] = JAW_WEIGHT
-        if sliding:
-            p = view(vertices, pose, camera)
+        sides = []
+        if pose.yaw > FRONTAL_YAW:  # turned toward the image left: the right cheek recedes
+            sides.append(RIGHT_CONTOUR)
+        if pose.yaw < -FRONTAL_YAW:
+            sides.append(LEFT_CONTOUR)
+        if sliding and sides:
+            p = view(vertices[self.vertices], pose, camera)
             rim = silhouette_vertices(p.world, self.triangles, camera, adjacency=self.adjacency)
             rim = rim[self.candidate[rim]]
-            sides = []
-            if pose.yaw > FRONTAL_YAW:  # turned toward the image left: the right cheek recedes
-                sides.append(RIGHT_CONTOUR)
-            if pose.yaw < -FRONTAL_YAW:
-                sides.append(LEFT_CONTOUR)
-            if len(rim) and sides:
+            if len(rim):
                 slide = np.concatenate(sides)
                 d = np.linalg.norm(p.xy[rim][None] - image_landmarks[slide][:, None], axis=2)
-                chosen[slide] = rim[np.argmin(d, axis=1)]
+                chosen[slide] = self.vertices[rim[np.argmin(d, axis=1)]]
         return Correspondence(vertices=chosen, weights=weights)
 
 

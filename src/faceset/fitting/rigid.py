@@ -170,9 +170,14 @@ def refine_pose(
         def terms(pop):
             return pose_cost_terms(pop, points, image_landmarks, weights, pv, camera)
 
-        polished = levenberg_marquardt(
-            lambda v: terms(v[None])[0], x0, lower, upper, jacobian=batched_jacobian(terms)
-        )
+        jacobian = batched_jacobian(terms)
+        # unbounded MINPACK LM first (the bounds are rarely active and it is several times
+        # faster than the bounded trust-region method), bounded only when it leaves the box
+        polished = levenberg_marquardt(lambda v: terms(v[None])[0], x0, jacobian=jacobian)
+        if np.any(polished.x < lower) or np.any(polished.x > upper):
+            polished = levenberg_marquardt(
+                lambda v: terms(v[None])[0], x0, lower, upper, jacobian=jacobian
+            )
         if result is None or polished.cost <= result.cost:
             x0 = polished.x
         curve += polished.curve
