@@ -55,9 +55,8 @@ def main():
                 per_stage[stage.name].append(stage.seconds)
                 evaluations[stage.name].append(stage.evaluations)
         stages = "  ".join(f"{k} {1000 * np.mean(v):.0f} ms" for k, v in per_stage.items())
-        print(
-            f"{name:>6}: total {1000 * np.mean(totals):.0f} ms per photo (incl. detection) | {stages}"
-        )
+        total = 1000 * np.mean(totals)
+        print(f"{name:>6}: total {total:.0f} ms per photo (incl. detection) | {stages}")
         if name != "lm":
             rates = "  ".join(
                 f"{k} {np.sum(evaluations[k]) / np.sum(per_stage[k]):.0f}/s"
