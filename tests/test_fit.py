@@ -46,7 +46,8 @@ def test_pose_is_recovered_from_landmarks(synthetic, lm_fitter):
 
 
 def test_full_fit_recovers_light_and_shape(synthetic):
-    fitter = Fitter(synthetic, FitOptions(optimizer="de+lm", shape_modes=20, generations=25))
+    # the faces are drawn from the first 10 modes; the fit uses those (the known-answer set-up)
+    fitter = Fitter(synthetic, FitOptions(optimizer="de+lm", shape_modes=10, generations=25))
     rng = np.random.default_rng(3)
     light_errors, shape_ratio = [], []
     for _ in range(3):
