@@ -35,21 +35,12 @@ def render_fit(model: MorphableModel, result: FitResult, scene=None, vertices=No
     surfaces = model.surfaces()
     if vertices is None:
         vertices = model.shape(scene.coefficients.shape, scene.coefficients.expression)
-    keep = _surface_indices(model, surfaces)
+    keep = model.surface_indices()
     colours = model.colour(scene.coefficients.colour or None)
     colours = transformed_colours(colours, scene.colour_transform.as_vector())
     out = MeshRenderer(surfaces.triangles).render(vertices[keep], scene, colours=colours[keep],
                                                   supersample=2)  # fmt: skip
     return out.image, out.alpha
-
-
-def _surface_indices(model: MorphableModel, surfaces: MorphableModel) -> np.ndarray:
-    if surfaces.n_vertices == model.n_vertices:
-        return np.arange(model.n_vertices)
-    keep = np.zeros(model.n_vertices, dtype=bool)
-    for name in surfaces.regions:
-        keep[model.regions[name]] = True
-    return np.flatnonzero(keep)
 
 
 def draw_landmarks(image: np.ndarray, points: np.ndarray, colour, radius: int = 2) -> None:
@@ -168,7 +159,7 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
     write_image(out / "stages.png", stages_image(photo, model, result))
     learning_curves(result, out / "learning_curve.png")
     surfaces = model.surfaces()
-    keep = _surface_indices(model, surfaces)
+    keep = model.surface_indices()
     write_obj(out / "mesh.obj", result.vertices[keep], surfaces.triangles, surfaces.uv,
               surfaces.triangle_uv)  # fmt: skip
     return out

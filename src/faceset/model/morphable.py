@@ -151,6 +151,16 @@ class MorphableModel:
                 colours[idx[front]] = IRIS
         return colours
 
+    def surface_indices(self) -> np.ndarray:
+        """Indices of the vertices :meth:`surfaces` keeps, in the full model."""
+        keep = [r for r in self.regions if not r.startswith(OVERLAY_PREFIXES)]
+        if len(keep) == len(self.regions):
+            return np.arange(self.n_vertices)
+        mask = np.zeros(self.n_vertices, dtype=bool)
+        for name in keep:
+            mask[self.regions[name]] = True
+        return np.flatnonzero(mask)
+
     def surfaces(self) -> MorphableModel:
         """The model without the transparent overlay shells (ICT's tear film, eye blend and
         occlusion meshes), for rendering; unchanged when it has none."""

@@ -1,0 +1,123 @@
+"""The photo onto the fitted face: a UV texture (the photo's own lighting), an albedo (the
+photo divided by the fitted shading) and the visibility of each texel.
+
+``projection`` (default): each texel samples the photo where the photo sees it (projection.py),
+de-lit by the fitted Stage II shading at its own normal, completed from the mirrored side and
+then by a push-pull fill (fill.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
+Least Squares warp from the landmarks' texture positions to the photo's landmarks (mls.py),
+sampled by backward mapping. Either way the parts that are not skin (eyeballs, teeth, mouth)
+keep the model's painted colours.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..model.morphable import DEFAULT_SKIN, MorphableModel
+from ..render import shading_terms
+from ..scene import Scene
+from .atlas import TexelMap, texel_map
+from .fill import mirror_texels, push_pull, symmetric_merge
+from .mls import mls_warp
+from .projection import sample_photo
+
+METHODS = ("projection", "mls")
+MIN_SHADING = 0.08  # de-lighting divides by at least this
+
+
+@dataclass(frozen=True)
+class FaceTexture:
+    """A fitted face's texture maps, on the atlas of ``texels``."""
+
+    texture: np.ndarray  # (H, W, 3) float32: the photo, as lit in the photo
+    albedo: np.ndarray  # (H, W, 3) float32: the photo divided by the fitted shading
+    visibility: np.ndarray  # (H, W) float32: how well the photo saw each texel (0: not at all)
+    texels: TexelMap
+    method: str
+
+
+def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
+    """Texels of the non-skin parts, and their painted colours from the model."""
+    colours = model.default_colours() if model.colour_mean is None else model.colour()
+    is_part = ~np.all(colours == np.float32(DEFAULT_SKIN), axis=1)
+    if model.colour_mean is not None:
+        is_part[:] = False  # a colour model paints nothing by name: everything is skin
+    rows, cols = np.nonzero(texels.covered)
+    corners = model.triangles[texels.triangle[rows, cols]]
+    part = np.all(is_part[corners], axis=1)
+    painted = np.zeros(texels.shape + (3,), np.float32)
+    mask = np.zeros(texels.shape, bool)
+    b = texels.barycentric[rows[part], cols[part]]
+    painted[rows[part], cols[part]] = np.einsum("mk,mkc->mc", b, colours[corners[part]])
+    mask[rows[part], cols[part]] = True
+    return mask, painted
+
+
+def extract_texture(
+    photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
+    landmarks: np.ndarray | None = None, landmark_vertices: np.ndarray | None = None,
+    size: int = 512, method: str = "projection", region: np.ndarray | None = None,
+) -> FaceTexture:  # fmt: skip
+    """Texture maps of the surfaces of ``model`` fitted as ``vertices`` (full model) under
+    ``scene`` (the photo's camera, pose and fitted light) from an RGB uint8 or float photo.
+
+    ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
+    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
+    keep = model.surface_indices()
+    surfaces = model.surfaces()
+    verts = vertices[keep]
+    texels = texel_map(surfaces, size)
+    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, region)
+    covered = texels.covered
+    diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
+    albedo_seen = np.zeros_like(sample.colour)
+    albedo_seen[covered] = (sample.colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
+    weight = sample.weight
+    if method == "mls":
+        if landmarks is None or landmark_vertices is None:
+            raise ValueError("the MLS mapping needs the landmarks and their model vertices")
+        colour, weight = _mls_colour(photo, surfaces, texels, keep, landmarks, landmark_vertices)
+        albedo_seen = np.zeros_like(colour)
+        albedo_seen[covered] = (colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
+        sample = type(sample)(colour, weight, sample.normal)
+    mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
+    colour, seen = symmetric_merge(sample.colour, weight, mirror)
+    albedo, _ = symmetric_merge(albedo_seen, weight, mirror)
+    part, painted = _painted_parts(surfaces, texels)
+    known = (seen > 0) & ~part
+    texture = np.where(known[..., None], colour, push_pull(colour, known))
+    albedo = np.where(known[..., None], albedo, push_pull(albedo, known))
+    texture[part] = painted[part]
+    albedo[part] = painted[part]
+    return FaceTexture(
+        texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
+        visibility=weight.astype(np.float32), texels=texels, method=method,
+    )  # fmt: skip
+
+
+def _mls_colour(photo, surfaces, texels: TexelMap, keep, landmarks, landmark_vertices):
+    """The MLS warp (sec 6.3.4): handles at the landmark vertices' atlas positions (p) move to
+    the photo's landmarks (q); each texel samples the photo at f(texel)."""
+    local = np.full(keep.max() + 1, -1)
+    local[keep] = np.arange(len(keep))
+    vertex = local[np.asarray(landmark_vertices)]
+    # the atlas position of a vertex: a corner of one of its triangles
+    handles = np.zeros((len(vertex), 2))
+    for k, v in enumerate(vertex):
+        t, c = np.argwhere(surfaces.triangles == v)[0]
+        u, w = texels.corner_uv[t, c]
+        h, width = texels.shape
+        handles[k] = (u * (width - 1), (1.0 - w) * (h - 1))
+    colour = mls_warp(photo, handles, np.asarray(landmarks, float), texels.shape, "rigid")
+    # only the face's tile, within the hull of the handles, is trusted
+    hull = cv2.convexHull(handles.astype(np.float32))
+    inside = np.zeros(texels.shape, np.uint8)
+    cv2.fillConvexPoly(inside, np.round(hull[:, 0]).astype(np.int32), 1)
+    weight = (inside.astype(bool) & texels.covered).astype(np.float32)
+    return colour.astype(np.float32) * weight[..., None], weight

@@ -1,0 +1,77 @@
+"""Completing a texture: the mirrored side first (faces are nearly symmetric), then a smooth
+push-pull fill for what neither side saw.
+
+Mirroring: each texel's surface point on the mean face, reflected in the face's plane of
+symmetry (x -> -x in model space), has a nearest texel: its mirror. Computed once per model.
+A texel takes its own sample and its mirror's, weighted by the squares of their facing
+weights, so a grazing direct view gives way to a frontal mirrored one.
+
+Push-pull (Gortler et al. 1996): average the known texels down a pyramid (weights included),
+then fill every unknown texel from the coarsest level that knows its neighbourhood, blending
+levels upward so no seam shows.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .atlas import TexelMap
+
+MIRROR_DISTANCE = 0.5  # cm: farther than this from any texel, a point has no mirror
+
+
+def mirror_texels(texels: TexelMap, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(H, W) flat index of each texel's mirror texel, -1 where there is none."""
+    points = texels.surface_points(vertices, triangles)
+    covered = np.flatnonzero(texels.covered.ravel())
+    p = points.reshape(-1, 3)[covered]
+    mirrored = p * np.array([-1.0, 1.0, 1.0])
+    distance, nearest = cKDTree(p).query(mirrored)
+    out = np.full(texels.covered.size, -1, dtype=np.int64)
+    ok = distance < MIRROR_DISTANCE
+    out[covered[ok]] = covered[nearest[ok]]
+    return out.reshape(texels.shape)
+
+
+def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
+    """Each texel's own and mirrored samples, weighted by squared facing weights.
+    Returns (colour, weight): the weight is the better of the two."""
+    flat_c = colour.reshape(-1, 3)
+    flat_w = weight.ravel()
+    m = mirror.ravel()
+    has = m >= 0
+    mw = np.zeros_like(flat_w)
+    mc = np.zeros_like(flat_c)
+    mw[has] = flat_w[m[has]]
+    mc[has] = flat_c[m[has]]
+    a, b = flat_w**2, mw**2
+    total = a + b
+    merged = np.where(total[:, None] > 0, (a[:, None] * flat_c + b[:, None] * mc)
+                      / np.maximum(total, 1e-12)[:, None], 0.0)  # fmt: skip
+    return merged.reshape(colour.shape).astype(np.float32), np.maximum(flat_w, mw).reshape(
+        weight.shape
+    )
+
+
+def push_pull(colour: np.ndarray, known: np.ndarray, levels: int = 10) -> np.ndarray:
+    """Fill the texels where ``known`` (H, W) is 0 (weights in [0, 1]) from a weighted pyramid."""
+    w = known.astype(np.float32)
+    c = colour.astype(np.float32) * w[..., None]
+    pyramid = [(c, w)]
+    for _ in range(levels):
+        c, w = pyramid[-1]
+        if min(w.shape) < 2:
+            break
+        c = cv2.resize(c, (w.shape[1] // 2, w.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        w = cv2.resize(w, (w.shape[1] // 2, w.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        pyramid.append((c, w))
+    c, w = pyramid[-1]
+    filled = c / np.maximum(w, 1e-6)[..., None]
+    for c, w in reversed(pyramid[:-1]):
+        up = cv2.resize(filled, (w.shape[1], w.shape[0]), interpolation=cv2.INTER_LINEAR)
+        alpha = np.clip(w, 0, 1)[..., None]
+        own = c / np.maximum(w, 1e-6)[..., None]
+        filled = alpha * own + (1 - alpha) * up
+    return filled.astype(np.float32)

@@ -1,0 +1,82 @@
+"""Projection mapping: each texel's surface point, projected into the photo and sampled where
+the photo sees it.
+
+For texel t with surface point X_t on the fitted mesh: its image position x_t = proj(R X_t +
+t) (the fitted camera), visible when its depth is within ``DEPTH_TOLERANCE`` of the photo's
+z-buffer there, and its weight the facing term: the cosine between the surface normal and the
+direction to the camera, ramped from 0 at ``MIN_FACING`` to 1 at ``FULL_FACING``, so texels
+seen edge-on (stretched) count little and the mirrored side can win there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.normals import vertex_normals
+from ..geometry.projection import project, view
+from ..render import MeshRenderer, sample_texture
+from ..scene import Scene
+from .atlas import TexelMap
+
+DEPTH_TOLERANCE = 0.4  # cm
+MIN_FACING = 0.15
+FULL_FACING = 0.6
+
+
+@dataclass(frozen=True)
+class PhotoSample:
+    """The photo as the texels see it."""
+
+    colour: np.ndarray  # (H, W, 3) float32, 0 where unseen
+    weight: np.ndarray  # (H, W) float32 in [0, 1], 0 where unseen
+    normal: np.ndarray  # (H, W, 3) world-space unit normals of covered texels (0 elsewhere)
+
+
+def sample_photo(
+    photo: np.ndarray, texels: TexelMap, triangles: np.ndarray, vertices: np.ndarray, scene: Scene,
+    region: np.ndarray | None = None,
+) -> PhotoSample:  # fmt: skip
+    """Sample an RGB float photo into texture space (see the module docstring).
+
+    ``region`` (H, W) bool of the photo limits sampling to those pixels (the head's
+    segmentation: background never lands on the face).
+    """
+    camera, pose = scene.camera, scene.pose
+    projected = view(vertices, pose, camera)
+    normals = vertex_normals(projected.world, triangles)
+    covered = texels.covered
+    rows, cols = np.nonzero(covered)
+    t = texels.triangle[rows, cols]
+    b = texels.barycentric[rows, cols].astype(np.float64)
+    corners = triangles[t]
+    world = np.einsum("mk,mkc->mc", b, projected.world[corners].astype(np.float64))
+    n = np.einsum("mk,mkc->mc", b, normals[corners].astype(np.float64))
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
+    xy, depth = project(world, camera, reference_depth=camera.distance - pose.translation[2])
+    raster = MeshRenderer(triangles).render(vertices, scene).raster
+    h, w = raster.depth.shape
+    col = np.clip(np.rint(xy[:, 0]).astype(int), 0, w - 1)
+    row = np.clip(np.rint(xy[:, 1]).astype(int), 0, h - 1)
+    inside = (xy[:, 0] >= 0) & (xy[:, 0] <= w - 1) & (xy[:, 1] >= 0) & (xy[:, 1] <= h - 1)
+    visible = inside & (depth <= raster.depth[row, col] + DEPTH_TOLERANCE)
+    if region is not None:
+        visible &= region[row, col]
+    if camera.projection == "perspective":
+        to_camera = np.array([0.0, 0.0, camera.distance]) - world
+        to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
+        facing = np.einsum("mc,mc->m", n, to_camera)
+    else:
+        facing = n[:, 2]
+    weight = np.clip((facing - MIN_FACING) / (FULL_FACING - MIN_FACING), 0.0, 1.0) * visible
+    # bilinear photo lookup, through the renderer's texture sampler (u right, v up)
+    uv = np.stack([xy[:, 0] / (w - 1), 1.0 - xy[:, 1] / (h - 1)], axis=1)
+    sampled = sample_texture(photo, uv)
+    colour = np.zeros(texels.shape + (3,), np.float32)
+    weights = np.zeros(texels.shape, np.float32)
+    normal_map = np.zeros(texels.shape + (3,), np.float32)
+    colour[rows, cols] = sampled * (weight > 0)[:, None]
+    weights[rows, cols] = weight
+    normal_map[rows, cols] = n
+    return PhotoSample(colour, weights, normal_map)

@@ -1,0 +1,93 @@
+"""Texture extraction on synthetic renders with known textures and poses."""
+
+import numpy as np
+import pytest
+
+from faceset.render import MeshRenderer
+from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
+from faceset.texture.atlas import texel_map
+from faceset.texture.extract import extract_texture
+from faceset.texture.fill import push_pull
+
+SIZE = 256
+
+
+def psnr(a, b, mask):
+    mse = np.mean((a[mask] - b[mask]) ** 2)
+    return 10 * np.log10(1.0 / max(mse, 1e-12))
+
+
+def symmetric_texture(size=SIZE):
+    """A smooth texture that is mirror-symmetric in u about 0.5 (the synthetic face's
+    plane of symmetry): colour bands and blobs."""
+    v, u = np.mgrid[0:size, 0:size] / (size - 1)
+    du = np.abs(u - 0.5)
+    r = 0.55 + 0.25 * np.sin(9 * du) * np.cos(5 * v)
+    g = 0.45 + 0.2 * np.cos(7 * du + 3 * v)
+    b = 0.35 + 0.15 * np.sin(4 * v) + 0.1 * np.exp(-((du - 0.08) ** 2 + (v - 0.6) ** 2) / 0.01)
+    return np.stack([r, g, b], -1).astype(np.float32)
+
+
+def render(model, texture, pose, lighting, size=384):
+    texels = texel_map(model.surfaces(), SIZE)
+    camera = Camera(width=size, height=size, focal=size * 100 / 28, distance=100)
+    scene = Scene(pose=pose, camera=camera, lighting=lighting)
+    image = (
+        MeshRenderer(model.triangles, texels.corner_uv)
+        .render(model.mean, scene, texture=texture, supersample=2, background=(0.2, 0.2, 0.2))
+        .image
+    )
+    return image, scene
+
+
+@pytest.fixture(scope="module")
+def texture():
+    return symmetric_texture()
+
+
+def test_albedo_matches_the_known_texture_where_seen(synthetic, texture):
+    light = DirectionalLight(azimuth=30, elevation=20, intensity=(0.5, 0.5, 0.5))
+    lighting = Lighting(ambient=(0.5,) * 3, lights=(light,), specular=0.0)
+    image, scene = render(synthetic, texture, Pose(yaw=15), lighting)
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    seen = maps.visibility > 0.5
+    assert seen.mean() > 0.15
+    assert psnr(maps.albedo, texture, seen) >= 30.0
+    # the lit texture is the photo itself: darker than the albedo where the light is weak
+    assert maps.texture[seen].mean() < maps.albedo[seen].mean() + 0.05
+
+
+def test_symmetric_fill_recovers_the_hidden_half(synthetic, texture):
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    image, scene = render(synthetic, texture, Pose(yaw=70), lighting)
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    points = maps.texels.surface_points(synthetic.mean, synthetic.triangles)
+    front = maps.texels.covered & (points[..., 2] > 4.0)  # the face, both cheeks
+    hidden = front & (maps.visibility == 0)
+    assert hidden.sum() > 500  # yaw 70 hides one cheek
+    assert psnr(maps.texture, texture, hidden) >= 25.0
+
+
+def test_push_pull_fills_smoothly():
+    ramp = np.linspace(0, 1, 64, dtype=np.float32)
+    image = np.repeat(ramp[None, :, None], 64, axis=0).repeat(3, axis=2)
+    known = np.ones((64, 64), np.float32)
+    known[20:40, 20:40] = 0
+    filled = push_pull(image * known[..., None], known)
+    assert np.abs(filled - image)[20:40, 20:40].max() < 0.08
+    assert np.allclose(filled[known > 0], image[known > 0], atol=1e-5)
+
+
+def test_mls_mapping_gives_a_texture(synthetic, texture):
+    from faceset.geometry.projection import view
+
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    image, scene = render(synthetic, texture, Pose(), lighting)
+    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, scene.camera).xy
+    maps = extract_texture(
+        image, synthetic, synthetic.mean, scene, landmarks=landmarks,
+        landmark_vertices=synthetic.landmarks, size=SIZE, method="mls",
+    )  # fmt: skip
+    inside = maps.visibility > 0
+    assert inside.sum() > 1000
+    assert psnr(maps.texture, texture, inside) >= 20.0
