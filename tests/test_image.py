@@ -171,3 +171,19 @@ def test_diffusion_smooths_noise_but_keeps_edges():
     edge_blurred = blurred[:, 33].mean() - blurred[:, 30].mean()
     assert edge_diffused > edge_blurred  # the step stays sharper than under a Gaussian
     assert anisotropic_diffusion(rgb, 0) is rgb
+
+
+def test_psnr_and_ssim():
+    from faceset.image.quality import psnr, ssim
+
+    rng = np.random.default_rng(0)
+    a = cv2.GaussianBlur(rng.random((64, 64, 3)).astype(np.float64), (0, 0), 2)
+    assert ssim(a, a) == pytest.approx(1.0) and psnr(a, a) > 100
+    noisy = np.clip(a + rng.normal(0, 0.05, a.shape), 0, 1)
+    assert psnr(a, noisy) == pytest.approx(10 * np.log10(1 / np.mean((a - noisy) ** 2)), abs=0.2)
+    assert 0.2 < ssim(a, noisy) < 0.99
+    mask = np.zeros((64, 64), bool)
+    mask[:32] = True
+    half = a.copy()
+    half[32:] = 0
+    assert psnr(a, half, mask) > 100 and ssim(a, half, mask) > ssim(a, half)

@@ -132,7 +132,15 @@ def _cmd_fit(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    save_fit(result, model, photo, args.output)
+    maps = None
+    if args.texture != "none":
+        from .texture.extract import extract_texture
+
+        maps = extract_texture(
+            photo, model, result.vertices, result.scene, result.landmarks,
+            result.landmark_vertices, args.texture_size, args.texture,
+        )  # fmt: skip
+    save_fit(result, model, photo, args.output, maps)
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
@@ -221,6 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--generations", type=int, default=40, metavar="G",
                    help="DE generations per stage")  # fmt: skip
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS")
+    p.add_argument("--texture", choices=["projection", "mls", "none"], default="projection",
+                   help="how the photo is mapped onto the face (chapter 6)")  # fmt: skip
+    p.add_argument("--texture-size", type=_positive_int, default=512, metavar="PIXELS",
+                   help="side of each UV tile of the texture atlas")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     _model_option(p)
     p.set_defaults(func=_cmd_fit)

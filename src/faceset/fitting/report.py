@@ -123,8 +123,27 @@ def _stage_json(s: StageRecord) -> dict:
     }
 
 
-def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_dir) -> Path:
-    """Write every output of ``faceset fit`` into ``out_dir``."""
+def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, photo) -> dict:
+    """texture.png, albedo.png, visibility.png and a textured OBJ (+ MTL); returns the
+    re-render fidelity (PSNR, SSIM in the face mask)."""
+    from ..texture.fidelity import fidelity
+
+    write_image(out / "texture.png", maps.texture)
+    write_image(out / "albedo.png", maps.albedo)
+    write_image(out / "visibility.png", maps.visibility)
+    surfaces = model.surfaces()
+    atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
+    corners = np.arange(len(atlas_uv)).reshape(-1, 3)
+    write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
+    write_obj(out / "textured.obj", result.vertices[model.surface_indices()], surfaces.triangles,
+              atlas_uv, corners, material_library="textured.mtl", material="face")  # fmt: skip
+    return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
+
+
+def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_dir,
+             texture=None) -> Path:  # fmt: skip
+    """Write every output of ``faceset fit`` into ``out_dir`` (the texture maps too when
+    ``texture``, a :class:`~faceset.texture.extract.FaceTexture`, is given)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     pose = result.scene.pose
@@ -143,6 +162,10 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
         "messages": result.messages,
         "seconds": result.seconds,
     }  # fmt: skip
+    if texture is not None:
+        summary["texture"] = {"method": texture.method, "tile_size": texture.texels.size,
+                              "tiles": texture.texels.tiles}  # fmt: skip
+        summary["fidelity"] = save_texture(out, model, result, texture, photo)
     write_text(out / FIT_JSON, json.dumps(summary, indent=1))
     curves = {f"curve_{s.name}": np.asarray(s.curve, float) for s in result.stages}
     with atomic_path(out / FIT_NPZ) as tmp, open(tmp, "wb") as fh:

@@ -3,8 +3,9 @@ push-pull fill for what neither side saw.
 
 Mirroring: each texel's surface point on the mean face, reflected in the face's plane of
 symmetry (x -> -x in model space), has a nearest texel: its mirror. Computed once per model.
-A texel takes its own sample and its mirror's, weighted by the squares of their facing
-weights, so a grazing direct view gives way to a frontal mirrored one.
+A texel keeps its own sample where the photo saw it well and takes its mirror's where the
+direct view was grazing or absent: weights w_d^2 and (w_m (1 - w_d))^2, so a frontal direct
+view is never averaged with the other cheek (faces are not exactly symmetric).
 
 Push-pull (Gortler et al. 1996): average the known texels down a pyramid (weights included),
 then fill every unknown texel from the coarsest level that knows its neighbourhood, blending
@@ -36,7 +37,7 @@ def mirror_texels(texels: TexelMap, vertices: np.ndarray, triangles: np.ndarray)
 
 
 def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
-    """Each texel's own and mirrored samples, weighted by squared facing weights.
+    """Each texel's own and mirrored samples, weighted w_d^2 and (w_m (1 - w_d))^2.
     Returns (colour, weight): the weight is the better of the two."""
     flat_c = colour.reshape(-1, 3)
     flat_w = weight.ravel()
@@ -46,7 +47,7 @@ def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
     mc = np.zeros_like(flat_c)
     mw[has] = flat_w[m[has]]
     mc[has] = flat_c[m[has]]
-    a, b = flat_w**2, mw**2
+    a, b = flat_w**2, (mw * (1.0 - flat_w)) ** 2
     total = a + b
     merged = np.where(total[:, None] > 0, (a[:, None] * flat_c + b[:, None] * mc)
                       / np.maximum(total, 1e-12)[:, None], 0.0)  # fmt: skip

@@ -1,0 +1,43 @@
+"""Image similarity within a mask: PSNR and SSIM (Wang, Bovik, Sheikh & Simoncelli 2004).
+
+    PSNR = 10 log10(1 / MSE)                       for images in [0, 1]
+    SSIM = ((2 mu_x mu_y + C1)(2 s_xy + C2)) / ((mu_x^2 + mu_y^2 + C1)(s_x^2 + s_y^2 + C2))
+
+with local means, variances and covariance from a Gaussian window (sigma 1.5), C1 = 0.01^2,
+C2 = 0.03^2, averaged over the colour channels and the mask.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """PSNR in dB of two float images in [0, 1] over ``mask`` (all pixels by default)."""
+    diff = (np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2
+    if diff.ndim == 3:
+        diff = diff.mean(axis=2)
+    mse = diff[mask].mean() if mask is not None else diff.mean()
+    return float(10.0 * np.log10(1.0 / max(mse, 1e-12)))
+
+
+def ssim(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Mean SSIM of two float images in [0, 1] over ``mask``."""
+    a = np.atleast_3d(np.asarray(a, np.float64))
+    b = np.atleast_3d(np.asarray(b, np.float64))
+    c1, c2 = 0.01**2, 0.03**2
+
+    def blur(x):
+        return cv2.GaussianBlur(x, (11, 11), 1.5)
+
+    maps = []
+    for k in range(a.shape[2]):
+        x, y = a[..., k], b[..., k]
+        mx, my = blur(x), blur(y)
+        vx = blur(x * x) - mx * mx
+        vy = blur(y * y) - my * my
+        cxy = blur(x * y) - mx * my
+        maps.append(((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx**2 + my**2 + c1) * (vx + vy + c2)))
+    s = np.mean(maps, axis=0)
+    return float(s[mask].mean() if mask is not None else s.mean())

@@ -1,0 +1,35 @@
+"""How close the textured face, re-rendered at the fitted pose and light, comes to the photo:
+PSNR and SSIM inside the face mask (the dissertation's "insignificant difference between the
+input image and the 2D face image projected by the 3D model")."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..fitting.appearance import face_mask
+from ..image.quality import psnr, ssim
+from ..model.morphable import MorphableModel
+from ..render import MeshRenderer
+from ..scene import Scene
+from .extract import FaceTexture
+
+
+def rerender(model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture,
+             photo: np.ndarray) -> np.ndarray:  # fmt: skip
+    """The albedo-textured face under the fitted scene, composited over the photo."""
+    surfaces = model.surfaces()
+    out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
+        vertices[model.surface_indices()], scene, texture=maps.albedo, supersample=2,
+        background=photo,
+    )  # fmt: skip
+    return out.image
+
+
+def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
+             maps: FaceTexture, landmarks: np.ndarray) -> dict:  # fmt: skip
+    """PSNR (dB) and SSIM of the re-render against the photo inside the face mask."""
+    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
+    image = rerender(model, vertices, scene, maps, photo)
+    mask = face_mask(landmarks, photo.shape[:2])
+    return {"psnr": psnr(image, photo, mask), "ssim": ssim(image, photo, mask),
+            "mask_pixels": int(mask.sum())}  # fmt: skip
