@@ -91,3 +91,25 @@ def test_mls_mapping_gives_a_texture(synthetic, texture):
     inside = maps.visibility > 0
     assert inside.sum() > 1000
     assert psnr(maps.texture, texture, inside) >= 20.0
+
+
+def test_head_region_follows_the_person_not_the_model(synthetic):
+    from faceset.geometry.projection import view
+    from faceset.texture.segment import head_region
+
+    lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    scene = Scene(camera=camera, lighting=lighting)
+    renderer = MeshRenderer(synthetic.triangles)
+    vertices, colours = synthetic.instance()
+    rng = np.random.default_rng(0)
+    background = np.clip(0.8 + rng.normal(0, 0.03, (256, 256, 3)), 0, 1)  # a pale wall
+    out = renderer.render(vertices, scene, colours=colours, background=background)
+    truth = out.alpha > 0.5
+    # the "fitted" model is 12% wider than the person: its silhouette covers wall too
+    wide = renderer.render(vertices * np.array([1.12, 1.05, 1.0]), scene).raster.mask
+    landmarks = view(vertices[synthetic.landmarks], scene.pose, camera).xy
+    region = head_region((out.image * 255).astype(np.uint8), landmarks, wide)
+    iou = (region & truth).sum() / (region | truth).sum()
+    assert iou > 0.9, iou
+    assert (region & wide & ~truth).sum() < 0.2 * (wide & ~truth).sum()

@@ -16,13 +16,15 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..image.io import to_uint8
 from ..model.morphable import DEFAULT_SKIN, MorphableModel
-from ..render import shading_terms
+from ..render import MeshRenderer, shading_terms
 from ..scene import Scene
 from .atlas import TexelMap, texel_map
 from .fill import mirror_texels, push_pull, symmetric_merge
 from .mls import mls_warp
 from .projection import sample_photo
+from .segment import head_region
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
@@ -59,12 +61,13 @@ def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray,
 def extract_texture(
     photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
     landmarks: np.ndarray | None = None, landmark_vertices: np.ndarray | None = None,
-    size: int = 512, method: str = "projection", region: np.ndarray | None = None,
+    size: int = 512, method: str = "projection", segment: bool = True,
 ) -> FaceTexture:  # fmt: skip
     """Texture maps of the surfaces of ``model`` fitted as ``vertices`` (full model) under
     ``scene`` (the photo's camera, pose and fitted light) from an RGB uint8 or float photo.
 
-    ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``.
+    ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``. With
+    ``segment`` (and landmarks) only the photo's head region is sampled (segment.py).
     """
     if method not in METHODS:
         raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
@@ -73,6 +76,10 @@ def extract_texture(
     surfaces = model.surfaces()
     verts = vertices[keep]
     texels = texel_map(surfaces, size)
+    region = None
+    if segment and landmarks is not None:
+        silhouette = MeshRenderer(surfaces.triangles).render(verts, scene).raster.mask
+        region = head_region(to_uint8(photo), np.asarray(landmarks, float), silhouette)
     sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, region)
     covered = texels.covered
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
