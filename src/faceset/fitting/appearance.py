@@ -223,8 +223,10 @@ def lighting_to_vector(lighting: Lighting) -> np.ndarray:
 
 
 def light_bounds() -> tuple[np.ndarray, np.ndarray]:
+    # some ambient light always: a photo's shadows are never black, and de-lighting divides
+    # by the shading
     return (
-        np.array([0.0] * 6 + [-90.0, -80.0, 0.0, 2.0]),
+        np.array([0.05] * 3 + [0.0] * 3 + [-90.0, -80.0, 0.0, 2.0]),
         np.array([1.5] * 6 + [90.0, 80.0, 0.6, 60.0]),
     )
 

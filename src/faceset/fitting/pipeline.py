@@ -12,9 +12,9 @@
 
 The photometric stages work on the face crop at a working resolution, diffused first
 (sec 5.1.4). Each stage keeps a record (cost, time, learning curve, scene) for
-``learning_curve.png`` and ``stages.png``. Optimizers: ``lm`` is the fast path (closed form,
-LM, linear shape, closed-form light; no DE); ``de`` runs Differential Evolution in every stage;
-``de+lm`` does too and polishes stages I and II by LM.
+``learning_curve.png`` and ``stages.png``. Optimizers: ``lm`` is the fast path (closed form
+and LM for pose and light, the linear shape; no DE); ``de`` runs Differential Evolution in
+every stage; ``de+lm`` does too and polishes stages I and II by LM.
 """
 
 from __future__ import annotations
@@ -372,7 +372,7 @@ class Fitter:
                 curve + result.curve,
                 evaluations + result.evaluations,
             )
-        if self.options.uses_lm and self.options.uses_de:
+        if self.options.uses_lm:
             polished = levenberg_marquardt(cost.residuals, x0, lower, upper, max_evaluations=60)
             evaluations += polished.evaluations
             if cost(polished.x[None])[0] <= cost(x0[None])[0]:

@@ -7,6 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..fitting.appearance import face_mask
+from ..image.detect import NoFaceError, find_face
+from ..image.identity import descriptor_distance, face_descriptor
+from ..image.io import to_uint8
+from ..image.landmarks import predict_landmarks
 from ..image.quality import psnr, ssim
 from ..model.morphable import MorphableModel
 from ..render import MeshRenderer
@@ -27,9 +31,18 @@ def rerender(model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: Fa
 
 def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
              maps: FaceTexture, landmarks: np.ndarray) -> dict:  # fmt: skip
-    """PSNR (dB) and SSIM of the re-render against the photo inside the face mask."""
+    """PSNR (dB) and SSIM of the re-render against the photo inside the face mask, and the
+    round-trip identity distance: dlib's descriptor of the re-render (its own landmarks, or
+    the photo's where none are found) against the photo's."""
     photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
     image = rerender(model, vertices, scene, maps, photo)
     mask = face_mask(landmarks, photo.shape[:2])
+    photo8, image8 = to_uint8(photo), to_uint8(image)
+    try:
+        render_landmarks = predict_landmarks(image8, find_face(image8).box)
+    except NoFaceError:
+        render_landmarks = landmarks
+    identity = descriptor_distance(face_descriptor(photo8, landmarks),
+                                   face_descriptor(image8, render_landmarks))  # fmt: skip
     return {"psnr": psnr(image, photo, mask), "ssim": ssim(image, photo, mask),
-            "mask_pixels": int(mask.sum())}  # fmt: skip
+            "identity_distance": identity, "mask_pixels": int(mask.sum())}  # fmt: skip
