@@ -197,3 +197,20 @@ def test_fit_bad_inputs_from_the_command_line(tmp_path, capsys, ict):
         assert "Traceback" not in err
         if outcome == "error":
             assert err.strip().count("\n") == 0
+
+
+def test_outputs_are_written_atomically_with_normal_permissions(tmp_path):
+    import os
+
+    from faceset.atomic import atomic_path, write_text
+
+    write_text(tmp_path / "a.txt", "hello")
+    assert (tmp_path / "a.txt").read_text() == "hello"
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o666 & ~mask
+    with pytest.raises(RuntimeError), atomic_path(tmp_path / "a.txt") as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
+    assert (tmp_path / "a.txt").read_text() == "hello"  # the old file is intact
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]  # no temporary left behind

@@ -113,3 +113,21 @@ def test_head_region_follows_the_person_not_the_model(synthetic):
     iou = (region & truth).sum() / (region | truth).sum()
     assert iou > 0.9, iou
     assert (region & wide & ~truth).sum() < 0.2 * (wide & ~truth).sum()
+
+
+def test_glb_export_round_trip(tmp_path, synthetic, texture):
+    from faceset.texture.gltf import read_glb, write_glb
+
+    texels = texel_map(synthetic, 64)
+    path = write_glb(tmp_path / "face.glb", synthetic.mean, synthetic.triangles,
+                     texels.corner_uv, texture[:64, :64])  # fmt: skip
+    gltf, binary = read_glb(path)
+    positions = gltf["accessors"][0]
+    assert positions["count"] >= synthetic.n_vertices  # seams split vertices
+    assert gltf["accessors"][3]["count"] == 3 * len(synthetic.triangles)
+    view = gltf["bufferViews"][0]
+    xyz = np.frombuffer(binary[view["byteOffset"]: view["byteOffset"] + view["byteLength"]],
+                        np.float32).reshape(-1, 3)  # fmt: skip
+    assert np.allclose(xyz.max(axis=0), synthetic.mean.max(axis=0) * 0.01, atol=1e-5)
+    png = gltf["bufferViews"][4]
+    assert binary[png["byteOffset"] : png["byteOffset"] + 4] == b"\x89PNG"

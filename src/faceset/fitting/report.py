@@ -127,6 +127,7 @@ def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, phot
     """texture.png, albedo.png, visibility.png and a textured OBJ (+ MTL); returns the
     re-render fidelity (PSNR, SSIM in the face mask)."""
     from ..texture.fidelity import fidelity
+    from ..texture.gltf import write_glb
 
     write_image(out / "texture.png", maps.texture)
     write_image(out / "albedo.png", maps.albedo)
@@ -135,8 +136,10 @@ def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, phot
     atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
     corners = np.arange(len(atlas_uv)).reshape(-1, 3)
     write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
-    write_obj(out / "textured.obj", result.vertices[model.surface_indices()], surfaces.triangles,
-              atlas_uv, corners, material_library="textured.mtl", material="face")  # fmt: skip
+    vertices = result.vertices[model.surface_indices()]
+    write_obj(out / "textured.obj", vertices, surfaces.triangles, atlas_uv, corners,
+              material_library="textured.mtl", material="face")  # fmt: skip
+    write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
     return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
 
 
