@@ -11,6 +11,7 @@ keep the model's painted colours.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -39,6 +40,27 @@ class FaceTexture:
     visibility: np.ndarray  # (H, W) float32: how well the photo saw each texel (0: not at all)
     texels: TexelMap
     method: str
+
+
+@dataclass(frozen=True)
+class PreparedAtlas:
+    """What depends only on the model and the atlas size, computed once per model."""
+
+    surfaces: MorphableModel
+    keep: np.ndarray  # surface vertices in the full model
+    texels: TexelMap
+    mirror: np.ndarray
+    part: np.ndarray
+    painted: np.ndarray
+
+
+@functools.lru_cache(maxsize=4)
+def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
+    surfaces = model.surfaces()
+    texels = texel_map(surfaces, size)
+    mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
+    part, painted = _painted_parts(surfaces, texels)
+    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted)
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -72,10 +94,9 @@ def extract_texture(
     if method not in METHODS:
         raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
     photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
-    keep = model.surface_indices()
-    surfaces = model.surfaces()
+    atlas = prepared_atlas(model, size)
+    surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
-    texels = texel_map(surfaces, size)
     region = None
     if segment and landmarks is not None:
         silhouette = MeshRenderer(surfaces.triangles).render(verts, scene).raster.mask
@@ -93,10 +114,9 @@ def extract_texture(
         albedo_seen = np.zeros_like(colour)
         albedo_seen[covered] = (colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
         sample = type(sample)(colour, weight, sample.normal)
-    mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
-    colour, seen = symmetric_merge(sample.colour, weight, mirror)
-    albedo, _ = symmetric_merge(albedo_seen, weight, mirror)
-    part, painted = _painted_parts(surfaces, texels)
+    colour, seen = symmetric_merge(sample.colour, weight, atlas.mirror)
+    albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
+    part, painted = atlas.part, atlas.painted
     known = (seen > 0) & ~part
     texture = np.where(known[..., None], colour, push_pull(colour, known))
     albedo = np.where(known[..., None], albedo, push_pull(albedo, known))
