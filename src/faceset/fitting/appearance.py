@@ -272,9 +272,3 @@ class BatchAppearance:
         images, coverage = self.renderer.render_batch(vertices, [scene] * len(vertices),
                                                       colours=colours)  # fmt: skip
         return robust_error(images, coverage, view_.image, view_.mask)
-
-
-def render_at(model: MorphableModel, vertices, colours, scene: Scene, supersample: int = 1):
-    """A render of the fitted face (for overlays and fidelity)."""
-    return MeshRenderer(model.triangles).render(vertices, scene, colours=colours,
-                                                supersample=supersample)  # fmt: skip

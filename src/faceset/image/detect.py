@@ -48,9 +48,6 @@ class FaceBox:
     def area(self) -> float:
         return self.width * self.height
 
-    def as_list(self) -> list[float]:
-        return [round(float(v), 2) for v in (self.x, self.y, self.width, self.height)]
-
 
 @functools.cache
 def _hog():
