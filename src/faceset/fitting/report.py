@@ -166,8 +166,13 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
         "seconds": result.seconds,
     }  # fmt: skip
     if texture is not None:
-        summary["texture"] = {"method": texture.method, "tile_size": texture.texels.size,
-                              "tiles": texture.texels.tiles}  # fmt: skip
+        summary["texture"] = {
+            "method": texture.method,
+            "tile_size": texture.texels.size,
+            "tiles": texture.texels.tiles,
+            # the fitted light rescaled so that albedo.png times its shading is the photo
+            "lighting": scene_to_dict(result.scene.replace(lighting=texture.lighting))["lighting"],
+        }
         summary["fidelity"] = save_texture(out, model, result, texture, photo)
     write_text(out / FIT_JSON, json.dumps(summary, indent=1))
     curves = {f"curve_{s.name}": np.asarray(s.curve, float) for s in result.stages}

@@ -20,7 +20,7 @@ import numpy as np
 from ..image.io import to_uint8
 from ..model.morphable import DEFAULT_SKIN, MorphableModel
 from ..render import MeshRenderer, shading_terms
-from ..scene import Scene
+from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .fill import mirror_texels, push_pull, symmetric_merge
 from .mls import mls_warp
@@ -40,6 +40,7 @@ class FaceTexture:
     visibility: np.ndarray  # (H, W) float32: how well the photo saw each texel (0: not at all)
     texels: TexelMap
     method: str
+    lighting: Lighting  # the fitted light, rescaled so that albedo * shading = the photo
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,14 @@ def extract_texture(
         albedo_seen = np.zeros_like(colour)
         albedo_seen[covered] = (colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
         sample = type(sample)(colour, weight, sample.normal)
+    # The fitted light's overall scale is arbitrary (the colour transform shares it): scale
+    # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
+    # without clipping (clipping darkened highlights in the re-render) and albedo * shading
+    # stays the photo.
+    seen_albedo = albedo_seen[covered][weight[covered] > 0]
+    light_scale = max(1.0, float(np.percentile(seen_albedo, 99.5))) if seen_albedo.size else 1.0
+    albedo_seen /= light_scale
+    lighting = _scaled(scene.lighting, light_scale)
     colour, seen = symmetric_merge(sample.colour, weight, atlas.mirror)
     albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
     part, painted = atlas.part, atlas.painted
@@ -124,8 +133,24 @@ def extract_texture(
     albedo[part] = painted[part]
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
-        visibility=weight.astype(np.float32), texels=texels, method=method,
+        visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
     )  # fmt: skip
+
+
+def _scaled(lighting: Lighting, factor: float) -> Lighting:
+    """The light with its diffuse part ``factor`` times as intense (ambient, directional and
+    SH) and the same specular highlights (K_s divided by the factor)."""
+    lights = tuple(
+        light.replace(intensity=tuple(np.asarray(light.intensity) * factor))
+        for light in lighting.lights
+    )
+    sh = lighting.spherical_harmonics
+    return lighting.replace(
+        ambient=tuple(np.asarray(lighting.ambient) * factor),
+        lights=lights,
+        spherical_harmonics=None if sh is None else (np.asarray(sh) * factor).tolist(),
+        specular=lighting.specular / factor,
+    )
 
 
 def _mls_colour(photo, surfaces, texels: TexelMap, keep, landmarks, landmark_vertices):

@@ -20,10 +20,12 @@ from .extract import FaceTexture
 
 def rerender(model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture,
              photo: np.ndarray) -> np.ndarray:  # fmt: skip
-    """The albedo-textured face under the fitted scene, composited over the photo."""
+    """The albedo-textured face under the fitted scene (with the texture's light scale),
+    composited over the photo."""
     surfaces = model.surfaces()
     out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
-        vertices[model.surface_indices()], scene, texture=maps.albedo, supersample=2,
+        vertices[model.surface_indices()], scene.replace(lighting=maps.lighting),
+        texture=maps.albedo, supersample=2,
         background=photo,
     )  # fmt: skip
     return out.image
