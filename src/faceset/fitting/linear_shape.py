@@ -23,9 +23,13 @@ from ..model.morphable import MorphableModel
 from ..scene import Camera, Pose
 
 LANDMARK_NOISE = 0.03  # expected landmark error, in inter-ocular distances
-EXPRESSION_SCALE = (
-    0.1  # prior spread of the expression weights (0.5: yaw MAE 5.2 on Pointing04, 0.1: 5.1)
-)
+# Prior spread of the expression weights: small for the face's expressions (0.5 -> 0.1 took
+# the Pointing'04 yaw MAE from 5.2 to 5.1: looser weights trade yaw for asymmetric mouth
+# shapes), wider for the eyelids, which the eye landmarks measure directly and which decide
+# how much eyeball the texture shows.
+EXPRESSION_SCALE = 0.1
+EYELID_SCALE = 0.5
+EYELID_PREFIXES = ("eyeBlink", "eyeSquint", "eyeWide")
 
 
 def fit_shape_to_landmarks(
@@ -68,10 +72,10 @@ def fit_shape_to_landmarks(
     sw = np.sqrt(weights)[:, None] / scale
     A = (A * sw[None]).reshape(len(basis), -1).T
     b = ((image_landmarks - base) * sw).ravel()
-    n_e = len(expressions)
-    prior = np.concatenate(
-        [np.full(k_modes, LANDMARK_NOISE), np.full(n_e, LANDMARK_NOISE / EXPRESSION_SCALE)]
-    )
+    names = [model.expression_names[i] for i in expressions]
+    scale = np.array([EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE
+                      for n in names])  # fmt: skip
+    prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / scale])
     solution = _bounded_ridge(A, b, prior**2, k_modes)
     weights_full = np.zeros(model.n_expressions)
     weights_full[expressions] = solution[k_modes:]

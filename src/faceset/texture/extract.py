@@ -6,7 +6,7 @@ de-lit by the fitted Stage II shading at its own normal, completed from the mirr
 then by a push-pull fill (fill.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
 Least Squares warp from the landmarks' texture positions to the photo's landmarks (mls.py),
 sampled by backward mapping. Either way the parts that are not skin (eyeballs, teeth, mouth)
-keep the model's painted colours.
+take the photo where it saw them and keep the model's painted colours where it did not.
 """
 
 from __future__ import annotations
@@ -125,12 +125,16 @@ def extract_texture(
     lighting = _scaled(scene.lighting, light_scale)
     colour, seen = symmetric_merge(sample.colour, weight, atlas.mirror)
     albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
-    part, painted = atlas.part, atlas.painted
-    known = (seen > 0) & ~part
-    texture = np.where(known[..., None], colour, push_pull(colour, known))
-    albedo = np.where(known[..., None], albedo, push_pull(albedo, known))
-    texture[part] = painted[part]
-    albedo[part] = painted[part]
+    # eyes, teeth and mouth: the photo where it saw them (the person's own eyes), the model's
+    # painted colours elsewhere; the smooth fill is for skin only
+    part = atlas.part
+    known = seen > 0
+    skin_known = known & ~part
+    texture = np.where(known[..., None], colour, push_pull(colour, skin_known))
+    albedo = np.where(known[..., None], albedo, push_pull(albedo, skin_known))
+    unseen_part = part & ~known
+    texture[unseen_part] = atlas.painted[unseen_part]
+    albedo[unseen_part] = atlas.painted[unseen_part]
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
