@@ -29,6 +29,7 @@ from .segment import head_region
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
+MIN_SEEN_PART_TEXELS = 50  # fewer seen eye/mouth texels than this: use the painted colours
 
 
 @dataclass(frozen=True)
@@ -133,8 +134,15 @@ def extract_texture(
     texture = np.where(known[..., None], colour, push_pull(colour, skin_known))
     albedo = np.where(known[..., None], albedo, push_pull(albedo, skin_known))
     unseen_part = part & ~known
-    texture[unseen_part] = atlas.painted[unseen_part]
-    albedo[unseen_part] = atlas.painted[unseen_part]
+    part_known = known & part
+    if part_known.sum() >= MIN_SEEN_PART_TEXELS:
+        # continue what the photo showed of the eyes (not a white painted sclera, which made
+        # the eyes stare where the model's eyelids open wider than the person's)
+        texture[unseen_part] = push_pull(colour, part_known)[unseen_part]
+        albedo[unseen_part] = push_pull(albedo, part_known)[unseen_part]
+    else:
+        texture[unseen_part] = atlas.painted[unseen_part]
+        albedo[unseen_part] = atlas.painted[unseen_part]
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
