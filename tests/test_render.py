@@ -179,3 +179,22 @@ def test_batch_equals_single(synthetic):
         single = renderer.render(shapes[b], scenes[b], colours=colours[b])
         assert np.abs(images[b] - single.image).max() < 1e-5
         assert (masks[b] > 0).sum() == single.raster.mask.sum() > 1000
+
+
+def test_signs_on_a_face(synthetic):
+    """yaw > 0 moves the nose tip to the image's left; light azimuth > 0 lights the subject's
+    right cheek (the image's left)."""
+    camera = Camera(width=128, height=128, focal=128 * 100 / 26, distance=100)
+    vertices = synthetic.mean
+    frontal = view(vertices[synthetic.landmarks], Pose(), camera).xy
+    turned = view(vertices[synthetic.landmarks], Pose(yaw=30), camera).xy
+    assert turned[30, 0] < frontal[30, 0] - 5
+    light = DirectionalLight(azimuth=60, elevation=0, intensity=(1, 1, 1))
+    scene = Scene(camera=camera, lighting=Lighting(ambient=(0.1,) * 3, lights=(light,), specular=0))
+    image = MeshRenderer(synthetic.triangles).render(vertices, scene).image[..., 0]
+    right_cheek = np.round(frontal[[2, 3, 31]].mean(axis=0)).astype(int)  # subject's right
+    left_cheek = np.round(frontal[[14, 13, 35]].mean(axis=0)).astype(int)
+    assert right_cheek[0] < left_cheek[0]  # the subject's right is the image's left
+    r = image[right_cheek[1] - 2 : right_cheek[1] + 3, right_cheek[0] - 2 : right_cheek[0] + 3]
+    le = image[left_cheek[1] - 2 : left_cheek[1] + 3, left_cheek[0] - 2 : left_cheek[0] + 3]
+    assert r.mean() > le.mean() + 0.2
