@@ -101,79 +101,80 @@ def working_view(
     )
 
 
+def geman_mcclure(shaded: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """rho(e) = e / (e + c^2) of the mean squared RGB difference, per pixel (last axis RGB)."""
+    e = np.sum((shaded - target) ** 2, axis=-1) / 3.0
+    return e / (e + ROBUST_SCALE**2)
+
+
 def robust_error(images: np.ndarray, coverage: np.ndarray, target: np.ndarray, mask: np.ndarray):
-    """Mean Geman-McClure loss over the mask (B,) for renders (B, S, S, 3)."""
-    e = np.sum((images[:, mask] - target[mask][None]) ** 2, axis=-1) / 3.0
-    rho = e / (e + ROBUST_SCALE**2)
+    """Mean Geman-McClure loss over the mask (B,) for renders (B, S, S, 3); mask pixels a
+    render does not cover count 1."""
+    rho = geman_mcclure(images[:, mask], target[mask][None])
     rho = np.where(coverage[:, mask] > 0.5, rho, 1.0)
     return rho.mean(axis=1)
 
 
 @dataclass(frozen=True)
 class GBuffer:
-    """A rasterised face at fixed geometry: per-pixel vertex weights and normals on the mask."""
+    """A rasterised face at fixed geometry: per-pixel vertex weights, normals and the photo's
+    colour on the covered mask pixels."""
 
     pixels: np.ndarray  # (M,) flat indices of covered mask pixels
     corners: np.ndarray  # (M, 3) vertex indices
     weights: np.ndarray  # (M, 3) barycentrics
     normals: np.ndarray  # (M, 3) unit normals
-    covered: float  # fraction of the mask covered
+    target: np.ndarray  # (M, 3) the working photo at those pixels
+    n_mask: int  # pixels in the mask (covered or not)
+
+    def albedo(self, colours: np.ndarray) -> np.ndarray:
+        """Per-vertex colours (N, 3) interpolated at the pixels (M, 3)."""
+        return np.einsum("mk,mkc->mc", self.weights, colours[self.corners])
+
+    def error(self, rho: np.ndarray) -> np.ndarray:
+        """E_I from per-pixel losses (..., M): their mean over the whole mask, the uncovered
+        mask pixels counting 1."""
+        return (rho.sum(axis=-1) + (self.n_mask - len(self.pixels))) / self.n_mask
 
 
-def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, mask: np.ndarray) -> GBuffer:
-    """Rasterise once and keep what shading needs, on the mask."""
-    renderer = MeshRenderer(model.triangles)
-    out = renderer.render(vertices, scene)
+def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, view_: WorkingView):
+    """Rasterise once (at the working camera of ``scene``) and keep what shading needs."""
+    out = MeshRenderer(model.triangles).render(vertices, scene)
     tri = out.raster.triangle
-    valid = (tri >= 0) & mask
-    pixels = np.flatnonzero(valid)
-    t = tri.ravel()[pixels]
-    corners = model.triangles[t]
+    pixels = np.flatnonzero((tri >= 0) & view_.mask)
+    corners = model.triangles[tri.ravel()[pixels]]
     weights = out.raster.barycentric.reshape(-1, 3)[pixels]
     vn = vertex_normals(out.projected.world, model.triangles)
     n = np.einsum("mk,mkc->mc", weights, vn[corners])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
-    return GBuffer(pixels, corners, weights, n.astype(np.float32), valid.sum() / max(mask.sum(), 1))
+    return GBuffer(pixels, corners, weights, n.astype(np.float32),
+                   view_.image.reshape(-1, 3)[pixels], max(int(view_.mask.sum()), 1))  # fmt: skip
 
 
-def shade_gbuffer(g: GBuffer, colours: np.ndarray, lighting: Lighting) -> np.ndarray:
-    """Shaded colours (M, 3) of the G-buffer's pixels for per-vertex albedo ``colours``."""
-    albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
+def shaded_error(g: GBuffer, colours: np.ndarray, lighting: Lighting) -> float:
+    """E_I of per-vertex albedo ``colours`` under ``lighting`` at the G-buffer's geometry."""
     diffuse, specular = shading_terms(g.normals, lighting)
-    return np.clip(albedo * diffuse + specular, 0.0, 1.0)
-
-
-def gbuffer_cost(g: GBuffer, shaded: np.ndarray, view_: WorkingView) -> float:
-    """E_I of G-buffer shading: robust loss on covered pixels, 1 on uncovered mask pixels."""
-    target = view_.image.reshape(-1, 3)[g.pixels]
-    e = np.sum((shaded - target) ** 2, axis=1) / 3.0
-    rho = e / (e + ROBUST_SCALE**2)
-    n_mask = max(int(view_.mask.sum()), 1)
-    return float((rho.sum() + (n_mask - len(g.pixels))) / n_mask)
+    shaded = np.clip(g.albedo(colours) * diffuse + specular, 0.0, 1.0)
+    return float(g.error(geman_mcclure(shaded, g.target)))
 
 
 class LightCost:
     """E_I of a population of Phong parameter vectors (see :func:`lighting_from_vector`) at
     fixed geometry and albedo; ``residuals`` gives the per-pixel square roots for LM."""
 
-    def __init__(self, g: GBuffer, colours: np.ndarray, view_: WorkingView):
+    def __init__(self, g: GBuffer, colours: np.ndarray):
         self.g = g
-        self.albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
-        self.target = view_.image.reshape(-1, 3)[g.pixels]
-        self.uncovered = int(view_.mask.sum()) - len(g.pixels)
-        self.n_mask = max(int(view_.mask.sum()), 1)
+        self.albedo = g.albedo(colours)
 
     def _rho(self, v: np.ndarray) -> np.ndarray:
         diffuse, specular = shading_terms(self.g.normals, lighting_from_vector(v))
-        shaded = np.clip(self.albedo * diffuse + specular, 0.0, 1.0)
-        e = np.sum((shaded - self.target) ** 2, axis=1) / 3.0
-        return e / (e + ROBUST_SCALE**2)
+        return geman_mcclure(np.clip(self.albedo * diffuse + specular, 0.0, 1.0), self.g.target)
 
     def __call__(self, population: np.ndarray) -> np.ndarray:
-        return np.array([(self._rho(v).sum() + self.uncovered) / self.n_mask for v in population])
+        return np.array([self.g.error(self._rho(v)) for v in population])
 
     def residuals(self, v: np.ndarray) -> np.ndarray:
-        return np.sqrt(self._rho(v) / self.n_mask)
+        return np.sqrt(self._rho(v) / self.g.n_mask)
 
 
 def colour_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -193,20 +194,15 @@ class ColourCost:
     """E_I of a population of HSI colour transforms (P, 6) at fixed geometry and light:
     the G-buffer's albedo is converted to HSI once, each candidate only transforms it."""
 
-    def __init__(self, g: GBuffer, colours: np.ndarray, lighting: Lighting, view_: WorkingView):
-        albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
-        self.hsi = rgb_to_hsi(albedo)
+    def __init__(self, g: GBuffer, colours: np.ndarray, lighting: Lighting):
+        self.g = g
+        self.hsi = rgb_to_hsi(g.albedo(colours))
         self.diffuse, self.specular = shading_terms(g.normals, lighting)
-        self.target = view_.image.reshape(-1, 3)[g.pixels]
-        self.uncovered = int(view_.mask.sum()) - len(g.pixels)
-        self.n_mask = max(int(view_.mask.sum()), 1)
 
     def __call__(self, population: np.ndarray) -> np.ndarray:
         rgb = hsi_to_rgb(transform_hsi(self.hsi[None], np.asarray(population)[:, None, :]))
         shaded = np.clip(rgb * self.diffuse + self.specular, 0.0, 1.0)
-        e = np.sum((shaded - self.target[None]) ** 2, axis=2) / 3.0
-        rho = e / (e + ROBUST_SCALE**2)
-        return (rho.sum(axis=1) + self.uncovered) / self.n_mask
+        return self.g.error(geman_mcclure(shaded, self.g.target[None]))
 
 
 def lighting_from_vector(v: np.ndarray) -> Lighting:
@@ -231,13 +227,11 @@ def light_bounds() -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def linear_light(g: GBuffer, colours: np.ndarray, view_: WorkingView) -> Lighting:
+def linear_light(g: GBuffer, colours: np.ndarray) -> Lighting:
     """Closed-form start for Stage II: per channel I / A = a + n . l over the face pixels
     (Lambert with ambient, the clamp ignored), solved by least squares twice, the second time
     without the pixels that face away from the first estimate's light."""
-    albedo = np.einsum("mk,mkc->mc", g.weights, colours[g.corners])
-    target = view_.image.reshape(-1, 3)[g.pixels]
-    ratio = target / np.maximum(albedo, 0.05)
+    ratio = g.target / np.maximum(g.albedo(colours), 0.05)
     design = np.c_[np.ones(len(g.normals)), g.normals]
     keep = np.ones(len(design), bool)
     for _ in range(2):

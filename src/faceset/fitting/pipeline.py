@@ -257,8 +257,10 @@ class Fitter:
         rigid.detail["detection_seconds"] = detect_seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
         work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
-        stages.append(self._colour(state, work, rng, clock, progress))
-        stages.append(self._light(state, work, rng, clock, progress))
+        # colour and light change no geometry: both shade one G-buffer of the rigid fit
+        g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work)
+        stages.append(self._colour(state, g, rng, clock, progress))
+        stages.append(self._light(state, g, rng, clock, progress))
         if options.uses_de:
             stages.append(self._shape(state, work, rng, clock, progress))
             if self.fit_model.n_colour_modes:
@@ -332,10 +334,9 @@ class Fitter:
         return state, start_scene, record
 
     # --- stage I, second half: the HSI colour transform -------------------------------
-    def _colour(self, state: _State, work, rng, clock, progress) -> StageRecord:
+    def _colour(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
         t0 = time.perf_counter()
-        g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work.mask)
-        cost = ap.ColourCost(g, self.base_colours, state.lighting, work)
+        cost = ap.ColourCost(g, self.base_colours, state.lighting)
         x0 = state.colour
         curve, evaluations = [], 0
         if self.options.uses_de:
@@ -351,14 +352,13 @@ class Fitter:
                            evaluations, curve, state.scene())  # fmt: skip
 
     # --- stage II: light ----------------------------------------------------------------
-    def _light(self, state: _State, work, rng, clock, progress) -> StageRecord:
+    def _light(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
         t0 = time.perf_counter()
-        g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work.mask)
         colours = ap.transformed_colours(self.base_colours, state.colour)
         lower, upper = ap.light_bounds()
-        x0 = np.clip(ap.lighting_to_vector(ap.linear_light(g, colours, work)), lower, upper)
+        x0 = np.clip(ap.lighting_to_vector(ap.linear_light(g, colours)), lower, upper)
 
-        cost = ap.LightCost(g, colours, work)
+        cost = ap.LightCost(g, colours)
 
         curve, evaluations = [float(cost(x0[None])[0])], 1
         if self.options.uses_de:
@@ -429,12 +429,12 @@ class Fitter:
         t0 = time.perf_counter()
         m = self.fit_model
         kc = m.n_colour_modes
-        g = ap.gbuffer(m, state.vertices, state.scene(work.camera), work.mask)
+        g = ap.gbuffer(m, state.vertices, state.scene(work.camera), work)
 
         def cost(pop):
             return np.array([
-                ap.gbuffer_cost(g, ap.shade_gbuffer(
-                    g, ap.transformed_colours(m.colour(b), state.colour), state.lighting), work)
+                ap.shaded_error(g, ap.transformed_colours(m.colour(b), state.colour),
+                                state.lighting)
                 + PRIOR_WEIGHT * float(b @ b) / kc
                 for b in pop
             ])  # fmt: skip

@@ -99,23 +99,21 @@ def extract_texture(
     atlas = prepared_atlas(model, size)
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
+    raster = MeshRenderer(surfaces.triangles).render(verts, scene).raster
     region = None
     if segment and landmarks is not None:
-        silhouette = MeshRenderer(surfaces.triangles).render(verts, scene).raster.mask
-        region = head_region(to_uint8(photo), np.asarray(landmarks, float), silhouette)
-    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, region)
-    covered = texels.covered
-    diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
-    albedo_seen = np.zeros_like(sample.colour)
-    albedo_seen[covered] = (sample.colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
-    weight = sample.weight
+        region = head_region(to_uint8(photo), np.asarray(landmarks, float), raster.mask)
+    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region)
+    colour_seen, weight = sample.colour, sample.weight
     if method == "mls":
         if landmarks is None or landmark_vertices is None:
             raise ValueError("the MLS mapping needs the landmarks and their model vertices")
-        colour, weight = _mls_colour(photo, surfaces, texels, keep, landmarks, landmark_vertices)
-        albedo_seen = np.zeros_like(colour)
-        albedo_seen[covered] = (colour[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
-        sample = type(sample)(colour, weight, sample.normal)
+        colour_seen, weight = _mls_colour(photo, surfaces, texels, keep, landmarks,
+                                          landmark_vertices)  # fmt: skip
+    covered = texels.covered
+    diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
+    albedo_seen = np.zeros_like(colour_seen)
+    albedo_seen[covered] = (colour_seen[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
     # The fitted light's overall scale is arbitrary (the colour transform shares it): scale
     # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
     # without clipping (clipping darkened highlights in the re-render) and albedo * shading
@@ -124,7 +122,7 @@ def extract_texture(
     light_scale = max(1.0, float(np.percentile(seen_albedo, 99.5))) if seen_albedo.size else 1.0
     albedo_seen /= light_scale
     lighting = _scaled(scene.lighting, light_scale)
-    colour, seen = symmetric_merge(sample.colour, weight, atlas.mirror)
+    colour, seen = symmetric_merge(colour_seen, weight, atlas.mirror)
     albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
     # eyes, teeth and mouth: the photo where it saw them (the person's own eyes), the model's
     # painted colours elsewhere; the smooth fill is for skin only

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..geometry.normals import vertex_normals
 from ..geometry.projection import project, view
-from ..render import MeshRenderer, sample_texture
+from ..render import Raster, sample_texture
 from ..scene import Scene
 from .atlas import TexelMap
 
@@ -36,10 +36,11 @@ class PhotoSample:
 
 def sample_photo(
     photo: np.ndarray, texels: TexelMap, triangles: np.ndarray, vertices: np.ndarray, scene: Scene,
-    region: np.ndarray | None = None,
+    raster: Raster, region: np.ndarray | None = None,
 ) -> PhotoSample:  # fmt: skip
     """Sample an RGB float photo into texture space (see the module docstring).
 
+    ``raster`` is the mesh rasterised under ``scene`` (its z-buffer decides visibility);
     ``region`` (H, W) bool of the photo limits sampling to those pixels (the head's
     segmentation: background never lands on the face).
     """
@@ -55,7 +56,6 @@ def sample_photo(
     n = np.einsum("mk,mkc->mc", b, normals[corners].astype(np.float64))
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
     xy, depth = project(world, camera, reference_depth=camera.distance - pose.translation[2])
-    raster = MeshRenderer(triangles).render(vertices, scene).raster
     h, w = raster.depth.shape
     col = np.clip(np.rint(xy[:, 0]).astype(int), 0, w - 1)
     row = np.clip(np.rint(xy[:, 1]).astype(int), 0, h - 1)
