@@ -136,6 +136,17 @@ class GBuffer:
         mask pixels counting 1."""
         return (rho.sum(axis=-1) + (self.n_mask - len(self.pixels))) / self.n_mask
 
+    def every(self, step: int) -> GBuffer:
+        """Every ``step``-th covered pixel (the mask's size scaled alike): a cheaper estimate
+        of the same E_I."""
+        if step <= 1:
+            return self
+        keep = slice(None, None, step)
+        covered = len(self.pixels[keep])
+        n_mask = max(1, round(self.n_mask * covered / max(len(self.pixels), 1)))
+        return GBuffer(self.pixels[keep], self.corners[keep], self.weights[keep],
+                       self.normals[keep], self.target[keep], n_mask)  # fmt: skip
+
 
 def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, view_: WorkingView):
     """Rasterise once (at the working camera of ``scene``) and keep what shading needs."""
