@@ -150,6 +150,47 @@ def _cmd_fit(args) -> int:
     return 0
 
 
+def _make_spec(args):
+    from .dataset.spec import DatasetSpec
+    from .dataset.views import read_views_csv
+
+    spec = DatasetSpec.load(args.spec) if args.spec else DatasetSpec.parse()
+    overrides = {
+        k: v
+        for k, v in (
+            ("size", args.size),
+            ("format", args.format),
+            ("seed", args.seed),
+            ("model", args.model),
+        )
+        if v is not None
+    }
+    if overrides:
+        spec = DatasetSpec.parse({**spec.data, **overrides})
+    if args.views:
+        spec = spec.with_views(read_views_csv(args.views))
+    return spec
+
+
+def _cmd_make(args) -> int:
+    from .dataset.make import make_dataset
+    from .model.store import load_model
+
+    spec = _make_spec(args)
+    model = load_model(spec.data["model"])
+    report = make_dataset(args.input, args.output, spec, model, identity=args.identity,
+                          engine=args.engine, workers=args.workers, address=args.address,
+                          quiet=args.quiet)  # fmt: skip
+    for line in report.skipped:
+        print(f"faceset: skipped {line}", file=sys.stderr)
+    rate = report.rendered / report.seconds if report.seconds else 0.0
+    print(f"made {report.images} images of {len(report.identities)} identit"
+          f"{'y' if len(report.identities) == 1 else 'ies'} in {args.output} "
+          f"({report.rendered} rendered now, {report.seconds:.1f} s, {rate:.0f} images/s "
+          f"overall); labels in metadata.csv and manifest.parquet")  # fmt: skip
+    return 0 if not report.skipped else 3
+
+
 def _cmd_demo(args) -> int:
     from .errors import ModelNotFoundError
     from .model.store import DEFAULT_MODEL, install, load_model, locate
@@ -236,6 +277,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     _model_option(p)
     p.set_defaults(func=_cmd_fit)
+
+    p = sub.add_parser("make", help="one photo or a folder of photos to a labelled dataset")
+    p.add_argument("input", type=Path, metavar="INPUT", help="a photo, or a folder of photos")
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
+    p.add_argument("--spec", type=Path, metavar="FILE", help="a YAML or JSON dataset spec")
+    p.add_argument("--views", type=Path, metavar="FILE.csv",
+                   help="controlled views (yaw, pitch, roll, light_azimuth, light_elevation, "
+                   "...): replace the spec's views")  # fmt: skip
+    p.add_argument("--identity", metavar="NAME", help="the person's name (a single photo)")
+    p.add_argument("--size", type=_positive_int, default=None, metavar="PIXELS")
+    p.add_argument("--format", choices=["png", "jpg"], default=None)
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--engine", choices=["local", "ray"], default="local")
+    p.add_argument("--workers", type=_positive_int, default=1, metavar="N",
+                   help="worker processes (local) or CPUs of a local Ray")  # fmt: skip
+    p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
+    _model_option(p)
+    p.set_defaults(func=_cmd_make)
 
     p = sub.add_parser("demo", help="the main job on the demo photo (for now: model samples)")
     p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")

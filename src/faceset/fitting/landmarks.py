@@ -52,7 +52,6 @@ class ContourMatcher:
     def __init__(self, model: MorphableModel):
         if model.landmarks is None:
             raise ValueError(f"model {model.name} has no 68-point landmarks")
-        self.model = model
         self.fixed = model.landmarks.astype(np.int64)
         mean = model.mean
         lm = mean[model.landmarks]
@@ -80,16 +79,29 @@ class ContourMatcher:
         self.adjacency = edge_adjacency(self.triangles)
         self.candidate = candidate[self.vertices]
 
+    @classmethod
+    def from_arrays(cls, fixed, vertices, triangles, candidate) -> ContourMatcher:
+        """A matcher from its saved arrays (no model needed: see dataset/asset.py)."""
+        matcher = cls.__new__(cls)
+        matcher.fixed = np.asarray(fixed, np.int64)
+        matcher.vertices = np.asarray(vertices, np.int64)
+        matcher.triangles = np.asarray(triangles, np.int64)
+        matcher.adjacency = edge_adjacency(matcher.triangles)
+        matcher.candidate = np.asarray(candidate, bool)
+        return matcher
+
     def correspondence(
         self,
         vertices: np.ndarray,
         pose: Pose,
         camera: Camera,
-        image_landmarks: np.ndarray,
+        image_landmarks: np.ndarray | None = None,
         sliding: bool = True,
     ) -> Correspondence:
-        """The landmark vertices for this pose: jaw points moved to the nearest silhouette
-        vertex (in the image) when ``sliding``."""
+        """The landmark vertices for this pose: jaw points moved to the silhouette vertex
+        nearest (in the image) to the image landmark when ``sliding``. Without
+        ``image_landmarks`` (labelling a render) the targets are the fixed vertices' own
+        projections: the jaw points move out to the visible outline."""
         chosen = self.fixed.copy()
         weights = np.ones(68)
         weights[JAW] = JAW_WEIGHT
@@ -104,7 +116,11 @@ class ContourMatcher:
             rim = rim[self.candidate[rim]]
             if len(rim):
                 slide = np.concatenate(sides)
-                d = np.linalg.norm(p.xy[rim][None] - image_landmarks[slide][:, None], axis=2)
+                if image_landmarks is None:
+                    targets = view(vertices[self.fixed[slide]], pose, camera).xy
+                else:
+                    targets = image_landmarks[slide]
+                d = np.linalg.norm(p.xy[rim][None] - targets[:, None], axis=2)
                 chosen[slide] = self.vertices[rim[np.argmin(d, axis=1)]]
         return Correspondence(vertices=chosen, weights=weights)
 

@@ -112,7 +112,11 @@ def encode_image(image: np.ndarray, suffix: str = ".png", jpeg_quality: int = 95
     pixels = to_uint8(image)
     if pixels.ndim == 3:
         pixels = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
-    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if suffix in (".jpg", ".jpeg") else []
+    if suffix in (".jpg", ".jpeg"):
+        params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+    else:  # fast PNG: level 1 with run-length matching (smaller and faster than the default)
+        params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY,
+                  cv2.IMWRITE_PNG_STRATEGY_RLE]  # fmt: skip
     ok, data = cv2.imencode(suffix, pixels, params)
     if not ok:
         raise ValueError(f"cannot encode an image as {suffix}")

@@ -1,0 +1,191 @@
+"""A face asset: everything needed to render one fitted person under new views, and nothing
+more (no morphable model), so that worker processes and cluster nodes load it quickly.
+
+Built from a fit (:class:`~faceset.fitting.pipeline.FitResult`) and its texture maps
+(:class:`~faceset.texture.extract.FaceTexture`): the fitted identity's vertices at zero
+expression, the deltas of the blendshapes the spec uses, the albedo on the UV atlas, the light
+rescaled with the albedo, the fitted pose (translation, scale) and camera, the image frame
+around the face, and the photo's background with the head removed (the "plate"), so that a
+rotated head is never painted next to a ghost of the old one.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..atomic import atomic_path
+from ..errors import FacesetError
+from ..fitting.landmarks import ContourMatcher
+from ..image.io import to_uint8
+from ..model.morphable import MorphableModel
+from ..render import MeshRenderer
+from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
+from ..texture.segment import head_region
+
+ASSET_FILE = "face_asset.npz"
+PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
+PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame side
+
+
+@dataclass(frozen=True)
+class FaceAsset:
+    """One person, ready to render (see the module docstring)."""
+
+    identity: str
+    source: str  # the photo it came from
+    neutral: np.ndarray  # (N, 3) float32 full-model vertices, zero expression
+    blendshapes: tuple[str, ...]
+    deltas: np.ndarray  # (E, N, 3) float32 per-vertex offsets of those blendshapes
+    keep: np.ndarray  # (S,) the vertices of the rendered surfaces
+    triangles: np.ndarray  # (T, 3) into the kept vertices
+    corner_uv: np.ndarray  # (T, 3, 2) atlas coordinates
+    albedo: np.ndarray  # (H, W, 3) float32
+    scene: Scene  # fitted pose and camera (photo pixels), the albedo's light
+    frame_center: tuple[float, float]  # the output frame in photo pixels
+    frame_side: float
+    plate: np.ndarray  # (P, P, 3) uint8: the frame of the photo with the head removed
+    contour: ContourMatcher  # slides the jaw landmarks to the outline of turned heads
+
+    @property
+    def pose(self) -> Pose:
+        return self.scene.pose
+
+    @property
+    def lighting(self) -> Lighting:
+        return self.scene.lighting
+
+    def vertices(self, weights: dict[str, float] | tuple = ()) -> np.ndarray:
+        """(N, 3) vertices under blendshape ``weights`` (name -> weight)."""
+        weights = dict(weights)
+        if not weights:
+            return self.neutral
+        out = self.neutral.copy()
+        for name, w in weights.items():
+            if name not in self.blendshapes:
+                raise FacesetError(f"face asset {self.identity} has no blendshape {name!r}")
+            out += np.float32(w) * self.deltas[self.blendshapes.index(name)]
+        return out
+
+    def camera(self, size: int, projection: str | None = None,
+               distance: float | None = None) -> Camera:  # fmt: skip
+        """The fitted camera cropped to the frame and scaled to ``size`` pixels, optionally
+        with another projection or head distance (cm; the focal length follows, so that the
+        face keeps its size in the frame)."""
+        fitted = self.scene.camera
+        s = size / self.frame_side
+        x0 = self.frame_center[0] - self.frame_side / 2
+        y0 = self.frame_center[1] - self.frame_side / 2
+        cx, cy = fitted.center
+        camera = Camera(
+            width=size, height=size, focal=fitted.focal * s, distance=fitted.distance,
+            projection=projection or fitted.projection,
+            principal_point=((cx + 0.5 - x0) * s - 0.5, (cy + 0.5 - y0) * s - 0.5),
+        )  # fmt: skip
+        if distance is not None:
+            tz = self.pose.translation[2]
+            z_avg = fitted.distance - tz
+            camera = camera.replace(focal=camera.focal * distance / z_avg, distance=distance + tz)
+        return camera
+
+    def plate_at(self, size: int) -> np.ndarray:
+        """The head-removed background as float32 (size, size, 3)."""
+        interpolation = cv2.INTER_AREA if size < len(self.plate) else cv2.INTER_LINEAR
+        plate = cv2.resize(self.plate, (size, size), interpolation=interpolation)
+        return plate.astype(np.float32) / 255.0
+
+    def save(self, path: str | Path) -> Path:
+        """Write the asset as one .npz (atomically)."""
+        path = Path(path)
+        meta = {
+            "identity": self.identity, "source": self.source,
+            "blendshapes": list(self.blendshapes), "scene": scene_to_dict(self.scene),
+            "frame_center": list(self.frame_center), "frame_side": self.frame_side,
+        }  # fmt: skip
+        c = self.contour
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh, meta=np.array(json.dumps(meta)), neutral=self.neutral, deltas=self.deltas,
+                keep=self.keep, triangles=self.triangles, corner_uv=self.corner_uv,
+                albedo=to_uint8(self.albedo), plate=self.plate, contour_fixed=c.fixed,
+                contour_vertices=c.vertices, contour_triangles=c.triangles,
+                contour_candidate=c.candidate,
+            )  # fmt: skip
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> FaceAsset:
+        try:
+            with np.load(path) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {k: data[k] for k in data.files if k != "meta"}
+        except (OSError, ValueError, KeyError) as exc:
+            raise FacesetError(f"{path} is not a face asset: {exc}") from None
+        contour = ContourMatcher.from_arrays(
+            arrays.pop("contour_fixed"), arrays.pop("contour_vertices"),
+            arrays.pop("contour_triangles"), arrays.pop("contour_candidate"),
+        )  # fmt: skip
+        return cls(
+            identity=meta["identity"], source=meta["source"],
+            blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
+            frame_center=tuple(meta["frame_center"]), frame_side=float(meta["frame_side"]),
+            albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
+            **arrays,
+        )  # fmt: skip
+
+
+def face_frame(landmarks: np.ndarray, framing: float) -> tuple[tuple[float, float], float]:
+    """The square output frame around the face: the centre of the landmarks' bounding box
+    and ``framing`` times its larger side."""
+    lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
+    centre = (lo + hi) / 2
+    return (float(centre[0]), float(centre[1])), float(framing * max(hi - lo))
+
+
+def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre, side: float) -> np.ndarray:
+    """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
+    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels; outside the photo the frame
+    mirrors it."""
+    size = int(min(PLATE_SIZE, max(32, round(side))))
+    s = size / side
+    x0, y0 = centre[0] - side / 2, centre[1] - side / 2
+    M = np.array([[s, 0, (0.5 - x0) * s - 0.5], [0, s, (0.5 - y0) * s - 0.5]])
+    crop = cv2.warpAffine(photo, M, (size, size), flags=cv2.INTER_AREA,
+                          borderMode=cv2.BORDER_REFLECT_101)  # fmt: skip
+    hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, (size, size),
+                          flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)  # fmt: skip
+    grow = max(3, int(PLATE_MARGIN * size)) | 1
+    hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
+    return cv2.inpaint(crop, hole, max(3, size // 40), cv2.INPAINT_TELEA)
+
+
+def build_asset(
+    model: MorphableModel, result, maps, photo: np.ndarray, identity: str, source: str,
+    blendshapes: list[str], framing: float,
+) -> FaceAsset:  # fmt: skip
+    """The face asset of one fit (``result``) and its texture ``maps`` on ``photo``."""
+    missing = [b for b in blendshapes if b not in model.expression_names]
+    if missing:
+        raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
+    index = [model.expression_names.index(b) for b in blendshapes]
+    alpha = np.asarray(result.scene.coefficients.shape)
+    neutral = model.shape(alpha).astype(np.float32)
+    deltas = np.stack([model.expression_basis[i] for i in index]) if index else np.zeros(
+        (0,) + neutral.shape, np.float32)  # fmt: skip
+    scene = result.scene.replace(lighting=maps.lighting)
+    photo8 = to_uint8(photo)
+    silhouette = MeshRenderer(model.triangles).render(result.vertices, scene).alpha > 0
+    head = head_region(photo8, result.landmarks, silhouette) | silhouette
+    centre, side = face_frame(result.reprojected, framing)
+    return FaceAsset(
+        identity=identity, source=source, neutral=neutral, blendshapes=tuple(blendshapes),
+        deltas=deltas.astype(np.float32), keep=model.surface_indices(),
+        triangles=model.surfaces().triangles.astype(np.int32),
+        corner_uv=maps.texels.corner_uv.astype(np.float32), albedo=maps.albedo, scene=scene,
+        frame_center=centre, frame_side=side,
+        plate=head_removed_plate(photo8, head, centre, side), contour=ContourMatcher(model),
+    )  # fmt: skip

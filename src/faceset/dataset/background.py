@@ -1,0 +1,51 @@
+"""What lies behind the rendered head: the photo's own background with the original head
+removed (the face asset's plate), a solid colour, a random colour per image, or an image
+from a folder per image (chosen and cropped from the image's own random stream)."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import FacesetError
+from ..image.io import read_image
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def folder_images(folder: str | Path) -> tuple[str, ...]:
+    """The image files of a background folder, sorted (so a seed picks the same ones)."""
+    paths = sorted(str(p) for p in Path(folder).rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not paths:
+        raise FacesetError(f"background folder {folder} holds no images")
+    return tuple(paths)
+
+
+@functools.lru_cache(maxsize=64)
+def _folder_image(path: str, size: int) -> np.ndarray:
+    """A background image scaled so that its shorter side is ``size`` (float32)."""
+    image = read_image(path).astype(np.float32) / 255.0
+    h, w = image.shape[:2]
+    s = size / min(h, w)
+    return cv2.resize(image, (max(size, round(w * s)), max(size, round(h * s))),
+                      interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)  # fmt: skip
+
+
+def background(kind: str, size: int, rng: np.random.Generator, plate: np.ndarray | None,
+               colour=(0.5, 0.5, 0.5), images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
+    """A (size, size, 3) float32 background of one image."""
+    if kind == "photo":
+        return plate
+    if kind == "colour":
+        return np.broadcast_to(np.asarray(colour, np.float32), (size, size, 3))
+    if kind == "random":
+        return np.broadcast_to(rng.uniform(0.0, 1.0, 3).astype(np.float32), (size, size, 3))
+    if kind == "folder":
+        image = _folder_image(images[int(rng.integers(len(images)))], size)
+        y = int(rng.integers(image.shape[0] - size + 1))
+        x = int(rng.integers(image.shape[1] - size + 1))
+        return image[y : y + size, x : x + size]
+    raise ValueError(f"unknown background {kind!r}")

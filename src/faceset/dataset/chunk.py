@@ -1,0 +1,206 @@
+"""Render one chunk of views of one face asset: images (encoded), optional mask, depth and
+normal maps, and one label row per image.
+
+A chunk is the unit of work of every engine (in process, local processes, Ray) and of resume:
+its result depends only on the asset, the settings and the view indices, never on the engine,
+the number of workers or what ran before, so every engine writes the same files. Each image
+draws its background and degradations from its own random stream, seeded by (spec seed,
+identity, image index).
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..geometry.normals import vertex_normals
+from ..geometry.projection import view as project_view
+from ..image.io import encode_image, to_uint8
+from ..render import MeshRenderer, downsample, over
+from ..scene import DirectionalLight, Pose, Scene
+from .asset import FaceAsset
+from .background import background
+from .degrade import Applied, degrade, draw
+from .spec import DatasetSpec, Degradation
+from .views import View
+
+DEPTH_UNITS_PER_CM = 100  # depth PNGs: uint16 in 1/100 cm (0 where empty)
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """What the spec says about how to render (shared by every chunk of a run)."""
+
+    size: int = 128
+    format: str = "png"
+    jpeg_quality: int = 95
+    supersample: int = 1
+    projection: str | None = None
+    distance: float | None = None
+    background: str = "photo"
+    colour: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    background_images: tuple[str, ...] = ()
+    degradation: Degradation = field(default_factory=Degradation)
+    outputs: tuple[str, ...] = ()
+    seed: int = 0
+
+    @classmethod
+    def of(cls, spec: DatasetSpec, background_images: tuple[str, ...] = ()) -> RenderSettings:
+        d = spec.data
+        return cls(
+            size=d["size"], format=d["format"], jpeg_quality=d["jpeg_quality"],
+            supersample=d["supersample"], projection=d["camera"]["projection"],
+            distance=d["camera"]["distance"], background=d["background"]["type"],
+            colour=tuple(d["background"]["colour"]), background_images=background_images,
+            degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
+        )  # fmt: skip
+
+
+@dataclass
+class ChunkResult:
+    """Encoded files (relative path -> bytes) and label rows of one chunk."""
+
+    files: dict[str, bytes]
+    rows: list[dict]
+
+
+def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
+    return f"{folder}/{identity}/{index:06d}.{suffix}"
+
+
+def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
+    """The random stream of one image (background, degradations)."""
+    return np.random.default_rng([seed, zlib.crc32(identity.encode()), index])
+
+
+def view_scene(asset: FaceAsset, view: View, camera) -> Scene:
+    """The asset's fitted scene turned to the view's pose and lit from its light."""
+    fitted = asset.lighting
+    light = fitted.lights[0] if fitted.lights else DirectionalLight()
+    intensity = light.intensity if view.intensity is None else (view.intensity,) * 3
+    ambient = fitted.ambient if view.ambient is None else (view.ambient,) * 3
+    lighting = fitted.replace(
+        ambient=ambient, spherical_harmonics=None,
+        lights=(DirectionalLight(view.light_azimuth, view.light_elevation, intensity),),
+    )  # fmt: skip
+    pose = Pose(yaw=view.yaw, pitch=view.pitch, roll=view.roll,
+                translation=asset.pose.translation, scale=asset.pose.scale)  # fmt: skip
+    return asset.scene.replace(pose=pose, camera=camera, lighting=lighting)
+
+
+def feathered(alpha: np.ndarray) -> np.ndarray:
+    """Coverage softened one pixel inward (coverage times its 3x3 box blur): the silhouette
+    blends into the background instead of a hard stair-stepped edge."""
+    return alpha * cv2.blur(alpha, (3, 3), borderType=cv2.BORDER_REPLICATE)
+
+
+def landmarks_2d(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> np.ndarray:
+    """The 68 landmarks of a render in its pixels, the jaw on the visible outline (the
+    markup's convention) for turned heads."""
+    corr = asset.contour.correspondence(vertices, scene.pose, scene.camera)
+    return project_view(vertices[corr.vertices], scene.pose, scene.camera).xy
+
+
+def _maps(asset: FaceAsset, vertices: np.ndarray, scene: Scene, ss: int):
+    """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size."""
+    renderer = MeshRenderer(asset.triangles)
+    fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
+    out = renderer.render(vertices, fine)
+    raster = out.raster
+    covered = raster.mask
+    depth = np.where(covered, raster.depth, 0.0)
+    normals = vertex_normals(out.projected.world, asset.triangles)
+    tri = np.where(covered, raster.triangle, 0)
+    pixel_normals = np.einsum("hwk,hwkc->hwc", raster.barycentric,
+                              normals[asset.triangles[tri]])  # fmt: skip
+    pixel_normals /= np.maximum(np.linalg.norm(pixel_normals, axis=2, keepdims=True), 1e-9)
+    pixel_normals[~covered] = 0.0
+    # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
+    depth, pixel_normals = depth[ss // 2 :: ss, ss // 2 :: ss], pixel_normals[ss // 2 :: ss,
+                                                                             ss // 2 :: ss]  # fmt: skip
+    depth16 = np.clip(np.rint(depth * DEPTH_UNITS_PER_CM), 0, 65535).astype(np.uint16)
+    normal_rgb = np.where((depth > 0)[..., None], pixel_normals * 0.5 + 0.5, 0.0)
+    return depth16, normal_rgb.astype(np.float32)
+
+
+def render_chunk(
+    asset: FaceAsset, views: list[tuple[int, View]], settings: RenderSettings
+) -> ChunkResult:
+    """Render ``views`` (image index, view) of ``asset``."""
+    size, ss = settings.size, settings.supersample
+    camera = asset.camera(size, settings.projection, settings.distance)
+    fine = camera.scaled(ss) if ss > 1 else camera
+    renderer = MeshRenderer(asset.triangles, asset.corner_uv)
+    plate = asset.plate_at(size) if settings.background == "photo" else None
+    files: dict[str, bytes] = {}
+    rows: list[dict] = []
+    groups: dict[tuple, list[tuple[int, View]]] = {}
+    for item in views:
+        groups.setdefault(item[1].expression.weights, []).append(item)
+    for weights, members in groups.items():
+        vertices = asset.vertices(weights)
+        marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
+        scenes = [view_scene(asset, v, camera) for _, v in members]
+        images, coverage = renderer.render_batch(
+            vertices[asset.keep], [s.replace(camera=fine) for s in scenes], texture=asset.albedo
+        )
+        for (index, v), scene, image, alpha in zip(members, scenes, images, coverage,
+                                                    strict=True):  # fmt: skip
+            rng = image_rng(settings.seed, asset.identity, index)
+            image, alpha = downsample(image, ss), downsample(alpha, ss)
+            if ss == 1:
+                soft = feathered(alpha)
+                image, alpha = image * (soft / np.maximum(alpha, 1e-6))[..., None], soft
+            back = background(settings.background, size, rng, plate, settings.colour,
+                              settings.background_images)  # fmt: skip
+            image = np.clip(over(image, alpha, back), 0.0, 1.0)
+            applied = Applied()
+            if settings.degradation.active:
+                applied = draw(settings.degradation, rng)
+                image = degrade(image, applied, rng)
+            name = image_name(asset.identity, index, settings.format)
+            files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
+            pose_key = (v.yaw, v.pitch, v.roll)
+            if pose_key not in marks_of_pose:
+                marks_of_pose[pose_key] = landmarks_2d(asset, vertices, scene)
+            marks = marks_of_pose[pose_key]
+            row = label_row(name, asset, index, v, scene, marks, applied, settings.seed)
+            if "mask" in settings.outputs:
+                row["mask_file"] = image_name(asset.identity, index, "png", "masks")
+                files[row["mask_file"]] = encode_image(to_uint8(alpha), ".png")
+            if "depth" in settings.outputs or "normals" in settings.outputs:
+                depth, normals = _maps(asset, vertices[asset.keep], scene, ss)
+                if "depth" in settings.outputs:
+                    row["depth_file"] = image_name(asset.identity, index, "png", "depth")
+                    files[row["depth_file"]] = encode_image(depth, ".png")
+                if "normals" in settings.outputs:
+                    row["normals_file"] = image_name(asset.identity, index, "png", "normals")
+                    files[row["normals_file"]] = encode_image(normals, ".png")
+            rows.append(row)
+    rows.sort(key=lambda r: r["index"])
+    return ChunkResult(files, rows)
+
+
+def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
+              marks: np.ndarray, applied: Applied, seed: int) -> dict:  # fmt: skip
+    """The labels of one image (metadata.csv columns first, then the manifest's)."""
+    lighting = scene.lighting
+    lo, hi = marks.min(axis=0), marks.max(axis=0)
+    return {
+        "file_name": name, "identity": asset.identity, "yaw": v.yaw, "pitch": v.pitch,
+        "roll": v.roll, "light_azimuth": v.light_azimuth, "light_elevation": v.light_elevation,
+        "expression": v.expression.name, "source": asset.source, "seed": seed,
+        "index": index, "kind": v.kind, "group": v.group,
+        "ambient": float(np.mean(lighting.ambient)),
+        "intensity": float(np.mean(lighting.lights[0].intensity)),
+        "expression_weights": json.dumps(dict(v.expression.weights)),
+        "landmarks": np.round(marks, 3).ravel().tolist(),
+        "face_box": [round(float(lo[0]), 3), round(float(lo[1]), 3),
+                     round(float(hi[0] - lo[0]), 3), round(float(hi[1] - lo[1]), 3)],
+        "blur": applied.blur, "noise": applied.noise,
+        "jpeg": -1 if applied.jpeg is None else applied.jpeg, "downscale": applied.downscale,
+    }  # fmt: skip

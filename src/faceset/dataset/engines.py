@@ -1,0 +1,137 @@
+"""Execution engines: run chunk tasks and hand back their results as they finish.
+
+- ``inprocess``: this process, numba's threads spread over each batch;
+- ``local`` with N workers: N spawned processes, one numba thread each (no oversubscription);
+- ``ray``: Ray tasks on a local or remote cluster (``address``), the face assets shipped once
+  through Ray's object store, so that nodes need no shared copy of the fits.
+
+Every engine runs the same function (:func:`faceset.dataset.chunk.render_chunk`) on the same
+chunks, so all write identical files. Only the driver writes to the output folder.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from ..errors import FacesetError
+from .asset import FaceAsset
+from .chunk import ChunkResult, RenderSettings, render_chunk
+from .views import View
+
+ENGINES = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One chunk of one identity."""
+
+    identity: str
+    chunk: int
+    views: tuple[tuple[int, View], ...]
+
+
+@functools.lru_cache(maxsize=8)
+def _asset(path: str) -> FaceAsset:
+    return FaceAsset.load(path)
+
+
+def _render_task(asset_path: str, task: Task, settings: RenderSettings) -> ChunkResult:
+    return render_chunk(_asset(asset_path), list(task.views), settings)
+
+
+def _one_thread() -> None:
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def in_process(tasks, assets: dict[str, Path], settings) -> Iterator[tuple[Task, ChunkResult]]:
+    for task in tasks:
+        yield task, _render_task(str(assets[task.identity]), task, settings)
+
+
+def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
+    """``workers`` spawned processes (spawn, not fork: numba's thread pool is not fork-safe)."""
+    tasks = list(tasks)
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                             initializer=_one_thread) as pool:  # fmt: skip
+        pending = {}
+        queue = iter(tasks)
+        try:
+            for task in queue:
+                pending[pool.submit(_render_task, str(assets[task.identity]), task, settings)] = (
+                    task
+                )
+                if len(pending) >= 2 * workers:
+                    break
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = pending.pop(future)
+                    yield task, future.result()
+                    nxt = next(queue, None)
+                    if nxt is not None:
+                        pending[pool.submit(_render_task, str(assets[nxt.identity]), nxt,
+                                            settings)] = nxt  # fmt: skip
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+
+
+def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, workers: int):
+    """Ray tasks (one CPU each); ``address`` None starts a local Ray with ``workers`` CPUs."""
+    try:
+        import ray
+    except ImportError:
+        raise FacesetError("--engine ray needs Ray: pip install 'faceset[cluster]'") from None
+    started = not ray.is_initialized()
+    if started:
+        options = {"address": address} if address else {"num_cpus": workers}
+        os.environ.setdefault("RAY_DISABLE_IMPORT_WARNING", "1")
+        try:
+            ray.init(include_dashboard=False, log_to_driver=False, **options)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise FacesetError(f"cannot start or reach Ray at {address or 'local'}: "
+                               f"{str(exc).splitlines()[0]}") from None  # fmt: skip
+    try:
+        remote = ray.remote(num_cpus=1)(_render_remote)
+        refs = {identity: ray.put(FaceAsset.load(path)) for identity, path in assets.items()}
+        limit = 2 * max(1, int(ray.cluster_resources().get("CPU", workers)))
+        pending, queue = {}, iter(list(tasks))
+        for task in queue:
+            pending[remote.remote(refs[task.identity], task, settings)] = task
+            if len(pending) >= limit:
+                break
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            task = pending.pop(done[0])
+            yield task, ray.get(done[0])
+            nxt = next(queue, None)
+            if nxt is not None:
+                pending[remote.remote(refs[nxt.identity], nxt, settings)] = nxt
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _render_remote(asset: FaceAsset, task: Task, settings: RenderSettings) -> ChunkResult:
+    _one_thread()
+    return render_chunk(asset, list(task.views), settings)
+
+
+def run(tasks, assets: dict[str, Path], settings: RenderSettings, engine: str = "local",
+        workers: int = 1, address: str | None = None):  # fmt: skip
+    """Results (task, ChunkResult) in the order they finish."""
+    if engine not in ENGINES:
+        raise FacesetError(f"--engine must be one of {', '.join(ENGINES)}")
+    if engine == "ray":
+        return ray_tasks(tasks, assets, settings, address, workers)
+    if workers == 1:
+        return in_process(tasks, assets, settings)
+    return local_processes(tasks, assets, settings, workers)

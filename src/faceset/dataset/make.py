@@ -1,0 +1,180 @@
+"""``faceset make``: photos in, a labelled dataset out (the main job).
+
+1. find the identities of the input (inputs.py);
+2. fit each one's photo, or reuse the fit a previous run left in ``OUT/fits/<identity>``
+   (several photos of one person: the most frontal, judged by a quick landmark fit of each),
+   and turn it into a face asset (asset.py);
+3. split each identity's views (spec.py, views.py) into chunks, skip the finished ones and
+   render the rest on an engine (engines.py, chunk.py), writing each chunk as it arrives
+   (writer.py);
+4. write the manifest, the metadata, views.png and the contact sheets.
+
+Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from ..atomic import write_text
+from ..errors import FacesetError
+from ..image.io import read_image
+from ..model.morphable import MorphableModel
+from .asset import ASSET_FILE, FaceAsset, build_asset
+from .background import folder_images
+from .chunk import RenderSettings
+from .engines import Task, run
+from .inputs import Identity, find_identities
+from .plot import plot_views, write_contact_sheets
+from .spec import DatasetSpec
+from .views import View
+from .writer import DatasetWriter
+
+CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
+MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
+
+
+@dataclass
+class MakeReport:
+    out: Path
+    identities: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)  # "identity: reason"
+    images: int = 0
+    rendered: int = 0
+    seconds: float = 0.0
+
+
+def _note(message: str, quiet: bool) -> None:
+    if not quiet:
+        print(f"faceset: {message}", file=sys.stderr)
+
+
+def _quick_pose(model: MorphableModel, photo_path: Path, options) -> float:
+    """Squared distance from frontal (degrees^2) of a landmark-only fit of one photo."""
+    from ..fitting.pipeline import Fitter
+
+    quick = Fitter(model, options.__class__(**{**asdict(options), "optimizer": "lm"}))
+    pose = quick.fit(read_image(photo_path)).pose
+    return pose.yaw**2 + pose.pitch**2
+
+
+def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
+    """The most frontal photo of an identity with several."""
+    if len(identity.photos) == 1:
+        return identity.photos[0]
+    scores = {}
+    for photo in identity.photos:
+        try:
+            scores[photo] = _quick_pose(model, photo, options)
+        except FacesetError as exc:
+            _note(f"{identity.name}: {photo.name} not used: {exc}", quiet)
+    if not scores:
+        raise FacesetError(f"no usable photo of {identity.name}")
+    best = min(scores, key=scores.get)
+    _note(f"{identity.name}: using {best.name}, the most frontal of {len(identity.photos)}",
+          quiet)  # fmt: skip
+    return best
+
+
+def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
+                  blendshapes: list[str], quiet: bool) -> Path:  # fmt: skip
+    """Fit one identity (or reuse its fit) and return its face asset's path."""
+    from ..fitting.pipeline import Fitter
+    from ..fitting.report import save_fit
+    from ..texture.extract import extract_texture
+
+    options, method, texture_size = spec.fit_options()
+    fit_dir = out / "fits" / identity.name
+    key = {
+        "photos": [str(p.resolve()) for p in identity.photos], "model": model.name,
+        "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
+    }  # fmt: skip
+    asset_path = fit_dir / ASSET_FILE
+    if asset_path.exists() and (fit_dir / MAKE_KEY).exists():
+        if json.loads((fit_dir / MAKE_KEY).read_text()) == key:
+            return asset_path
+    photo_path = choose_photo(model, identity, options, quiet)
+    photo = read_image(photo_path)
+    result = Fitter(model, options).fit(photo)
+    for message in result.messages:
+        _note(f"{identity.name}: {message}", quiet)
+    maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,
+                           result.landmark_vertices, texture_size, method)  # fmt: skip
+    save_fit(result, model, photo, fit_dir, maps)
+    asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
+                        spec.data["framing"])  # fmt: skip
+    asset.save(asset_path)
+    write_text(fit_dir / MAKE_KEY, json.dumps(key, indent=1))
+    p = result.pose
+    _note(f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
+          f"NME {result.nme:.3f})", quiet)  # fmt: skip
+    return asset_path
+
+
+def chunks_of(identity: str, views: list[View]) -> list[Task]:
+    indexed = list(enumerate(views))
+    return [Task(identity, c, tuple(indexed[s : s + CHUNK_SIZE]))
+            for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))]  # fmt: skip
+
+
+def make_dataset(
+    source: str | Path, out: str | Path, spec: DatasetSpec, model: MorphableModel,
+    identity: str | None = None, engine: str = "local", workers: int = 1,
+    address: str | None = None, quiet: bool = False,
+) -> MakeReport:  # fmt: skip
+    """Make (or resume) the dataset of ``source`` in ``out``."""
+    start = time.perf_counter()
+    out = Path(out)
+    identities = find_identities(source, identity)
+    views = spec.views()
+    for expression in spec.expressions:
+        expression.check(model.expression_names)
+    blendshapes = sorted({k for v in views for k, _ in v.expression.weights})
+    writer = DatasetWriter(out, spec)
+    report = MakeReport(out)
+    assets: dict[str, Path] = {}
+    for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
+                      len(identities) == 1, leave=False):  # fmt: skip
+        try:
+            assets[ident.name] = prepare_asset(model, ident, spec, out, blendshapes, quiet)
+        except FacesetError as exc:
+            if len(identities) == 1:
+                raise
+            report.skipped.append(f"{ident.name}: {exc}")
+            _note(f"{ident.name} skipped: {exc}", quiet)
+    if not assets:
+        raise FacesetError("no identity could be fitted: " + "; ".join(report.skipped))
+    report.identities = list(assets)
+    all_tasks = [t for name in assets for t in chunks_of(name, views)]
+    todo = [t for t in all_tasks if not writer.is_done(t.identity, t.chunk)]
+    images_todo = sum(len(t.views) for t in todo)
+    background = spec.data["background"]
+    images = folder_images(background["folder"]) if background["type"] == "folder" else ()
+    settings = RenderSettings.of(spec, images)
+    if len(todo) < len(all_tasks):
+        _note(f"resuming: {len(all_tasks) - len(todo)} of {len(all_tasks)} chunks already done",
+              quiet)  # fmt: skip
+    bar = tqdm(total=images_todo, desc="rendering", unit="img", disable=quiet, smoothing=0.1)
+    try:
+        for task, result in run(todo, assets, settings, engine, workers, address):
+            writer.write_chunk(task.identity, task.chunk, result)
+            report.rendered += len(result.rows)
+            bar.update(len(result.rows))
+    finally:
+        bar.close()
+        report.images = writer.finish((t.identity, t.chunk) for t in all_tasks)
+    first = FaceAsset.load(next(iter(assets.values())))
+    plot_views(out / "views.png", views, first.neutral[first.keep])
+    columns = ["file_name", "identity", "yaw", "pitch", "light_azimuth", "light_elevation",
+               "expression"]  # fmt: skip
+    rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
+    write_contact_sheets(out, rows)
+    report.seconds = time.perf_counter() - start
+    return report

@@ -1,0 +1,104 @@
+"""Pictures of a dataset for a person to look at: ``views.png``, the head with the spec's
+camera positions and light directions in 3D (like Fig 5.19), and contact sheets (PNG and
+HTML) of a sample of the images with their labels."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path, write_text
+from ..geometry.rotation import rotation_matrix
+from ..image.io import read_image, write_image
+from ..image.sheet import contact_sheet
+from ..render.shading import light_vector
+from .views import View
+
+
+def camera_position(view: View, distance: float) -> np.ndarray:
+    """Where the camera sits in the head's frame for a view's head pose: the head turned by
+    R seen from +z is the head seen from R^T (0, 0, d)."""
+    R = rotation_matrix(view.yaw, view.pitch, view.roll)
+    return R.T @ np.array([0.0, 0.0, distance])
+
+
+def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
+    """views.png: the cameras (left) and the lights (right) around the head's vertices."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points = head[:: max(1, len(head) // 3000)]
+    centre = points.mean(axis=0)
+    radius = float(np.linalg.norm(points - centre, axis=1).max())
+    poses = sorted({(v.yaw, v.pitch, v.roll) for v in views})
+    lights = sorted({(v.light_azimuth, v.light_elevation) for v in views})
+    fig = plt.figure(figsize=(11, 5.5))
+    for i, (title, what) in enumerate((("camera positions", "cameras"),
+                                       ("light directions", "lights"))):  # fmt: skip
+        ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+        p = points - centre
+        # x right, z toward the frontal camera (drawn as depth), y up
+        ax.scatter(p[:, 0], p[:, 2], p[:, 1], s=0.3, c="0.6", depthshade=False)
+        if what == "cameras":
+            for yaw, pitch, roll in poses:
+                c = camera_position(View(yaw, pitch, roll), 2.2 * radius)
+                ax.scatter(c[0], c[2], c[1], color="tab:blue", s=14)
+            ax.set_title(f"{title} ({len(poses)} poses)")
+        else:
+            for az, el in lights:
+                d = light_vector(az, el) * 2.0 * radius
+                ax.quiver(d[0], d[2], d[1], -0.5 * d[0], -0.5 * d[2], -0.5 * d[1],
+                          color="tab:orange", arrow_length_ratio=0.15)  # fmt: skip
+            ax.set_title(f"{title} ({len(lights)} lights)")
+        lim = 2.4 * radius
+        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(-lim, lim), xlabel="x (right)",
+               ylabel="z (to the frontal camera)", zlabel="y (up)")  # fmt: skip
+        ax.view_init(elev=20, azim=-60)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
+    plt.close(fig)
+
+
+def sample_rows(rows: list[dict], count: int) -> list[dict]:
+    """``count`` rows spread evenly over the dataset."""
+    if len(rows) <= count:
+        return rows
+    return [rows[int(i)] for i in np.linspace(0, len(rows) - 1, count)]
+
+
+def caption(row: dict) -> str:
+    return (f"{row['identity']} yaw {row['yaw']:+.0f} pitch {row['pitch']:+.0f} "
+            f"light {row['light_azimuth']:+.0f}/{row['light_elevation']:+.0f} "
+            f"{row['expression']}")  # fmt: skip
+
+
+def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:
+    """contact_sheet.png and contact_sheet.html of a sample of the images."""
+    chosen = sample_rows(rows, count)
+    if not chosen:
+        return
+    images = [read_image(out / r["file_name"]).astype(np.float32) / 255.0 for r in chosen]
+    write_image(out / "contact_sheet.png", contact_sheet(images, columns=8))
+    cells = "\n".join(
+        f'<figure><img src="{html.escape(r["file_name"])}" alt=""><figcaption>'
+        f"{html.escape(caption(r))}</figcaption></figure>"
+        for r in chosen
+    )
+    write_text(
+        out / "contact_sheet.html",
+        f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>faceset dataset</title>
+<style>body{{font-family:sans-serif;margin:1em}} main{{display:flex;flex-wrap:wrap;gap:8px}}
+figure{{margin:0;width:160px}} img{{width:160px;height:160px;image-rendering:auto}}
+figcaption{{font-size:11px;color:#444}}</style></head>
+<body><h1>faceset: {len(rows)} images</h1><p>A sample of {len(chosen)}; labels in
+metadata.csv and manifest.parquet.</p><main>
+{cells}
+</main></body></html>
+""",
+    )
