@@ -120,8 +120,8 @@ def _maps(asset: FaceAsset, vertices: np.ndarray, scene: Scene, ss: int):
     pixel_normals /= np.maximum(np.linalg.norm(pixel_normals, axis=2, keepdims=True), 1e-9)
     pixel_normals[~covered] = 0.0
     # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
-    depth, pixel_normals = depth[ss // 2 :: ss, ss // 2 :: ss], pixel_normals[ss // 2 :: ss,
-                                                                             ss // 2 :: ss]  # fmt: skip
+    pick = (slice(ss // 2, None, ss), slice(ss // 2, None, ss))
+    depth, pixel_normals = depth[pick], pixel_normals[pick]
     depth16 = np.clip(np.rint(depth * DEPTH_UNITS_PER_CM), 0, 65535).astype(np.uint16)
     normal_rgb = np.where((depth > 0)[..., None], pixel_normals * 0.5 + 0.5, 0.0)
     return depth16, normal_rgb.astype(np.float32)

@@ -97,9 +97,9 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
     }  # fmt: skip
     asset_path = fit_dir / ASSET_FILE
-    if asset_path.exists() and (fit_dir / MAKE_KEY).exists():
-        if json.loads((fit_dir / MAKE_KEY).read_text()) == key:
-            return asset_path
+    saved_key = fit_dir / MAKE_KEY
+    if asset_path.exists() and saved_key.exists() and json.loads(saved_key.read_text()) == key:
+        return asset_path
     photo_path = choose_photo(model, identity, options, quiet)
     photo = read_image(photo_path)
     result = Fitter(model, options).fit(photo)

@@ -81,8 +81,9 @@ class Expression:
             return cls(text if scale_text else name, tuple(sorted(weights.items())))
         if scale_text:
             return cls(text, ((name, scale),))
-        raise ParameterError(f"unknown expression {name!r}: use a preset "
-                             f"({', '.join(PRESETS)}), 'blendshape:weight' or a mapping")  # fmt: skip
+        presets = ", ".join(PRESETS)
+        raise ParameterError(f"unknown expression {name!r}: use a preset ({presets}), "
+                             "'blendshape:weight' or a mapping")  # fmt: skip
 
     def check(self, blendshapes: Sequence[str]) -> None:
         """Raise if the model lacks a blendshape this expression needs."""
