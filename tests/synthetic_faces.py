@@ -25,11 +25,14 @@ class SyntheticPhoto:
 
 
 def synthetic_photo(model: MorphableModel, rng: np.random.Generator, size: int = 256,
-                    shape_modes: int = 10, noise: float = 0.5) -> SyntheticPhoto:  # fmt: skip
+                    shape_modes: int = 10, noise: float = 0.5,
+                    pose: Pose | None = None) -> SyntheticPhoto:  # fmt: skip
     alpha, beta = model.sample(rng, shape_modes=shape_modes)
     vertices, colours = model.instance(alpha, None, beta)
-    pose = Pose(yaw=rng.uniform(-45, 45), pitch=rng.uniform(-20, 20), roll=rng.uniform(-10, 10),
-                translation=(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0))  # fmt: skip
+    if pose is None:
+        pose = Pose(yaw=rng.uniform(-45, 45), pitch=rng.uniform(-20, 20),
+                    roll=rng.uniform(-10, 10),
+                    translation=(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0))  # fmt: skip
     light = DirectionalLight(azimuth=rng.uniform(-50, 50), elevation=rng.uniform(-30, 30),
                              intensity=(0.6, 0.6, 0.6))  # fmt: skip
     camera = Camera(width=size, height=size, focal=size * 100 / 30, distance=100)

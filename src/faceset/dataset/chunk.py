@@ -115,7 +115,8 @@ def _maps(asset: FaceAsset, vertices: np.ndarray, scene: Scene, ss: int):
     depth = np.where(covered, raster.depth, 0.0)
     normals = vertex_normals(out.projected.world, asset.triangles)
     tri = np.where(covered, raster.triangle, 0)
-    pixel_normals = np.einsum("hwk,hwkc->hwc", raster.barycentric,
+    bary = np.where(covered[..., None], raster.barycentric, 0.0)
+    pixel_normals = np.einsum("hwk,hwkc->hwc", bary,
                               normals[asset.triangles[tri]])  # fmt: skip
     pixel_normals /= np.maximum(np.linalg.norm(pixel_normals, axis=2, keepdims=True), 1e-9)
     pixel_normals[~covered] = 0.0

@@ -56,12 +56,24 @@ def _note(message: str, quiet: bool) -> None:
         print(f"faceset: {message}", file=sys.stderr)
 
 
+def sidecar_landmarks(photo: Path):
+    """Hand-made landmarks beside a photo (``photo.pts``, ``.json`` or ``.csv`` with the same
+    stem), as the dissertation annotated its inputs, or None."""
+    from ..image.landmarks import FORMATS, read_landmarks
+
+    for suffix in FORMATS:
+        candidate = photo.with_suffix(suffix)
+        if candidate.is_file():
+            return read_landmarks(candidate)
+    return None
+
+
 def _quick_pose(model: MorphableModel, photo_path: Path, options) -> float:
     """Squared distance from frontal (degrees^2) of a landmark-only fit of one photo."""
     from ..fitting.pipeline import Fitter
 
     quick = Fitter(model, options.__class__(**{**asdict(options), "optimizer": "lm"}))
-    pose = quick.fit(read_image(photo_path)).pose
+    pose = quick.fit(read_image(photo_path), sidecar_landmarks(photo_path)).pose
     return pose.yaw**2 + pose.pitch**2
 
 
@@ -102,7 +114,7 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
         return asset_path
     photo_path = choose_photo(model, identity, options, quiet)
     photo = read_image(photo_path)
-    result = Fitter(model, options).fit(photo)
+    result = Fitter(model, options).fit(photo, sidecar_landmarks(photo_path))
     for message in result.messages:
         _note(f"{identity.name}: {message}", quiet)
     maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,

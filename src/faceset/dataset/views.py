@@ -213,8 +213,13 @@ def jittered(views: Sequence[View], count: int, degrees: float, seed: int) -> li
 
 
 def with_expressions(views: Sequence[View], expressions: Sequence[Expression]) -> list[View]:
-    """Every view under every expression (views outer, expressions inner)."""
-    return [replace(v, expression=e) for v in views for e in expressions]
+    """Every view under every expression (views outer, expressions inner); a view that has
+    an expression of its own (a controlled row's) keeps it, once."""
+    return [
+        replace(v, expression=e) if not v.expression.weights else v
+        for v in views
+        for e in (expressions if not v.expression.weights else [None])
+    ]
 
 
 def read_views_csv(path: str | Path) -> list[View]:

@@ -1,0 +1,353 @@
+"""faceset make: specs and views, the dataset on disk, labels, resume and engines (on the
+synthetic model, with hand-made landmarks beside the photo, so no detector is needed)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from faceset.cli import main
+from faceset.dataset import make as make_module
+from faceset.dataset.make import make_dataset
+from faceset.dataset.spec import DatasetSpec
+from faceset.dataset.views import Expression, View, read_views_csv
+from faceset.errors import FacesetError, ParameterError
+from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.image.io import read_image, write_image
+from faceset.image.landmarks import write_landmarks
+from faceset.scene import Pose
+
+from .synthetic_faces import synthetic_photo
+
+SMALL = {
+    "size": 48,
+    "poses": {"yaw": [-20, 0, 20], "pitch": 0},
+    "lights": {"azimuth": [0, 30], "elevation": 0},
+    "expressions": ["neutral", "smile"],
+    "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+    "model": "synthetic",
+}
+
+
+# -- spec and views ---------------------------------------------------------------------------
+
+
+def test_default_spec_follows_the_paper():
+    views = DatasetSpec.parse().views()
+    assert len(views) == 7 * 3 * 5 * 3  # yaw -30..30/10, pitch -10..10/10, lights 5 x 3
+    assert sorted({v.yaw for v in views}) == [-30, -20, -10, 0, 10, 20, 30]
+    assert sorted({v.pitch for v in views}) == [-10, 0, 10]
+    assert sorted({v.light_azimuth for v in views}) == [-60, -30, 0, 30, 60]
+    assert sorted({v.light_elevation for v in views}) == [-30, 0, 30]
+    assert {v.expression.name for v in views} == {"neutral"}
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"sise": 64}, "unknown key 'sise'"),
+        ({"poses": {"yaw": {"min": 10, "max": -10, "step": 5}}}, "below min"),
+        ({"poses": {"yaw": {"min": -10, "max": 10, "step": 0}}}, "step must be positive"),
+        ({"poses": {"yaww": 3}}, "unknown key 'poses.yaww'"),
+        ({"poses": {"yaw": 120}}, "within +-90"),
+        ({"lights": {"elevation": [100]}}, "elevation"),
+        ({"size": 8}, "size must be in"),
+        ({"format": "gif"}, "format must be one of"),
+        ({"expressions": ["grin"]}, "unknown expression 'grin'"),
+        ({"expressions": ["smile", "smile"]}, "distinct"),
+        ({"random": {"count": 5, "yaw": [10, -10]}}, "below low"),
+        ({"jitter": {"count": 2, "degrees": 90}}, "jitter.degrees"),
+        ({"background": {"type": "folder", "folder": "/no/such/dir"}}, "not a folder"),
+        ({"background": {"colour": [2, 0, 0]}}, "background.colour"),
+        ({"degrade": {"jpeg": [0, 50]}}, "degrade.jpeg"),
+        ({"outputs": ["depth", "albedo"]}, "outputs must be one of"),
+        ({"fit": {"optimiser": "lm"}}, "spec: fit"),
+        ({"fit": {"optimizer": "sgd"}}, "--optimizer"),
+    ],
+)
+def test_spec_errors_name_the_problem(data, message):
+    with pytest.raises(ParameterError, match=message.replace("+", r"\+")):
+        DatasetSpec.parse(data)
+
+
+def test_spec_file_round_trip(tmp_path):
+    data = {**SMALL, "random": {"count": 5}, "jitter": {"count": 2, "degrees": 3}}
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = DatasetSpec.load(path)
+    again = DatasetSpec.parse(yaml.safe_load(spec.to_yaml()))
+    assert again.views() == spec.views()
+    (tmp_path / "bad.yaml").write_text("size: [1, 2\n")
+    with pytest.raises(ParameterError, match="does not parse"):
+        DatasetSpec.load(tmp_path / "bad.yaml")
+    (tmp_path / "spec.json").write_text(json.dumps({"size": 64}))
+    assert DatasetSpec.load(tmp_path / "spec.json").data["size"] == 64
+
+
+def test_counts_of_grid_random_jitter_and_expressions():
+    spec = DatasetSpec.parse(
+        {**SMALL, "random": {"count": 4}, "jitter": {"count": 2, "degrees": 3}}
+    )
+    views = spec.views()
+    base = 3 * 2 + 4
+    assert len(views) == base * 3 * 2  # each base view + 2 jittered, under 2 expressions
+    jitter = [v for v in views if v.kind == "jitter"]
+    assert len(jitter) == base * 2 * 2
+    bases = [v for v in views if v.kind != "jitter"]
+    for v in jitter:
+        centre = [b for b in bases if b.kind != "jitter"][v.group * 2]
+        assert abs(v.yaw - centre.yaw) <= 3 and abs(v.pitch - centre.pitch) <= 3
+    randoms = [v for v in views if v.kind == "random"]
+    assert all(-30 <= v.yaw <= 30 and -10 <= v.pitch <= 10 for v in randoms)
+    # the same seed gives the same views, another seed others
+    assert DatasetSpec.parse(spec.data).views() == views
+    other = DatasetSpec.parse({**spec.data, "seed": 1}).views()
+    assert [v.yaw for v in other if v.kind == "random"] != [v.yaw for v in randoms]
+
+
+def test_expressions_presets_scaled_and_custom():
+    assert dict(Expression.parse("smile").weights) == {"mouthSmile_L": 0.8, "mouthSmile_R": 0.8}
+    assert dict(Expression.parse("smile:0.5").weights) == {"mouthSmile_L": 0.4,
+                                                           "mouthSmile_R": 0.4}  # fmt: skip
+    assert Expression.parse("jawOpen:0.7").weights == (("jawOpen", 0.7),)
+    custom = Expression.parse({"name": "half", "weights": {"jawOpen": 0.3}})
+    assert custom.name == "half" and custom.weights == (("jawOpen", 0.3),)
+    with pytest.raises(ParameterError, match="eyeBlink_L"):
+        Expression.parse("blink").check(("jawOpen", "mouthSmile_L"))
+
+
+def test_controlled_views_csv(tmp_path):
+    path = tmp_path / "views.csv"
+    path.write_text("yaw,pitch,light_azimuth,light_elevation,ambient,expression\n"
+                    "15,-5,20,10,0.3,smile\n-45,0,-60,0,,\n")  # fmt: skip
+    views = read_views_csv(path)
+    assert views[0] == View(15, -5, 0, 20, 10, ambient=0.3, expression=Expression.parse("smile"),
+                            kind="controlled")  # fmt: skip
+    assert views[1].yaw == -45 and views[1].ambient is None
+    spec = DatasetSpec.parse().with_views(views)
+    assert spec.views() == views  # replaces the grid; survives the saved form
+    assert DatasetSpec.parse(yaml.safe_load(spec.to_yaml())).views() == views
+    path.write_text("yaw,pitch\nleft,0\n")
+    with pytest.raises(ParameterError, match="views.csv row 2: yaw"):
+        read_views_csv(path)
+    path.write_text("yaw\n95\n")
+    with pytest.raises(ParameterError, match="row 2"):
+        read_views_csv(path)
+
+
+# -- the dataset on disk ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def photo_dir(tmp_path_factory, synthetic):
+    """A synthetic frontal photo with its landmarks beside it."""
+    folder = tmp_path_factory.mktemp("photos")
+    rng = np.random.default_rng(3)
+    photo = synthetic_photo(synthetic, rng, size=256, pose=Pose(yaw=4.0, pitch=-2.0))
+    write_image(folder / "ada.png", photo.image)
+    write_landmarks(folder / "ada.pts", photo.landmarks)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory, photo_dir, synthetic):
+    out = tmp_path_factory.mktemp("made") / "out"
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    return out, report
+
+
+def _metadata(out: Path) -> list[dict]:
+    with open(out / "metadata.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_layout_counts_and_labels(made):
+    out, report = made
+    assert report.images == report.rendered == 12
+    rows = _metadata(out)
+    assert [r["file_name"] for r in rows] == [f"images/ada/{i:06d}.png" for i in range(12)]
+    assert list(rows[0]) == ["file_name", "identity", "yaw", "pitch", "roll", "light_azimuth",
+                             "light_elevation", "expression", "source", "seed"]  # fmt: skip
+    assert {float(r["yaw"]) for r in rows} == {-20.0, 0.0, 20.0}
+    assert {r["expression"] for r in rows} == {"neutral", "smile"}
+    assert {r["identity"] for r in rows} == {"ada"} and rows[0]["source"] == "ada.png"
+    for r in rows:
+        image = read_image(out / r["file_name"])
+        assert image.shape == (48, 48, 3)
+    manifest = pq.read_table(out / "manifest.parquet").to_pylist()
+    assert [m["file_name"] for m in manifest] == [r["file_name"] for r in rows]
+    assert all(len(m["landmarks"]) == 136 and len(m["face_box"]) == 4 for m in manifest)
+    for name in ("mask_file", "depth_file", "normals_file"):
+        assert (out / manifest[0][name]).is_file()
+    for path in ("spec.yaml", "views.png", "contact_sheet.png", "contact_sheet.html",
+                 "fits/ada/fit.json", "fits/ada/face_asset.npz"):  # fmt: skip
+        assert (out / path).is_file(), path
+    # torchvision's ImageFolder layout: one folder per identity, images only
+    assert sorted(p.name for p in (out / "images").iterdir()) == ["ada"]
+
+
+def test_labels_agree_with_the_render(made, synthetic):
+    """The yaw a fit recovers from a render's own landmarks is its yaw label, and the mask,
+    the face box and the landmarks lie on the rendered head."""
+    out, _ = made
+    manifest = pq.read_table(out / "manifest.parquet").to_pylist()
+    fitter = Fitter(synthetic, FitOptions(optimizer="lm", shape_modes=10))
+    for m in manifest:
+        if m["light_azimuth"] != 0 or m["expression"] != "neutral":
+            continue
+        marks = np.array(m["landmarks"]).reshape(68, 2)
+        image = read_image(out / m["file_name"])
+        result = fitter.fit(image, landmarks=marks)
+        assert abs(result.pose.yaw - m["yaw"]) < 3.0, (m["yaw"], result.pose.yaw)
+        mask = read_image(out / m["mask_file"])[..., 0] > 127
+        mask = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # outline points
+        inside = mask[np.clip(marks[:, 1].round().astype(int), 0, 47),
+                      np.clip(marks[:, 0].round().astype(int), 0, 47)]  # fmt: skip
+        assert inside.mean() > 0.9
+        x, y, w, h = m["face_box"]
+        assert x > 0 and x + w < 48 and y > 0 and y + h < 48
+    # turned heads: the receding jaw points lie on the outline, not inside the cheek
+    turned = next(m for m in manifest if m["yaw"] == 20 and m["expression"] == "neutral")
+    frontal = next(m for m in manifest if m["yaw"] == 0 and m["expression"] == "neutral")
+    for m in (turned, frontal):
+        marks = np.array(m["landmarks"]).reshape(68, 2)
+        mask = read_image(out / m["mask_file"])[..., 0] > 127
+        x, y = marks[3].round().astype(int)
+        assert mask[y, max(x - 2, 0)] == 0 or x < 2, "jaw point 3 is not on the outline"
+
+
+def test_expression_changes_the_mouth(made):
+    out, _ = made
+    rows = _metadata(out)
+    neutral = next(r for r in rows if r["expression"] == "neutral" and float(r["yaw"]) == 0)
+    smile = next(r for r in rows if r["expression"] == "smile" and float(r["yaw"]) == 0
+                 and r["light_azimuth"] == neutral["light_azimuth"])  # fmt: skip
+    a = read_image(out / neutral["file_name"]).astype(float)
+    b = read_image(out / smile["file_name"]).astype(float)
+    assert np.abs(a - b).max() > 30  # something moved
+    assert np.abs(a - b)[:10].max() < 5  # not the top of the head
+
+
+def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
+    out, _ = made
+    before = {p: p.read_bytes() for p in (out / "images").rglob("*.png")}
+    manifest = (out / "manifest.parquet").read_bytes()
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    assert report.rendered == 0 and report.images == 12
+    assert {p: p.read_bytes() for p in (out / "images").rglob("*.png")} == before
+    assert (out / "manifest.parquet").read_bytes() == manifest
+    with pytest.raises(FacesetError, match="another spec"):
+        make_dataset(photo_dir / "ada.png", out, DatasetSpec.parse({**SMALL, "size": 64}),
+                     synthetic, quiet=True)  # fmt: skip
+
+
+def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, synthetic, made,
+                                                   monkeypatch):  # fmt: skip
+    reference, _ = made
+    out = tmp_path / "out"
+    # reuse the reference fit, so that only rendering is compared
+    shutil.copytree(reference / "fits", out / "fits")
+    monkeypatch.setattr(make_module, "CHUNK_SIZE", 5)
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    written = []
+    real_write = make_module.DatasetWriter.write_chunk
+
+    def write_then_stop(self, identity, chunk, result):
+        real_write(self, identity, chunk, result)
+        written.append(chunk)
+        if len(written) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(make_module.DatasetWriter, "write_chunk", write_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    assert len(_metadata(out)) == 10  # the manifest holds what was finished
+    monkeypatch.setattr(make_module.DatasetWriter, "write_chunk", real_write)
+    # a kill -9 mid-write leaves a temporary file; the next run removes it
+    (out / "images/ada/.000011.png.x.tmp.png").write_bytes(b"partial")
+    report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    assert report.rendered == 2 and report.images == 12
+    assert not list(out.rglob(".*.tmp*"))
+    for path in (reference / "images").rglob("*.png"):
+        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    assert _metadata(out) == _metadata(reference)
+
+
+def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, made,
+                                               monkeypatch):  # fmt: skip
+    reference, _ = made
+    out = tmp_path / "out"
+    shutil.copytree(reference / "fits", out / "fits")
+    monkeypatch.setattr(make_module, "CHUNK_SIZE", 4)
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    make_dataset(photo_dir / "ada.png", out, spec, synthetic, workers=2, quiet=True)
+    for path in (reference / "images").rglob("*.png"):
+        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    assert (pq.read_table(out / "manifest.parquet").to_pylist()
+            == pq.read_table(reference / "manifest.parquet").to_pylist())  # fmt: skip
+
+
+def test_ray_engine_writes_the_same_files(tmp_path, photo_dir, synthetic, made):
+    pytest.importorskip("ray", reason="the Ray engine needs the cluster extra (ray)")
+    reference, _ = made
+    out = tmp_path / "out"
+    shutil.copytree(reference / "fits", out / "fits")
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    make_dataset(photo_dir / "ada.png", out, spec, synthetic, engine="ray", workers=2,
+                 quiet=True)  # fmt: skip
+    for path in (reference / "images").rglob("*.png"):
+        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    assert _metadata(out) == _metadata(reference)
+
+
+def test_backgrounds_and_degradations(tmp_path, photo_dir, synthetic, made):
+    reference, _ = made
+    backgrounds = tmp_path / "backgrounds"
+    write_image(backgrounds / "stripes.png", np.tile(np.uint8([[0], [255]]), (40, 80)))
+    for kind, extra in (("random", {}), ("folder", {"folder": str(backgrounds)}),
+                        ("colour", {"colour": [0, 0, 1]})):  # fmt: skip
+        out = tmp_path / kind
+        shutil.copytree(reference / "fits", out / "fits")
+        data = {**SMALL, "background": {"type": kind, **extra},
+                "degrade": {"noise": [0.0, 0.05], "jpeg": [30, 60], "blur": [0, 1]}}  # fmt: skip
+        make_dataset(photo_dir / "ada.png", out, DatasetSpec.parse(data), synthetic, quiet=True)
+        corners = [read_image(p)[1, 1].astype(int) for p in sorted((out / "images/ada").iterdir())]
+        if kind == "random":
+            assert len({tuple(c // 16) for c in corners}) > 3  # a colour per image
+        if kind == "colour":
+            assert all(c[2] > 150 and c[0] < 100 for c in corners)
+        rows = pq.read_table(out / "manifest.parquet").to_pylist()
+        assert all(30 <= r["jpeg"] <= 60 and 0 <= r["noise"] <= 0.05 for r in rows)
+        assert len({r["noise"] for r in rows}) > 1
+
+
+def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
+    folder = tmp_path / "people"
+    (folder / "bob").mkdir(parents=True)
+    for target in (folder / "ada.png", folder / "bob" / "one.png"):
+        shutil.copy(photo_dir / "ada.png", target)
+        shutil.copy(photo_dir / "ada.pts", target.with_suffix(".pts"))
+    (folder / "notes.txt").write_text("not a photo")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump({**SMALL, "expressions": ["neutral"],
+                                    "lights": {"azimuth": 0, "elevation": 0}}))  # fmt: skip
+    out = tmp_path / "out"
+    assert main(["-q", "make", str(folder), "-o", str(out), "--spec", str(spec)]) == 0
+    rows = _metadata(out)
+    assert sorted({r["identity"] for r in rows}) == ["ada", "bob"] and len(rows) == 6
+    assert "made 6 images of 2 identities" in capsys.readouterr().out
+    assert main(["-q", "make", str(tmp_path / "nothing.png"), "-o", str(out)]) == 1
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["-q", "make", str(folder), "-o", str(tmp_path / "o2"), "--spec",
+                 str(tmp_path / "missing.yaml")]) == 1  # fmt: skip
+    assert "cannot read spec" in capsys.readouterr().err
