@@ -227,14 +227,17 @@ def test_labels_agree_with_the_render(made, synthetic):
 
 def test_expression_changes_the_mouth(made):
     out, _ = made
-    rows = _metadata(out)
-    neutral = next(r for r in rows if r["expression"] == "neutral" and float(r["yaw"]) == 0)
-    smile = next(r for r in rows if r["expression"] == "smile" and float(r["yaw"]) == 0
+    rows = pq.read_table(out / "manifest.parquet").to_pylist()
+    neutral = next(r for r in rows if r["expression"] == "neutral" and r["yaw"] == 0)
+    smile = next(r for r in rows if r["expression"] == "smile" and r["yaw"] == 0
                  and r["light_azimuth"] == neutral["light_azimuth"])  # fmt: skip
     a = read_image(out / neutral["file_name"]).astype(float)
     b = read_image(out / smile["file_name"]).astype(float)
-    assert np.abs(a - b).max() > 30  # something moved
-    assert np.abs(a - b)[:10].max() < 5  # not the top of the head
+    diff = np.abs(a - b).sum(axis=2)
+    assert diff.max() > 10 and diff[:16].max() < 3  # the mouth moved, not the top of the head
+    width = [np.linalg.norm(np.subtract(*np.reshape(r["landmarks"], (68, 2))[[48, 54]]))
+             for r in (neutral, smile)]  # fmt: skip
+    assert width[1] > width[0] + 0.5  # the mouth corners move apart
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
@@ -351,3 +354,23 @@ def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
     assert main(["-q", "make", str(folder), "-o", str(tmp_path / "o2"), "--spec",
                  str(tmp_path / "missing.yaml")]) == 1  # fmt: skip
     assert "cannot read spec" in capsys.readouterr().err
+
+
+def test_fit_of_a_real_render_recovers_its_yaw_label(tmp_path, ict):
+    """On a real photo with the ICT model: the yaw that ``faceset fit`` (dlib detection and
+    landmarks, no help) recovers from each rendered image is its label, within 3 degrees."""
+    from .conftest import shared_dir
+
+    photo = shared_dir() / "data/pointing04-dev/Person01/person01146+0+0.jpg"
+    if not photo.is_file():
+        pytest.skip("needs ../shared/data/pointing04-dev")
+    spec = DatasetSpec.parse({
+        "size": 256, "poses": {"yaw": [-20, 0, 20], "pitch": 0},
+        "lights": {"azimuth": 0, "elevation": 0}, "fit": {"optimizer": "lm"},
+    })  # fmt: skip
+    out = tmp_path / "out"
+    make_dataset(photo, out, spec, ict, quiet=True)
+    fitter = Fitter(ict, FitOptions(optimizer="lm"))
+    for row in _metadata(out):
+        result = fitter.fit(read_image(out / row["file_name"]))
+        assert abs(result.pose.yaw - float(row["yaw"])) < 3.0, (row["yaw"], result.pose.yaw)

@@ -38,7 +38,7 @@ class RenderSettings:
     size: int = 128
     format: str = "png"
     jpeg_quality: int = 95
-    supersample: int = 1
+    supersample: int = 2
     projection: str | None = None
     distance: float | None = None
     background: str = "photo"

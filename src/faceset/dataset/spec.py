@@ -40,7 +40,7 @@ DEFAULTS: dict = {
     "size": 128,
     "format": "png",
     "jpeg_quality": 95,
-    "supersample": 1,
+    "supersample": 2,
     "framing": 2.0,  # the image side over the size of the landmarks' bounding box
     "camera": {"projection": None, "distance": None},  # None: as fitted
     "background": {"type": "photo", "colour": [0.5, 0.5, 0.5], "folder": None},
