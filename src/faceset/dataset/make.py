@@ -49,6 +49,7 @@ class MakeReport:
     images: int = 0
     rendered: int = 0
     seconds: float = 0.0
+    render_seconds: float = 0.0  # rendering, encoding and writing (no fitting, no plots)
 
 
 def _note(message: str, quiet: bool) -> None:
@@ -174,6 +175,7 @@ def make_dataset(
         _note(f"resuming: {len(all_tasks) - len(todo)} of {len(all_tasks)} chunks already done",
               quiet)  # fmt: skip
     bar = tqdm(total=images_todo, desc="rendering", unit="img", disable=quiet, smoothing=0.1)
+    render_start = time.perf_counter()
     try:
         for task, result in run(todo, assets, settings, engine, workers, address):
             writer.write_chunk(task.identity, task.chunk, result)
@@ -182,6 +184,7 @@ def make_dataset(
     finally:
         bar.close()
         report.images = writer.finish((t.identity, t.chunk) for t in all_tasks)
+        report.render_seconds = time.perf_counter() - render_start
     first = FaceAsset.load(next(iter(assets.values())))
     plot_views(out / "views.png", views, first.neutral[first.keep])
     columns = ["file_name", "identity", "yaw", "pitch", "light_azimuth", "light_elevation",

@@ -1,0 +1,96 @@
+"""faceset make: images per second end to end (render, composite, encode, labels, writes;
+fitting excluded) at 128 and 256 pixels, in process, with 2 worker processes and with Ray,
+and the peak memory of runs of growing size (streamed writes keep it flat).
+
+The photo is the demo photo (skimage's astronaut), fitted once; every run reuses that fit.
+Prints a table and the time a 100,000-image run would take at each setting.
+
+    python bench/make.py [--images 4096] [--engines inprocess,local2,ray]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+CHILD = r"""
+import json, resource, sys
+from pathlib import Path
+from faceset.dataset.make import make_dataset
+from faceset.dataset.spec import DatasetSpec
+from faceset.model.store import load_model
+args = json.loads(sys.argv[1])
+spec = DatasetSpec.parse(args["spec"])
+report = make_dataset(args["photo"], args["out"], spec, load_model(), engine=args["engine"],
+                      workers=args["workers"], quiet=True)
+print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def spec_for(size: int, images: int, supersample: int) -> dict:
+    # random views: as many as asked, every one a different pose and light
+    return {"size": size, "supersample": supersample, "poses": {"yaw": 0, "pitch": 0},
+            "lights": {"azimuth": 0, "elevation": 0}, "random": {"count": images - 1},
+            "fit": {"optimizer": "lm"}}  # fmt: skip
+
+
+def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out"
+        shutil.copytree(fits, out / "fits")
+        args = {"photo": str(photo), "out": str(out), "spec": spec, "engine": engine,
+                "workers": workers}  # fmt: skip
+        done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], check=True,
+                              capture_output=True, text=True)  # fmt: skip
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--images", type=int, default=4096)
+    parser.add_argument("--engines", default="inprocess,local2,ray")
+    args = parser.parse_args()
+    import skimage.data
+
+    from faceset.image.io import write_image
+
+    work = Path(tempfile.mkdtemp())
+    photo = write_image(work / "astronaut.png", skimage.data.astronaut())
+    print("fitting the demo photo once ...", flush=True)
+    first = run_fit(photo, work)
+    engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
+    chosen = [e for e in args.engines.split(",") if e]
+    print(f"{'size':>5} {'ss':>3} {'engine':>10} {'images':>7} {'img/s':>8} "
+          f"{'peak MB':>8} {'100k images':>12}")  # fmt: skip
+    for size, supersample in ((128, 1), (128, 2), (256, 2)):
+        for name in chosen:
+            engine, workers = engines[name]
+            r = run(photo, first, spec_for(size, args.images, supersample), engine, workers)
+            rate = r["images"] / r["seconds"]
+            print(f"{size:>5} {supersample:>3} {name:>10} {r['images']:>7} {rate:>8.0f} "
+                  f"{r['peak_mb']:>8.0f} {100_000 / rate / 60:>9.1f} min", flush=True)  # fmt: skip
+    print("memory against run length (in process, 128 px):")
+    for images in (args.images // 4, args.images, 4 * args.images):
+        r = run(photo, first, spec_for(128, images, 2), "local", 1)
+        print(f"  {images:>7} images: peak {r['peak_mb']:.0f} MB")
+    shutil.rmtree(work)
+
+
+def run_fit(photo: Path, work: Path) -> Path:
+    """Fit the photo with one tiny run; its fits/ folder is reused by every measured run."""
+    out = work / "fitted"
+    args = {"photo": str(photo), "out": str(out), "spec": spec_for(128, 1, 1),
+            "engine": "local", "workers": 1}  # fmt: skip
+    subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], check=True,
+                   capture_output=True)  # fmt: skip
+    return out / "fits"
+
+
+if __name__ == "__main__":
+    main()
