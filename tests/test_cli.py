@@ -94,10 +94,14 @@ def test_install_offline_message(capsys):
 
 
 def test_demo_with_the_synthetic_model(tmp_path, capsys):
+    """The README's main job: the demo photo to a small dataset (5 poses x 3 lights x 3
+    expressions) with its contact sheets."""
     code, out, _ = run(capsys, "-q", "demo", "--model", "synthetic", "-o", str(tmp_path))
-    assert code == 0 and (tmp_path / "contact_sheet.png").is_file()
-    assert len(list(tmp_path.glob("sample_*.png"))) == 8
-    assert len(list((tmp_path / "modes").glob("sample_*_modes_*.png"))) == 2
+    dataset = tmp_path / "dataset"
+    assert code == 0 and "45 images of the astronaut" in out
+    for name in ("contact_sheet.png", "contact_sheet.html", "views.png", "metadata.csv"):
+        assert (dataset / name).is_file(), name
+    assert len(list((dataset / "images" / "astronaut").glob("*.png"))) == 45
 
 
 def test_console_script_runs():

@@ -191,10 +191,20 @@ def _cmd_make(args) -> int:
     return 0 if not report.skipped else 3
 
 
+DEMO_SPEC = {
+    "size": 192,
+    "poses": {"yaw": {"min": -30, "max": 30, "step": 15}, "pitch": 0},
+    "lights": {"azimuth": [-45, 0, 45], "elevation": 0},
+    "expressions": ["neutral", "smile", "open_mouth"],
+}
+
+
 def _cmd_demo(args) -> int:
+    from .dataset.make import make_dataset
+    from .dataset.spec import DatasetSpec
     from .errors import ModelNotFoundError
+    from .image.io import write_image
     from .model.store import DEFAULT_MODEL, install, load_model, locate
-    from .samples import render_samples
 
     spec = args.model
     try:
@@ -205,14 +215,15 @@ def _cmd_demo(args) -> int:
         print(f"model {DEFAULT_MODEL} is not installed; installing it first")
         install(DEFAULT_MODEL, progress=not args.quiet)
     model = load_model(spec)
+    import skimage.data
+
     out = Path(args.output)
-    render_samples(model, out, count=8, size=256, seed=args.seed, progress=not args.quiet)
-    render_samples(model, out / "modes", count=2, size=192, seed=args.seed,
-                   modes=[m for m in (5, 10, 20, 30, 40, 50) if m <= model.n_shape_modes],
-                   progress=not args.quiet)  # fmt: skip
-    print(
-        f"demo: random faces of model {model.name} in {out} (look at {out / 'contact_sheet.png'})"
-    )
+    photo = write_image(out / "input" / "astronaut.png", skimage.data.astronaut())
+    dataset = DatasetSpec.parse({**DEMO_SPEC, "seed": args.seed})
+    report = make_dataset(photo, out / "dataset", dataset, model, quiet=args.quiet)
+    print(f"demo: {report.images} images of the astronaut (skimage.data.astronaut) in "
+          f"{out / 'dataset'}; look at {out / 'dataset' / 'contact_sheet.html'} "
+          f"(or contact_sheet.png), the fit in {out / 'dataset' / 'fits' / 'astronaut'}")
     return 0
 
 
@@ -296,7 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
     _model_option(p)
     p.set_defaults(func=_cmd_make)
 
-    p = sub.add_parser("demo", help="the main job on the demo photo (for now: model samples)")
+    p = sub.add_parser("demo", help="the main job on the demo photo: a small dataset and its "
+                       "contact sheet")
     p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
     _model_option(p)
