@@ -221,9 +221,11 @@ def _cmd_demo(args) -> int:
     photo = write_image(out / "input" / "astronaut.png", skimage.data.astronaut())
     dataset = DatasetSpec.parse({**DEMO_SPEC, "seed": args.seed})
     report = make_dataset(photo, out / "dataset", dataset, model, quiet=args.quiet)
-    print(f"demo: {report.images} images of the astronaut (skimage.data.astronaut) in "
-          f"{out / 'dataset'}; look at {out / 'dataset' / 'contact_sheet.html'} "
-          f"(or contact_sheet.png), the fit in {out / 'dataset' / 'fits' / 'astronaut'}")
+    print(
+        f"demo: {report.images} images of the astronaut (skimage.data.astronaut) in "
+        f"{out / 'dataset'}; look at {out / 'dataset' / 'contact_sheet.html'} "
+        f"(or contact_sheet.png), the fit in {out / 'dataset' / 'fits' / 'astronaut'}"
+    )
     return 0
 
 
@@ -307,8 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     _model_option(p)
     p.set_defaults(func=_cmd_make)
 
-    p = sub.add_parser("demo", help="the main job on the demo photo: a small dataset and its "
-                       "contact sheet")
+    p = sub.add_parser(
+        "demo", help="the main job on the demo photo: a small dataset and its contact sheet"
+    )
     p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
     _model_option(p)
