@@ -191,6 +191,30 @@ def _cmd_make(args) -> int:
     return 0 if not report.skipped else 3
 
 
+def _cmd_validate(args) -> int:
+    from .model.store import load_model
+    from .validate.experiment import run_validation
+    from .validate.report import gap_closed, write_report
+
+    spec = {}
+    if args.spec:
+        from .dataset.spec import DatasetSpec
+
+        spec = DatasetSpec.load(args.spec).data  # validated; the views are the protocol's
+        spec = {k: v for k, v in spec.items() if k not in ("views", "poses", "lights",
+                                                           "random", "jitter")}  # fmt: skip
+    model = load_model(args.model or spec.get("model"))
+    results = run_validation(args.real, args.labels, args.output, model, spec,
+                             max_yaw=args.max_yaw, quiet=args.quiet)  # fmt: skip
+    report = write_report(results, Path(args.output))
+    for rec, table in results["recognition"].items():
+        a, c, d = (table[s]["overall"] for s in ("frontal", "controlled", "real"))
+        print(f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "
+              f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.0f}%)")  # fmt: skip
+    print(f"report: {report}")
+    return 0
+
+
 DEMO_SPEC = {
     "size": 192,
     "poses": {"yaw": {"min": -30, "max": 30, "step": 15}, "pitch": 0},
@@ -308,6 +332,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
     _model_option(p)
     p.set_defaults(func=_cmd_make)
+
+    p = sub.add_parser("validate", help="the recognition experiment on labelled real photos")
+    p.add_argument("--real", required=True, type=Path, metavar="DIR", help="the photos")
+    p.add_argument("--labels", required=True, type=Path, metavar="CSV",
+                   help="path, identity and pose (yaw, pitch) or light columns")  # fmt: skip
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
+    p.add_argument("--spec", type=Path, metavar="FILE",
+                   help="dataset spec for the synthetic images (size, fit, ...; the views "
+                   "are the protocol's)")  # fmt: skip
+    p.add_argument("--max-yaw", type=float, default=45.0, metavar="DEGREES",
+                   help="test poses up to this |yaw|")  # fmt: skip
+    _model_option(p)
+    p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser(
         "demo", help="the main job on the demo photo: a small dataset and its contact sheet"

@@ -1,0 +1,202 @@
+"""The recognition experiment of sec 5.2.5 / 6.4.2 on a labelled set of real photos.
+
+For each identity the most frontal photo is the single input; faceset makes synthetic
+training images from it: **controlled** (the test images' labelled poses or lights, each with
+a jitter cluster of 9, Fig 5.17) and **uncontrolled** (as many random views within the same
+ranges). The remaining real images are recognised (closed set, nearest neighbour, eigenfaces
+and dlib embeddings) with the galleries
+
+    (a) frontal      the input photos only
+    (b) uncontrolled inputs + uncontrolled synthetic images
+    (c) controlled   inputs + controlled synthetic images
+    (d) real         every other real image (leave-one-out: the same-condition upper bound)
+
+and accuracy is counted per pose or light bin. Identity preservation: dlib distance of every
+controlled synthetic image to its input photo (fraction under 0.6), and the condition-matched
+ratio d(synthetic at p, real at p) / d(input, real at p). Test images never enter a gallery
+other than (d)'s, and (d) never holds its own probe.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from ..dataset.make import make_dataset
+from ..dataset.spec import DatasetSpec
+from ..image.io import read_image
+from ..image.landmarks import FORMATS as LANDMARK_FORMATS
+from ..model.morphable import MorphableModel
+from .faces import Face, describe, find_landmarks
+from .labels import RealImage, condition_bin, read_labels, split
+from .recognition import RECOGNISERS, accuracy_by_bin, leave_one_out, rate
+
+SAME_PERSON = 0.6  # dlib's threshold on its descriptor distance
+TRAINING_SETS = ("frontal", "uncontrolled", "controlled", "real")
+JITTER = 8  # + the base view: clusters of 9
+
+
+@dataclass
+class SyntheticFace:
+    identity: str
+    kind: str  # controlled / random / jitter
+    condition: tuple[float, float]
+    face: Face
+
+
+def _spec_views(factor: str, conditions: list[tuple[float, float]]) -> list[dict]:
+    if factor == "pose":
+        return [{"yaw": y, "pitch": p} for y, p in conditions]
+    return [{"light_azimuth": a, "light_elevation": e} for a, e in conditions]
+
+
+def _ranges(factor: str, conditions: list[tuple[float, float]]) -> dict:
+    c = np.array(conditions)
+    lo, hi = c.min(axis=0).tolist(), c.max(axis=0).tolist()
+    if factor == "pose":
+        return {"yaw": [lo[0], hi[0]], "pitch": [lo[1], hi[1]], "azimuth": [0, 0],
+                "elevation": [0, 0]}  # fmt: skip
+    return {"yaw": [0, 0], "pitch": [0, 0], "azimuth": [lo[0], hi[0]],
+            "elevation": [lo[1], hi[1]]}  # fmt: skip
+
+
+def synthetic_specs(factor: str, conditions: list[tuple[float, float]], base: dict) -> dict:
+    """The controlled and uncontrolled dataset specs for these test conditions."""
+    controlled = DatasetSpec.parse({**base, "views": _spec_views(factor, conditions),
+                                    "jitter": {"count": JITTER, "degrees": 3.0}})  # fmt: skip
+    count = len(controlled.views())
+    random = {"count": count - 1, **_ranges(factor, conditions)}
+    uncontrolled = DatasetSpec.parse({**base, "poses": {"yaw": 0, "pitch": 0},
+                                      "lights": {"azimuth": 0, "elevation": 0},
+                                      "random": random})  # fmt: skip
+    return {"controlled": controlled, "uncontrolled": uncontrolled}
+
+
+def _real_faces(images: list[RealImage], quiet: bool) -> dict[Path, Face]:
+    faces = {}
+    for im in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
+        rgb = read_image(im.path)
+        faces[im.path] = describe(rgb, find_landmarks(rgb, im.box))
+    return faces
+
+
+def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]:
+    rows = pq.read_table(out / "manifest.parquet").to_pylist()
+    faces = []
+    for r in tqdm(rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet,
+                  leave=False):  # fmt: skip
+        rgb = read_image(out / r["file_name"])
+        marks = np.reshape(r["landmarks"], (68, 2))
+        condition = ((r["yaw"], r["pitch"]) if factor == "pose"
+                     else (r["light_azimuth"], r["light_elevation"]))  # fmt: skip
+        faces.append(SyntheticFace(r["identity"], r["kind"], condition, describe(rgb, marks)))
+    return faces
+
+
+def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
+                   model: MorphableModel, spec: dict | None = None, max_yaw: float = 45.0,
+                   quiet: bool = False) -> dict:  # fmt: skip
+    """Run the whole experiment; returns the results (also written as results.json)."""
+    out = Path(out)
+    images, factor = read_labels(labels, real_dir)
+    splits = split(images, factor, max_yaw=max_yaw)
+    inputs = out / "inputs"
+    inputs.mkdir(parents=True, exist_ok=True)
+    for identity, (frontal, _) in splits.items():
+        target = inputs / f"{identity}{frontal.path.suffix.lower()}"
+        if not target.exists():
+            shutil.copyfile(frontal.path, target)
+        for suffix in LANDMARK_FORMATS:  # hand-made landmarks travel with their photo
+            annotation = frontal.path.with_suffix(suffix)
+            if annotation.is_file():
+                shutil.copyfile(annotation, target.with_suffix(suffix))
+    conditions = sorted({t.condition(factor) for _, tests in splits.values() for t in tests})
+    base = {"size": 128, **(spec or {})}
+    specs = synthetic_specs(factor, conditions, base)
+    for name, s in specs.items():
+        fits, target = out / "synthetic/controlled/fits", out / "synthetic" / name / "fits"
+        if name != "controlled" and fits.is_dir() and not target.exists():
+            shutil.copytree(fits, target)  # one fit per identity serves both sets
+        make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
+    tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
+    real = _real_faces(tested, quiet)
+    synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet)
+                 for name in specs}  # fmt: skip
+    results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
+               "spec": base, "recognition": {}, "per_identity": {}}  # fmt: skip
+    probes = [t for _, tests in splits.values() for t in tests]
+    truth = [p.identity for p in probes]
+    bins = [condition_bin(factor, p.condition(factor)) for p in probes]
+    inputs_list = [frontal for frontal, _ in splits.values()]
+    for rec_name, recogniser in RECOGNISERS.items():
+
+        def vectors(faces, rec_name=rec_name):
+            return np.array([f.grey if rec_name == "eigenfaces" else f.embedding for f in faces])
+
+        probe_x = vectors([real[p.path] for p in probes])
+        input_x = vectors([real[f.path] for f in inputs_list])
+        input_y = [f.identity for f in inputs_list]
+        predictions = {"frontal": recogniser(input_x, input_y, probe_x)}
+        for name, key in (("uncontrolled", "uncontrolled"), ("controlled", "controlled")):
+            syn = synthetic[key]
+            gallery = np.concatenate([input_x, vectors([s.face for s in syn])])
+            predictions[name] = recogniser(gallery, input_y + [s.identity for s in syn],
+                                           probe_x)  # fmt: skip
+        everything = [*inputs_list, *probes]
+        all_x = np.concatenate([input_x, probe_x])
+        predictions["real"] = leave_one_out(
+            recogniser, all_x, [im.identity for im in everything],
+            list(range(len(inputs_list), len(everything))),
+        )  # fmt: skip
+        results["recognition"][rec_name] = {
+            name: accuracy_by_bin(predictions[name], truth, bins) for name in TRAINING_SETS
+        }
+        results["per_identity"][rec_name] = {
+            name: accuracy_by_bin(predictions[name], truth, truth) for name in TRAINING_SETS
+        }
+    results["identity"] = identity_preservation(factor, splits, real, synthetic["controlled"])
+    results["fidelity"] = {
+        identity: json.loads((out / "synthetic/controlled/fits" / identity / "fit.json")
+                             .read_text()).get("fidelity", {})
+        for identity in splits
+    }  # fmt: skip
+    return results
+
+
+def identity_preservation(factor, splits, real: dict[Path, Face], synthetic) -> dict:
+    """The fraction of controlled synthetic images within dlib's same-person distance of
+    their input photo, per bin, and the condition-matched distance ratio per bin."""
+    inputs = {identity: real[frontal.path].embedding for identity, (frontal, _) in splits.items()}
+    within: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    base_view = {}
+    for s in synthetic:
+        d = float(np.linalg.norm(s.face.embedding - inputs[s.identity]))
+        for key in ("overall", condition_bin(factor, s.condition)):
+            within[key][0] += int(d < SAME_PERSON)
+            within[key][1] += 1
+        if s.kind == "controlled":
+            base_view[(s.identity, tuple(round(c, 3) for c in s.condition))] = s.face.embedding
+    ratios: dict[str, list[float]] = defaultdict(list)
+    for identity, (_, tests) in splits.items():
+        for t in tests:
+            key = (identity, tuple(round(c, 3) for c in t.condition(factor)))
+            if key not in base_view:
+                continue
+            photo = real[t.path].embedding
+            d_input = float(np.linalg.norm(inputs[identity] - photo))
+            d_synthetic = float(np.linalg.norm(base_view[key] - photo))
+            if d_input > 1e-9:
+                b = condition_bin(factor, t.condition(factor))
+                ratios[b].append(d_synthetic / d_input)
+                ratios["overall"].append(d_synthetic / d_input)
+    return {
+        "within_same_person": {k: [v[0], v[1], rate(v)] for k, v in within.items()},
+        "matched_ratio": {k: [float(np.mean(v)), len(v)] for k, v in ratios.items()},
+    }

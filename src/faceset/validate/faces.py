@@ -1,0 +1,63 @@
+"""Faces as the recognisers see them: landmarks (detected, or predicted in the labelled face
+box), an aligned grey crop for eigenfaces and dlib's 128-D embedding."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..image.detect import FaceBox, NoFaceError, find_face
+from ..image.identity import face_descriptor
+from ..image.landmarks import predict_landmarks
+
+CROP = 64  # eigenface crops are CROP x CROP
+LEFT_EYE, RIGHT_EYE = (0.32, 0.38), (0.68, 0.38)  # where the eye centres go, in crop units
+
+
+@dataclass(frozen=True)
+class Face:
+    grey: np.ndarray  # (CROP * CROP,) float32, aligned, histogram-equalised, zero mean
+    embedding: np.ndarray  # (128,)
+    landmarks: np.ndarray  # (68, 2)
+
+
+def find_landmarks(rgb: np.ndarray, box: tuple[float, float, float, float] | None) -> np.ndarray:
+    """68 landmarks: in the labelled ``box`` if there is one, else in the detected face, else
+    in the whole image (a tight crop)."""
+    if box is not None:
+        face = FaceBox(*box, method="labelled")
+    else:
+        try:
+            face = find_face(rgb).box
+        except NoFaceError:
+            h, w = rgb.shape[:2]
+            face = FaceBox(0.0, 0.0, float(w), float(h), "full image")
+    return predict_landmarks(rgb, face)
+
+
+def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np.ndarray:
+    """The face rotated, scaled and shifted so that the eye centres land on fixed points
+    (a similarity transform), grey, histogram-equalised, as a zero-mean unit-norm vector."""
+    left = landmarks[36:42].mean(axis=0)  # image left eye (the subject's right)
+    right = landmarks[42:48].mean(axis=0)
+    src = np.array([left, right])
+    dst = np.array([LEFT_EYE, RIGHT_EYE]) * size
+    d_src, d_dst = src[1] - src[0], dst[1] - dst[0]
+    scale = np.linalg.norm(d_dst) / max(np.linalg.norm(d_src), 1e-6)
+    angle = np.arctan2(d_src[1], d_src[0]) - np.arctan2(d_dst[1], d_dst[0])
+    c, s = scale * np.cos(-angle), scale * np.sin(-angle)
+    M = np.array([[c, -s, 0.0], [s, c, 0.0]])
+    M[:, 2] = dst[0] - M[:, :2] @ src[0]
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    crop = cv2.warpAffine(grey, M, (size, size), flags=cv2.INTER_AREA,
+                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    vector = cv2.equalizeHist(crop).astype(np.float32).ravel()
+    vector -= vector.mean()
+    return vector / max(float(np.linalg.norm(vector)), 1e-6)
+
+
+def describe(rgb: np.ndarray, landmarks: np.ndarray) -> Face:
+    """Both recognisers' views of one face with known landmarks."""
+    return Face(aligned_grey(rgb, landmarks), face_descriptor(rgb, landmarks), landmarks)

@@ -1,0 +1,130 @@
+"""The validation report: ``results.json``, ``report.md`` and the plots (accuracy against pose
+or light per training set, Fig 5.18; accuracy per subject and training set, Fig 6.10; identity
+preservation and the matched distance ratio per bin)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path, write_text
+from .experiment import TRAINING_SETS
+from .labels import bin_order
+from .recognition import rate
+
+LABELS = {
+    "frontal": "(a) frontal only",
+    "uncontrolled": "(b) + uncontrolled synthetic",
+    "controlled": "(c) + controlled synthetic",
+    "real": "(d) real (leave-one-out)",
+}
+
+
+def gap_closed(table: dict, key: str) -> float:
+    """(c - a) / (d - a) for one bin: the share of the gap to real training that the
+    controlled synthetic images close."""
+    a, c, d = (rate(table[s][key]) for s in ("frontal", "controlled", "real"))
+    return (c - a) / (d - a) if d - a > 1e-9 else float("nan")
+
+
+def _bins(table: dict) -> list[str]:
+    return sorted((k for k in table["frontal"] if k != "overall"), key=bin_order)
+
+
+def _save(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
+    plt.close(fig)
+
+
+def plot_results(results: dict, out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    factor = results["factor"]
+    axis = "|yaw| (degrees)" if factor == "pose" else "|light azimuth| (degrees)"
+    written = []
+    for rec, table in results["recognition"].items():
+        bins = _bins(table)
+        fig, ax = plt.subplots(figsize=(6.5, 4))
+        for s in TRAINING_SETS:
+            ax.plot(bins, [100 * rate(table[s][b]) for b in bins], marker="o", label=LABELS[s])
+        ax.set(xlabel=axis, ylabel="recognition rate (%)", ylim=(0, 102),
+               title=f"{rec}: accuracy against {factor} (Fig 5.18)")  # fmt: skip
+        ax.legend(fontsize=8)
+        _save(fig, out / f"accuracy_{rec}.png")
+        per = results["per_identity"][rec]
+        ids = results["identities"]
+        fig, ax = plt.subplots(figsize=(max(6.5, 0.8 * len(ids)), 4))
+        width = 0.8 / len(TRAINING_SETS)
+        for i, s in enumerate(TRAINING_SETS):
+            ax.bar(np.arange(len(ids)) + i * width, [100 * rate(per[s][k]) for k in ids], width,
+                   label=LABELS[s])  # fmt: skip
+        ax.set_xticks(np.arange(len(ids)) + 0.4 - width / 2, ids, rotation=30, fontsize=8)
+        ax.set(ylabel="recognition rate (%)", ylim=(0, 102),
+               title=f"{rec}: per subject and training set (Fig 6.10)")  # fmt: skip
+        ax.legend(fontsize=7)
+        _save(fig, out / f"subjects_{rec}.png")
+        written += [f"accuracy_{rec}.png", f"subjects_{rec}.png"]
+    ident = results["identity"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    within = ident["within_same_person"]
+    bins = sorted((k for k in within if k != "overall"), key=bin_order)
+    left.bar(bins, [100 * within[b][2] for b in bins], color="tab:green")
+    left.set(xlabel=axis, ylabel="% within 0.6 of the input", ylim=(0, 102),
+             title="identity preservation")  # fmt: skip
+    ratio = ident["matched_ratio"]
+    bins = sorted((k for k in ratio if k != "overall"), key=bin_order)
+    right.bar(bins, [ratio[b][0] for b in bins], color="tab:purple")
+    right.axhline(1.0, color="k", lw=0.8)
+    right.axhline(0.95, color="tab:red", lw=0.8, ls="--")
+    right.set(xlabel=axis, ylabel="d(synthetic, real) / d(input, real)",
+              title=f"{factor}-matched distance ratio")  # fmt: skip
+    _save(fig, out / "identity.png")
+    return [*written, "identity.png"]
+
+
+def write_report(results: dict, out: Path) -> Path:
+    """results.json, the plots and report.md in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / "results.json", json.dumps(results, indent=1))
+    plots = plot_results(results, out)
+    factor = results["factor"]
+    lines = [f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
+             "", f"Spec of the synthetic images: `{json.dumps(results['spec'])}`", ""]  # fmt: skip
+    for rec, table in results["recognition"].items():
+        bins = ["overall", *_bins(table)]
+        lines += [f"## Recognition: {rec}", "",
+                  "| training set | " + " | ".join(bins) + " |",
+                  "|---" * (len(bins) + 1) + "|"]  # fmt: skip
+        for s in TRAINING_SETS:
+            cells = [f"{100 * rate(table[s][b]):.1f}% ({table[s][b][0]}/{table[s][b][1]})"
+                     for b in bins]  # fmt: skip
+            lines.append(f"| {LABELS[s]} | " + " | ".join(cells) + " |")
+        lines.append("| gap closed (c-a)/(d-a) | " + " | ".join(
+            f"{100 * gap_closed(table, b):.0f}%" for b in bins) + " |")  # fmt: skip
+        lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
+    ident = results["identity"]
+    within, ratio = ident["within_same_person"], ident["matched_ratio"]
+    lines += ["## Identity preservation (dlib)", "", "| bin | within 0.6 of the input | "
+              f"{factor}-matched ratio |", "|---|---|---|"]  # fmt: skip
+    for b in sorted(set(within) | set(ratio), key=lambda k: -1 if k == "overall" else bin_order(k)):
+        w = f"{100 * within[b][2]:.1f}% ({within[b][0]}/{within[b][1]})" if b in within else "-"
+        r = f"{ratio[b][0]:.3f} (n={ratio[b][1]})" if b in ratio else "-"
+        lines.append(f"| {b} | {w} | {r} |")
+    lines += ["", "![identity](identity.png)", "", "## Fidelity at the input view", ""]
+    lines += ["| identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|"]
+    for identity, f in results["fidelity"].items():
+        if f:
+            lines.append(f"| {identity} | {f['psnr']:.2f} | {f['ssim']:.3f} | "
+                         f"{f['identity_distance']:.3f} |")  # fmt: skip
+    lines += ["", "Plots: " + ", ".join(plots)]
+    write_text(out / "report.md", "\n".join(lines) + "\n")
+    return out / "report.md"
