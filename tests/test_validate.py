@@ -1,0 +1,138 @@
+"""faceset validate: the protocol's counting, splits and report, on hand-made cases and on a
+small synthetic set (synthetic-model identities rendered at known poses)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from faceset.errors import FacesetError
+from faceset.image.io import write_image
+from faceset.image.landmarks import write_landmarks
+from faceset.scene import Pose
+from faceset.validate.labels import RealImage, condition_bin, read_labels, split
+from faceset.validate.recognition import accuracy_by_bin, eigenfaces, leave_one_out, nearest
+from faceset.validate.report import gap_closed, write_report
+
+from .synthetic_faces import synthetic_photo
+
+
+def test_accuracy_counts_by_bin():
+    predicted = ["a", "b", "b", "a", "c", "c"]
+    truth = ["a", "a", "b", "a", "c", "b"]
+    bins = ["0", "0", "0-15", "0-15", "15-30", "15-30"]
+    counts = accuracy_by_bin(predicted, truth, bins)
+    assert counts == {"overall": [4, 6], "0": [1, 2], "0-15": [2, 2], "15-30": [1, 2]}
+
+
+def test_gap_closed_is_c_minus_a_over_d_minus_a():
+    table = {"frontal": {"x": [2, 10]}, "controlled": {"x": [8, 10]}, "real": {"x": [10, 10]}}
+    assert gap_closed(table, "x") == pytest.approx((0.8 - 0.2) / (1.0 - 0.2))
+
+
+def test_nearest_neighbour_and_eigenfaces_on_clusters():
+    rng = np.random.default_rng(0)
+    centres = rng.normal(size=(3, 40))
+    gallery = np.concatenate([c + 0.05 * rng.normal(size=(4, 40)) for c in centres])
+    labels = [n for n in "abc" for _ in range(4)]
+    probes = centres + 0.05 * rng.normal(size=(3, 40))
+    assert nearest(gallery, labels, probes) == ["a", "b", "c"]
+    assert eigenfaces(gallery, labels, probes) == ["a", "b", "c"]
+
+
+def test_leave_one_out_never_matches_the_probe_itself():
+    # each vector's twin is itself: with the probe in its own gallery every answer would be
+    # right; without it, the lone "c" must be answered by its nearest other vector ("a")
+    vectors = np.array([[0.0, 0.0], [0.0, 0.1], [5.0, 5.0], [5.0, 5.1], [0.3, 0.0]])
+    labels = ["a", "a", "b", "b", "c"]
+    assert leave_one_out(nearest, vectors, labels, [0, 2, 4]) == ["a", "b", "a"]
+
+
+def test_split_takes_the_most_frontal_input_and_never_tests_it():
+    images = [RealImage(f"p{i}", "x", yaw=y, pitch=p) for i, (y, p) in
+              enumerate([(30, 0), (0, 15), (0, 0), (60, 0), (-15, 0)])]  # fmt: skip
+    frontal, tests = split(images, "pose", max_yaw=45)["x"]
+    assert frontal.path == "p2"
+    assert [t.path for t in tests] == ["p0", "p1", "p4"]  # yaw 60 is beyond max_yaw
+    assert condition_bin("pose", (-15, 0)) == "0-15" and condition_bin("pose", (0, 15)) == "0"
+    assert condition_bin("pose", (30.0, 0)) == "15-30"
+    assert condition_bin("light", (-50, 10)) == "40-60"
+
+
+def test_labels_with_the_development_data_columns(tmp_path):
+    for name in ("a.png", "b.png", "c.png"):
+        (tmp_path / name).write_bytes(b"x")
+    (tmp_path / "labels.csv").write_text(
+        "path,subject,light_azimuth_deg,light_elevation_deg,is_ambient\n"
+        "a.png,s1,0,0,0\nb.png,s1,-50,10,0\nc.png,s1,0,0,1\n"
+    )
+    images, factor = read_labels(tmp_path / "labels.csv", tmp_path)
+    assert factor == "light" and [im.light_azimuth for im in images] == [0, -50]  # no ambient
+    (tmp_path / "bad.csv").write_text("path,yaw\na.png,0\n")
+    with pytest.raises(FacesetError, match="no identity column"):
+        read_labels(tmp_path / "bad.csv", tmp_path)
+    (tmp_path / "both.csv").write_text("path,subject,yaw,light_azimuth\na.png,s,0,0\n")
+    with pytest.raises(FacesetError, match="not both"):
+        read_labels(tmp_path / "both.csv", tmp_path)
+
+
+@pytest.fixture(scope="module")
+def synthetic_set(tmp_path_factory, synthetic):
+    """Two synthetic identities, each photographed at yaw 0 (with landmarks beside it, the
+    input) and at yaw -20, 20 and 40 (the test images), with face boxes in the labels."""
+    root = tmp_path_factory.mktemp("real")
+    rows = []
+    for person, seed in (("ann", 1), ("bea", 2)):
+        for yaw in (0, -20, 20, 40):
+            rng = np.random.default_rng(seed)  # the same identity at every pose
+            photo = synthetic_photo(synthetic, rng, size=192, pose=Pose(yaw=yaw), noise=0.0)
+            name = f"{person}/{person}_{yaw:+d}.png"
+            write_image(root / name, photo.image)
+            if yaw == 0:
+                write_landmarks((root / name).with_suffix(".pts"), photo.landmarks)
+            lo, hi = photo.landmarks.min(0), photo.landmarks.max(0)
+            (cx, cy), (w, h) = (lo + hi) / 2, hi - lo
+            rows.append([name, person, yaw, 0, cx, cy, w, h])
+    with open(root / "labels.csv", "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["path", "subject", "pan_deg", "tilt_deg", "face_center_x",
+                      "face_center_y", "face_width", "face_height"])  # fmt: skip
+        out.writerows(rows)
+    return root
+
+
+def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
+    from faceset.validate.experiment import JITTER, run_validation
+
+    spec = {"size": 64, "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}
+    results = run_validation(synthetic_set, synthetic_set / "labels.csv", tmp_path / "out",
+                             synthetic, spec, quiet=True)  # fmt: skip
+    assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
+    for rec in ("eigenfaces", "embedding"):
+        table = results["recognition"][rec]
+        for training in ("frontal", "uncontrolled", "controlled", "real"):
+            assert table[training]["overall"][1] == 6  # 2 identities x 3 test images
+            assert "0-15" not in table[training]
+            assert table[training]["15-30"][1] == 4 and table[training]["30-45"][1] == 2
+        per = results["per_identity"][rec]["real"]
+        assert per["ann"][1] == per["bea"][1] == 3
+    # the controlled set: the 3 test poses, each a cluster of 1 + JITTER, per identity
+    within = results["identity"]["within_same_person"]
+    assert within["overall"][1] == 2 * 3 * (1 + JITTER)
+    assert results["identity"]["matched_ratio"]["overall"][1] == 6
+    manifest = tmp_path / "out/synthetic/controlled/metadata.csv"
+    with open(manifest) as fh:
+        yaws = {float(r["yaw"]) for r in csv.DictReader(fh) if r["identity"] == "ann"}
+    assert {-20.0, 20.0, 40.0} <= yaws
+    # no test photo was used as an input
+    inputs = sorted(p.name for p in (tmp_path / "out/inputs").iterdir())
+    assert inputs == ["ann.png", "ann.pts", "bea.png", "bea.pts"]
+    report = write_report(results, tmp_path / "out")
+    text = report.read_text()
+    assert "gap closed" in text and "(d) real (leave-one-out)" in text
+    for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
+        assert (tmp_path / "out" / plot).stat().st_size > 1000
+    assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
