@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import FacesetError
 from ..image.io import read_image
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm")
 
 
 def folder_images(folder: str | Path) -> tuple[str, ...]:
