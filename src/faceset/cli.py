@@ -215,6 +215,26 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_serve(args) -> int:
+    try:
+        import uvicorn
+
+        from .web.app import create_app
+    except ImportError:
+        raise FacesetError(
+            "faceset serve needs the web extra: pip install 'faceset[web]'"
+        ) from None
+    from .model.store import load_model
+
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"faceset: note: serving on {args.host}: reachable from other machines",
+              file=sys.stderr)  # fmt: skip
+    app = create_app(args.data, load_model(args.model))
+    print(f"faceset: open http://{args.host}:{args.port}/ (data in {args.data})")
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
 DEMO_SPEC = {
     "size": 192,
     "poses": {"yaw": {"min": -30, "max": 30, "step": 15}, "pitch": 0},
@@ -345,6 +365,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="test poses up to this |yaw|")  # fmt: skip
     _model_option(p)
     p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser("serve", help="the web page: landmarks, fit, live preview, datasets")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: this machine)")
+    p.add_argument("--port", type=_positive_int, default=8000)
+    p.add_argument("--data", type=Path, default=Path("faceset-data"), metavar="DIR",
+                   help="where uploads, fits and datasets are kept")  # fmt: skip
+    _model_option(p)
+    p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser(
         "demo", help="the main job on the demo photo: a small dataset and its contact sheet"

@@ -140,9 +140,10 @@ def chunks_of(identity: str, views: list[View]) -> list[Task]:
 def make_dataset(
     source: str | Path, out: str | Path, spec: DatasetSpec, model: MorphableModel,
     identity: str | None = None, engine: str = "local", workers: int = 1,
-    address: str | None = None, quiet: bool = False,
+    address: str | None = None, quiet: bool = False, progress=None,
 ) -> MakeReport:  # fmt: skip
-    """Make (or resume) the dataset of ``source`` in ``out``."""
+    """Make (or resume) the dataset of ``source`` in ``out``; ``progress(done, total)`` is
+    called as chunks finish (for a caller's own progress display)."""
     start = time.perf_counter()
     out = Path(out)
     identities = find_identities(source, identity)
@@ -181,6 +182,8 @@ def make_dataset(
             writer.write_chunk(task.identity, task.chunk, result)
             report.rendered += len(result.rows)
             bar.update(len(result.rows))
+            if progress is not None:
+                progress(report.rendered, images_todo)
     finally:
         bar.close()
         report.images = writer.finish((t.identity, t.chunk) for t in all_tasks)

@@ -1,0 +1,178 @@
+"""The HTTP API and the page (FastAPI). Routes take server-made ids and numbers only, never a
+path; every failure answers ``{"error": "one readable line"}``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import FastAPI, File, Request, UploadFile
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, Field
+
+from ..errors import FacesetError
+from ..model.morphable import MorphableModel
+from .service import MAX_UPLOAD, Service
+from .store import DataStore, NotFoundError
+
+STATIC = Path(__file__).parent / "static"
+
+
+class Landmarks(BaseModel):
+    landmarks: list[list[float]]
+
+
+class FitRequest(BaseModel):
+    optimizer: str = Field("de+lm", pattern="^(lm|de|de\\+lm)$")
+
+
+class ViewRequest(BaseModel):
+    yaw: float = 0.0
+    pitch: float = 0.0
+    roll: float = 0.0
+    light_azimuth: float = 0.0
+    light_elevation: float = 0.0
+    expressions: dict[str, float] = {}
+
+
+class DatasetRequest(BaseModel):
+    spec: dict
+
+
+async def _read_limited(upload: UploadFile) -> bytes:
+    data = await upload.read(MAX_UPLOAD + 1)
+    if len(data) > MAX_UPLOAD:
+        raise FacesetError(f"the upload is larger than {MAX_UPLOAD // 2**20} MB")
+    return data
+
+
+def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
+    store = DataStore(data_dir)
+    service = Service(store, model)
+    app = FastAPI(title="faceset", docs_url=None, redoc_url=None, openapi_url=None)
+    app.state.service = service
+
+    @app.exception_handler(NotFoundError)
+    async def not_found(request: Request, exc: NotFoundError):
+        return JSONResponse({"error": str(exc)}, status_code=404)
+
+    @app.exception_handler(FacesetError)
+    async def user_error(request: Request, exc: FacesetError):
+        return JSONResponse({"error": str(exc)}, status_code=400)
+
+    @app.exception_handler(RequestValidationError)
+    async def bad_request(request: Request, exc: RequestValidationError):
+        first = exc.errors()[0] if exc.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ()) if p != "body")
+        return JSONResponse({"error": f"bad request: {where} {first.get('msg', '')}".strip()},
+                            status_code=422)  # fmt: skip
+
+    @app.exception_handler(Exception)
+    async def internal(request: Request, exc: Exception):
+        return JSONResponse({"error": f"internal error: {type(exc).__name__}"}, status_code=500)
+
+    @app.get("/", response_class=HTMLResponse)
+    def page():
+        return (STATIC / "index.html").read_text()
+
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+
+    @app.get("/api/info")
+    def info():
+        return {"model": model.name, "expressions": service.preview_expressions(),
+                "max_upload_mb": MAX_UPLOAD // 2**20}  # fmt: skip
+
+    @app.post("/api/photos")
+    async def upload_photo(file: Annotated[UploadFile, File()]):
+        return service.add_photo(await _read_limited(file), file.filename or "photo")
+
+    @app.get("/api/photos/{photo_id}")
+    def photo(photo_id: str):
+        return store.photo(photo_id)
+
+    @app.get("/api/photos/{photo_id}/image")
+    def photo_image(photo_id: str):
+        return FileResponse(service.image_path(photo_id), media_type="image/png")
+
+    @app.post("/api/photos/{photo_id}/face/{index}")
+    def choose_face(photo_id: str, index: int):
+        return service.choose_face(photo_id, index)
+
+    @app.put("/api/photos/{photo_id}/landmarks")
+    def put_landmarks(photo_id: str, body: Landmarks):
+        return service.set_landmarks(photo_id, body.landmarks)
+
+    @app.post("/api/photos/{photo_id}/landmarks")
+    async def upload_landmarks(photo_id: str, file: Annotated[UploadFile, File()]):
+        return service.upload_landmarks(photo_id, await _read_limited(file),
+                                        file.filename or "landmarks")  # fmt: skip
+
+    @app.get("/api/photos/{photo_id}/landmarks.{fmt}")
+    def download_landmarks(photo_id: str, fmt: str):
+        path = service.landmarks_file(photo_id, fmt)
+        return FileResponse(path, filename=f"landmarks.{fmt}")
+
+    @app.post("/api/photos/{photo_id}/fit")
+    def fit(photo_id: str, body: FitRequest | None = None):
+        return service.start_fit(photo_id, (body or FitRequest()).optimizer)
+
+    @app.get("/api/photos/{photo_id}/fit/{name}")
+    def fit_file(photo_id: str, name: str):
+        return FileResponse(service.fit_file(photo_id, name))
+
+    @app.post("/api/photos/{photo_id}/preview")
+    def preview(photo_id: str, body: ViewRequest):
+        return Response(service.preview(photo_id, body.model_dump()), media_type="image/png")
+
+    @app.post("/api/photos/{photo_id}/datasets")
+    def dataset(photo_id: str, body: DatasetRequest):
+        return service.start_dataset(photo_id, body.spec)
+
+    @app.post("/api/photos/{photo_id}/datasets/spec")
+    async def dataset_from_file(photo_id: str, file: Annotated[UploadFile, File()]):
+        import json
+
+        import yaml
+
+        text = (await _read_limited(file)).decode("utf-8", errors="replace")
+        try:
+            data = json.loads(text) if (file.filename or "").endswith(".json") else (
+                yaml.safe_load(text))  # fmt: skip
+        except (ValueError, yaml.YAMLError):
+            raise FacesetError("the spec file does not parse (YAML or JSON)") from None
+        if not isinstance(data, dict):
+            raise FacesetError("the spec file must hold a mapping")
+        return service.start_dataset(photo_id, data)
+
+    @app.get("/api/jobs")
+    def jobs():
+        return store.jobs()
+
+    @app.get("/api/jobs/{job_id}")
+    def job(job_id: str):
+        return store.job(job_id)
+
+    @app.post("/api/jobs/{job_id}/resume")
+    def resume(job_id: str):
+        return service.resume(job_id)
+
+    @app.get("/api/jobs/{job_id}/images")
+    def gallery(job_id: str, yaw: float | None = None, pitch: float | None = None,
+                light_azimuth: float | None = None, light_elevation: float | None = None,
+                expression: str | None = None):  # fmt: skip
+        filters = {"yaw": yaw, "pitch": pitch, "light_azimuth": light_azimuth,
+                   "light_elevation": light_elevation, "expression": expression}  # fmt: skip
+        return service.gallery(job_id, filters)
+
+    @app.get("/api/jobs/{job_id}/images/{index}.png")
+    def gallery_image(job_id: str, index: int):
+        return FileResponse(service.dataset_image(job_id, index))
+
+    @app.get("/api/jobs/{job_id}/dataset.zip")
+    def download(job_id: str):
+        return FileResponse(service.dataset_zip(job_id), filename="dataset.zip",
+                            media_type="application/zip")  # fmt: skip
+
+    return app
