@@ -77,8 +77,8 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     assert np.allclose(r.json()["landmarks"][30], moved[30])
     pts = client.get(f"/api/photos/{pid}/landmarks.pts").text
     points = [line.split() for line in pts.splitlines()[3:71]]
-    assert pts.startswith("version: 1") and np.allclose(np.array(points, float)[30] - 1, moved[30],  # 1-based
-                                                        atol=0.01)  # fmt: skip
+    assert pts.startswith("version: 1")
+    assert np.allclose(np.array(points, float)[30] - 1, moved[30], atol=0.01)  # .pts: 1-based
     assert client.get(f"/api/photos/{pid}/landmarks.json").status_code == 200
     assert (
         client.put(f"/api/photos/{pid}/landmarks", json={"landmarks": [[0, 0]]}).status_code == 400
