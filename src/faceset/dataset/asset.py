@@ -32,7 +32,7 @@ PLATE_SIZE = 256  # the head-removed background is reconstructed at most this si
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame side
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FaceAsset:
     """One person, ready to render (see the module docstring)."""
 

@@ -10,6 +10,7 @@ identity, image index).
 
 from __future__ import annotations
 
+import functools
 import json
 import zlib
 from dataclasses import dataclass, field
@@ -21,6 +22,7 @@ from ..geometry.normals import vertex_normals
 from ..geometry.projection import view as project_view
 from ..image.io import encode_image, to_uint8
 from ..render import MeshRenderer, downsample, over
+from ..render.lod import LevelOfDetail, cluster
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
 from .background import background
@@ -29,6 +31,7 @@ from .spec import DatasetSpec, Degradation
 from .views import View
 
 DEPTH_UNITS_PER_CM = 100  # depth PNGs: uint16 in 1/100 cm (0 where empty)
+LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering grid
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,16 @@ class ChunkResult:
 
     files: dict[str, bytes]
     rows: list[dict]
+
+
+@functools.lru_cache(maxsize=8)
+def coarse_mesh(asset: FaceAsset, camera) -> LevelOfDetail:
+    """The asset's surfaces clustered to about a pixel of ``camera``'s grid (render/lod.py):
+    the same look at a fraction of the triangles."""
+    z = camera.distance - asset.pose.translation[2]
+    pixel = z / camera.focal / float(np.mean(asset.pose.scale))  # model units per pixel
+    return cluster(asset.neutral[asset.keep], asset.triangles, asset.corner_uv,
+                   LOD_CELL_PIXELS * pixel)  # fmt: skip
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -135,7 +148,8 @@ def render_chunk(
     size, ss = settings.size, settings.supersample
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
-    renderer = MeshRenderer(asset.triangles, asset.corner_uv)
+    lod = coarse_mesh(asset, fine)
+    renderer = MeshRenderer(lod.triangles, lod.corner_uv)
     plate = asset.plate_at(size) if settings.background == "photo" else None
     files: dict[str, bytes] = {}
     rows: list[dict] = []
@@ -147,7 +161,9 @@ def render_chunk(
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         scenes = [view_scene(asset, v, camera) for _, v in members]
         images, coverage = renderer.render_batch(
-            vertices[asset.keep], [s.replace(camera=fine) for s in scenes], texture=asset.albedo
+            vertices[asset.keep][lod.representatives],
+            [s.replace(camera=fine) for s in scenes],
+            texture=asset.albedo,
         )
         for (index, v), scene, image, alpha in zip(members, scenes, images, coverage,
                                                     strict=True):  # fmt: skip

@@ -1,0 +1,94 @@
+"""A coarser mesh for small images: vertex clustering (Rossignac & Borrel 1993) that keeps the
+texture mapping.
+
+At 128 pixels most of the ICT head's 48,836 triangles are smaller than a pixel, and the
+rasteriser's time goes into them. Clustering the vertices on a grid of about a pixel's size
+merges them: each cell's vertices become one (the member nearest the cell's mean, so that the
+coarse mesh follows any deformation of the fine one by indexing), triangles whose corners fall
+into fewer than three cells vanish, and duplicates are dropped.
+
+Textures survive because UV coordinates are kept per texture chart: the triangles are grouped
+into charts (connected through corners that share a vertex *and* its UV), and a coarse
+corner's UV is the mean UV of the fine corners of its cell within the triangle's own chart.
+Across a UV seam the geometry stays joined (no cracks) while each side keeps its own texture.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+UV_DIGITS = 5  # corners whose UVs agree to this many decimals share a chart
+
+
+@dataclass(frozen=True)
+class LevelOfDetail:
+    """A coarse version of a mesh: ``vertices[representatives]`` with ``triangles``."""
+
+    representatives: np.ndarray  # (M,) indices into the fine vertex array
+    triangles: np.ndarray  # (T', 3) int32 into the representatives
+    corner_uv: np.ndarray  # (T', 3, 2) float32
+
+
+def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
+    """The chart (connected texture island) of each triangle, (T,) int."""
+    t = len(triangles)
+    keys = np.concatenate([triangles.reshape(-1, 1).astype(np.float64),
+                           np.round(corner_uv.reshape(-1, 2), UV_DIGITS)], axis=1)  # fmt: skip
+    _, corner_id = np.unique(keys, axis=0, return_inverse=True)
+    corner_id = corner_id.ravel()
+    owner = np.repeat(np.arange(t), 3)
+    # triangles and corner ids as one bipartite graph: components are the charts
+    n = t + corner_id.max() + 1
+    graph = coo_matrix((np.ones(3 * t), (owner, t + corner_id)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels[:t]
+
+
+def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray,
+            cell: float) -> LevelOfDetail:  # fmt: skip
+    """Cluster ``vertices`` (N, 3) on a grid of ``cell`` (model units) and remap the mesh."""
+    if cell <= 0:
+        raise ValueError("the cell size must be positive")
+    triangles = np.asarray(triangles, np.int64)
+    used = np.unique(triangles)
+    cells = np.floor(vertices[used] / cell).astype(np.int64)
+    _, member_cluster = np.unique(cells, axis=0, return_inverse=True)
+    member_cluster = member_cluster.ravel()
+    m = member_cluster.max() + 1
+    counts = np.bincount(member_cluster, minlength=m)
+    means = np.stack([np.bincount(member_cluster, vertices[used, k], m) for k in range(3)], 1)
+    means /= counts[:, None]
+    distance = np.linalg.norm(vertices[used] - means[member_cluster], axis=1)
+    order = np.lexsort((distance, member_cluster))  # per cluster, nearest member first
+    first = np.ones(len(order), bool)
+    first[1:] = member_cluster[order][1:] != member_cluster[order][:-1]
+    representatives = used[order[first]]
+    cluster_of = np.full(len(vertices), -1, np.int64)
+    cluster_of[used] = member_cluster
+    coarse = cluster_of[triangles]
+    keep = ((coarse[:, 0] != coarse[:, 1]) & (coarse[:, 1] != coarse[:, 2])
+            & (coarse[:, 0] != coarse[:, 2]))  # fmt: skip
+    charts = texture_charts(triangles, corner_uv)
+    # UV of each (cluster, chart): the mean of the fine corners there
+    corner_key = (coarse * (charts.max() + 1) + charts[:, None]).ravel()
+    keys, slot = np.unique(corner_key, return_inverse=True)
+    uv = corner_uv.reshape(-1, 2).astype(np.float64)
+    sums = np.stack([np.bincount(slot, uv[:, k], len(keys)) for k in range(2)], 1)
+    mean_uv = sums / np.bincount(slot, minlength=len(keys))[:, None]
+    coarse_uv = mean_uv[slot].reshape(-1, 3, 2)
+    # drop duplicates (the same three clusters in the same order up to rotation)
+    kept = np.flatnonzero(keep)
+    rolled = coarse[kept]
+    start = np.argmin(rolled, axis=1)
+    canonical = np.stack([rolled[np.arange(len(kept)), (start + i) % 3] for i in range(3)], 1)
+    _, unique_rows = np.unique(canonical, axis=0, return_index=True)
+    kept = kept[np.sort(unique_rows)]
+    return LevelOfDetail(
+        representatives=representatives.astype(np.int64),
+        triangles=coarse[kept].astype(np.int32),
+        corner_uv=coarse_uv[kept].astype(np.float32),
+    )

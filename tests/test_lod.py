@@ -1,0 +1,57 @@
+"""The coarse mesh for small images (render/lod.py): fewer triangles, the same texture."""
+
+import numpy as np
+
+from faceset.render import MeshRenderer
+from faceset.render.lod import cluster, texture_charts
+from faceset.scene import Camera, Lighting, Scene
+
+from .meshes import grid_plane
+
+
+def _render(vertices, triangles, corner_uv, texture, size=64):
+    camera = Camera(width=size, height=size, focal=100.0, distance=100.0,
+                    projection="orthographic")  # fmt: skip
+    lighting = Lighting(ambient=(1, 1, 1), lights=(), specular=0)
+    out = MeshRenderer(triangles, corner_uv).render(
+        vertices, Scene(camera=camera, lighting=lighting), texture=texture
+    )
+    return out.image, out.raster.mask
+
+
+def test_a_fine_plane_clusters_to_few_triangles_and_keeps_its_texture():
+    vertices, triangles, uv = grid_plane(40.0, 81)  # 0.5 px spacing: most triangles sub-pixel
+    corner_uv = uv[triangles]
+    lod = cluster(vertices, triangles, corner_uv, cell=2.0)
+    assert len(lod.triangles) < len(triangles) / 8
+    v, u = np.mgrid[0:64, 0:64] / 63.0
+    texture = np.stack([u, v, 0.5 + 0.5 * np.sin(6 * u)], -1).astype(np.float32)
+    fine, mask = _render(vertices, triangles, corner_uv, texture)
+    coarse, coarse_mask = _render(vertices[lod.representatives], lod.triangles, lod.corner_uv,
+                                  texture)  # fmt: skip
+    inner = mask & coarse_mask
+    assert inner.sum() > 0.9 * mask.sum()
+    assert np.abs(fine[inner] - coarse[inner]).mean() < 0.02
+    # every coarse triangle keeps the fine mesh's orientation (facing +z: culling keeps it)
+    p = vertices[lod.representatives][lod.triangles]
+    normal_z = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2]
+    assert (normal_z > 0).all()
+
+
+def test_a_uv_seam_keeps_both_sides_textures():
+    """Two halves of a plane on separate texture islands (u in [0, 0.4] and [0.6, 1]): the
+    seam's vertices are shared, so the geometry stays joined, but each side keeps UVs of its
+    own island."""
+    vertices, triangles, uv = grid_plane(20.0, 21)
+    corner_uv = uv[triangles].copy()
+    centre_x = vertices[triangles].mean(axis=1)[:, 0]
+    right = centre_x > 0
+    corner_uv[~right, :, 0] *= 0.8  # left island u in [0, 0.4]
+    corner_uv[right, :, 0] = 0.6 + (corner_uv[right, :, 0] - 0.5) * 0.8  # right: [0.6, 1]
+    charts = texture_charts(triangles, corner_uv)
+    assert len(set(charts[~right])) == 1 and len(set(charts[right])) == 1
+    assert charts[~right][0] != charts[right][0]
+    lod = cluster(vertices, triangles, corner_uv, cell=3.0)
+    side = vertices[lod.representatives][lod.triangles].mean(axis=1)[:, 0] > 0
+    assert lod.corner_uv[~side, :, 0].max() <= 0.4 + 1e-6
+    assert lod.corner_uv[side, :, 0].min() >= 0.6 - 1e-6
