@@ -161,13 +161,21 @@ def test_a_restart_keeps_finished_work_and_marks_running_jobs(tmp_path, syntheti
     first = TestClient(create_app(data, synthetic))
     record = upload(first, photo, tmp_path)
     store = first.app.state.service.store
+    from faceset.dataset.spec import DatasetSpec
+
     store.save_job({"id": "f" * 32, "kind": "dataset", "photo": record["id"],
                     "status": "running", "created": 0, "progress": {}, "error": None,
-                    "result": None, "spec": {}})  # fmt: skip
+                    "result": None, "spec": DatasetSpec.parse(SMALL_SPEC).data})  # fmt: skip
     second = TestClient(create_app(data, synthetic))
     assert second.get(f"/api/photos/{record['id']}").json()["landmarks"] is not None
     job = second.get("/api/jobs/" + "f" * 32).json()
     assert job["status"] == "interrupted" and "resume" in job["error"]
+    resumed = second.post(f"/api/jobs/{'f' * 32}/resume").json()
+    assert resumed["status"] in ("queued", "running")
+    job = wait(second, "f" * 32)
+    assert job["status"] == "done" and job["result"]["images"] == 6
+    r = second.post(f"/api/jobs/{'f' * 32}/resume")
+    assert r.status_code == 400 and "interrupted or failed" in r.json()["error"]
 
 
 # -- the page in a real browser ---------------------------------------------------------------
