@@ -30,6 +30,7 @@ from ..texture.segment import head_region
 ASSET_FILE = "face_asset.npz"
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame side
+MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,18 +149,26 @@ def face_frame(landmarks: np.ndarray, framing: float) -> tuple[tuple[float, floa
 
 def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre, side: float) -> np.ndarray:
     """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
-    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels; outside the photo the frame
-    mirrors it."""
+    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels. Where the frame reaches beyond
+    the photo (tight crops) that part is filled too (mirroring the photo there put mirrored
+    faces beside the head); with almost nothing of the background seen, the plate is the
+    median colour of the photo's border."""
     size = int(min(PLATE_SIZE, max(32, round(side))))
     s = size / side
     x0, y0 = centre[0] - side / 2, centre[1] - side / 2
     M = np.array([[s, 0, (0.5 - x0) * s - 0.5], [0, s, (0.5 - y0) * s - 0.5]])
     crop = cv2.warpAffine(photo, M, (size, size), flags=cv2.INTER_AREA,
-                          borderMode=cv2.BORDER_REFLECT_101)  # fmt: skip
+                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
     hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, (size, size),
-                          flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)  # fmt: skip
+                          flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    inside = cv2.warpAffine(np.full(photo.shape[:2], 255, np.uint8), M, (size, size),
+                            flags=cv2.INTER_NEAREST, borderValue=0)  # fmt: skip
     grow = max(3, int(PLATE_MARGIN * size)) | 1
     hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
+    hole[inside == 0] = 1
+    if (hole == 0).mean() < MIN_BACKGROUND:
+        border = np.concatenate([photo[0], photo[-1], photo[:, 0], photo[:, -1]])
+        return np.broadcast_to(np.median(border, axis=0).astype(np.uint8), crop.shape).copy()
     return cv2.inpaint(crop, hole, max(3, size // 40), cv2.INPAINT_TELEA)
 
 
