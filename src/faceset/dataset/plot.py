@@ -24,6 +24,20 @@ def camera_position(view: View, distance: float) -> np.ndarray:
     return R.T @ np.array([0.0, 0.0, distance])
 
 
+MAX_MARKERS = 400  # views.png draws at most this many cameras and lights (one call each)
+
+
+def _spread(items: list, count: int) -> list:
+    """At most ``count`` of ``items``, evenly spread."""
+    if len(items) <= count:
+        return items
+    return [items[int(i)] for i in np.linspace(0, len(items) - 1, count)]
+
+
+def _shown(shown: list, items: list) -> str:
+    return "" if len(shown) == len(items) else f", {len(shown)} drawn"
+
+
 def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
     """views.png: the cameras (left) and the lights (right) around the head's vertices."""
     import matplotlib
@@ -44,16 +58,16 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
         # x right, z toward the frontal camera (drawn as depth), y up
         ax.scatter(p[:, 0], p[:, 2], p[:, 1], s=0.3, c="0.6", depthshade=False)
         if what == "cameras":
-            for yaw, pitch, roll in poses:
-                c = camera_position(View(yaw, pitch, roll), 2.2 * radius)
-                ax.scatter(c[0], c[2], c[1], color="tab:blue", s=14)
-            ax.set_title(f"{title} ({len(poses)} poses)")
+            shown = _spread(poses, MAX_MARKERS)
+            c = np.array([camera_position(View(*pose), 2.2 * radius) for pose in shown])
+            ax.scatter(c[:, 0], c[:, 2], c[:, 1], color="tab:blue", s=14, depthshade=False)
+            ax.set_title(f"{title} ({len(poses)} poses" + _shown(shown, poses) + ")")
         else:
-            for az, el in lights:
-                d = light_vector(az, el) * 2.0 * radius
-                ax.quiver(d[0], d[2], d[1], -0.5 * d[0], -0.5 * d[2], -0.5 * d[1],
-                          color="tab:orange", arrow_length_ratio=0.15)  # fmt: skip
-            ax.set_title(f"{title} ({len(lights)} lights)")
+            shown = _spread(lights, MAX_MARKERS)
+            d = np.array([light_vector(az, el) for az, el in shown]) * 2.0 * radius
+            ax.quiver(d[:, 0], d[:, 2], d[:, 1], -0.5 * d[:, 0], -0.5 * d[:, 2], -0.5 * d[:, 1],
+                      color="tab:orange", arrow_length_ratio=0.15)  # fmt: skip
+            ax.set_title(f"{title} ({len(lights)} lights" + _shown(shown, lights) + ")")
         lim = 2.4 * radius
         ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(-lim, lim), xlabel="x (right)",
                ylabel="z (to the frontal camera)", zlabel="y (up)")  # fmt: skip
