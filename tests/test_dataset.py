@@ -22,7 +22,7 @@ from faceset.dataset.views import Expression, View, read_views_csv
 from faceset.errors import FacesetError, ParameterError
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.io import read_image, write_image
-from faceset.image.landmarks import write_landmarks
+from faceset.image.landmarks import read_landmarks, write_landmarks
 from faceset.scene import Pose
 
 from .synthetic_faces import synthetic_photo
@@ -252,6 +252,26 @@ def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     with pytest.raises(FacesetError, match="another spec"):
         make_dataset(photo_dir / "ada.png", out, DatasetSpec.parse({**SMALL, "size": 64}),
                      synthetic, quiet=True)  # fmt: skip
+
+
+def test_a_corrected_annotation_is_fitted_again(tmp_path, photo_dir, synthetic, made):
+    reference, _ = made
+    photos = tmp_path / "photos"
+    shutil.copytree(photo_dir, photos)
+    out = tmp_path / "out"
+    shutil.copytree(reference / "fits", out / "fits")
+    spec = DatasetSpec.parse({**SMALL, "poses": {"yaw": 0, "pitch": 0}})
+    fit_json = out / "fits/ada/fit.json"
+    before = fit_json.read_text()
+    make_dataset(photos / "ada.png", out, spec, synthetic, quiet=True)  # same inputs: reused
+    assert fit_json.read_text() == before
+    marks = read_landmarks(photos / "ada.pts")
+    marks[30] += (4.0, 0.0)
+    write_landmarks(photos / "ada.pts", marks)
+    shutil.copytree(out / "fits", tmp_path / "out3" / "fits")
+    make_dataset(photos / "ada.png", tmp_path / "out3", spec, synthetic, quiet=True)
+    refitted = json.loads((tmp_path / "out3/fits/ada/fit.json").read_text())
+    assert refitted["landmarks"][30][0] == pytest.approx(marks[30][0], abs=0.01)
 
 
 def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, synthetic, made,

@@ -14,6 +14,7 @@ Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 import time
@@ -69,6 +70,19 @@ def sidecar_landmarks(photo: Path):
     return None
 
 
+def input_digest(photos) -> str:
+    """A hash of the photos' bytes and of the hand-made landmarks beside them: a changed photo
+    or a corrected annotation is fitted again, a moved one is not."""
+    from ..image.landmarks import FORMATS
+
+    digest = hashlib.sha256()
+    for photo in photos:
+        for path in [photo, *(photo.with_suffix(s) for s in FORMATS)]:
+            if path.is_file():
+                digest.update(path.suffix.encode() + path.read_bytes())
+    return digest.hexdigest()
+
+
 def _quick_pose(model: MorphableModel, photo_path: Path, options) -> float:
     """Squared distance from frontal (degrees^2) of a landmark-only fit of one photo."""
     from ..fitting.pipeline import Fitter
@@ -106,7 +120,7 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
     options, method, texture_size = spec.fit_options()
     fit_dir = out / "fits" / identity.name
     key = {
-        "photos": [str(p.resolve()) for p in identity.photos], "model": model.name,
+        "photos": input_digest(identity.photos), "model": model.name,
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
     }  # fmt: skip
     asset_path = fit_dir / ASSET_FILE
