@@ -118,19 +118,19 @@ def landmarks_2d(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> np.nda
     return project_view(vertices[corr.vertices], scene.pose, scene.camera).xy
 
 
-def _maps(asset: FaceAsset, vertices: np.ndarray, scene: Scene, ss: int):
-    """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size."""
-    renderer = MeshRenderer(asset.triangles)
+def _maps(renderer: MeshRenderer, vertices: np.ndarray, scene: Scene, ss: int):
+    """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size, from
+    the mesh the image was rendered with (so they share its silhouette)."""
+    triangles = renderer.triangles
     fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
     out = renderer.render(vertices, fine)
     raster = out.raster
     covered = raster.mask
     depth = np.where(covered, raster.depth, 0.0)
-    normals = vertex_normals(out.projected.world, asset.triangles)
+    normals = vertex_normals(out.projected.world, triangles)
     tri = np.where(covered, raster.triangle, 0)
     bary = np.where(covered[..., None], raster.barycentric, 0.0)
-    pixel_normals = np.einsum("hwk,hwkc->hwc", bary,
-                              normals[asset.triangles[tri]])  # fmt: skip
+    pixel_normals = np.einsum("hwk,hwkc->hwc", bary, normals[triangles[tri]])
     pixel_normals /= np.maximum(np.linalg.norm(pixel_normals, axis=2, keepdims=True), 1e-9)
     pixel_normals[~covered] = 0.0
     # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
@@ -150,6 +150,7 @@ def render_chunk(
     fine = camera.scaled(ss) if ss > 1 else camera
     lod = coarse_mesh(asset, fine)
     renderer = MeshRenderer(lod.triangles, lod.corner_uv)
+    rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
     plate = asset.plate_at(size) if settings.background == "photo" else None
     files: dict[str, bytes] = {}
     rows: list[dict] = []
@@ -158,10 +159,11 @@ def render_chunk(
         groups.setdefault(item[1].expression.weights, []).append(item)
     for weights, members in groups.items():
         vertices = asset.vertices(weights)
+        coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         scenes = [view_scene(asset, v, camera) for _, v in members]
         images, coverage = renderer.render_batch(
-            vertices[asset.keep][lod.representatives],
+            coarse,
             [s.replace(camera=fine) for s in scenes],
             texture=asset.albedo,
         )
@@ -190,7 +192,7 @@ def render_chunk(
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
                 files[row["mask_file"]] = encode_image(to_uint8(alpha), ".png")
             if "depth" in settings.outputs or "normals" in settings.outputs:
-                depth, normals = _maps(asset, vertices[asset.keep], scene, ss)
+                depth, normals = _maps(renderer, coarse, scene, ss)
                 if "depth" in settings.outputs:
                     row["depth_file"] = image_name(asset.identity, index, "png", "depth")
                     files[row["depth_file"]] = encode_image(depth, ".png")
