@@ -9,7 +9,8 @@ into fewer than three cells vanish, and duplicates are dropped.
 
 Textures survive because UV coordinates are kept per texture chart: the triangles are grouped
 into charts (connected through corners that share a vertex *and* its UV), and a coarse
-corner's UV is the mean UV of the fine corners of its cell within the triangle's own chart.
+corner's UV is that of the fine corner nearest the cell's representative within the
+triangle's own chart.
 Across a UV seam the geometry stays joined (no cracks) while each side keeps its own texture.
 """
 
@@ -73,13 +74,20 @@ def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray,
     keep = ((coarse[:, 0] != coarse[:, 1]) & (coarse[:, 1] != coarse[:, 2])
             & (coarse[:, 0] != coarse[:, 2]))  # fmt: skip
     charts = texture_charts(triangles, corner_uv)
-    # UV of each (cluster, chart): the mean of the fine corners there
+    # UV of each (cluster, chart): that of the fine corner nearest the representative (a mean
+    # of UVs could fall between the islands of one chart, on texels nothing was painted on)
     corner_key = (coarse * (charts.max() + 1) + charts[:, None]).ravel()
     keys, slot = np.unique(corner_key, return_inverse=True)
-    uv = corner_uv.reshape(-1, 2).astype(np.float64)
-    sums = np.stack([np.bincount(slot, uv[:, k], len(keys)) for k in range(2)], 1)
-    mean_uv = sums / np.bincount(slot, minlength=len(keys))[:, None]
-    coarse_uv = mean_uv[slot].reshape(-1, 3, 2)
+    fine_vertex = triangles.ravel()
+    reach = np.linalg.norm(
+        vertices[fine_vertex] - vertices[representatives[coarse.ravel()]], axis=1
+    )
+    order = np.lexsort((reach, slot))  # per slot, nearest corner first
+    head = np.ones(len(order), bool)
+    head[1:] = slot[order][1:] != slot[order][:-1]
+    nearest = np.empty(len(keys), np.int64)
+    nearest[slot[order[head]]] = order[head]
+    coarse_uv = corner_uv.reshape(-1, 2)[nearest[slot]].reshape(-1, 3, 2)
     # drop duplicates (the same three clusters in the same order up to rotation)
     kept = np.flatnonzero(keep)
     rolled = coarse[kept]
