@@ -173,10 +173,12 @@ def _make_spec(args):
 
 
 def _cmd_make(args) -> int:
+    from .dataset.inputs import find_identities
     from .dataset.make import make_dataset
     from .model.store import load_model
 
     spec = _make_spec(args)
+    find_identities(args.input, args.identity)  # a bad input fails before the model loads
     model = load_model(spec.data["model"])
     report = make_dataset(args.input, args.output, spec, model, identity=args.identity,
                           engine=args.engine, workers=args.workers, address=args.address,
