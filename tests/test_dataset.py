@@ -274,12 +274,22 @@ def test_a_corrected_annotation_is_fitted_again(tmp_path, photo_dir, synthetic, 
     assert refitted["landmarks"][30][0] == pytest.approx(marks[30][0], abs=0.01)
 
 
+def _with_reference_fits(tmp_path: Path, reference: Path) -> Path:
+    """A new output folder holding the reference run's fits, so that only rendering differs."""
+    out = tmp_path / "out"
+    shutil.copytree(reference / "fits", out / "fits")
+    return out
+
+
+def _assert_same_images(out: Path, reference: Path) -> None:
+    for path in (reference / "images").rglob("*.png"):
+        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+
+
 def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, synthetic, made,
                                                    monkeypatch):  # fmt: skip
     reference, _ = made
-    out = tmp_path / "out"
-    # reuse the reference fit, so that only rendering is compared
-    shutil.copytree(reference / "fits", out / "fits")
+    out = _with_reference_fits(tmp_path, reference)
     monkeypatch.setattr(make_module, "CHUNK_SIZE", 5)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
     written = []
@@ -301,21 +311,18 @@ def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, syntheti
     report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
     assert report.rendered == 2 and report.images == 12
     assert not list(out.rglob(".*.tmp*"))
-    for path in (reference / "images").rglob("*.png"):
-        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    _assert_same_images(out, reference)
     assert _metadata(out) == _metadata(reference)
 
 
 def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, made,
                                                monkeypatch):  # fmt: skip
     reference, _ = made
-    out = tmp_path / "out"
-    shutil.copytree(reference / "fits", out / "fits")
+    out = _with_reference_fits(tmp_path, reference)
     monkeypatch.setattr(make_module, "CHUNK_SIZE", 4)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
     make_dataset(photo_dir / "ada.png", out, spec, synthetic, workers=2, quiet=True)
-    for path in (reference / "images").rglob("*.png"):
-        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    _assert_same_images(out, reference)
     assert (pq.read_table(out / "manifest.parquet").to_pylist()
             == pq.read_table(reference / "manifest.parquet").to_pylist())  # fmt: skip
 
@@ -323,13 +330,11 @@ def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, m
 def test_ray_engine_writes_the_same_files(tmp_path, photo_dir, synthetic, made):
     pytest.importorskip("ray", reason="the Ray engine needs the cluster extra (ray)")
     reference, _ = made
-    out = tmp_path / "out"
-    shutil.copytree(reference / "fits", out / "fits")
+    out = _with_reference_fits(tmp_path, reference)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
     make_dataset(photo_dir / "ada.png", out, spec, synthetic, engine="ray", workers=2,
                  quiet=True)  # fmt: skip
-    for path in (reference / "images").rglob("*.png"):
-        assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
+    _assert_same_images(out, reference)
     assert _metadata(out) == _metadata(reference)
 
 
