@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path, write_text
+from ..atomic import write_text
+from ..figures import pyplot, save_figure
 from ..geometry.rotation import rotation_matrix
 from ..image.io import read_image, write_image
 from ..image.sheet import contact_sheet
@@ -40,11 +41,7 @@ def _shown(shown: list, items: list) -> str:
 
 def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
     """views.png: the cameras (left) and the lights (right) around the head's vertices."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     points = head[:: max(1, len(head) // 3000)]
     centre = points.mean(axis=0)
     radius = float(np.linalg.norm(points - centre, axis=1).max())
@@ -72,10 +69,7 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
         ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(-lim, lim), xlabel="x (right)",
                ylabel="z (to the frontal camera)", zlabel="y (up)")  # fmt: skip
         ax.view_init(elev=20, azim=-60)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def sample_rows(rows: list[dict], count: int) -> list[dict]:

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from ..atomic import atomic_path, write_text
+from ..figures import pyplot, save_figure
 from ..geometry.projection import view
 from ..image.detect import FaceBox
 from ..image.io import write_image
@@ -92,11 +93,7 @@ def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) ->
 
 def learning_curves(result: FitResult, path: Path) -> None:
     """Best cost per generation (or LM evaluation) for each stage (like Figs 5.4, 5.12)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     stages = [s for s in result.stages if s.curve]
     fig, axes = plt.subplots(1, max(len(stages), 1), figsize=(3.2 * max(len(stages), 1), 2.8))
     axes = np.atleast_1d(axes)
@@ -106,10 +103,7 @@ def learning_curves(result: FitResult, path: Path) -> None:
         ax.set_xlabel("generation / evaluation")
         ax.set_ylabel("cost")
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _stage_json(s: StageRecord) -> dict:

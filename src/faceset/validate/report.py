@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path, write_text
+from ..atomic import write_text
+from ..figures import pyplot, save_figure
 from .experiment import TRAINING_SETS
 from .labels import bin_order
 from .recognition import rate
@@ -33,21 +34,8 @@ def _bins(table: dict) -> list[str]:
     return sorted((k for k in table["frontal"] if k != "overall"), key=bin_order)
 
 
-def _save(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
-
-
 def plot_results(results: dict, out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     factor = results["factor"]
     axis = "|yaw| (degrees)" if factor == "pose" else "|light azimuth| (degrees)"
     written = []
@@ -59,7 +47,7 @@ def plot_results(results: dict, out: Path) -> list[str]:
         ax.set(xlabel=axis, ylabel="recognition rate (%)", ylim=(0, 102),
                title=f"{rec}: accuracy against {factor} (Fig 5.18)")  # fmt: skip
         ax.legend(fontsize=8)
-        _save(fig, out / f"accuracy_{rec}.png")
+        save_figure(fig, out / f"accuracy_{rec}.png")
         per = results["per_identity"][rec]
         ids = results["identities"]
         fig, ax = plt.subplots(figsize=(max(6.5, 0.8 * len(ids)), 4))
@@ -71,7 +59,7 @@ def plot_results(results: dict, out: Path) -> list[str]:
         ax.set(ylabel="recognition rate (%)", ylim=(0, 102),
                title=f"{rec}: per subject and training set (Fig 6.10)")  # fmt: skip
         ax.legend(fontsize=7)
-        _save(fig, out / f"subjects_{rec}.png")
+        save_figure(fig, out / f"subjects_{rec}.png")
         written += [f"accuracy_{rec}.png", f"subjects_{rec}.png"]
     ident = results["identity"]
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -87,7 +75,7 @@ def plot_results(results: dict, out: Path) -> list[str]:
     right.axhline(0.95, color="tab:red", lw=0.8, ls="--")
     right.set(xlabel=axis, ylabel="d(synthetic, real) / d(input, real)",
               title=f"{factor}-matched distance ratio")  # fmt: skip
-    _save(fig, out / "identity.png")
+    save_figure(fig, out / "identity.png")
     return [*written, "identity.png"]
 
 
