@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
+from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera
-from .normals import triangle_normals
 
 
 def vertex_visibility(
@@ -45,6 +46,40 @@ def edge_adjacency(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return edges[start], faces
 
 
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _contour_mask(world, triangles, edges, faces, perspective, camera_distance, include_border):
+    """Per vertex: does it lie on a contour edge (one face toward the camera, one away)?"""
+    facing = np.empty(triangles.shape[0], dtype=np.bool_)
+    for t in range(triangles.shape[0]):
+        i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        ax = world[i1, 0] - world[i0, 0]
+        ay = world[i1, 1] - world[i0, 1]
+        az = world[i1, 2] - world[i0, 2]
+        bx = world[i2, 0] - world[i0, 0]
+        by = world[i2, 1] - world[i0, 1]
+        bz = world[i2, 2] - world[i0, 2]
+        nx = ay * bz - az * by
+        ny = az * bx - ax * bz
+        nz = ax * by - ay * bx
+        if perspective:  # toward the camera at (0, 0, D) from the centroid
+            vx = -(world[i0, 0] + world[i1, 0] + world[i2, 0]) / 3.0
+            vy = -(world[i0, 1] + world[i1, 1] + world[i2, 1]) / 3.0
+            vz = camera_distance - (world[i0, 2] + world[i1, 2] + world[i2, 2]) / 3.0
+            facing[t] = nx * vx + ny * vy + nz * vz > 0.0
+        else:
+            facing[t] = nz > 0.0
+    on_contour = np.zeros(world.shape[0], dtype=np.bool_)
+    for e in range(edges.shape[0]):
+        first, second = faces[e, 0], faces[e, 1]
+        border = second < 0
+        if (border and include_border and facing[first]) or (
+            not border and facing[first] != facing[second]
+        ):
+            on_contour[edges[e, 0]] = True
+            on_contour[edges[e, 1]] = True
+    return on_contour
+
+
 def silhouette_vertices(
     world: np.ndarray,
     triangles: np.ndarray,
@@ -52,24 +87,16 @@ def silhouette_vertices(
     adjacency: tuple[np.ndarray, np.ndarray] | None = None,
     include_border: bool = False,
 ) -> np.ndarray:
-    """Indices of the vertices on the occluding contour of a posed mesh.
+    """Indices (ascending) of the vertices on the occluding contour of a posed mesh.
 
     A contour edge joins a triangle facing the camera and one facing away (the sign of
     n . v, with v toward the camera: +z for the parallel projections, toward (0, 0, D) for
     perspective). With ``include_border`` the open borders of front-facing triangles count too.
     """
     edges, faces = adjacency if adjacency is not None else edge_adjacency(triangles)
-    normals = triangle_normals(world, triangles)
-    if camera.projection == "perspective":
-        centroid = np.asarray(world, dtype=np.float64)[triangles].mean(axis=1)
-        to_camera = np.array([0.0, 0.0, camera.distance]) - centroid
-        facing = np.einsum("ij,ij->i", normals, to_camera) > 0
-    else:
-        facing = normals[:, 2] > 0
-    a = facing[faces[:, 0]]
-    has_second = faces[:, 1] >= 0
-    b = np.where(has_second, facing[np.maximum(faces[:, 1], 0)], False)
-    contour = has_second & (a != b)
-    if include_border:
-        contour |= ~has_second & a
-    return np.unique(edges[contour])
+    on_contour = _contour_mask(
+        np.ascontiguousarray(world, dtype=np.float64), np.ascontiguousarray(triangles),
+        edges, faces, camera.projection == "perspective", float(camera.distance),
+        include_border,
+    )  # fmt: skip
+    return np.flatnonzero(on_contour)
