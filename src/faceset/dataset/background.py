@@ -34,7 +34,7 @@ def _folder_image(path: str, size: int) -> np.ndarray:
                       interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)  # fmt: skip
 
 
-def background(kind: str, size: int, rng: np.random.Generator, plate: np.ndarray | None,
+def background(kind: str, size: int, rng: np.random.Generator | None, plate: np.ndarray | None,
                colour=(0.5, 0.5, 0.5), images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
     """A (size, size, 3) float32 background of one image."""
     if kind == "photo":

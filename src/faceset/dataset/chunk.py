@@ -51,6 +51,12 @@ class RenderSettings:
     outputs: tuple[str, ...] = ()
     seed: int = 0
 
+    @property
+    def random(self) -> bool:
+        """Does an image draw from its random stream (random or folder backgrounds,
+        degradations)? Seeding a stream costs more than compositing an image."""
+        return self.background in ("random", "folder") or self.degradation.active
+
     @classmethod
     def of(cls, spec: DatasetSpec, background_images: tuple[str, ...] = ()) -> RenderSettings:
         d = spec.data
@@ -169,14 +175,15 @@ def render_chunk(
         )
         for (index, v), scene, image, alpha in zip(members, scenes, images, coverage,
                                                     strict=True):  # fmt: skip
-            rng = image_rng(settings.seed, asset.identity, index)
+            rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
             image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)
-                image, alpha = image * (soft / np.maximum(alpha, 1e-6))[..., None], soft
+                image *= (soft / np.maximum(alpha, 1e-6))[..., None]
+                alpha = soft
             back = background(settings.background, size, rng, plate, settings.colour,
                               settings.background_images)  # fmt: skip
-            image = np.clip(over(image, alpha, back), 0.0, 1.0)
+            image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:
                 applied = draw(settings.degradation, rng)

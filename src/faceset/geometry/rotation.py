@@ -12,35 +12,36 @@ up (+y), and a positive roll turns the head counter-clockwise as the viewer sees
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
-def rotation_matrices(yaw, pitch, roll) -> np.ndarray:
-    """Rotations (n, 3, 3) for arrays of angles in degrees (see the module docstring).
-
-    Written out from R = Rz(r) Rx(a) Ry(b) with a = -pitch, b = -yaw.
-    """
-    y, p, r = (np.radians(np.atleast_1d(np.asarray(v, dtype=float))) for v in (yaw, pitch, roll))
-    ca, sa = np.cos(-p), np.sin(-p)
-    cb, sb = np.cos(-y), np.sin(-y)
-    cr, sr = np.cos(r), np.sin(r)
+def _rows(yaw, pitch, roll, cos, sin, radians) -> list[list]:
+    """The nine entries of R = Rz(r) Rx(a) Ry(b), a = -pitch, b = -yaw, written out (one
+    formula for floats and for arrays: ``cos``/``sin``/``radians`` from math or numpy)."""
+    a, b, r = -radians(pitch), -radians(yaw), radians(roll)
+    ca, sa, cb, sb, cr, sr = cos(a), sin(a), cos(b), sin(b), cos(r), sin(r)
     # Rx(a) Ry(b) rows: (cb, 0, sb), (sa sb, ca, -sa cb), (-ca sb, sa, ca cb)
-    m = np.empty(np.broadcast(y, p, r).shape + (3, 3))
-    m[..., 0, 0] = cr * cb - sr * sa * sb
-    m[..., 0, 1] = -sr * ca
-    m[..., 0, 2] = cr * sb + sr * sa * cb
-    m[..., 1, 0] = sr * cb + cr * sa * sb
-    m[..., 1, 1] = cr * ca
-    m[..., 1, 2] = sr * sb - cr * sa * cb
-    m[..., 2, 0] = -ca * sb
-    m[..., 2, 1] = sa
-    m[..., 2, 2] = ca * cb
-    return m
+    return [
+        [cr * cb - sr * sa * sb, -sr * ca, cr * sb + sr * sa * cb],
+        [sr * cb + cr * sa * sb, cr * ca, sr * sb - cr * sa * cb],
+        [-ca * sb, sa, ca * cb],
+    ]
+
+
+def rotation_matrices(yaw, pitch, roll) -> np.ndarray:
+    """Rotations (n, 3, 3) for arrays of angles in degrees (see the module docstring)."""
+    angles = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
+                                   for v in (yaw, pitch, roll)))  # fmt: skip
+    return np.moveaxis(np.array(_rows(*angles, np.cos, np.sin, np.radians)), -1, 0)
 
 
 def rotation_matrix(yaw: float, pitch: float, roll: float) -> np.ndarray:
-    """The 3x3 head rotation for angles in degrees (see the module docstring)."""
-    return rotation_matrices(yaw, pitch, roll)[0]
+    """The 3x3 head rotation for angles in degrees (see the module docstring); plain floats,
+    since the renderer and the landmark labels call it for every image."""
+    return np.array(_rows(float(yaw), float(pitch), float(roll), math.cos, math.sin,
+                          math.radians))  # fmt: skip
 
 
 def angles_from_matrix(R: np.ndarray) -> tuple[float, float, float]:

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
+
+from ..kernels import KERNEL_OPTIONS
 
 
 def downsample(image: np.ndarray, factor: int) -> np.ndarray:
@@ -33,8 +36,21 @@ def background_image(background, height: int, width: int) -> np.ndarray:
     return arr[:, :, :3]
 
 
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _over_into(foreground, alpha, background, out):
+    for row in range(out.shape[0]):
+        for col in range(out.shape[1]):
+            rest = 1.0 - alpha[row, col]
+            for k in range(3):
+                value = foreground[row, col, k] + rest * background[row, col, k]
+                out[row, col, k] = min(max(value, 0.0), 1.0)
+
+
 def over(foreground: np.ndarray, alpha: np.ndarray, background) -> np.ndarray:
-    """Porter-Duff "over" with a premultiplied foreground: out = fg + (1 - alpha) bg."""
+    """Porter-Duff "over" with a premultiplied foreground, out = fg + (1 - alpha) bg, clipped
+    to [0, 1] (float32; one pass, since the dataset composites every image)."""
     h, w = alpha.shape
     bg = background_image(background, h, w)
-    return foreground + (1.0 - alpha)[:, :, None] * bg
+    out = np.empty((h, w, 3), np.float32)
+    _over_into(np.asarray(foreground, np.float32), np.asarray(alpha, np.float32), bg, out)
+    return out

@@ -194,7 +194,7 @@ class MeshRenderer:
         if supersample > 1:
             projected = view(vertices, scene.pose, camera)
         if background is not None:
-            image = np.clip(over(image, alpha, background), 0.0, 1.0)
+            image = over(image, alpha, background)
         return Rendering(
             image=image,
             alpha=alpha,
