@@ -6,6 +6,7 @@ The photo is the demo photo (skimage's astronaut), fitted once; every run reuses
 Prints a table and the time a 100,000-image run would take at each setting.
 
     python bench/make.py [--images 4096] [--engines inprocess,local2,ray]
+                         [--settings 128:1:png,128:1:jpg,128:2:png,256:2:png] [--no-memory]
 """
 
 from __future__ import annotations
@@ -33,11 +34,11 @@ print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
 """
 
 
-def spec_for(size: int, images: int, supersample: int) -> dict:
+def spec_for(size: int, images: int, supersample: int, fmt: str = "png") -> dict:
     # random views: as many as asked, every one a different pose and light
-    return {"size": size, "supersample": supersample, "poses": {"yaw": 0, "pitch": 0},
-            "lights": {"azimuth": 0, "elevation": 0}, "random": {"count": images - 1},
-            "fit": {"optimizer": "lm"}}  # fmt: skip
+    return {"size": size, "supersample": supersample, "format": fmt,
+            "poses": {"yaw": 0, "pitch": 0}, "lights": {"azimuth": 0, "elevation": 0},
+            "random": {"count": images - 1}, "fit": {"optimizer": "lm"}}  # fmt: skip
 
 
 def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
@@ -55,6 +56,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--images", type=int, default=4096)
     parser.add_argument("--engines", default="inprocess,local2,ray")
+    parser.add_argument("--settings", default="128:1:png,128:1:jpg,128:2:png,256:2:png",
+                        help="size:supersample:format, comma-separated")  # fmt: skip
+    parser.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True,
+                        help="also measure peak memory against run length")  # fmt: skip
     args = parser.parse_args()
     import skimage.data
 
@@ -66,15 +71,20 @@ def main() -> None:
     first = run_fit(photo, work)
     engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
     chosen = [e for e in args.engines.split(",") if e]
-    print(f"{'size':>5} {'ss':>3} {'engine':>10} {'images':>7} {'img/s':>8} "
+    print(f"{'size':>5} {'ss':>3} {'format':>6} {'engine':>10} {'images':>7} {'img/s':>8} "
           f"{'peak MB':>8} {'100k images':>12}")  # fmt: skip
-    for size, supersample in ((128, 1), (128, 2), (256, 2)):
+    for setting in args.settings.split(","):
+        size, supersample, fmt = setting.split(":")
+        spec = spec_for(int(size), args.images, int(supersample), fmt)
         for name in chosen:
             engine, workers = engines[name]
-            r = run(photo, first, spec_for(size, args.images, supersample), engine, workers)
+            r = run(photo, first, spec, engine, workers)
             rate = r["images"] / r["seconds"]
-            print(f"{size:>5} {supersample:>3} {name:>10} {r['images']:>7} {rate:>8.0f} "
+            print(f"{size:>5} {supersample:>3} {fmt:>6} {name:>10} {r['images']:>7} {rate:>8.0f} "
                   f"{r['peak_mb']:>8.0f} {100_000 / rate / 60:>9.1f} min", flush=True)  # fmt: skip
+    if not args.memory:
+        shutil.rmtree(work)
+        return
     print("memory against run length (in process, 128 px):")
     for images in (args.images // 4, args.images, 4 * args.images):
         r = run(photo, first, spec_for(128, images, 2), "local", 1)

@@ -181,6 +181,25 @@ def test_batch_equals_single(synthetic):
         assert (masks[b] > 0).sum() == single.raster.mask.sum() > 1000
 
 
+def test_batch_of_one_shape_equals_single_with_anisotropic_scale(synthetic):
+    """A batch sharing one shape maps model-space normals by R S^-1 instead of recomputing
+    them from each posed mesh: the same images, also under a per-axis scale."""
+    model = synthetic
+    renderer = MeshRenderer(model.triangles, model.corner_uv)
+    camera = Camera(width=96, height=96, focal=420.0, distance=100.0)
+    alpha, beta = model.sample(np.random.default_rng(4))
+    vertices, colour = model.instance(alpha, None, beta)
+    light = DirectionalLight(azimuth=40.0, elevation=20.0)
+    scenes = [Scene(pose=Pose(yaw=yaw, pitch=pitch, scale=(1.0, 0.8, 1.3)), camera=camera,
+                    lighting=Lighting(lights=(light,), specular=0.3))
+              for yaw, pitch in ((-35, 5), (0, -10), (30, 15))]  # fmt: skip
+    images, _ = renderer.render_batch(vertices, scenes, colours=colour)
+    for image, scene in zip(images, scenes, strict=True):
+        single = renderer.render(vertices, scene, colours=colour)
+        assert np.abs(image - single.image).max() < 1e-4
+        assert single.raster.mask.sum() > 1000
+
+
 def test_signs_on_a_face(synthetic):
     """yaw > 0 moves the nose tip to the image's left; light azimuth > 0 lights the subject's
     right cheek (the image's left)."""

@@ -89,19 +89,38 @@ def _render_into(
                 image[row, col, k] = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
 
 
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _transform_normals_into(model_normals, M, out):
+    """Unit normals M n (M = R S^-1, the inverse transpose of the pose's linear part)."""
+    for i in range(model_normals.shape[0]):
+        x, y, z = model_normals[i, 0], model_normals[i, 1], model_normals[i, 2]
+        nx = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z
+        ny = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z
+        nz = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            length = 1.0 / length
+        out[i, 0] = nx * length
+        out[i, 1] = ny * length
+        out[i, 2] = nz * length
+
+
 @numba.njit(cache=True, parallel=True, **KERNEL_OPTIONS)
 def _render_batch_into(
     vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, corner_uv,
     texture, colours, use_texture, cull_back, camera_z, ambient, directions, intensities, ks,
-    shininess, sh, use_sh, xy, depth, world, normals, image, coverage, depth_buf, tri_buf,
-    bary_buf,
+    shininess, sh, use_sh, model_normals, normal_maps, xy, depth, world, normals, image,
+    coverage, depth_buf, tri_buf, bary_buf,
 ):  # fmt: skip
     for b in numba.prange(vertices.shape[0]):
         project_into(
             vertices[b], R[b], translation[b], focal, cx, cy, camera_z, projection_code,
             z_avg[b], world[b], xy[b], depth[b],
         )  # fmt: skip
-        _vertex_normals_into(world[b], triangles, normals[b])
+        if model_normals.shape[0] > 0:
+            _transform_normals_into(model_normals, normal_maps[b], normals[b])
+        else:
+            _vertex_normals_into(world[b], triangles, normals[b])
         _render_into(
             xy[b], depth[b], world[b], normals[b], triangles, corner_uv, texture, colours[b],
             use_texture, projection_code == 2, cull_back, camera_z, ambient[b], directions[b],
@@ -221,10 +240,19 @@ class MeshRenderer:
         if any(s.camera != camera for s in scenes):
             raise ValueError("all scenes of a batch must share one camera")
         vertices = np.asarray(vertices, dtype=np.float32)
-        if vertices.ndim == 2:
-            vertices = np.broadcast_to(vertices, (batch,) + vertices.shape)
-        n = vertices.shape[1]
         R = np.stack([pose_matrix(s.pose) for s in scenes]).astype(np.float32)
+        if vertices.ndim == 2:
+            # one shape for the whole batch (a dataset's views): its normals once, in model
+            # space, mapped per member by the inverse transpose of R S, i.e. R S^-1 (the
+            # area-weighted vertex normal transforms like every face normal: by cof(R S))
+            model_normals = vertex_normals(vertices, self.triangles).astype(np.float32)
+            normal_maps = np.stack([pose_matrix(s.pose) / np.square(s.pose.scale)
+                                    for s in scenes]).astype(np.float32)  # fmt: skip
+            vertices = np.broadcast_to(vertices, (batch,) + vertices.shape)
+        else:
+            model_normals = np.zeros((0, 3), np.float32)
+            normal_maps = np.zeros((batch, 3, 3), np.float32)
+        n = vertices.shape[1]
         translation = np.array([s.pose.translation for s in scenes], np.float32)
         z_avg = (camera.distance - translation[:, 2]).astype(np.float32)
         if camera.projection == "weak_perspective" and z_avg.min() <= 0:
@@ -257,7 +285,7 @@ class MeshRenderer:
             vertices, R, translation, z_avg, float(camera.focal), float(cx), float(cy),
             PROJECTION_CODES[camera.projection], self.triangles, self.corner_uv, texture_arr,
             colour_arr, use_texture, self.cull_back, np.float32(camera.distance), ambient,
-            directions, intensities, ks, shininess, sh, use_sh, xy, depth, world, normals,
-            image, coverage, depth_buf, tri_buf, bary_buf,
+            directions, intensities, ks, shininess, sh, use_sh, model_normals, normal_maps, xy,
+            depth, world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
         )  # fmt: skip
         return image, coverage
