@@ -217,3 +217,53 @@ def test_signs_on_a_face(synthetic):
     r = image[right_cheek[1] - 2 : right_cheek[1] + 3, right_cheek[0] - 2 : right_cheek[0] + 3]
     le = image[left_cheek[1] - 2 : left_cheek[1] + 3, left_cheek[0] - 2 : left_cheek[0] + 3]
     assert r.mean() > le.mean() + 0.2
+
+
+def _nested_spheres(hole: bool):
+    """An outer sphere (radius 10; optionally with a hole facing the camera) around an inner
+    one (radius 5), the inner triangles last and in Morton order (render/occlusion.py)."""
+    from faceset.render.occlusion import occlusion_order
+
+    outer_v, outer_t = uv_sphere(10.0, 32, 64)
+    inner_v, inner_t = uv_sphere(5.0, 32, 64)
+    if hole:  # drop the outer triangles around the +z pole (toward the camera)
+        centroids = outer_v[outer_t].mean(axis=1)
+        outer_t = outer_t[centroids[:, 2] < 9.5]
+    vertices = np.concatenate([outer_v, inner_v])
+    triangles = np.concatenate([outer_t, inner_t + len(outer_v)])
+    inner = np.arange(len(triangles)) >= len(outer_t)
+    order, occluders = occlusion_order(vertices, triangles, inner)
+    assert occluders == len(outer_t) and set(order[occluders:]) == set(np.flatnonzero(inner))
+    return vertices, triangles[order], occluders
+
+
+@pytest.mark.parametrize("hole", [False, True])
+def test_occlusion_culling_changes_nothing_it_draws(hole):
+    """Culled and plain renders are identical, whether the inner sphere is hidden or shows
+    through a hole; through the hole it does show (it is not culled away)."""
+    vertices, triangles, occluders = _nested_spheres(hole)
+    camera = Camera(width=96, height=96, focal=200.0, distance=100.0)
+    scene = Scene(pose=Pose(yaw=10.0, pitch=-5.0), camera=camera, lighting=Lighting())
+    culled = MeshRenderer(triangles, occluders=occluders).render(vertices, scene)
+    plain = MeshRenderer(triangles).render(vertices, scene)
+    assert np.array_equal(culled.image, plain.image)
+    assert np.array_equal(culled.raster.triangle, plain.raster.triangle)
+    shows = (culled.raster.triangle >= occluders).sum()
+    assert (shows > 100) if hole else (shows == 0)
+
+
+def test_occlusion_test_proves_the_enclosed_sphere_hidden():
+    """After the outer sphere every run of the enclosed one is provably hidden; with the hole
+    the runs behind it are not."""
+    from faceset.render.raster import OCCLUSION_RUN, _run_hidden
+
+    camera = Camera(width=96, height=96, focal=200.0, distance=100.0)
+    for hole, expect_all_hidden in ((False, True), (True, False)):
+        vertices, triangles, occluders = _nested_spheres(hole)
+        p = view(vertices, Pose(), camera)
+        ras = rasterize(p.xy, p.depth, triangles[:occluders], 96, 96, cull_back=True)
+        hidden = [_run_hidden(p.xy, p.depth, triangles, first,
+                              min(first + OCCLUSION_RUN, len(triangles)), ras.depth)
+                  for first in range(occluders, len(triangles), OCCLUSION_RUN)]  # fmt: skip
+        assert all(hidden) == expect_all_hidden
+        assert np.mean(hidden) > 0.5  # even with the hole most of the sphere stays hidden

@@ -51,6 +51,8 @@ class FaceAsset:
     frame_side: float
     plate: np.ndarray  # (P, P, 3) uint8: the frame of the photo with the head removed
     contour: ContourMatcher  # slides the jaw landmarks to the outline of turned heads
+    inner: np.ndarray | None = None  # (T,) bool: triangles of inner parts (occlusion culling);
+    # None in assets saved before it existed: every triangle drawn
 
     @property
     def pose(self) -> Pose:
@@ -115,6 +117,7 @@ class FaceAsset:
                 albedo=to_uint8(self.albedo), plate=self.plate, contour_fixed=c.fixed,
                 contour_vertices=c.vertices, contour_triangles=c.triangles,
                 contour_candidate=c.candidate,
+                **({} if self.inner is None else {"inner": self.inner}),
             )  # fmt: skip
         return path
 
@@ -197,4 +200,5 @@ def build_asset(
         corner_uv=maps.texels.corner_uv.astype(np.float32), albedo=maps.albedo, scene=scene,
         frame_center=centre, frame_side=side,
         plate=head_removed_plate(photo8, head, centre, side), contour=ContourMatcher(model),
+        inner=model.surfaces().inner_triangles(),
     )  # fmt: skip

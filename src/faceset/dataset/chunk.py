@@ -23,6 +23,7 @@ from ..geometry.projection import view as project_view
 from ..image.io import encode_image, to_uint8
 from ..render import MeshRenderer, downsample, over
 from ..render.lod import LevelOfDetail, cluster
+from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
 from .background import background
@@ -78,13 +79,21 @@ class ChunkResult:
 
 
 @functools.lru_cache(maxsize=8)
-def coarse_mesh(asset: FaceAsset, camera) -> LevelOfDetail:
+def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     """The asset's surfaces clustered to about a pixel of ``camera``'s grid (render/lod.py):
-    the same look at a fraction of the triangles."""
+    the same look at a fraction of the triangles; ordered for occlusion culling, outer
+    triangles first (render/occlusion.py). Returns the mesh and its number of occluders."""
     z = camera.distance - asset.pose.translation[2]
     pixel = z / camera.focal / float(np.mean(asset.pose.scale))  # model units per pixel
-    return cluster(asset.neutral[asset.keep], asset.triangles, asset.corner_uv,
-                   LOD_CELL_PIXELS * pixel)  # fmt: skip
+    vertices = asset.neutral[asset.keep]
+    lod = cluster(vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel)
+    if asset.inner is None:
+        return lod, len(lod.triangles)
+    order, occluders = occlusion_order(vertices[lod.representatives], lod.triangles,
+                                       asset.inner[lod.source])  # fmt: skip
+    lod = LevelOfDetail(representatives=lod.representatives, triangles=lod.triangles[order],
+                        corner_uv=lod.corner_uv[order], source=lod.source[order])  # fmt: skip
+    return lod, occluders
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -154,8 +163,8 @@ def render_chunk(
     size, ss = settings.size, settings.supersample
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
-    lod = coarse_mesh(asset, fine)
-    renderer = MeshRenderer(lod.triangles, lod.corner_uv)
+    lod, occluders = coarse_mesh(asset, fine)
+    renderer = MeshRenderer(lod.triangles, lod.corner_uv, occluders=occluders)
     rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
     plate = asset.plate_at(size) if settings.background == "photo" else None
     files: dict[str, bytes] = {}

@@ -33,6 +33,9 @@ IRIS_DEPTH_CM = 0.25  # eyeball vertices this close to its front are iris
 # Overlay shells (tear film, eye blending and occlusion, eyelash cards) that need a
 # transparent texture to look right; without one they are left out of renders.
 OVERLAY_PREFIXES = ("lacrimal_fluid", "eye_blend", "eye_occlusion", "eyelashes")
+# Inner parts, seen only through the openings of the skin (mouth, eyes): the renderer draws
+# them after the skin and skips whatever the skin hides (render/occlusion.py).
+INNER_PREFIXES = ("mouth_socket", "eye_socket", "gums", "teeth", "eyeball")
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,6 +163,14 @@ class MorphableModel:
         for name in keep:
             mask[self.regions[name]] = True
         return np.flatnonzero(mask)
+
+    def inner_triangles(self) -> np.ndarray:
+        """(T,) bool: the triangles whose corners all lie in inner parts (INNER_PREFIXES)."""
+        inner = np.zeros(self.n_vertices, dtype=bool)
+        for name, index in self.regions.items():
+            if name.startswith(INNER_PREFIXES):
+                inner[index] = True
+        return inner[self.triangles].all(axis=1)
 
     def surfaces(self) -> MorphableModel:
         """The model without the transparent overlay shells (ICT's tear film, eye blend and

@@ -32,6 +32,7 @@ class LevelOfDetail:
     representatives: np.ndarray  # (M,) indices into the fine vertex array
     triangles: np.ndarray  # (T', 3) int32 into the representatives
     corner_uv: np.ndarray  # (T', 3, 2) float32
+    source: np.ndarray  # (T',) the fine triangle each coarse one came from (in fine order)
 
 
 def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
@@ -99,4 +100,5 @@ def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray,
         representatives=representatives.astype(np.int64),
         triangles=coarse[kept].astype(np.int32),
         corner_uv=coarse_uv[kept].astype(np.float32),
+        source=kept,
     )

@@ -19,6 +19,8 @@ from ..kernels import KERNEL_OPTIONS
 # Pixel centres this close (in barycentric units) outside a triangle still count as inside,
 # so that centres lying exactly on a mesh border are not lost to float rounding.
 EDGE_TOLERANCE = 1e-6
+OCCLUSION_RUN = 32  # triangles per occlusion test
+OCCLUSION_MARGIN = 1e-3  # depth units: a run counts as hidden only behind nearer surfaces
 
 
 @dataclass(frozen=True)
@@ -35,14 +37,11 @@ class Raster:
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf):
-    """Rasterize into preallocated buffers (depth_buf must hold +inf, tri_buf -1).
-
-    ``cull_back`` skips triangles whose front (counter-clockwise in model space) faces away
-    from the camera; in the y-down image such a triangle has a positive signed area.
-    """
+def _draw_triangles(xy, depth, triangles, first, last, perspective, cull_back, depth_buf, tri_buf,
+                    bary_buf):  # fmt: skip
+    """Rasterize triangles ``first`` to ``last - 1`` (see :func:`rasterize_into`)."""
     height, width = depth_buf.shape
-    for t in range(triangles.shape[0]):
+    for t in range(first, last):
         i0 = triangles[t, 0]
         i1 = triangles[t, 1]
         i2 = triangles[t, 2]
@@ -93,6 +92,60 @@ def rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_
                     bary_buf[row, col, 2] = b2
 
 
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _run_hidden(xy, depth, triangles, first, last, depth_buf):
+    """True when triangles ``first`` to ``last - 1`` cannot win any pixel: at every pixel
+    centre of their joint bounding box the z-buffer already holds something nearer than
+    their nearest vertex (an interpolated depth is never below the nearest vertex's: a convex
+    combination of depths, or of inverse depths for the perspective camera)."""
+    height, width = depth_buf.shape
+    x_lo = np.inf
+    x_hi = -np.inf
+    y_lo = np.inf
+    y_hi = -np.inf
+    nearest = np.inf
+    for t in range(first, last):
+        for k in range(3):
+            i = triangles[t, k]
+            x_lo = min(x_lo, xy[i, 0])
+            x_hi = max(x_hi, xy[i, 0])
+            y_lo = min(y_lo, xy[i, 1])
+            y_hi = max(y_hi, xy[i, 1])
+            nearest = min(nearest, depth[i])
+    limit = nearest - OCCLUSION_MARGIN
+    for row in range(max(int(np.ceil(y_lo)), 0), min(int(np.floor(y_hi)), height - 1) + 1):
+        for col in range(max(int(np.ceil(x_lo)), 0), min(int(np.floor(x_hi)), width - 1) + 1):
+            if depth_buf[row, col] >= limit:
+                return False
+    return True
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf,
+                   bary_buf):  # fmt: skip
+    """Rasterize into preallocated buffers (depth_buf must hold +inf, tri_buf -1).
+
+    ``cull_back`` skips triangles whose front (counter-clockwise in model space) faces away
+    from the camera; in the y-down image such a triangle has a positive signed area.
+
+    Occlusion culling: the first ``occluders`` triangles (the outer surface) are drawn first;
+    the rest, in runs of ``OCCLUSION_RUN`` consecutive triangles (which the caller keeps
+    spatially compact, see ``render/occlusion.py``), only where :func:`_run_hidden` does not
+    prove a run hidden behind what is already drawn. The result is the same as drawing every
+    triangle; a closed mouth's teeth and tongue, or the back of an eyeball, cost one bounding
+    box test. ``occluders`` equal to the number of triangles draws them all in order.
+    """
+    n = triangles.shape[0]
+    occluders = min(occluders, n)
+    _draw_triangles(xy, depth, triangles, 0, occluders, perspective, cull_back, depth_buf,
+                    tri_buf, bary_buf)  # fmt: skip
+    for first in range(occluders, n, OCCLUSION_RUN):
+        last = min(first + OCCLUSION_RUN, n)
+        if not _run_hidden(xy, depth, triangles, first, last, depth_buf):
+            _draw_triangles(xy, depth, triangles, first, last, perspective, cull_back,
+                            depth_buf, tri_buf, bary_buf)  # fmt: skip
+
+
 def empty_buffers(height: int, width: int, batch: int | None = None, clear: bool = False):
     """(depth, triangle, barycentric) buffers, optionally with a batch axis; ``clear`` fills
     them for :func:`rasterize_into` (the renderer's kernels clear their own, in parallel)."""
@@ -115,13 +168,17 @@ def rasterize(
     width: int,
     perspective: bool = False,
     cull_back: bool = False,
+    occluders: int | None = None,
 ) -> Raster:
-    """Rasterize a projected mesh (pixel coordinates and depths, see ``geometry.view``)."""
+    """Rasterize a projected mesh (pixel coordinates and depths, see ``geometry.view``);
+    ``occluders`` turns on occlusion culling of the triangles after the first ``occluders``
+    (see :func:`rasterize_into`)."""
     depth_buf, tri_buf, bary_buf = empty_buffers(height, width, clear=True)
     rasterize_into(
         np.ascontiguousarray(xy, dtype=np.float32),
         np.ascontiguousarray(depth, dtype=np.float32),
         np.ascontiguousarray(triangles, dtype=np.int32),
+        len(triangles) if occluders is None else int(occluders),
         bool(perspective),
         bool(cull_back),
         depth_buf,

@@ -29,8 +29,8 @@ DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def _render_into(
-    xy, depth, world, normals, triangles, corner_uv, texture, colours, use_texture, perspective,
-    cull_back, camera_z, ambient, directions, intensities, ks, shininess, sh, use_sh,
+    xy, depth, world, normals, triangles, occluders, corner_uv, texture, colours, use_texture,
+    perspective, cull_back, camera_z, ambient, directions, intensities, ks, shininess, sh, use_sh,
     image, coverage, depth_buf, tri_buf, bary_buf,
 ):  # fmt: skip
     """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1])."""
@@ -38,7 +38,8 @@ def _render_into(
     tri_buf[:] = -1
     image[:] = 0.0
     coverage[:] = 0.0
-    rasterize_into(xy, depth, triangles, perspective, cull_back, depth_buf, tri_buf, bary_buf)
+    rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf,
+                   bary_buf)  # fmt: skip
     height, width = tri_buf.shape
     albedo = np.empty(3, dtype=np.float32)
     diffuse = np.empty(3, dtype=np.float32)
@@ -107,10 +108,10 @@ def _transform_normals_into(model_normals, M, out):
 
 @numba.njit(cache=True, parallel=True, **KERNEL_OPTIONS)
 def _render_batch_into(
-    vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, corner_uv,
-    texture, colours, use_texture, cull_back, camera_z, ambient, directions, intensities, ks,
-    shininess, sh, use_sh, model_normals, normal_maps, xy, depth, world, normals, image,
-    coverage, depth_buf, tri_buf, bary_buf,
+    vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, occluders,
+    corner_uv, texture, colours, use_texture, cull_back, camera_z, ambient, directions,
+    intensities, ks, shininess, sh, use_sh, model_normals, normal_maps, xy, depth, world,
+    normals, image, coverage, depth_buf, tri_buf, bary_buf,
 ):  # fmt: skip
     for b in numba.prange(vertices.shape[0]):
         project_into(
@@ -122,10 +123,10 @@ def _render_batch_into(
         else:
             _vertex_normals_into(world[b], triangles, normals[b])
         _render_into(
-            xy[b], depth[b], world[b], normals[b], triangles, corner_uv, texture, colours[b],
-            use_texture, projection_code == 2, cull_back, camera_z, ambient[b], directions[b],
-            intensities[b], ks[b], shininess[b], sh[b], use_sh[b], image[b], coverage[b],
-            depth_buf[b], tri_buf[b], bary_buf[b],
+            xy[b], depth[b], world[b], normals[b], triangles, occluders, corner_uv, texture,
+            colours[b], use_texture, projection_code == 2, cull_back, camera_z, ambient[b],
+            directions[b], intensities[b], ks[b], shininess[b], sh[b], use_sh[b], image[b],
+            coverage[b], depth_buf[b], tri_buf[b], bary_buf[b],
         )  # fmt: skip
 
 
@@ -145,12 +146,17 @@ class MeshRenderer:
     ``corner_uv`` is (T, 3, 2): the texture coordinate of each triangle corner, so that UV
     seams need no duplicated vertices. ``cull_back`` skips triangles facing away from the
     camera (right for closed, outward-oriented meshes; it also hides the inside of open ones).
+    ``occluders``: the triangles after the first ``occluders`` are inner parts, drawn only
+    where the outer surface leaves them visible (occlusion culling, ``render/occlusion.py``;
+    the same images, faster); None draws every triangle.
     """
 
     def __init__(
-        self, triangles: np.ndarray, corner_uv: np.ndarray | None = None, cull_back: bool = True
-    ):
+        self, triangles: np.ndarray, corner_uv: np.ndarray | None = None, cull_back: bool = True,
+        occluders: int | None = None,
+    ):  # fmt: skip
         self.triangles = np.ascontiguousarray(triangles, dtype=np.int32)
+        self.occluders = len(self.triangles) if occluders is None else int(occluders)
         if corner_uv is None:
             self.corner_uv = np.zeros((0, 3, 2), dtype=np.float32)
         else:
@@ -203,7 +209,7 @@ class MeshRenderer:
         depth_buf, tri_buf, bary_buf = empty_buffers(fine.height, fine.width)
         _render_into(
             projected.xy, projected.depth, projected.world, normals, self.triangles,
-            self.corner_uv, texture_arr, colour_arr, use_texture,
+            self.occluders, self.corner_uv, texture_arr, colour_arr, use_texture,
             camera.projection == "perspective", self.cull_back, np.float32(camera.distance),
             light.ambient, light.directions, light.intensities, light.specular, light.shininess,
             light.sh, light.use_sh, image, coverage, depth_buf, tri_buf, bary_buf,
@@ -283,7 +289,8 @@ class MeshRenderer:
         cx, cy = camera.center
         _render_batch_into(
             vertices, R, translation, z_avg, float(camera.focal), float(cx), float(cy),
-            PROJECTION_CODES[camera.projection], self.triangles, self.corner_uv, texture_arr,
+            PROJECTION_CODES[camera.projection], self.triangles, self.occluders, self.corner_uv,
+            texture_arr,
             colour_arr, use_texture, self.cull_back, np.float32(camera.distance), ambient,
             directions, intensities, ks, shininess, sh, use_sh, model_normals, normal_maps, xy,
             depth, world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
