@@ -55,3 +55,31 @@ def test_a_uv_seam_keeps_both_sides_textures():
     side = vertices[lod.representatives][lod.triangles].mean(axis=1)[:, 0] > 0
     assert lod.corner_uv[~side, :, 0].max() <= 0.4 + 1e-6
     assert lod.corner_uv[side, :, 0].min() >= 0.6 - 1e-6
+
+
+def test_a_closed_mouth_opens_without_stretched_triangles():
+    """Two sheets that touch at y = 0 when neutral (closed lips) and part under an expression
+    (the lower one moves down by 8): clustered on the neutral shape alone, merged seam
+    vertices stretch triangles across the opening; with the expression's deltas they do not."""
+    upper_v, upper_t, upper_uv = grid_plane(20.0, 41)
+    upper_v[:, 1] = upper_v[:, 1] / 2 + 5.0  # y in [0, 10]
+    lower_v = upper_v.copy()
+    lower_v[:, 1] -= 10.0  # y in [-10, 0]: the two sheets touch (do not share vertices)
+    vertices = np.concatenate([upper_v, lower_v])
+    triangles = np.concatenate([upper_t, upper_t + len(upper_v)])
+    corner_uv = np.concatenate([upper_uv, upper_uv])[triangles]
+    deltas = np.zeros((1,) + vertices.shape, np.float32)
+    deltas[0, len(upper_v) :, 1] = -8.0
+    opened = vertices + deltas[0]
+    texture = np.ones((4, 4, 3), np.float32)
+
+    def gap_coverage(v, t, uv):  # rendered pixels in the opening (0 > y > -8)
+        _, mask = _render(v, t, uv, texture)
+        return mask[33:39, 23:41].mean()  # y in (-1.5, -7.5), x in (-8.5, 9.5): 1 px a unit
+
+    assert gap_coverage(opened, triangles, corner_uv) == 0.0
+    naive = cluster(vertices, triangles, corner_uv, cell=3.0)
+    aware = cluster(vertices, triangles, corner_uv, cell=3.0, deltas=deltas)
+    assert gap_coverage(opened[naive.representatives], naive.triangles, naive.corner_uv) > 0.1
+    assert gap_coverage(opened[aware.representatives], aware.triangles, aware.corner_uv) == 0.0
+    assert len(aware.triangles) < len(triangles) / 4

@@ -86,7 +86,8 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     z = camera.distance - asset.pose.translation[2]
     pixel = z / camera.focal / float(np.mean(asset.pose.scale))  # model units per pixel
     vertices = asset.neutral[asset.keep]
-    lod = cluster(vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel)
+    lod = cluster(vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel,
+                  deltas=asset.deltas[:, asset.keep])  # fmt: skip
     if asset.inner is None:
         return lod, len(lod.triangles)
     order, occluders = occlusion_order(vertices[lod.representatives], lod.triangles,

@@ -50,14 +50,22 @@ def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
     return labels[:t]
 
 
-def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray,
-            cell: float) -> LevelOfDetail:  # fmt: skip
-    """Cluster ``vertices`` (N, 3) on a grid of ``cell`` (model units) and remap the mesh."""
+def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray, cell: float,
+            deltas: np.ndarray | None = None) -> LevelOfDetail:  # fmt: skip
+    """Cluster ``vertices`` (N, 3) on a grid of ``cell`` (model units) and remap the mesh.
+
+    ``deltas`` (E, N, 3): the offsets of expressions the mesh will be rendered with. Vertices
+    then share a cluster only if their offsets also share a cell of every expression's grid:
+    the lips and jaws, which touch in a closed mouth, stay apart and the mouth can open
+    (clustered on the neutral shape alone, an open mouth shows triangles stretched across
+    it). A rigidly moving region (the chin) keeps its clusters.
+    """
     if cell <= 0:
         raise ValueError("the cell size must be positive")
     triangles = np.asarray(triangles, np.int64)
     used = np.unique(triangles)
-    cells = np.floor(vertices[used] / cell).astype(np.int64)
+    grids = [vertices] if deltas is None else [vertices, *deltas]
+    cells = np.concatenate([np.floor(g[used] / cell).astype(np.int64) for g in grids], axis=1)
     _, member_cluster = np.unique(cells, axis=0, return_inverse=True)
     member_cluster = member_cluster.ravel()
     m = member_cluster.max() + 1
