@@ -3,7 +3,9 @@ fitting excluded) at 128 and 256 pixels, in process, with 2 worker processes and
 and the peak memory of runs of growing size (streamed writes keep it flat).
 
 The photo is the demo photo (skimage's astronaut), fitted once; every run reuses that fit.
-Prints a table and the time a 100,000-image run would take at each setting.
+Prints a table: images/s over the whole run (start-up of the engine included) and in the
+steady state (from a quarter of the chunks on), and the time a 100,000-image run would take
+(start-up plus 100,000 images at the steady rate).
 
     python bench/make.py [--images 4096] [--engines inprocess,local2,ray]
                          [--settings 128:1:png,128:1:jpg,128:2:png,256:2:png] [--no-memory]
@@ -20,16 +22,20 @@ import tempfile
 from pathlib import Path
 
 CHILD = r"""
-import json, resource, sys
+import json, resource, sys, time
 from pathlib import Path
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
 from faceset.model.store import load_model
 args = json.loads(sys.argv[1])
 spec = DatasetSpec.parse(args["spec"])
+marks = []  # (seconds, images done) as chunks arrive: the steady rate leaves start-up out
+progress = lambda done, total: marks.append((time.perf_counter(), done))
 report = make_dataset(args["photo"], args["out"], spec, load_model(), engine=args["engine"],
-                      workers=args["workers"], quiet=True)
+                      workers=args["workers"], quiet=True, progress=progress)
+(t0, n0), (t1, n1) = marks[len(marks) // 4], marks[-1]
 print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
+                  "steady": (n1 - n0) / max(t1 - t0, 1e-9),
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -72,16 +78,19 @@ def main() -> None:
     engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
     chosen = [e for e in args.engines.split(",") if e]
     print(f"{'size':>5} {'ss':>3} {'format':>6} {'engine':>10} {'images':>7} {'img/s':>8} "
-          f"{'peak MB':>8} {'100k images':>12}")  # fmt: skip
+          f"{'steady':>8} {'peak MB':>8} {'100k images':>12}")  # fmt: skip
     for setting in args.settings.split(","):
         size, supersample, fmt = setting.split(":")
         spec = spec_for(int(size), args.images, int(supersample), fmt)
         for name in chosen:
             engine, workers = engines[name]
             r = run(photo, first, spec, engine, workers)
-            rate = r["images"] / r["seconds"]
+            rate, steady = r["images"] / r["seconds"], r["steady"]
+            startup = max(r["seconds"] - r["images"] / steady, 0.0)
+            hundred_k = (startup + 100_000 / steady) / 60
             print(f"{size:>5} {supersample:>3} {fmt:>6} {name:>10} {r['images']:>7} {rate:>8.0f} "
-                  f"{r['peak_mb']:>8.0f} {100_000 / rate / 60:>9.1f} min", flush=True)  # fmt: skip
+                  f"{steady:>8.0f} {r['peak_mb']:>8.0f} {hundred_k:>9.1f} min",
+                  flush=True)  # fmt: skip
     if not args.memory:
         shutil.rmtree(work)
         return
