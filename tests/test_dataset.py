@@ -4,6 +4,7 @@ synthetic model, with hand-made landmarks beside the photo, so no detector is ne
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -16,6 +17,8 @@ import yaml
 
 from faceset.cli import main
 from faceset.dataset import make as make_module
+from faceset.dataset.asset import ASSET_FILE, FaceAsset
+from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
 from faceset.dataset.views import Expression, View, read_views_csv
@@ -71,6 +74,7 @@ def test_default_spec_follows_the_paper():
         ({"outputs": ["depth", "albedo"]}, "outputs must be one of"),
         ({"fit": {"optimiser": "lm"}}, "spec: fit"),
         ({"fit": {"optimizer": "sgd"}}, "--optimizer"),
+        ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
     ],
 )
 def test_spec_errors_name_the_problem(data, message):
@@ -238,6 +242,27 @@ def test_expression_changes_the_mouth(made):
     width = [np.linalg.norm(np.subtract(*np.reshape(r["landmarks"], (68, 2))[[48, 54]]))
              for r in (neutral, smile)]  # fmt: skip
     assert width[1] > width[0] + 0.5  # the mouth corners move apart
+
+
+def test_shadows_darken_only_where_the_light_is_blocked(made):
+    """lights.shadows: a side light casts shadows (some pixels darker, none brighter); a light
+    from the camera's direction casts none that the camera can see (but along occluding
+    edges, where the map's 2 x 2 filter mixes in the occluder)."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    base = RenderSettings(size=96, supersample=1, background="colour")
+    shadowed = dataclasses.replace(base, shadows=True)
+
+    def pixels(settings, azimuth):
+        view = View(yaw=20.0, light_azimuth=azimuth, ambient=0.1, intensity=1.0)
+        name, data = next(iter(render_chunk(asset, [(0, view)], settings).files.items()))
+        return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR).astype(int)
+
+    side = pixels(shadowed, 75.0) - pixels(base, 75.0)
+    assert (side < -10).any(axis=2).sum() > 20 and side.max() <= 1
+    frontal = pixels(shadowed, 0.0) - pixels(base, 0.0)
+    # only the filtered (1 texel) edges of the shadow map can differ: a handful of pixels
+    assert (np.abs(frontal).max(axis=2) > 2).mean() < 0.002
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

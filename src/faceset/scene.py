@@ -132,7 +132,8 @@ class Lighting(_Replaceable):
 
     ``spherical_harmonics`` optionally replaces ambient + diffuse by a 9-coefficient
     irradiance per channel (shape (9, 3), Ramamoorthi & Hanrahan 2001); specular terms of the
-    directional lights still apply.
+    directional lights still apply. ``shadows``: the directional lights cast shadows
+    (render/shadow.py), beyond eq 3.7.
     """
 
     ambient: tuple[float, float, float] = (0.35, 0.35, 0.35)
@@ -140,6 +141,7 @@ class Lighting(_Replaceable):
     specular: float = 0.05
     shininess: float = 20.0
     spherical_harmonics: tuple[tuple[float, float, float], ...] | None = None
+    shadows: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "ambient", _rgb(self.ambient, "ambient light"))
@@ -225,6 +227,7 @@ def scene_to_dict(scene: Scene) -> dict:
             "specular": scene.lighting.specular,
             "shininess": scene.lighting.shininess,
             "spherical_harmonics": scene.lighting.spherical_harmonics,
+            "shadows": scene.lighting.shadows,
         },
         "coefficients": dataclasses.asdict(scene.coefficients),
         "colour_transform": dataclasses.asdict(scene.colour_transform),
@@ -243,6 +246,7 @@ def scene_from_dict(data: dict) -> Scene:
             specular=lighting["specular"],
             shininess=lighting["shininess"],
             spherical_harmonics=lighting.get("spherical_harmonics"),
+            shadows=bool(lighting.get("shadows", False)),
         ),
         coefficients=Coefficients(**data["coefficients"]),
         colour_transform=ColourTransform(**data.get("colour_transform", {})),

@@ -51,6 +51,7 @@ class RenderSettings:
     degradation: Degradation = field(default_factory=Degradation)
     outputs: tuple[str, ...] = ()
     seed: int = 0
+    shadows: bool = False
 
     @property
     def random(self) -> bool:
@@ -67,6 +68,7 @@ class RenderSettings:
             distance=d["camera"]["distance"], background=d["background"]["type"],
             colour=tuple(d["background"]["colour"]), background_images=background_images,
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
+            shadows=d["lights"]["shadows"],
         )  # fmt: skip
 
 
@@ -106,14 +108,15 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(identity.encode()), index])
 
 
-def view_scene(asset: FaceAsset, view: View, camera) -> Scene:
-    """The asset's fitted scene turned to the view's pose and lit from its light."""
+def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False) -> Scene:
+    """The asset's fitted scene turned to the view's pose and lit from its light (casting
+    shadows with ``shadows``)."""
     fitted = asset.lighting
     light = fitted.lights[0] if fitted.lights else DirectionalLight()
     intensity = light.intensity if view.intensity is None else (view.intensity,) * 3
     ambient = fitted.ambient if view.ambient is None else (view.ambient,) * 3
     lighting = fitted.replace(
-        ambient=ambient, spherical_harmonics=None,
+        ambient=ambient, spherical_harmonics=None, shadows=shadows,
         lights=(DirectionalLight(view.light_azimuth, view.light_elevation, intensity),),
     )  # fmt: skip
     pose = Pose(yaw=view.yaw, pitch=view.pitch, roll=view.roll,
@@ -177,7 +180,7 @@ def render_chunk(
         vertices = asset.vertices(weights)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
-        scenes = [view_scene(asset, v, camera) for _, v in members]
+        scenes = [view_scene(asset, v, camera, settings.shadows) for _, v in members]
         images, coverage = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],

@@ -52,6 +52,7 @@ DEFAULTS: dict = {
     "lights": {
         "azimuth": {"min": -60, "max": 60, "step": 30},
         "elevation": {"min": -30, "max": 30, "step": 30},
+        "shadows": False,  # cast shadows (render/shadow.py); eq 3.7 alone has none
     },  # fmt: skip
     "random": {
         "count": 0,
@@ -161,6 +162,9 @@ class DatasetSpec:
         _int(merged["jpeg_quality"], "jpeg_quality", 1, 100)
         _int(merged["supersample"], "supersample", 1, 4)
         _int(merged["seed"], "seed", 0, 2**32 - 1)
+        if not isinstance(merged["lights"]["shadows"], bool):
+            raise ParameterError(f"spec: lights.shadows must be true or false, "
+                                 f"got {merged['lights']['shadows']!r}")  # fmt: skip
         framing = merged["framing"]
         if not isinstance(framing, int | float) or not 1.0 <= framing <= 10.0:
             raise ParameterError(f"spec: framing must be a number in [1, 10], got {framing!r}")

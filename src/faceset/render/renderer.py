@@ -22,6 +22,7 @@ from ..scene import Camera, Scene
 from .composite import downsample, over
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
+from .shadow import lit_fraction, shadow_map_into
 from .texture import bilinear_into
 
 DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
@@ -31,9 +32,10 @@ DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
 def _render_into(
     xy, depth, world, normals, triangles, occluders, corner_uv, texture, colours, use_texture,
     perspective, cull_back, camera_z, ambient, directions, intensities, ks, shininess, sh, use_sh,
-    image, coverage, depth_buf, tri_buf, bary_buf,
+    shadow_size, image, coverage, depth_buf, tri_buf, bary_buf,
 ):  # fmt: skip
-    """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1])."""
+    """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1]);
+    ``shadow_size`` > 0: the lights cast shadows, from depth maps of that many texels a side."""
     depth_buf[:] = np.inf
     tri_buf[:] = -1
     image[:] = 0.0
@@ -44,6 +46,22 @@ def _render_into(
     albedo = np.empty(3, dtype=np.float32)
     diffuse = np.empty(3, dtype=np.float32)
     specular = np.empty(3, dtype=np.float32)
+    n_lights = directions.shape[0] if shadow_size > 0 else 0
+    lit = np.ones(directions.shape[0], dtype=np.float32)
+    side = max(shadow_size, 1)
+    shadow_maps = np.empty((n_lights, side, side), dtype=np.float32)
+    light_xy = np.empty((n_lights, xy.shape[0], 2), dtype=np.float32)
+    light_depth = np.empty((n_lights, xy.shape[0]), dtype=np.float32)
+    texels = np.empty(n_lights, dtype=np.float64)
+    if n_lights:
+        map_triangles = np.empty((side, side), dtype=np.int32)
+        map_bary = np.empty((side, side, 3), dtype=np.float32)
+        for j in range(n_lights):
+            texels[j] = shadow_map_into(
+                world, triangles, occluders, directions[j, 0], directions[j, 1],
+                directions[j, 2], light_xy[j], light_depth[j], shadow_maps[j], map_triangles,
+                map_bary,
+            )  # fmt: skip
     for row in range(height):
         for col in range(width):
             t = tri_buf[row, col]
@@ -82,9 +100,18 @@ def _render_into(
             else:
                 for k in range(3):
                     albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
+            for j in range(n_lights):
+                cos_to_light = nx * directions[j, 0] + ny * directions[j, 1] + nz * directions[j, 2]
+                if cos_to_light > 0.0:
+                    lit[j] = lit_fraction(
+                        b0 * light_xy[j, i0, 0] + b1 * light_xy[j, i1, 0] + b2 * light_xy[j, i2, 0],
+                        b0 * light_xy[j, i0, 1] + b1 * light_xy[j, i1, 1] + b2 * light_xy[j, i2, 1],
+                        b0 * light_depth[j, i0] + b1 * light_depth[j, i1] + b2 * light_depth[j, i2],
+                        cos_to_light, shadow_maps[j], texels[j],
+                    )  # fmt: skip
             shading_terms_into(
                 nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh,
-                use_sh, diffuse, specular,
+                use_sh, lit, diffuse, specular,
             )  # fmt: skip
             for k in range(3):
                 image[row, col, k] = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
@@ -110,8 +137,8 @@ def _transform_normals_into(model_normals, M, out):
 def _render_batch_into(
     vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, occluders,
     corner_uv, texture, colours, use_texture, cull_back, camera_z, ambient, directions,
-    intensities, ks, shininess, sh, use_sh, model_normals, normal_maps, xy, depth, world,
-    normals, image, coverage, depth_buf, tri_buf, bary_buf,
+    intensities, ks, shininess, sh, use_sh, shadow_size, model_normals, normal_maps, xy, depth,
+    world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
 ):  # fmt: skip
     for b in numba.prange(vertices.shape[0]):
         project_into(
@@ -125,9 +152,15 @@ def _render_batch_into(
         _render_into(
             xy[b], depth[b], world[b], normals[b], triangles, occluders, corner_uv, texture,
             colours[b], use_texture, projection_code == 2, cull_back, camera_z, ambient[b],
-            directions[b], intensities[b], ks[b], shininess[b], sh[b], use_sh[b], image[b],
-            coverage[b], depth_buf[b], tri_buf[b], bary_buf[b],
+            directions[b], intensities[b], ks[b], shininess[b], sh[b], use_sh[b],
+            shadow_size[b], image[b], coverage[b], depth_buf[b], tri_buf[b], bary_buf[b],
         )  # fmt: skip
+
+
+def _shadow_size(light: LightingArrays, camera: Camera) -> int:
+    """Texels a side of the shadow maps: the rendering grid's width (the head covers about
+    as many texels from the light as pixels from the camera), 0 without shadows."""
+    return int(np.clip(camera.width, 64, 2048)) if light.shadows else 0
 
 
 @dataclass(frozen=True)
@@ -212,7 +245,8 @@ class MeshRenderer:
             self.occluders, self.corner_uv, texture_arr, colour_arr, use_texture,
             camera.projection == "perspective", self.cull_back, np.float32(camera.distance),
             light.ambient, light.directions, light.intensities, light.specular, light.shininess,
-            light.sh, light.use_sh, image, coverage, depth_buf, tri_buf, bary_buf,
+            light.sh, light.use_sh, _shadow_size(light, fine), image, coverage, depth_buf,
+            tri_buf, bary_buf,
         )  # fmt: skip
         image = downsample(image, supersample)
         alpha = downsample(coverage, supersample)
@@ -282,6 +316,7 @@ class MeshRenderer:
         shininess = np.array([a.shininess for a in lights], np.float32)
         sh = np.stack([a.sh for a in lights])
         use_sh = np.array([a.use_sh for a in lights])
+        shadow_size = np.array([_shadow_size(a, camera) for a in lights], np.int64)
         normals = np.empty_like(world)
         image = np.empty((batch, camera.height, camera.width, 3), np.float32)
         coverage = np.empty((batch, camera.height, camera.width), np.float32)
@@ -292,7 +327,8 @@ class MeshRenderer:
             PROJECTION_CODES[camera.projection], self.triangles, self.occluders, self.corner_uv,
             texture_arr,
             colour_arr, use_texture, self.cull_back, np.float32(camera.distance), ambient,
-            directions, intensities, ks, shininess, sh, use_sh, model_normals, normal_maps, xy,
+            directions, intensities, ks, shininess, sh, use_sh, shadow_size, model_normals,
+            normal_maps, xy,
             depth, world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
         )  # fmt: skip
         return image, coverage

@@ -62,6 +62,7 @@ class LightingArrays:
     shininess: float
     sh: np.ndarray  # (9, 3)
     use_sh: bool
+    shadows: bool
 
     @classmethod
     def of(cls, lighting: Lighting) -> LightingArrays:
@@ -81,6 +82,7 @@ class LightingArrays:
             shininess=float(lighting.shininess),
             sh=sh,
             use_sh=use_sh,
+            shadows=bool(lighting.shadows),
         )
 
 
@@ -98,10 +100,11 @@ def sh_irradiance(nx, ny, nz, sh, c):
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def shading_terms_into(
-    nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh, use_sh, diffuse,
-    specular,
+    nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh, use_sh, lit,
+    diffuse, specular,
 ):  # fmt: skip
-    """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V."""
+    """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V; light j's
+    terms are scaled by ``lit[j]`` (1 unshadowed, 0 in its cast shadow: render/shadow.py)."""
     for c in range(3):
         diffuse[c] = max(sh_irradiance(nx, ny, nz, sh, c), 0.0) if use_sh else ambient[c]
         specular[c] = 0.0
@@ -110,23 +113,24 @@ def shading_terms_into(
         ly = directions[j, 1]
         lz = directions[j, 2]
         ndl = nx * lx + ny * ly + nz * lz
-        if ndl <= 0.0:
+        if ndl <= 0.0 or lit[j] <= 0.0:
             continue
         if not use_sh:
             for c in range(3):
-                diffuse[c] += intensities[j, c] * ndl
+                diffuse[c] += intensities[j, c] * ndl * lit[j]
         if ks > 0.0:
             # F . V with the reflected direction F = 2 (N . L) N - L
             fv = (2.0 * ndl * nx - lx) * vx + (2.0 * ndl * ny - ly) * vy
             fv += (2.0 * ndl * nz - lz) * vz
             if fv > 0.0:
-                highlight = ks * fv**shininess
+                highlight = ks * fv**shininess * lit[j]
                 for c in range(3):
                     specular[c] += intensities[j, c] * highlight
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def _shade_normals_into(normals, views, ambient, directions, intensities, ks, n, sh, use_sh, d, s):
+    lit = np.ones(directions.shape[0], dtype=np.float32)  # no shadows for loose normals
     for i in range(normals.shape[0]):
         shading_terms_into(
             normals[i, 0],
@@ -142,6 +146,7 @@ def _shade_normals_into(normals, views, ambient, directions, intensities, ks, n,
             n,
             sh,
             use_sh,
+            lit,
             d[i],
             s[i],
         )

@@ -1,0 +1,63 @@
+"""Cast shadows by shadow mapping (render/shadow.py): where they fall, how dark, and no
+self-shadowing of lit surfaces."""
+
+import numpy as np
+
+from faceset.render import MeshRenderer
+from faceset.scene import Camera, DirectionalLight, Lighting, Scene
+
+from .meshes import grid_plane, uv_sphere
+
+CAMERA = Camera(width=96, height=96, focal=200.0, distance=100.0, projection="orthographic")
+LIGHT = DirectionalLight(azimuth=45.0, elevation=0.0, intensity=(0.8, 0.8, 0.8))
+
+
+def _ball_over_plane():
+    """A 40 x 40 plane at z = 0 facing the camera and a ball of radius 4 at z = 8."""
+    plane_v, plane_t, _ = grid_plane(40.0, 41)
+    ball_v, ball_t = uv_sphere(4.0, 24, 48)
+    ball_v = ball_v + np.float32([0.0, 0.0, 8.0])
+    return np.concatenate([plane_v, ball_v]), np.concatenate([plane_t, ball_t + len(plane_v)])
+
+
+def _render(vertices, triangles, shadows: bool):
+    lighting = Lighting(ambient=(0.2, 0.2, 0.2), lights=(LIGHT,), specular=0.0,
+                        shadows=shadows)  # fmt: skip
+    return MeshRenderer(triangles).render(vertices, Scene(camera=CAMERA, lighting=lighting))
+
+
+def _column(x: float) -> int:  # image column of model x (2 px a unit, centre 47.5)
+    return int(round(47.5 + 2 * x))
+
+
+def test_the_ball_shadows_the_plane_where_the_light_says():
+    """Light from azimuth 45 (toward -x): the ball's shadow falls on the plane around
+    x = +8 (8 cm up, 45 degrees), lit only by the ambient term; the plane away from it is
+    fully lit, exactly as without shadows."""
+    vertices, triangles = _ball_over_plane()
+    shadowed = _render(vertices, triangles, True).image[..., 0]
+    plain = _render(vertices, triangles, False).image[..., 0]
+    albedo = 0.75
+    lit_value = albedo * (0.2 + 0.8 * np.cos(np.radians(45)))
+    rows = slice(44, 52)  # y within +-2 of 0
+    in_shadow = shadowed[rows, _column(7.0) : _column(9.0)]
+    assert np.allclose(in_shadow, albedo * 0.2, atol=1e-3)
+    assert np.allclose(plain[rows, _column(7.0) : _column(9.0)], lit_value, atol=1e-3)
+    far = (slice(10, 20), slice(_column(-18.0), _column(-10.0)))  # up and left: no shadow
+    assert np.allclose(shadowed[far], lit_value, atol=1e-3)
+    assert np.array_equal(shadowed[far], plain[far])
+
+
+def test_lit_surfaces_do_not_shadow_themselves():
+    """A lone ball: wherever it faces the light by more than a grazing angle, the shadowed
+    render equals the plain one (the depth bias holds off shadow acne)."""
+    vertices, triangles = uv_sphere(10.0, 48, 96)
+    shadowed = _render(vertices, triangles, True)
+    plain = _render(vertices, triangles, False)
+    mask = plain.raster.mask
+    direct = plain.image[..., 0] - 0.75 * 0.2  # the directional part: 0.75 * 0.8 * cos
+    facing = mask & (direct > 0.75 * 0.8 * 0.25)
+    assert facing.sum() > 500
+    assert np.abs(shadowed.image[facing] - plain.image[facing]).max() < 1e-4
+    assert np.array_equal(shadowed.image[~facing & mask] <= plain.image[~facing & mask] + 1e-6,
+                          np.ones((~facing & mask).sum(), bool)[:, None].repeat(3, 1))  # fmt: skip
