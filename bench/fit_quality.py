@@ -9,7 +9,13 @@ measurement in ../shared/anchors/eos-sfm/README.md), all methods get the same dl
 - OpenCV ``solvePnP`` of the 68 points to the ICT mean face (focal = image diagonal).
 
 Prints yaw and pitch errors against the (nominal) labels, per pan and overall, the landmark
-NME of the faceset fits and the time per fit. Run: ``python bench/fit_quality.py [--series 1 2]``.
+NME of the faceset fits and the time per fit; then two measures of how much of the error is
+the labels' and the landmarks' rather than the fit's: the correlation of faceset's and eos's
+yaw errors over the photos, and the yaw MAE left after each subject's mean error (per series)
+is removed (a subject who turned further or less than the marks at every pan, or a face whose
+landmarks read as turned, is a constant offset).
+
+Run: ``python bench/fit_quality.py [--series 1 2]``.
 """
 
 from __future__ import annotations
@@ -104,7 +110,7 @@ def main():
     errors = {k: [] for k in [*methods, *others]}
     seconds = {k: [] for k in errors}
     nmes = {k: [] for k in methods}
-    pans = []
+    pans, groups = [], []
     print(f"{len(rows)} Pointing'04 images (series {args.series}, tilt 0, |pan| <= {args.max_pan})")
     for row in rows:
         rgb = read_image(row["file"])
@@ -112,6 +118,7 @@ def main():
         landmarks = predict_landmarks(rgb, find_face(rgb).box)
         truth = np.array([float(row["pan_deg"]), float(row["tilt_deg"])])
         pans.append(float(row["pan_deg"]))
+        groups.append((row["series"], row["subject"]))
         for name, fitter in methods.items():
             t0 = time.perf_counter()
             result = fitter.fit(rgb, landmarks=landmarks)
@@ -131,6 +138,18 @@ def main():
     for name, values in nmes.items():
         mean, worst = np.mean(values), np.max(values)
         print(f"{name:<18} landmark NME of the fit: mean {mean:.4f}, max {worst:.4f}")
+    for name in errors:
+        if errors[name]:
+            yaw = np.array(errors[name])[:, 0]
+            means = {g: yaw[[h == g for h in groups]].mean() for g in set(groups)}
+            left = yaw - np.array([means[g] for g in groups])
+            print(
+                f"{name:<18} yaw MAE less each subject's mean error {np.abs(left).mean():5.2f} "
+                f"(subject means {', '.join(f'{v:+.1f}' for v in sorted(means.values()))})"
+            )
+    if errors["eos"]:
+        a, b = np.array(errors["faceset lm"])[:, 0], np.array(errors["eos"])[:, 0]
+        print(f"correlation of faceset's and eos's yaw errors: {np.corrcoef(a, b)[0, 1]:.2f}")
     print("(labels are nominal: the subjects looked at wall marks, several degrees off)")
 
 
