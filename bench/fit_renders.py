@@ -1,0 +1,93 @@
+"""Head-pose accuracy of the fit on renders at known poses, with dlib in the loop.
+
+Pointing'04's labels are nominal (the subjects turned toward wall marks), so its errors mix the
+fit's with the subjects'. Here the truth is exact: each frontal photo (Pointing'04 series 2,
+pan 0, by default) is fitted and its textured head rendered by ``faceset make`` at yaws
+-50..50 (step 5, pitch 0); dlib marks every render and the fits (faceset's fast path, eos)
+start from those landmarks, as in ``fit_quality.py``. The photos' own fits set the renders'
+texture, so a frontal fit's error is baked into its renders (it is the same for both
+methods). faceset fits its own model's shapes here, eos the Surrey model's: an advantage to
+faceset that the labelled photos do not give.
+
+Prints the yaw and pitch errors per method and the correlation of the two methods' yaw errors
+over the renders (on the labelled photos ``fit_quality.py`` prints the same).
+
+    python bench/fit_renders.py [--photos PHOTO...] [--work DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from common import pointing04_rows
+from fit_quality import eos_fitter, summarise
+
+from faceset.dataset.make import make_dataset
+from faceset.dataset.spec import DatasetSpec
+from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.image.detect import find_face
+from faceset.image.io import read_image
+from faceset.image.landmarks import predict_landmarks
+from faceset.model import load_model
+
+
+def render_views(photo: Path, out: Path, model) -> None:
+    """The fitted head of ``photo`` at yaws -50..50 (step 5), frontal light, grey background."""
+    spec = DatasetSpec.parse({
+        "size": 256, "poses": {"yaw": {"min": -50, "max": 50, "step": 5}, "pitch": 0},
+        "lights": {"azimuth": 0, "elevation": 0},
+        "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
+        "fit": {"optimizer": "lm"},
+    })  # fmt: skip
+    make_dataset(photo, out, spec, model, quiet=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--photos", type=Path, nargs="+", default=None,
+                        help="frontal photos (default: Pointing'04 series 2, pan 0)")  # fmt: skip
+    parser.add_argument("--work", type=Path, default=None, help="keep (and reuse) the renders")
+    args = parser.parse_args()
+    photos = args.photos or [Path(r["file"]) for r in pointing04_rows((2,), max_pan=0.0)]
+    work = args.work or Path(tempfile.mkdtemp())
+    model = load_model("ict")
+    fitter = Fitter(model, FitOptions(optimizer="lm"))
+    eos = eos_fitter()
+    errors = {"faceset lm": [], "eos": []}
+    seconds = {k: [] for k in errors}
+    yaws = []
+    for photo in photos:
+        out = work / photo.stem
+        if not (out / "metadata.csv").is_file():
+            render_views(photo, out, model)
+        for row in csv.DictReader((out / "metadata.csv").read_text().splitlines()):
+            rgb = read_image(out / row["file_name"])
+            h, w = rgb.shape[:2]
+            landmarks = predict_landmarks(rgb, find_face(rgb).box)
+            truth = np.array([float(row["yaw"]), float(row["pitch"])])
+            yaws.append(truth[0])
+            t0 = time.perf_counter()
+            pose = fitter.fit(rgb, landmarks=landmarks).pose
+            seconds["faceset lm"].append(time.perf_counter() - t0)
+            errors["faceset lm"].append(np.array([pose.yaw, pose.pitch]) - truth)
+            if eos is not None:
+                t0 = time.perf_counter()
+                yaw, pitch = eos(landmarks, w, h)
+                seconds["eos"].append(time.perf_counter() - t0)
+                errors["eos"].append(np.array([yaw, pitch]) - truth)
+    print(f"{len(yaws)} renders of {len(photos)} fitted photos (yaw -50..50, pitch 0); in {work}")
+    for name in errors:
+        if errors[name]:
+            summarise(name, errors[name], yaws, seconds[name])
+    if errors["eos"]:
+        a, b = (np.array(errors[k])[:, 0] for k in errors)
+        print(f"correlation of the two methods' yaw errors: {np.corrcoef(a, b)[0, 1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
