@@ -4,6 +4,14 @@
 can be the one-call API: a subpackage named ``fit`` would shadow that function.)
 """
 
-from .pipeline import FitOptions, FitResult, Fitter
-
 __all__ = ["FitOptions", "FitResult", "Fitter"]
+
+
+def __getattr__(name: str):
+    """The pipeline's names, imported on first use: rendering workers need the landmark
+    contour (fitting/landmarks.py) but not the optimizers and scipy behind the pipeline."""
+    if name in __all__:
+        from . import pipeline
+
+        return getattr(pipeline, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
