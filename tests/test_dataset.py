@@ -352,6 +352,17 @@ def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, m
             == pq.read_table(reference / "manifest.parquet").to_pylist())  # fmt: skip
 
 
+def test_auto_workers_use_every_cpu_only_for_long_runs(monkeypatch):
+    from faceset.dataset import engines
+
+    monkeypatch.setattr(engines.os, "cpu_count", lambda: 4)
+    assert engines.auto_workers("local", engines.AUTO_PROCESS_CHUNKS - 1) == 1
+    assert engines.auto_workers("local", engines.AUTO_PROCESS_CHUNKS) == 4
+    assert engines.auto_workers("ray", 1) == 4
+    monkeypatch.setattr(engines.os, "cpu_count", lambda: None)
+    assert engines.auto_workers("local", 100) == 1
+
+
 def test_ray_engine_writes_the_same_files(tmp_path, photo_dir, synthetic, made):
     pytest.importorskip("ray", reason="the Ray engine needs the cluster extra (ray)")
     reference, _ = made

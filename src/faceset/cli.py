@@ -21,6 +21,10 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _workers(text: str) -> int | None:
+    return None if text == "auto" else _positive_int(text)
+
+
 def _model_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--model",
@@ -349,8 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=["png", "jpg"], default=None)
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--engine", choices=["local", "ray"], default="local")
-    p.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                   help="worker processes (local) or CPUs of a local Ray")  # fmt: skip
+    p.add_argument("--workers", type=_workers, default=None, metavar="N|auto",
+                   help="worker processes (local; 1: this process) or CPUs of a local Ray; "
+                   "auto (default): every CPU for runs of 512 images or more")  # fmt: skip
     p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
     _model_option(p)
     p.set_defaults(func=_cmd_make)

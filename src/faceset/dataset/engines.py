@@ -1,6 +1,7 @@
 """Execution engines: run chunk tasks and hand back their results as they finish.
 
-- ``inprocess``: this process, numba's threads spread over each batch;
+- ``inprocess``: this process, numba's threads spread over each batch (only the renderer runs
+  in parallel: compositing, encoding and labels use one core);
 - ``local`` with N workers: N spawned processes, one numba thread each (no oversubscription);
 - ``ray``: Ray tasks on a local or remote cluster (``address``), the face assets shipped once
   through Ray's object store, so that nodes need no shared copy of the fits.
@@ -25,6 +26,7 @@ from .chunk import ChunkResult, RenderSettings, render_chunk
 from .views import View
 
 ENGINES = ("local", "ray")
+AUTO_PROCESS_CHUNKS = 8  # from 8 chunks (512 images) on, worker processes beat this process
 
 
 @dataclass(frozen=True)
@@ -125,11 +127,25 @@ def _render_remote(asset: FaceAsset, task: Task, settings: RenderSettings) -> Ch
     return render_chunk(asset, list(task.views), settings)
 
 
+def auto_workers(engine: str, chunks: int) -> int:
+    """The worker count when none is given: every CPU for Ray; for local processes every CPU
+    once the run is long enough to repay their start-up (about a second each), else this
+    process (whose renderer still spreads each batch over numba's threads)."""
+    cpus = os.cpu_count() or 1
+    if engine == "ray":
+        return cpus
+    return min(cpus, chunks) if chunks >= AUTO_PROCESS_CHUNKS else 1
+
+
 def run(tasks, assets: dict[str, Path], settings: RenderSettings, engine: str = "local",
-        workers: int = 1, address: str | None = None):  # fmt: skip
-    """Results (task, ChunkResult) in the order they finish."""
+        workers: int | None = None, address: str | None = None):  # fmt: skip
+    """Results (task, ChunkResult) in the order they finish; ``workers`` None: see
+    :func:`auto_workers`."""
     if engine not in ENGINES:
         raise FacesetError(f"--engine must be one of {', '.join(ENGINES)}")
+    tasks = list(tasks)
+    if workers is None:
+        workers = auto_workers(engine, len(tasks))
     if engine == "ray":
         return ray_tasks(tasks, assets, settings, address, workers)
     if workers == 1:

@@ -153,7 +153,7 @@ def chunks_of(identity: str, views: list[View]) -> list[Task]:
 
 def make_dataset(
     source: str | Path, out: str | Path, spec: DatasetSpec, model: MorphableModel,
-    identity: str | None = None, engine: str = "local", workers: int = 1,
+    identity: str | None = None, engine: str = "local", workers: int | None = None,
     address: str | None = None, quiet: bool = False, progress=None,
 ) -> MakeReport:  # fmt: skip
     """Make (or resume) the dataset of ``source`` in ``out``; ``progress(done, total)`` is
