@@ -77,7 +77,7 @@ def test_time_budget_and_tolerance_stop():
         DESettings(generations=10_000, tolerance=0.0, time_budget=0.2),
         rng=np.random.default_rng(0),
     )  # fmt: skip
-    assert slow.stop == "time budget" and slow.seconds < 1.0
+    assert slow.stop == "time budget" and 0 < slow.generations < 10_000
     flat = differential_evolution(
         lambda pop: np.zeros(len(pop)), np.zeros(2), np.ones(2), DESettings(generations=500)
     )

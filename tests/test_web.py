@@ -103,11 +103,11 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
         path.write_bytes(r.content)
         return read_image(path).astype(float)
 
-    preview(yaw=0)
-    start = time.perf_counter()
     left, right = preview(yaw=-30), preview(yaw=30, expressions={"smile": 1.0})
-    assert (time.perf_counter() - start) / 2 < 1.0  # generous here; bench/serve.py measures
-    assert left.shape == (256, 256, 3) and np.abs(left - right).mean() > 3
+    assert left.shape == (256, 256, 3) and np.abs(left - right).mean() > 3  # speed: bench/serve.py
+    side = {"yaw": 20, "light_azimuth": 75}
+    shadowed, plain = preview(**side, shadows=True), preview(**side)
+    assert (shadowed <= plain + 1).all() and (shadowed < plain - 10).any()
     assert client.post(f"/api/photos/{pid}/preview",
                        json={"expressions": {"sneer": 1}}).status_code == 400  # fmt: skip
     # a dataset in the background, then its gallery and its zip

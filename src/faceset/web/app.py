@@ -35,6 +35,7 @@ class ViewRequest(BaseModel):
     light_azimuth: float = 0.0
     light_elevation: float = 0.0
     expressions: dict[str, float] = {}
+    shadows: bool = False
 
 
 class DatasetRequest(BaseModel):

@@ -204,7 +204,7 @@ class Service:
 
     def preview(self, photo_id: str, view: dict) -> bytes:
         """A 256 x 256 PNG of the fitted face under ``view`` (yaw, pitch, roll,
-        light_azimuth, light_elevation, expressions: {preset: weight})."""
+        light_azimuth, light_elevation, expressions: {preset: weight}, shadows: bool)."""
         with self._lock:
             if photo_id not in self._renderers:
                 path = self.store.photo_dir(photo_id) / "fit" / ASSET_FILE
@@ -224,7 +224,7 @@ class Service:
                                                        "light_elevation")}  # fmt: skip
         v = View(**angles)
         camera = asset.camera(PREVIEW_SIZE)
-        scene = view_scene(asset, v, camera)
+        scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
         vertices = asset.vertices(weights)[asset.keep]
         out = renderer.render(vertices, scene, texture=asset.albedo,
                               background=asset.plate_at(PREVIEW_SIZE))  # fmt: skip

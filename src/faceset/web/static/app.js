@@ -223,6 +223,7 @@ function buildSliders() {
     label.append(input, out);
     box.appendChild(label);
   };
+  $("preview-shadows").onchange = schedulePreview;
   SLIDERS.forEach(([n, lo, hi]) => add(n, lo, hi, 1, 0));
   state.info.expressions.forEach((e) => add(e, 0, 1, 0.05, 0));
   const boxes = $("expression-boxes");
@@ -243,7 +244,7 @@ async function renderPreview() {
   if (previewBusy) { previewAgain = true; return; }
   previewBusy = true;
   try {
-    const body = { expressions: {} };
+    const body = { expressions: {}, shadows: $("preview-shadows").checked };
     SLIDERS.forEach(([n]) => { body[n] = Number($(`slider-${n}`).value); });
     state.info.expressions.forEach((e) => { body.expressions[e] = Number($(`slider-${e}`).value); });
     const blob = await api(`/api/photos/${state.photo.id}/preview`, {
@@ -268,7 +269,7 @@ function specFromForm() {
   return {
     size: n("size"), format: f.get("format"),
     poses: { yaw: range("yaw"), pitch: range("pitch"), roll: 0 },
-    lights: { azimuth: range("az"), elevation: range("el") },
+    lights: { azimuth: range("az"), elevation: range("el"), shadows: f.get("shadows") === "on" },
     random: { count: n("random") },
     expressions: f.getAll("expression").length ? f.getAll("expression") : ["neutral"],
     fit: { optimizer: $("optimizer").value },
