@@ -107,7 +107,8 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
         limit = 2 * max(1, int(ray.cluster_resources().get("CPU", workers)))
         pending, queue = {}, iter(list(tasks))
         for task in queue:
-            pending[remote.remote(refs[task.identity], task, settings)] = task
+            pending[remote.remote(refs[task.identity], str(assets[task.identity]), task,
+                                  settings)] = task  # fmt: skip
             if len(pending) >= limit:
                 break
         while pending:
@@ -116,14 +117,24 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
             yield task, ray.get(done[0])
             nxt = next(queue, None)
             if nxt is not None:
-                pending[remote.remote(refs[nxt.identity], nxt, settings)] = nxt
+                pending[remote.remote(refs[nxt.identity], str(assets[nxt.identity]), nxt,
+                                      settings)] = nxt  # fmt: skip
     finally:
         if started:
             ray.shutdown()
 
 
-def _render_remote(asset: FaceAsset, task: Task, settings: RenderSettings) -> ChunkResult:
+_REMOTE_ASSETS: dict[str, FaceAsset] = {}  # per Ray worker process: asset path -> asset
+
+
+def _render_remote(asset: FaceAsset, key: str, task: Task,
+                   settings: RenderSettings) -> ChunkResult:  # fmt: skip
+    """A chunk on a Ray worker. Every task receives a fresh copy of the asset from the object
+    store; the worker keeps the first one it saw under ``key`` and renders with that, so that
+    what is cached per asset (the coarse mesh, chunk.coarse_mesh) is built once per worker,
+    not once per chunk."""
     _one_thread()
+    asset = _REMOTE_ASSETS.setdefault(key, asset)
     return render_chunk(asset, list(task.views), settings)
 
 
