@@ -131,3 +131,51 @@ def test_glb_export_round_trip(tmp_path, synthetic, texture):
     assert np.allclose(xyz.max(axis=0), synthetic.mean.max(axis=0) * 0.01, atol=1e-5)
     png = gltf["bufferViews"][4]
     assert binary[png["byteOffset"] : png["byteOffset"] + 4] == b"\x89PNG"
+
+
+def two_heads(model, offset=11.0):
+    """The model twice, one above the other, both copies on the same UV layout (as ICT's
+    eyeballs share theirs with each other and with the face's tile)."""
+    from dataclasses import replace
+
+    n = model.n_vertices
+    mean = np.concatenate([model.mean - [0, offset, 0], model.mean + [0, offset, 0]])
+    return replace(
+        model, name="two-heads", mean=mean,
+        shape_basis=np.concatenate([model.shape_basis] * 2, axis=1),
+        expression_basis=np.concatenate([model.expression_basis] * 2, axis=1),
+        colour_mean=np.concatenate([model.colour_mean, 1.0 - model.colour_mean[:, ::-1]]),
+        colour_basis=np.concatenate([model.colour_basis] * 2, axis=1),
+        triangles=np.concatenate([model.triangles, model.triangles + n]),
+        triangle_uv=np.concatenate([model.triangle_uv] * 2), landmarks=None, regions={},
+    )  # fmt: skip
+
+
+def test_atlas_packs_overlapping_charts_into_their_own_tiles(synthetic):
+    single = texel_map(synthetic, 64)
+    double = texel_map(two_heads(synthetic), 64)
+    assert double.tiles == 2 * single.tiles
+    t = len(synthetic.triangles)
+    first = (double.triangle >= 0) & (double.triangle < t)
+    second = double.triangle >= t
+    # every triangle of both copies owns texels, as many as it did alone
+    assert abs(int(first.sum()) - int(second.sum())) <= 0.01 * first.sum()
+    assert abs(int(first.sum()) - int(single.covered.sum())) <= 0.01 * first.sum()
+    assert len(np.unique(double.triangle[second])) >= 0.95 * len(np.unique(single.triangle))
+
+
+def test_round_trip_of_overlapping_charts(synthetic):
+    """Two differently coloured copies sharing one UV layout: each re-renders its own colours
+    (an atlas that let one copy's texels stand for the other's would swap them)."""
+    heads = two_heads(synthetic)
+    camera = Camera(width=400, height=400, focal=400 * 100 / 48, distance=100)
+    lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
+    scene = Scene(camera=camera, lighting=lighting)
+    photo = MeshRenderer(heads.triangles).render(heads.mean, scene, colours=heads.colour_mean,
+                                                 background=(0.2, 0.2, 0.2))  # fmt: skip
+    maps = extract_texture(photo.image, heads, heads.mean, scene, size=SIZE)
+    again = MeshRenderer(heads.triangles, maps.texels.corner_uv).render(
+        heads.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo
+    )  # fmt: skip
+    inside = photo.alpha > 0.99
+    assert psnr(again.image, photo.image, inside) >= 30.0
