@@ -68,6 +68,31 @@ def test_symmetric_fill_recovers_the_hidden_half(synthetic, texture):
     assert psnr(maps.texture, texture, hidden) >= 25.0
 
 
+def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
+    """An asymmetric face seen at yaw 20: wherever the photo saw a texel fully (facing above
+    FULL_FACING) the albedo is that sample, not a blend with the other side's texel."""
+    from faceset.geometry.normals import vertex_normals
+    from faceset.geometry.projection import view
+
+    v, u = np.mgrid[0:SIZE, 0:SIZE] / (SIZE - 1)
+    asymmetric = texture.copy()
+    asymmetric[..., 1] += 0.25 * np.sin(14 * u) * np.cos(9 * v)  # differs from its mirror
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    image, scene = render(synthetic, asymmetric, Pose(yaw=20), lighting)
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    # each texel's facing (normal z in the camera frame; the camera is far): the texels seen
+    # at 53-73 degrees (sides of the nose, cheeks), where a mirror blend would show
+    world = view(synthetic.mean, scene.pose, scene.camera).world
+    normals = vertex_normals(world, synthetic.triangles)
+    texels = maps.texels
+    facing = np.zeros(texels.shape)
+    t, b = texels.triangle[texels.covered], texels.barycentric[texels.covered]
+    facing[texels.covered] = np.einsum("mk,mk->m", b, normals[synthetic.triangles[t], 2])
+    seen = (maps.visibility > 0) & (facing > 0.3) & (facing < 0.6)
+    assert seen.mean() > 0.1
+    assert psnr(maps.albedo, asymmetric, seen) >= 35.0  # 29.7 dB with the mirror blended
+
+
 def test_push_pull_fills_smoothly():
     ramp = np.linspace(0, 1, 64, dtype=np.float32)
     image = np.repeat(ramp[None, :, None], 64, axis=0).repeat(3, axis=2)

@@ -6,6 +6,13 @@ t) (the fitted camera), visible when its depth is within ``DEPTH_TOLERANCE`` of 
 z-buffer there, and its weight the facing term: the cosine between the surface normal and the
 direction to the camera, ramped from 0 at ``MIN_FACING`` to 1 at ``FULL_FACING``, so texels
 seen edge-on (stretched) count little and the mirrored side can win there.
+
+The ramp is low on purpose: the photo's own sample is this person's skin under this light,
+the mirror only a guess (faces are not exactly symmetric), so the direct view is trusted fully
+until it is foreshortened about four times (cos 0.25, 75 degrees). With the ramp at 0.15-0.6
+the mirror blended into the sides of the nose and the cheeks of frontal photos and the
+re-render drifted from the photo (5 Pointing'04 photos: PSNR in the face mask 33.9 -> 39.4 dB,
+dlib identity distance 0.107 -> 0.061; docs/texture.md).
 """
 
 from __future__ import annotations
@@ -21,8 +28,8 @@ from ..scene import Scene
 from .atlas import TexelMap
 
 DEPTH_TOLERANCE = 0.4  # cm
-MIN_FACING = 0.15
-FULL_FACING = 0.6
+MIN_FACING = 0.05
+FULL_FACING = 0.25
 
 
 @dataclass(frozen=True)
