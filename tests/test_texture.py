@@ -93,6 +93,26 @@ def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
     assert psnr(maps.albedo, asymmetric, seen) >= 35.0  # 29.7 dB with the mirror blended
 
 
+def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
+    """Fine detail (a pixel-scale noise pattern) survives photo -> texture -> re-render with
+    the re-render's 2x2 supersampling: 25.1 dB here, 23.0 with a bilinear photo lookup."""
+    rng = np.random.default_rng(0)
+    detail = np.clip(0.5 + 0.2 * rng.standard_normal((SIZE, SIZE, 3)), 0, 1).astype(np.float32)
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=160, height=160, focal=160 * 100 / 28, distance=100)
+    scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=lighting)
+    texels = texel_map(synthetic, SIZE)
+    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=detail, background=(0.2, 0.2, 0.2)
+    )  # fmt: skip
+    maps = extract_texture(photo.image, synthetic, synthetic.mean, scene, size=SIZE)
+    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+        synthetic.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo, supersample=2
+    )  # fmt: skip
+    inside = photo.raster.mask & (again.alpha > 0.99)
+    assert psnr(again.image, photo.image, inside) >= 24.0
+
+
 def test_push_pull_fills_smoothly():
     ramp = np.linspace(0, 1, 64, dtype=np.float32)
     image = np.repeat(ramp[None, :, None], 64, axis=0).repeat(3, axis=2)

@@ -13,17 +13,24 @@ until it is foreshortened about four times (cos 0.25, 75 degrees). With the ramp
 the mirror blended into the sides of the nose and the cheeks of frontal photos and the
 re-render drifted from the photo (5 Pointing'04 photos: PSNR in the face mask 33.9 -> 39.4 dB,
 dlib identity distance 0.107 -> 0.061; docs/texture.md).
+
+The photo is sampled by bicubic convolution (Keys 1981; OpenCV's INTER_CUBIC, a = -0.75), not
+bilinearly: the texture is sampled again by the renderer, and a bilinear reconstruction of the
+photo at the texels' sub-pixel positions is a low-pass filter (between two pixel centres it
+averages them) that, with the re-render's 2x2 supersampling, blurred the round trip by about a
+Gaussian of 0.5 px (8 Pointing'04 photos: PSNR in the face mask 38.3 -> 39.7 dB).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..geometry.normals import vertex_normals
 from ..geometry.projection import project, view
-from ..render import Raster, sample_texture
+from ..render import Raster
 from ..scene import Scene
 from .atlas import TexelMap
 
@@ -77,9 +84,7 @@ def sample_photo(
     else:
         facing = n[:, 2]
     weight = np.clip((facing - MIN_FACING) / (FULL_FACING - MIN_FACING), 0.0, 1.0) * visible
-    # bilinear photo lookup, through the renderer's texture sampler (u right, v up)
-    uv = np.stack([xy[:, 0] / (w - 1), 1.0 - xy[:, 1] / (h - 1)], axis=1)
-    sampled = sample_texture(photo, uv)
+    sampled = bicubic(photo, xy)
     colour = np.zeros(texels.shape + (3,), np.float32)
     weights = np.zeros(texels.shape, np.float32)
     normal_map = np.zeros(texels.shape + (3,), np.float32)
@@ -87,3 +92,17 @@ def sample_photo(
     weights[rows, cols] = weight
     normal_map[rows, cols] = n
     return PhotoSample(colour, weights, normal_map)
+
+
+def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(M, C) bicubic samples, clipped to [0, 1], of a float image (H, W, C) at pixel positions
+    xy (M, 2) (pixel centres at integers; edge pixels repeat beyond the border)."""
+    n = len(xy)
+    width = 4096  # OpenCV's remap takes maps below 32767 in each dimension
+    rows = max(1, -(-n // width))
+    maps = np.zeros((2, rows * width), np.float32)
+    maps[:, :n] = xy.T
+    out = cv2.remap(np.ascontiguousarray(image, np.float32), maps[0].reshape(rows, width),
+                    maps[1].reshape(rows, width), cv2.INTER_CUBIC,
+                    borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    return np.clip(out.reshape(rows * width, -1)[:n], 0.0, 1.0)
