@@ -224,3 +224,36 @@ def test_round_trip_of_overlapping_charts(synthetic):
     )  # fmt: skip
     inside = photo.alpha > 0.99
     assert psnr(again.image, photo.image, inside) >= 30.0
+
+
+def test_hair_continues_over_the_unseen_scalp(synthetic):
+    """A frontal photo of a head with dark hair above the forehead and over the back: the back
+    of the head, unseen, continues the hair; the unseen nape and neck stay skin."""
+    from faceset.geometry.projection import view
+    from faceset.texture.hair import scalp_texels
+
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    y, z = points[..., 1], points[..., 2]
+    with np.errstate(invalid="ignore"):
+        painted_hair = texels.covered & ((y > 6.5) | ((z < 0) & (y > 3.0)))
+    hair, skin = np.float32([0.15, 0.1, 0.07]), np.float32([0.8, 0.6, 0.5])
+    rng = np.random.default_rng(0)
+    texture = np.where(painted_hair[..., None], hair, skin) + rng.normal(0, 0.02, (SIZE, SIZE, 3))
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    scene = Scene(pose=Pose(pitch=-10), camera=camera, lighting=lighting)
+    image = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
+    ).image  # fmt: skip
+    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
+                           landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
+    unseen = texels.covered & (maps.visibility == 0)
+    scalp, _ = scalp_texels(texels, synthetic)
+    back_of_head = unseen & scalp & painted_hair
+    with np.errstate(invalid="ignore"):
+        neck = unseen & ~scalp & ~painted_hair & (y < -4)
+    assert back_of_head.sum() > 500 and neck.sum() > 500
+    assert np.abs(maps.texture[back_of_head].mean(axis=0) - hair).max() < 0.08
+    assert np.abs(maps.texture[neck].mean(axis=0) - skin).max() < 0.08

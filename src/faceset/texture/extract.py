@@ -3,7 +3,8 @@ photo divided by the fitted shading) and the visibility of each texel.
 
 ``projection`` (default): each texel samples the photo where the photo sees it (projection.py),
 de-lit by the fitted Stage II shading at its own normal, completed from the mirrored side and
-then by a push-pull fill (fill.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
+then by a push-pull fill (fill.py): the unseen scalp from the photo's hair, the rest from its
+skin (hair.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
 Least Squares warp from the landmarks' texture positions to the photo's landmarks (mls.py),
 sampled by backward mapping. Either way the parts that are not skin (eyeballs, teeth, mouth)
 take the photo where it saw them and keep the model's painted colours where it did not.
@@ -23,6 +24,7 @@ from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .fill import mirror_texels, push_pull, symmetric_merge
+from .hair import hair_texels, scalp_texels
 from .mls import mls_warp
 from .projection import sample_photo
 from .segment import head_region
@@ -54,6 +56,8 @@ class PreparedAtlas:
     mirror: np.ndarray
     part: np.ndarray
     painted: np.ndarray
+    scalp: np.ndarray
+    cheeks: np.ndarray
 
 
 @functools.lru_cache(maxsize=4)
@@ -62,7 +66,9 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     texels = texel_map(surfaces, size)
     mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
     part, painted = _painted_parts(surfaces, texels)
-    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted)
+    scalp, cheeks = scalp_texels(texels, surfaces)
+    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
+                         scalp & ~part, cheeks & ~part)  # fmt: skip
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -129,8 +135,15 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     skin_known = known & ~part
+    hair = hair_texels(albedo, skin_known, atlas.scalp, atlas.cheeks)
+    skin_known &= ~hair
     texture = np.where(known[..., None], colour, push_pull(colour, skin_known))
     albedo = np.where(known[..., None], albedo, push_pull(albedo, skin_known))
+    if hair.any():
+        # the unseen scalp continues the photo's hair (the rest of the unseen skin its skin)
+        scalp = atlas.scalp & ~known
+        texture[scalp] = push_pull(colour, hair)[scalp]
+        albedo[scalp] = push_pull(albedo, hair)[scalp]
     unseen_part = part & ~known
     part_known = known & part
     if part_known.sum() >= MIN_SEEN_PART_TEXELS:
