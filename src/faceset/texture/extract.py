@@ -128,32 +128,30 @@ def extract_texture(
     light_scale = max(1.0, float(np.percentile(seen_albedo, 99.5))) if seen_albedo.size else 1.0
     albedo_seen /= light_scale
     lighting = _scaled(scene.lighting, light_scale)
-    colour, seen = symmetric_merge(colour_seen, weight, atlas.mirror)
-    albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
+    # the texture and the albedo side by side (six channels): one merge and one fill for both
+    maps, seen = symmetric_merge(np.concatenate([colour_seen, albedo_seen], axis=2), weight,
+                                 atlas.mirror)  # fmt: skip
     # eyes, teeth and mouth: the photo where it saw them (the person's own eyes), the model's
     # painted colours elsewhere; the smooth fill is for skin only
     part = atlas.part
     known = seen > 0
     skin_known = known & ~part
-    hair = hair_texels(albedo, skin_known, atlas.scalp, atlas.cheeks)
+    hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
-    texture = np.where(known[..., None], colour, push_pull(colour, skin_known))
-    albedo = np.where(known[..., None], albedo, push_pull(albedo, skin_known))
+    maps = np.where(known[..., None], maps, push_pull(maps, skin_known))
     if hair.any():
         # the unseen scalp continues the photo's hair (the rest of the unseen skin its skin)
         scalp = atlas.scalp & ~known
-        texture[scalp] = push_pull(colour, hair)[scalp]
-        albedo[scalp] = push_pull(albedo, hair)[scalp]
+        maps[scalp] = push_pull(maps, hair)[scalp]
     unseen_part = part & ~known
     part_known = known & part
     if part_known.sum() >= MIN_SEEN_PART_TEXELS:
         # continue what the photo showed of the eyes (not a white painted sclera, which made
         # the eyes stare where the model's eyelids open wider than the person's)
-        texture[unseen_part] = push_pull(colour, part_known)[unseen_part]
-        albedo[unseen_part] = push_pull(albedo, part_known)[unseen_part]
+        maps[unseen_part] = push_pull(maps, part_known)[unseen_part]
     else:
-        texture[unseen_part] = atlas.painted[unseen_part]
-        albedo[unseen_part] = atlas.painted[unseen_part]
+        maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
+    texture, albedo = maps[..., :3], maps[..., 3:]
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,

@@ -39,7 +39,7 @@ def mirror_texels(texels: TexelMap, vertices: np.ndarray, triangles: np.ndarray)
 def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
     """Each texel's own and mirrored samples, weighted w_d^2 and (w_m (1 - w_d))^2.
     Returns (colour, weight): the weight is the better of the two."""
-    flat_c = colour.reshape(-1, 3)
+    flat_c = colour.reshape(-1, colour.shape[-1])
     flat_w = weight.ravel()
     m = mirror.ravel()
     has = m >= 0
