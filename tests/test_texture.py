@@ -113,6 +113,31 @@ def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
     assert psnr(again.image, photo.image, inside) >= 24.0
 
 
+def test_a_small_highlight_is_not_clipped(synthetic):
+    """A bright spot (0.4 % of the seen texels) under a fitted light dimmer than the photo's:
+    the light is scaled up so that the spot's albedo fits in [0, 1], and the spot re-renders
+    as bright as in the photo (letting 0.5 % of the albedo clip rendered it at 0.6, not 0.85)."""
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    texture = np.full((SIZE, SIZE, 3), 0.45, np.float32)
+    with np.errstate(invalid="ignore"):
+        spot = np.hypot(points[..., 0] - 2.5, points[..., 1] - 1.0) < 0.9
+    texture[texels.covered & spot & (points[..., 2] > 5)] = 0.95
+    camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
+    scene = Scene(camera=camera, lighting=Lighting(ambient=(0.9,) * 3, lights=(), specular=0.0))
+    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=texture, background=(0.2, 0.2, 0.2)
+    )  # fmt: skip
+    fitted = scene.replace(lighting=Lighting(ambient=(0.6,) * 3, lights=(), specular=0.0))
+    maps = extract_texture(photo.image, synthetic, synthetic.mean, fitted, size=SIZE)
+    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+        synthetic.mean, fitted.replace(lighting=maps.lighting), texture=maps.albedo
+    )  # fmt: skip
+    bright = photo.raster.mask & (photo.image[..., 0] > 0.8)
+    assert bright.sum() > 20
+    assert np.abs(again.image[bright] - photo.image[bright]).mean() < 0.03
+
+
 def test_push_pull_fills_smoothly():
     ramp = np.linspace(0, 1, 64, dtype=np.float32)
     image = np.repeat(ramp[None, :, None], 64, axis=0).repeat(3, axis=2)
