@@ -80,7 +80,7 @@ def pack_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> tuple[np.ndarra
     udim = np.maximum(np.floor(low + 1e-6), 0).astype(int)
     layers: dict[tuple[int, int], np.ndarray] = {}
     chart_key = {}
-    for chart in np.unique(charts, return_index=True)[0]:  # in order of the charts' labels
+    for chart in range(n_charts):  # in order of the charts' labels (of their first triangles)
         members = np.flatnonzero(charts == chart)
         local = corner_uv[members].astype(np.float64)
         local[..., 0] -= udim[chart]
@@ -94,7 +94,7 @@ def pack_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> tuple[np.ndarra
         key = (udim[chart], layer)
         layers[key] = layers.get(key, np.zeros_like(footprint)) | footprint
         chart_key[chart] = key
-    order = sorted(layers, key=lambda k: (k[1] > 0, k[1], k[0]))
+    order = sorted(layers, key=lambda k: (k[1], k[0]))  # first layers first, in UDIM order
     if order and all(k[1] == 0 for k in order):
         # no overlap: keep the UDIM layout itself, empty tiles included
         order = [(k, 0) for k in range(max(k for k, _ in order) + 1)]
