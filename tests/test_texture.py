@@ -255,7 +255,7 @@ def test_hair_continues_over_the_unseen_scalp(synthetic):
     """A frontal photo of a head with dark hair above the forehead and over the back: the back
     of the head, unseen, continues the hair; the unseen nape and neck stay skin."""
     from faceset.geometry.projection import view
-    from faceset.texture.hair import scalp_texels
+    from faceset.texture.hair import scalp_and_cheeks
 
     texels = texel_map(synthetic, SIZE)
     points = texels.surface_points(synthetic.mean, synthetic.triangles)
@@ -275,7 +275,7 @@ def test_hair_continues_over_the_unseen_scalp(synthetic):
     maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
                            landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
     unseen = texels.covered & (maps.visibility == 0)
-    scalp, _ = scalp_texels(texels, synthetic)
+    scalp, _ = scalp_and_cheeks(texels, synthetic)
     back_of_head = unseen & scalp & painted_hair
     with np.errstate(invalid="ignore"):
         neck = unseen & ~scalp & ~painted_hair & (y < -4)

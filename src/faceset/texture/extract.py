@@ -24,7 +24,7 @@ from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .fill import mirror_texels, push_pull, symmetric_merge
-from .hair import hair_texels, scalp_texels
+from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
 from .projection import sample_photo
 from .segment import head_region
@@ -67,7 +67,7 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     texels = texel_map(surfaces, size)
     mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
     part, painted = _painted_parts(surfaces, texels)
-    scalp, cheeks = scalp_texels(texels, surfaces)
+    scalp, cheeks = scalp_and_cheeks(texels, surfaces)
     return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
                          scalp & ~part, cheeks & ~part)  # fmt: skip
 

@@ -38,7 +38,7 @@ MIN_HAIR_FRACTION = 0.3
 MIN_SKIN_SAMPLES = 50
 
 
-def scalp_texels(texels: TexelMap, model: MorphableModel) -> tuple[np.ndarray, np.ndarray]:
+def scalp_and_cheeks(texels: TexelMap, model: MorphableModel) -> tuple[np.ndarray, np.ndarray]:
     """(H, W) bool masks of the covered texels above the model's hairline (step 1) and of
     its cheeks (step 2); both empty when the model has no landmarks."""
     none = np.zeros(texels.shape, bool)
