@@ -6,8 +6,9 @@ also span [0, 1], on top of the face, and the two eyeballs (and the layers of ea
 top of each other. One texel cannot show two surface points, so the atlas packs the charts
 (texture islands, ``render.lod.texture_charts``) into tiles without overlap: each chart goes
 to its own UDIM tile k = floor(u), on the first layer of that tile whose charts it does not
-overlap (footprints rasterised at ``CHECK_SIZE`` px a tile; a chart sharing more than
-``OVERLAP`` of its footprint with a layer's, or more than a few pixels of border, overlaps).
+overlap (footprints rasterised at ``CHECK_SIZE`` px a tile; a chart overlaps a layer when
+they share more than ``OVERLAP`` of its footprint and more than ``BORDER_PIXELS`` pixels:
+charts touching along a seam, or folding over a few texels, do not).
 Each used (tile, layer) becomes one S x S tile of the atlas, side by side: the first layers
 in UDIM order, then the further layers, so that a model whose charts do not overlap keeps its
 UDIM layout (u_atlas = (u - k + slot) / n_slots, v unchanged).

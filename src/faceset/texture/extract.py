@@ -125,7 +125,7 @@ def extract_texture(
     # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
     # without clipping (clipping darkened highlights in the re-render) and albedo * shading
     # stays the photo; only the brightest ALBEDO_CLIP_PERCENT of the seen texels (stray
-    # samples) may clip. (At 0.5 %, highlights clipped: 15 photos, 38.5 -> 39.7 dB at 0.01 %.)
+    # samples) may clip. (At 0.5 %, highlights clipped: 15 photos, 38.5 -> 39.6 dB at 0.01 %.)
     seen_albedo = albedo_seen[covered][weight[covered] > 0]
     top = 100.0 - ALBEDO_CLIP_PERCENT
     light_scale = max(1.0, float(np.percentile(seen_albedo, top))) if seen_albedo.size else 1.0
