@@ -68,6 +68,76 @@ def test_symmetric_fill_recovers_the_hidden_half(synthetic, texture):
     assert psnr(maps.texture, texture, hidden) >= 25.0
 
 
+def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
+    """An asymmetric face seen at yaw 20: wherever the photo saw a texel fully (facing above
+    FULL_FACING) the albedo is that sample, not a blend with the other side's texel."""
+    from faceset.geometry.normals import vertex_normals
+    from faceset.geometry.projection import view
+
+    v, u = np.mgrid[0:SIZE, 0:SIZE] / (SIZE - 1)
+    asymmetric = texture.copy()
+    asymmetric[..., 1] += 0.25 * np.sin(14 * u) * np.cos(9 * v)  # differs from its mirror
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    image, scene = render(synthetic, asymmetric, Pose(yaw=20), lighting)
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    # each texel's facing (normal z in the camera frame; the camera is far): the texels seen
+    # at 53-73 degrees (sides of the nose, cheeks), where a mirror blend would show
+    world = view(synthetic.mean, scene.pose, scene.camera).world
+    normals = vertex_normals(world, synthetic.triangles)
+    texels = maps.texels
+    facing = np.zeros(texels.shape)
+    t, b = texels.triangle[texels.covered], texels.barycentric[texels.covered]
+    facing[texels.covered] = np.einsum("mk,mk->m", b, normals[synthetic.triangles[t], 2])
+    seen = (maps.visibility > 0) & (facing > 0.3) & (facing < 0.6)
+    assert seen.mean() > 0.1
+    assert psnr(maps.albedo, asymmetric, seen) >= 35.0  # 29.7 dB with the mirror blended
+
+
+def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
+    """Fine detail (a pixel-scale noise pattern) survives photo -> texture -> re-render with
+    the re-render's 2x2 supersampling: 25.1 dB here, 23.0 with a bilinear photo lookup."""
+    rng = np.random.default_rng(0)
+    detail = np.clip(0.5 + 0.2 * rng.standard_normal((SIZE, SIZE, 3)), 0, 1).astype(np.float32)
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=160, height=160, focal=160 * 100 / 28, distance=100)
+    scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=lighting)
+    texels = texel_map(synthetic, SIZE)
+    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=detail, background=(0.2, 0.2, 0.2)
+    )  # fmt: skip
+    maps = extract_texture(photo.image, synthetic, synthetic.mean, scene, size=SIZE)
+    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+        synthetic.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo, supersample=2
+    )  # fmt: skip
+    inside = photo.raster.mask & (again.alpha > 0.99)
+    assert psnr(again.image, photo.image, inside) >= 24.0
+
+
+def test_a_small_highlight_is_not_clipped(synthetic):
+    """A bright spot (0.4 % of the seen texels) under a fitted light dimmer than the photo's:
+    the light is scaled up so that the spot's albedo fits in [0, 1], and the spot re-renders
+    as bright as in the photo (letting 0.5 % of the albedo clip rendered it at 0.6, not 0.85)."""
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    texture = np.full((SIZE, SIZE, 3), 0.45, np.float32)
+    with np.errstate(invalid="ignore"):
+        spot = np.hypot(points[..., 0] - 2.5, points[..., 1] - 1.0) < 0.9
+    texture[texels.covered & spot & (points[..., 2] > 5)] = 0.95
+    camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
+    scene = Scene(camera=camera, lighting=Lighting(ambient=(0.9,) * 3, lights=(), specular=0.0))
+    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=texture, background=(0.2, 0.2, 0.2)
+    )  # fmt: skip
+    fitted = scene.replace(lighting=Lighting(ambient=(0.6,) * 3, lights=(), specular=0.0))
+    maps = extract_texture(photo.image, synthetic, synthetic.mean, fitted, size=SIZE)
+    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+        synthetic.mean, fitted.replace(lighting=maps.lighting), texture=maps.albedo
+    )  # fmt: skip
+    bright = photo.raster.mask & (photo.image[..., 0] > 0.8)
+    assert bright.sum() > 20
+    assert np.abs(again.image[bright] - photo.image[bright]).mean() < 0.03
+
+
 def test_push_pull_fills_smoothly():
     ramp = np.linspace(0, 1, 64, dtype=np.float32)
     image = np.repeat(ramp[None, :, None], 64, axis=0).repeat(3, axis=2)
@@ -131,3 +201,84 @@ def test_glb_export_round_trip(tmp_path, synthetic, texture):
     assert np.allclose(xyz.max(axis=0), synthetic.mean.max(axis=0) * 0.01, atol=1e-5)
     png = gltf["bufferViews"][4]
     assert binary[png["byteOffset"] : png["byteOffset"] + 4] == b"\x89PNG"
+
+
+def two_heads(model, offset=11.0):
+    """The model twice, one above the other, both copies on the same UV layout (as ICT's
+    eyeballs share theirs with each other and with the face's tile)."""
+    from dataclasses import replace
+
+    n = model.n_vertices
+    mean = np.concatenate([model.mean - [0, offset, 0], model.mean + [0, offset, 0]])
+    return replace(
+        model, name="two-heads", mean=mean,
+        shape_basis=np.concatenate([model.shape_basis] * 2, axis=1),
+        expression_basis=np.concatenate([model.expression_basis] * 2, axis=1),
+        colour_mean=np.concatenate([model.colour_mean, 1.0 - model.colour_mean[:, ::-1]]),
+        colour_basis=np.concatenate([model.colour_basis] * 2, axis=1),
+        triangles=np.concatenate([model.triangles, model.triangles + n]),
+        triangle_uv=np.concatenate([model.triangle_uv] * 2), landmarks=None, regions={},
+    )  # fmt: skip
+
+
+def test_atlas_packs_overlapping_charts_into_their_own_tiles(synthetic):
+    single = texel_map(synthetic, 64)
+    double = texel_map(two_heads(synthetic), 64)
+    assert double.tiles == 2 * single.tiles
+    t = len(synthetic.triangles)
+    first = (double.triangle >= 0) & (double.triangle < t)
+    second = double.triangle >= t
+    # every triangle of both copies owns texels, as many as it did alone
+    assert abs(int(first.sum()) - int(second.sum())) <= 0.01 * first.sum()
+    assert abs(int(first.sum()) - int(single.covered.sum())) <= 0.01 * first.sum()
+    assert len(np.unique(double.triangle[second])) >= 0.95 * len(np.unique(single.triangle))
+
+
+def test_round_trip_of_overlapping_charts(synthetic):
+    """Two differently coloured copies sharing one UV layout: each re-renders its own colours
+    (an atlas that let one copy's texels stand for the other's would swap them)."""
+    heads = two_heads(synthetic)
+    camera = Camera(width=400, height=400, focal=400 * 100 / 48, distance=100)
+    lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
+    scene = Scene(camera=camera, lighting=lighting)
+    photo = MeshRenderer(heads.triangles).render(heads.mean, scene, colours=heads.colour_mean,
+                                                 background=(0.2, 0.2, 0.2))  # fmt: skip
+    maps = extract_texture(photo.image, heads, heads.mean, scene, size=SIZE)
+    again = MeshRenderer(heads.triangles, maps.texels.corner_uv).render(
+        heads.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo
+    )  # fmt: skip
+    inside = photo.alpha > 0.99
+    assert psnr(again.image, photo.image, inside) >= 30.0
+
+
+def test_hair_continues_over_the_unseen_scalp(synthetic):
+    """A frontal photo of a head with dark hair above the forehead and over the back: the back
+    of the head, unseen, continues the hair; the unseen nape and neck stay skin."""
+    from faceset.geometry.projection import view
+    from faceset.texture.hair import scalp_and_cheeks
+
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    y, z = points[..., 1], points[..., 2]
+    with np.errstate(invalid="ignore"):
+        painted_hair = texels.covered & ((y > 6.5) | ((z < 0) & (y > 3.0)))
+    hair, skin = np.float32([0.15, 0.1, 0.07]), np.float32([0.8, 0.6, 0.5])
+    rng = np.random.default_rng(0)
+    texture = np.where(painted_hair[..., None], hair, skin) + rng.normal(0, 0.02, (SIZE, SIZE, 3))
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    scene = Scene(pose=Pose(pitch=-10), camera=camera, lighting=lighting)
+    image = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
+    ).image  # fmt: skip
+    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
+                           landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
+    unseen = texels.covered & (maps.visibility == 0)
+    scalp, _ = scalp_and_cheeks(texels, synthetic)
+    back_of_head = unseen & scalp & painted_hair
+    with np.errstate(invalid="ignore"):
+        neck = unseen & ~scalp & ~painted_hair & (y < -4)
+    assert back_of_head.sum() > 500 and neck.sum() > 500
+    assert np.abs(maps.texture[back_of_head].mean(axis=0) - hair).max() < 0.08
+    assert np.abs(maps.texture[neck].mean(axis=0) - skin).max() < 0.08

@@ -3,7 +3,8 @@ photo divided by the fitted shading) and the visibility of each texel.
 
 ``projection`` (default): each texel samples the photo where the photo sees it (projection.py),
 de-lit by the fitted Stage II shading at its own normal, completed from the mirrored side and
-then by a push-pull fill (fill.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
+then by a push-pull fill (fill.py): the unseen scalp from the photo's hair, the rest from its
+skin (hair.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
 Least Squares warp from the landmarks' texture positions to the photo's landmarks (mls.py),
 sampled by backward mapping. Either way the parts that are not skin (eyeballs, teeth, mouth)
 take the photo where it saw them and keep the model's painted colours where it did not.
@@ -23,12 +24,14 @@ from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .fill import mirror_texels, push_pull, symmetric_merge
+from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
 from .projection import sample_photo
 from .segment import head_region
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
+ALBEDO_CLIP_PERCENT = 0.01  # of the seen texels' albedo values, at most this share clips at 1
 MIN_SEEN_PART_TEXELS = 50  # fewer seen eye/mouth texels than this: use the painted colours
 
 
@@ -54,6 +57,8 @@ class PreparedAtlas:
     mirror: np.ndarray
     part: np.ndarray
     painted: np.ndarray
+    scalp: np.ndarray
+    cheeks: np.ndarray
 
 
 @functools.lru_cache(maxsize=4)
@@ -62,7 +67,9 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     texels = texel_map(surfaces, size)
     mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
     part, painted = _painted_parts(surfaces, texels)
-    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted)
+    scalp, cheeks = scalp_and_cheeks(texels, surfaces)
+    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
+                         scalp & ~part, cheeks & ~part)  # fmt: skip
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -117,30 +124,37 @@ def extract_texture(
     # The fitted light's overall scale is arbitrary (the colour transform shares it): scale
     # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
     # without clipping (clipping darkened highlights in the re-render) and albedo * shading
-    # stays the photo.
+    # stays the photo; only the brightest ALBEDO_CLIP_PERCENT of the seen texels (stray
+    # samples) may clip. (At 0.5 %, highlights clipped: 15 photos, 38.5 -> 39.6 dB at 0.01 %.)
     seen_albedo = albedo_seen[covered][weight[covered] > 0]
-    light_scale = max(1.0, float(np.percentile(seen_albedo, 99.5))) if seen_albedo.size else 1.0
+    top = 100.0 - ALBEDO_CLIP_PERCENT
+    light_scale = max(1.0, float(np.percentile(seen_albedo, top))) if seen_albedo.size else 1.0
     albedo_seen /= light_scale
     lighting = _scaled(scene.lighting, light_scale)
-    colour, seen = symmetric_merge(colour_seen, weight, atlas.mirror)
-    albedo, _ = symmetric_merge(albedo_seen, weight, atlas.mirror)
+    # the texture and the albedo side by side (six channels): one merge and one fill for both
+    maps, seen = symmetric_merge(np.concatenate([colour_seen, albedo_seen], axis=2), weight,
+                                 atlas.mirror)  # fmt: skip
     # eyes, teeth and mouth: the photo where it saw them (the person's own eyes), the model's
     # painted colours elsewhere; the smooth fill is for skin only
     part = atlas.part
     known = seen > 0
     skin_known = known & ~part
-    texture = np.where(known[..., None], colour, push_pull(colour, skin_known))
-    albedo = np.where(known[..., None], albedo, push_pull(albedo, skin_known))
+    hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
+    skin_known &= ~hair
+    maps = np.where(known[..., None], maps, push_pull(maps, skin_known))
+    if hair.any():
+        # the unseen scalp continues the photo's hair (the rest of the unseen skin its skin)
+        scalp = atlas.scalp & ~known
+        maps[scalp] = push_pull(maps, hair)[scalp]
     unseen_part = part & ~known
     part_known = known & part
     if part_known.sum() >= MIN_SEEN_PART_TEXELS:
         # continue what the photo showed of the eyes (not a white painted sclera, which made
         # the eyes stare where the model's eyelids open wider than the person's)
-        texture[unseen_part] = push_pull(colour, part_known)[unseen_part]
-        albedo[unseen_part] = push_pull(albedo, part_known)[unseen_part]
+        maps[unseen_part] = push_pull(maps, part_known)[unseen_part]
     else:
-        texture[unseen_part] = atlas.painted[unseen_part]
-        albedo[unseen_part] = atlas.painted[unseen_part]
+        maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
+    texture, albedo = maps[..., :3], maps[..., 3:]
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
