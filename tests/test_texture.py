@@ -282,3 +282,36 @@ def test_hair_continues_over_the_unseen_scalp(synthetic):
     assert back_of_head.sum() > 500 and neck.sum() > 500
     assert np.abs(maps.texture[back_of_head].mean(axis=0) - hair).max() < 0.08
     assert np.abs(maps.texture[neck].mean(axis=0) - skin).max() < 0.08
+
+
+def test_a_collar_on_the_neck_is_not_painted_onto_the_head(synthetic):
+    """A turned photo with a blue collar on the side of the neck and a blue mark on one cheek:
+    the collar counts as unseen and the neck takes the skin's colour; the mark, on the face,
+    stays (only the neck's non-skin texels are clothing)."""
+    from faceset.geometry.projection import view
+    from faceset.texture.clothing import neck_texels
+
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    cheek = synthetic.mean[synthetic.landmarks[[2, 30]]].mean(axis=0)  # halfway to the nose
+    with np.errstate(invalid="ignore"):
+        collar = neck_texels(texels, synthetic)
+        mark = texels.covered & (np.hypot(x - cheek[0], y - cheek[1]) < 1.0) & (z > 0)
+    blue, skin = np.float32([0.1, 0.2, 0.8]), np.float32([0.8, 0.6, 0.5])
+    texture = np.where((collar | mark)[..., None], blue, skin)
+    texture = texture + np.random.default_rng(0).normal(0, 0.02, (SIZE, SIZE, 3))
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    scene = Scene(pose=Pose(yaw=35), camera=camera, lighting=lighting)  # shows a neck side
+    image = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
+    ).image  # fmt: skip
+    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
+                           landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
+    seen_collar = collar & (maps.visibility > 0.5)
+    seen_mark = mark & (maps.visibility > 0.5)
+    assert seen_collar.sum() > 200 and seen_mark.sum() > 20
+    assert np.abs(maps.texture[seen_collar].mean(axis=0) - skin).max() < 0.1
+    assert np.abs(maps.texture[seen_mark].mean(axis=0) - blue).max() < 0.1

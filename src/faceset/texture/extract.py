@@ -4,10 +4,11 @@ photo divided by the fitted shading) and the visibility of each texel.
 ``projection`` (default): each texel samples the photo where the photo sees it (projection.py),
 de-lit by the fitted Stage II shading at its own normal, completed from the mirrored side and
 then by a push-pull fill (fill.py): the unseen scalp from the photo's hair, the rest from its
-skin (hair.py). ``mls``: the dissertation's chapter 6 mapping, a Moving
-Least Squares warp from the landmarks' texture positions to the photo's landmarks (mls.py),
-sampled by backward mapping. Either way the parts that are not skin (eyeballs, teeth, mouth)
-take the photo where it saw them and keep the model's painted colours where it did not.
+skin (hair.py); clothing seen on the neck counts as unseen (clothing.py). ``mls``: the
+dissertation's chapter 6 mapping, a Moving Least Squares warp from the landmarks' texture
+positions to the photo's landmarks (mls.py), sampled by backward mapping. Either way the parts
+that are not skin (eyeballs, teeth, mouth) take the photo where it saw them and keep the
+model's painted colours where it did not.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ..model.morphable import DEFAULT_SKIN, MorphableModel
 from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
+from .clothing import clothing_texels, neck_texels
 from .fill import mirror_texels, push_pull, symmetric_merge
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
@@ -59,6 +61,7 @@ class PreparedAtlas:
     painted: np.ndarray
     scalp: np.ndarray
     cheeks: np.ndarray
+    neck: np.ndarray
 
 
 @functools.lru_cache(maxsize=4)
@@ -68,8 +71,9 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
     part, painted = _painted_parts(surfaces, texels)
     scalp, cheeks = scalp_and_cheeks(texels, surfaces)
+    neck = neck_texels(texels, surfaces) & ~scalp & ~part
     return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
-                         scalp & ~part, cheeks & ~part)  # fmt: skip
+                         scalp & ~part, cheeks & ~part, neck)  # fmt: skip
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -138,6 +142,7 @@ def extract_texture(
     # painted colours elsewhere; the smooth fill is for skin only
     part = atlas.part
     known = seen > 0
+    known &= ~clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
