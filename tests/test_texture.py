@@ -251,10 +251,25 @@ def test_round_trip_of_overlapping_charts(synthetic):
     assert psnr(again.image, photo.image, inside) >= 30.0
 
 
+def _extracted_from_a_photo(model, texels, texture, pose: Pose):
+    """The texture maps extracted from a flat-lit 256 px photo of ``model``'s mean face painted
+    with ``texture`` (on ``texels``' atlas) at ``pose``, with its exact landmarks."""
+    from faceset.geometry.projection import view
+
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    scene = Scene(pose=pose, camera=camera, lighting=lighting)
+    image = MeshRenderer(model.triangles, texels.corner_uv).render(
+        model.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
+    ).image  # fmt: skip
+    landmarks = view(model.mean[model.landmarks], scene.pose, camera).xy
+    return extract_texture(image, model, model.mean, scene, landmarks=landmarks,
+                           landmark_vertices=model.landmarks, size=SIZE)  # fmt: skip
+
+
 def test_hair_continues_over_the_unseen_scalp(synthetic):
     """A frontal photo of a head with dark hair above the forehead and over the back: the back
     of the head, unseen, continues the hair; the unseen nape and neck stay skin."""
-    from faceset.geometry.projection import view
     from faceset.texture.hair import scalp_and_cheeks
 
     texels = texel_map(synthetic, SIZE)
@@ -265,15 +280,7 @@ def test_hair_continues_over_the_unseen_scalp(synthetic):
     hair, skin = np.float32([0.15, 0.1, 0.07]), np.float32([0.8, 0.6, 0.5])
     rng = np.random.default_rng(0)
     texture = np.where(painted_hair[..., None], hair, skin) + rng.normal(0, 0.02, (SIZE, SIZE, 3))
-    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
-    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
-    scene = Scene(pose=Pose(pitch=-10), camera=camera, lighting=lighting)
-    image = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
-        synthetic.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
-    ).image  # fmt: skip
-    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
-    maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
-                           landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
+    maps = _extracted_from_a_photo(synthetic, texels, texture, Pose(pitch=-10))
     unseen = texels.covered & (maps.visibility == 0)
     scalp, _ = scalp_and_cheeks(texels, synthetic)
     back_of_head = unseen & scalp & painted_hair
@@ -288,7 +295,6 @@ def test_a_collar_on_the_neck_is_not_painted_onto_the_head(synthetic):
     """A turned photo with a blue collar on the side of the neck and a blue mark on one cheek:
     the collar counts as unseen and the neck takes the skin's colour; the mark, on the face,
     stays (only the neck's non-skin texels are clothing)."""
-    from faceset.geometry.projection import view
     from faceset.texture.clothing import neck_texels
 
     texels = texel_map(synthetic, SIZE)
@@ -301,15 +307,7 @@ def test_a_collar_on_the_neck_is_not_painted_onto_the_head(synthetic):
     blue, skin = np.float32([0.1, 0.2, 0.8]), np.float32([0.8, 0.6, 0.5])
     texture = np.where((collar | mark)[..., None], blue, skin)
     texture = texture + np.random.default_rng(0).normal(0, 0.02, (SIZE, SIZE, 3))
-    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
-    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
-    scene = Scene(pose=Pose(yaw=35), camera=camera, lighting=lighting)  # shows a neck side
-    image = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
-        synthetic.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
-    ).image  # fmt: skip
-    landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
-    maps = extract_texture(image, synthetic, synthetic.mean, scene, landmarks=landmarks,
-                           landmark_vertices=synthetic.landmarks, size=SIZE)  # fmt: skip
+    maps = _extracted_from_a_photo(synthetic, texels, texture, Pose(yaw=35))  # a neck side
     seen_collar = collar & (maps.visibility > 0.5)
     seen_mark = mark & (maps.visibility > 0.5)
     assert seen_collar.sum() > 200 and seen_mark.sum() > 20

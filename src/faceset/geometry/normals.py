@@ -8,20 +8,25 @@ import numpy as np
 from ..kernels import KERNEL_OPTIONS
 
 
+@numba.njit(cache=True, inline="always", **KERNEL_OPTIONS)
+def face_normal(vertices, triangles, t):
+    """(x, y, z) of (v1 - v0) x (v2 - v0) of triangle ``t``: outward, twice its area long."""
+    i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+    ax = vertices[i1, 0] - vertices[i0, 0]
+    ay = vertices[i1, 1] - vertices[i0, 1]
+    az = vertices[i1, 2] - vertices[i0, 2]
+    bx = vertices[i2, 0] - vertices[i0, 0]
+    by = vertices[i2, 1] - vertices[i0, 1]
+    bz = vertices[i2, 2] - vertices[i0, 2]
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def _vertex_normals_into(vertices, triangles, out):
     out[:] = 0.0
     for t in range(triangles.shape[0]):
         i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        ax = vertices[i1, 0] - vertices[i0, 0]
-        ay = vertices[i1, 1] - vertices[i0, 1]
-        az = vertices[i1, 2] - vertices[i0, 2]
-        bx = vertices[i2, 0] - vertices[i0, 0]
-        by = vertices[i2, 1] - vertices[i0, 1]
-        bz = vertices[i2, 2] - vertices[i0, 2]
-        nx = ay * bz - az * by
-        ny = az * bx - ax * bz
-        nz = ax * by - ay * bx
+        nx, ny, nz = face_normal(vertices, triangles, t)
         for i in (i0, i1, i2):
             out[i, 0] += nx
             out[i, 1] += ny

@@ -7,6 +7,7 @@ import numpy as np
 
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera
+from .normals import face_normal
 
 
 def vertex_visibility(
@@ -52,15 +53,7 @@ def _contour_mask(world, triangles, edges, faces, perspective, camera_distance, 
     facing = np.empty(triangles.shape[0], dtype=np.bool_)
     for t in range(triangles.shape[0]):
         i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        ax = world[i1, 0] - world[i0, 0]
-        ay = world[i1, 1] - world[i0, 1]
-        az = world[i1, 2] - world[i0, 2]
-        bx = world[i2, 0] - world[i0, 0]
-        by = world[i2, 1] - world[i0, 1]
-        bz = world[i2, 2] - world[i0, 2]
-        nx = ay * bz - az * by
-        ny = az * bx - ax * bz
-        nz = ax * by - ay * bx
+        nx, ny, nz = face_normal(world, triangles, t)
         if perspective:  # toward the camera at (0, 0, D) from the centroid
             vx = -(world[i0, 0] + world[i1, 0] + world[i2, 0]) / 3.0
             vy = -(world[i0, 1] + world[i1, 1] + world[i2, 1]) / 3.0
