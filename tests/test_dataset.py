@@ -363,6 +363,32 @@ def test_auto_workers_use_every_cpu_only_for_long_runs(monkeypatch):
     assert engines.auto_workers("local", 100) == 1
 
 
+def test_a_ray_worker_keeps_its_first_copy_of_the_last_few_assets(made):
+    """Tasks bring fresh copies of an asset; the worker renders with the first it kept (its
+    cached coarse mesh), and keeps no more than REMOTE_ASSETS_KEPT of them."""
+    import numba
+
+    from faceset.dataset import engines
+
+    out, _ = made
+    path = next((out / "fits").rglob(ASSET_FILE))
+    settings = RenderSettings(size=32, supersample=1, background="colour")
+    task = engines.Task("ada", 0, ((0, View()),))
+    engines._REMOTE_ASSETS.clear()
+    try:
+        first = FaceAsset.load(path)
+        engines._render_remote(first, "same", task, settings)
+        engines._render_remote(FaceAsset.load(path), "same", task, settings)
+        assert engines._REMOTE_ASSETS["same"] is first
+        for k in range(engines.REMOTE_ASSETS_KEPT):
+            engines._render_remote(first, f"other{k}", task, settings)
+        assert len(engines._REMOTE_ASSETS) == engines.REMOTE_ASSETS_KEPT
+        assert "same" not in engines._REMOTE_ASSETS  # the least recently used went first
+    finally:
+        engines._REMOTE_ASSETS.clear()
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
 def test_ray_engine_writes_the_same_files(tmp_path, photo_dir, synthetic, made):
     pytest.importorskip("ray", reason="the Ray engine needs the cluster extra (ray)")
     reference, _ = made

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import os
+from collections import OrderedDict
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -124,17 +125,21 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
             ray.shutdown()
 
 
-_REMOTE_ASSETS: dict[str, FaceAsset] = {}  # per Ray worker process: asset path -> asset
+_REMOTE_ASSETS: OrderedDict[str, FaceAsset] = OrderedDict()  # per Ray worker: path -> asset
+REMOTE_ASSETS_KEPT = 8  # as many as chunk.coarse_mesh caches
 
 
 def _render_remote(asset: FaceAsset, key: str, task: Task,
                    settings: RenderSettings) -> ChunkResult:  # fmt: skip
     """A chunk on a Ray worker. Every task receives a fresh copy of the asset from the object
-    store; the worker keeps the first one it saw under ``key`` and renders with that, so that
-    what is cached per asset (the coarse mesh, chunk.coarse_mesh) is built once per worker,
-    not once per chunk."""
+    store; the worker keeps the first one it saw under ``key`` (the last few used) and renders
+    with that, so that what is cached per asset (the coarse mesh, chunk.coarse_mesh) is built
+    once per worker, not once per chunk, and a long-lived worker does not hoard assets."""
     _one_thread()
     asset = _REMOTE_ASSETS.setdefault(key, asset)
+    _REMOTE_ASSETS.move_to_end(key)
+    while len(_REMOTE_ASSETS) > REMOTE_ASSETS_KEPT:
+        _REMOTE_ASSETS.popitem(last=False)
     return render_chunk(asset, list(task.views), settings)
 
 
