@@ -282,7 +282,7 @@ def test_hair_continues_over_the_unseen_scalp(synthetic):
     texture = np.where(painted_hair[..., None], hair, skin) + rng.normal(0, 0.02, (SIZE, SIZE, 3))
     maps = _extracted_from_a_photo(synthetic, texels, texture, Pose(pitch=-10))
     unseen = texels.covered & (maps.visibility == 0)
-    scalp, _ = scalp_and_cheeks(texels, synthetic)
+    scalp, _ = scalp_and_cheeks(texels, synthetic, points)
     back_of_head = unseen & scalp & painted_hair
     with np.errstate(invalid="ignore"):
         neck = unseen & ~scalp & ~painted_hair & (y < -4)
@@ -302,7 +302,7 @@ def test_a_collar_on_the_neck_is_not_painted_onto_the_head(synthetic):
     x, y, z = points[..., 0], points[..., 1], points[..., 2]
     cheek = synthetic.mean[synthetic.landmarks[[2, 30]]].mean(axis=0)  # halfway to the nose
     with np.errstate(invalid="ignore"):
-        collar = neck_texels(texels, synthetic)
+        collar = neck_texels(texels, synthetic, points)
         mark = texels.covered & (np.hypot(x - cheek[0], y - cheek[1]) < 1.0) & (z > 0)
     blue, skin = np.float32([0.1, 0.2, 0.8]), np.float32([0.8, 0.6, 0.5])
     texture = np.where((collar | mark)[..., None], blue, skin)

@@ -286,8 +286,8 @@ class MeshRenderer:
             # space, mapped per member by the inverse transpose of R S, i.e. R S^-1 (the
             # area-weighted vertex normal transforms like every face normal: by cof(R S))
             model_normals = vertex_normals(vertices, self.triangles).astype(np.float32)
-            normal_maps = np.stack([pose_matrix(s.pose) / np.square(s.pose.scale)
-                                    for s in scenes]).astype(np.float32)  # fmt: skip
+            scales = np.array([s.pose.scale for s in scenes], np.float32)
+            normal_maps = R / np.square(scales)[:, None, :]  # (R S) S^-2 = R S^-1
             vertices = np.broadcast_to(vertices, (batch,) + vertices.shape)
         else:
             model_normals = np.zeros((0, 3), np.float32)
@@ -325,10 +325,9 @@ class MeshRenderer:
         _render_batch_into(
             vertices, R, translation, z_avg, float(camera.focal), float(cx), float(cy),
             PROJECTION_CODES[camera.projection], self.triangles, self.occluders, self.corner_uv,
-            texture_arr,
-            colour_arr, use_texture, self.cull_back, np.float32(camera.distance), ambient,
-            directions, intensities, ks, shininess, sh, use_sh, shadow_size, model_normals,
-            normal_maps, xy,
-            depth, world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
+            texture_arr, colour_arr, use_texture, self.cull_back, np.float32(camera.distance),
+            ambient, directions, intensities, ks, shininess, sh, use_sh, shadow_size,
+            model_normals, normal_maps, xy, depth, world, normals, image, coverage, depth_buf,
+            tri_buf, bary_buf,
         )  # fmt: skip
         return image, coverage

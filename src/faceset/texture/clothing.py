@@ -26,12 +26,12 @@ from .hair import skin_distance
 CLOTHING_DISTANCE = 6.0
 
 
-def neck_texels(texels: TexelMap, model: MorphableModel) -> np.ndarray:
-    """(H, W) bool: the covered texels of the neck (step 1); none without landmarks."""
+def neck_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the covered texels of the neck (step 1), from the texels' ``points`` on the
+    mean head; none without landmarks."""
     if model.landmarks is None:
         return np.zeros(texels.shape, bool)
     marks = model.mean[model.landmarks].astype(np.float64)
-    points = texels.surface_points(model.mean, model.triangles)
     y, z = points[..., 1], points[..., 2]
     with np.errstate(invalid="ignore"):
         behind_jaw = (y < marks[[2, 14], 1].mean()) & (y > marks[8, 1]) & (

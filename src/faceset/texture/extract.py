@@ -68,10 +68,11 @@ class PreparedAtlas:
 def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     surfaces = model.surfaces()
     texels = texel_map(surfaces, size)
-    mirror = mirror_texels(texels, surfaces.mean, surfaces.triangles)
+    points = texels.surface_points(surfaces.mean, surfaces.triangles)  # on the mean head
+    mirror = mirror_texels(texels, points)
     part, painted = _painted_parts(surfaces, texels)
-    scalp, cheeks = scalp_and_cheeks(texels, surfaces)
-    neck = neck_texels(texels, surfaces) & ~scalp & ~part
+    scalp, cheeks = scalp_and_cheeks(texels, surfaces, points)
+    neck = neck_texels(texels, surfaces, points) & ~scalp & ~part
     return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
                          scalp & ~part, cheeks & ~part, neck)  # fmt: skip
 

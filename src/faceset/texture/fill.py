@@ -23,9 +23,9 @@ from .atlas import TexelMap
 MIRROR_DISTANCE = 0.5  # cm: farther than this from any texel, a point has no mirror
 
 
-def mirror_texels(texels: TexelMap, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(H, W) flat index of each texel's mirror texel, -1 where there is none."""
-    points = texels.surface_points(vertices, triangles)
+def mirror_texels(texels: TexelMap, points: np.ndarray) -> np.ndarray:
+    """(H, W) flat index of each texel's mirror texel, -1 where there is none, from the texels'
+    surface ``points`` (H, W, 3) on a symmetric (mean) head."""
     covered = np.flatnonzero(texels.covered.ravel())
     p = points.reshape(-1, 3)[covered]
     mirrored = p * np.array([-1.0, 1.0, 1.0])

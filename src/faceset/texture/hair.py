@@ -38,9 +38,11 @@ MIN_HAIR_FRACTION = 0.3
 MIN_SKIN_SAMPLES = 50
 
 
-def scalp_and_cheeks(texels: TexelMap, model: MorphableModel) -> tuple[np.ndarray, np.ndarray]:
+def scalp_and_cheeks(texels: TexelMap, model: MorphableModel,
+                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(H, W) bool masks of the covered texels above the model's hairline (step 1) and of
-    its cheeks (step 2); both empty when the model has no landmarks."""
+    its cheeks (step 2), from the texels' ``points`` on the mean head; both empty when the
+    model has no landmarks."""
     none = np.zeros(texels.shape, bool)
     if model.landmarks is None:
         return none, none
@@ -49,7 +51,6 @@ def scalp_and_cheeks(texels: TexelMap, model: MorphableModel) -> tuple[np.ndarra
     height = brow[1] - nose_tip[1]
     front = np.array([brow[1] + HAIRLINE_FRONT * height, brow[2]])  # (y, z)
     back = np.array([nose_tip[1] - HAIRLINE_BACK * height, model.mean[:, 2].min()])
-    points = texels.surface_points(model.mean, model.triangles)
     y, z = points[..., 1], points[..., 2]
     slope = (front[0] - back[0]) / (front[1] - back[1])
     with np.errstate(invalid="ignore"):
