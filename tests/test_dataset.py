@@ -75,6 +75,7 @@ def test_default_spec_follows_the_paper():
         ({"fit": {"optimiser": "lm"}}, "spec: fit"),
         ({"fit": {"optimizer": "sgd"}}, "--optimizer"),
         ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
+        ({"lights": {"ambient_share": 1.5}}, "lights.ambient_share must be a number in"),
     ],
 )
 def test_spec_errors_name_the_problem(data, message):
@@ -263,6 +264,45 @@ def test_shadows_darken_only_where_the_light_is_blocked(made):
     frontal = pixels(shadowed, 0.0) - pixels(base, 0.0)
     # only the filtered (1 texel) edges of the shadow map can differ: a handful of pixels
     assert (np.abs(frontal).max(axis=2) > 2).mean() < 0.002
+
+
+def test_ambient_share_redivides_the_fitted_light_and_keeps_the_exposure(made):
+    """lights.ambient_share s: ambient s T, directional (1 - s) T with T the fitted sum; a
+    side light then leaves the far cheek darker the harder the light, while a surface facing
+    the light keeps its brightness."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    fitted = asset.lighting
+    total = np.add(fitted.ambient, fitted.lights[0].intensity)
+    base = RenderSettings(size=96, supersample=1, background="colour")
+
+    def render(share, azimuth):
+        settings = dataclasses.replace(base, ambient_share=share)
+        result = render_chunk(asset, [(0, View(light_azimuth=azimuth))], settings)
+        data = next(iter(result.files.values()))
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR).astype(float)
+        return image, result.rows[0]
+
+    hard, row = render(0.0, 60.0)
+    assert row["ambient"] == pytest.approx(0.0) and row["intensity"] == pytest.approx(
+        float(np.mean(total)), rel=1e-6
+    )
+    soft, row = render(0.9, 60.0)
+    assert row["ambient"] == pytest.approx(0.9 * float(np.mean(total)), rel=1e-6)
+    face = np.abs(hard - soft).sum(axis=2) > 0
+    # the light from the subject's left (image right): the image-left half turns away
+    left, right = face[:, :48], face[:, 48:]
+    assert left.any() and right.any()
+    far = (hard[:, :48].sum(axis=2)[left].mean(), soft[:, :48].sum(axis=2)[left].mean())
+    assert far[0] < far[1] - 30  # hard light: the far side much darker
+    frontal_hard, _ = render(0.0, 0.0)
+    frontal_soft, _ = render(0.9, 0.0)
+    # the brightest skin faces the frontal light (n . l = 1): the same under both splits,
+    # while the mean darkens with the hard light's cosine falloff
+    lit = np.abs(frontal_hard - frontal_soft).sum(axis=2) > 0
+    peaks = [np.percentile(im.sum(axis=2)[lit], 99) for im in (frontal_hard, frontal_soft)]
+    assert peaks[0] == pytest.approx(peaks[1], rel=0.08)
+    assert frontal_hard.sum(axis=2)[lit].mean() < frontal_soft.sum(axis=2)[lit].mean() - 30
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

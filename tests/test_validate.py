@@ -70,7 +70,10 @@ def test_labels_with_the_development_data_columns(tmp_path):
         "a.png,s1,0,0,0\nb.png,s1,-50,10,0\nc.png,s1,0,0,1\n"
     )
     images, factor = read_labels(tmp_path / "labels.csv", tmp_path)
-    assert factor == "light" and [im.light_azimuth for im in images] == [0, -50]  # no ambient
+    assert factor == "light" and [im.light_azimuth for im in images] == [0, -50, 0]
+    assert [im.ambient_only for im in images] == [False, False, True]
+    frontal, tests = split(images, "light")["s1"]  # the ambient image is neither
+    assert frontal.path.name == "a.png" and [t.path.name for t in tests] == ["b.png"]
     (tmp_path / "bad.csv").write_text("path,yaw\na.png,0\n")
     with pytest.raises(FacesetError, match="no identity column"):
         read_labels(tmp_path / "bad.csv", tmp_path)
@@ -136,3 +139,40 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
         assert (tmp_path / "out" / plot).stat().st_size > 1000
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
+
+
+def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
+    """Each identity's ambient-only image over its input photo, inside the input's landmark
+    hull (pixels outside it do not count), the median over identities."""
+    from faceset.validate.experiment import ambient_share
+    from faceset.validate.faces import Face
+
+    marks = np.array([[20, 20], [80, 20], [80, 80], [20, 80]] * 17, float)
+    splits, ambient, real = {}, [], {}
+    for identity, share in (("p", 0.02), ("q", 0.04), ("r", 0.3)):
+        photo = np.full((100, 100, 3), 200, np.uint8)
+        dim = np.full_like(photo, round(200 * share))
+        dim[:10] = 255  # outside the hull: ignored
+        write_image(tmp_path / f"{identity}.png", photo)
+        write_image(tmp_path / f"{identity}_ambient.png", dim)
+        frontal = RealImage(tmp_path / f"{identity}.png", identity)
+        splits[identity] = (frontal, [])
+        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity,
+                                 ambient_only=True))  # fmt: skip
+        real[frontal.path] = Face(np.zeros(1), np.zeros(128), marks)
+    measured = ambient_share(splits, ambient, real)
+    assert measured["per_identity"]["p"] == pytest.approx(0.02, abs=0.003)
+    assert measured["share"] == pytest.approx(0.04, abs=0.003)  # the median
+    assert ambient_share(splits, [], real) is None
+
+
+def test_the_light_options_reach_both_synthetic_sets():
+    from faceset.validate.experiment import synthetic_specs
+
+    base = {"size": 64, "lights": {"shadows": True, "ambient_share": 0.01}}
+    specs = synthetic_specs("light", [(0.0, 0.0), (30.0, 10.0)], base)
+    for spec in specs.values():
+        assert spec.data["lights"]["shadows"] is True
+        assert spec.data["lights"]["ambient_share"] == 0.01
+    views = specs["uncontrolled"].views()
+    assert all(0 <= v.light_azimuth <= 30 and 0 <= v.light_elevation <= 10 for v in views)

@@ -204,11 +204,17 @@ def _cmd_validate(args) -> int:
 
     spec = {}
     if args.spec:
-        from .dataset.spec import DatasetSpec
+        from .dataset.spec import DatasetSpec, read_spec_file
 
-        spec = DatasetSpec.load(args.spec).data  # validated; the views are the protocol's
-        spec = {k: v for k, v in spec.items() if k not in ("views", "poses", "lights",
-                                                           "random", "jitter")}  # fmt: skip
+        written = read_spec_file(args.spec) or {}
+        DatasetSpec.parse(written)  # validates
+        # the views are the protocol's; the light's rendering options stay the user's
+        spec = {k: v for k, v in written.items()
+                if k not in ("views", "poses", "lights", "random", "jitter")}  # fmt: skip
+        lights = {k: v for k, v in (written.get("lights") or {}).items()
+                  if k in ("shadows", "ambient_share")}  # fmt: skip
+        if lights:
+            spec["lights"] = lights
     model = load_model(args.model or spec.get("model"))
     results = run_validation(args.real, args.labels, args.output, model, spec,
                              max_yaw=args.max_yaw, quiet=args.quiet)  # fmt: skip

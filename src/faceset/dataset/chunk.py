@@ -52,6 +52,7 @@ class RenderSettings:
     outputs: tuple[str, ...] = ()
     seed: int = 0
     shadows: bool = False
+    ambient_share: float | None = None
 
     @property
     def random(self) -> bool:
@@ -68,7 +69,7 @@ class RenderSettings:
             distance=d["camera"]["distance"], background=d["background"]["type"],
             colour=tuple(d["background"]["colour"]), background_images=background_images,
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
-            shadows=d["lights"]["shadows"],
+            shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
         )  # fmt: skip
 
 
@@ -108,13 +109,25 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(identity.encode()), index])
 
 
-def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False) -> Scene:
+def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
+               ambient_share: float | None = None) -> Scene:  # fmt: skip
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
-    shadows with ``shadows``)."""
+    shadows with ``shadows``).
+
+    ``ambient_share`` s re-divides the fitted light: per channel, with T = I_a + I_dir the
+    fitted ambient plus directional intensity (the brightness of a surface facing the light in
+    eq 3.7), the view gets I_a = s T and I_dir = (1 - s) T, so the input photo's exposure
+    stays while the light becomes as hard (s near 0: one flash in a dark room, like Extended
+    Yale B) or as soft as asked. A view's own ``ambient`` / ``intensity`` win over both."""
     fitted = asset.lighting
     light = fitted.lights[0] if fitted.lights else DirectionalLight()
-    intensity = light.intensity if view.intensity is None else (view.intensity,) * 3
-    ambient = fitted.ambient if view.ambient is None else (view.ambient,) * 3
+    ambient, intensity = fitted.ambient, light.intensity
+    if ambient_share is not None:
+        total = np.add(ambient, intensity)
+        ambient = tuple(float(t) for t in ambient_share * total)
+        intensity = tuple(float(t) for t in (1.0 - ambient_share) * total)
+    intensity = intensity if view.intensity is None else (view.intensity,) * 3
+    ambient = ambient if view.ambient is None else (view.ambient,) * 3
     lighting = fitted.replace(
         ambient=ambient, spherical_harmonics=None, shadows=shadows,
         lights=(DirectionalLight(view.light_azimuth, view.light_elevation, intensity),),
@@ -180,7 +193,10 @@ def render_chunk(
         vertices = asset.vertices(weights)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
-        scenes = [view_scene(asset, v, camera, settings.shadows) for _, v in members]
+        scenes = [
+            view_scene(asset, v, camera, settings.shadows, settings.ambient_share)
+            for _, v in members
+        ]
         images, coverage = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],

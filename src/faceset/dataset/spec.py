@@ -53,6 +53,7 @@ DEFAULTS: dict = {
         "azimuth": {"min": -60, "max": 60, "step": 30},
         "elevation": {"min": -30, "max": 30, "step": 30},
         "shadows": False,  # cast shadows (render/shadow.py); eq 3.7 alone has none
+        "ambient_share": None,  # None: the fitted split of ambient and directional light
     },  # fmt: skip
     "random": {
         "count": 0,
@@ -71,6 +72,22 @@ DEFAULTS: dict = {
     "model": None,  # None: the model store's default
     "fit": {"optimizer": "de+lm", "texture": "projection", "texture_size": 512},
 }
+
+
+def read_spec_file(path: str | Path) -> dict | None:
+    """The mapping a YAML or JSON spec file holds, as written (not yet validated)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"cannot read spec {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"spec {path} is not a text file") from None
+    try:
+        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        first = str(exc).splitlines()[0]
+        raise ParameterError(f"spec {path} does not parse: {first}") from None
 
 
 def _check_keys(data, defaults: dict, where: str) -> dict:
@@ -165,6 +182,11 @@ class DatasetSpec:
         if not isinstance(merged["lights"]["shadows"], bool):
             raise ParameterError(f"spec: lights.shadows must be true or false, "
                                  f"got {merged['lights']['shadows']!r}")  # fmt: skip
+        share = merged["lights"]["ambient_share"]
+        if share is not None and (isinstance(share, bool) or not isinstance(share, int | float)
+                                  or not 0 <= share <= 1):  # fmt: skip
+            raise ParameterError(f"spec: lights.ambient_share must be a number in [0, 1] or "
+                                 f"null, got {share!r}")  # fmt: skip
         framing = merged["framing"]
         if not isinstance(framing, int | float) or not 1.0 <= framing <= 10.0:
             raise ParameterError(f"spec: framing must be a number in [1, 10], got {framing!r}")
@@ -197,19 +219,7 @@ class DatasetSpec:
     @classmethod
     def load(cls, path: str | Path) -> DatasetSpec:
         """Read a YAML or JSON spec file."""
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ParameterError(f"cannot read spec {path}: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise ParameterError(f"spec {path} is not a text file") from None
-        try:
-            data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-        except (json.JSONDecodeError, yaml.YAMLError) as exc:
-            first = str(exc).splitlines()[0]
-            raise ParameterError(f"spec {path} does not parse: {first}") from None
-        return cls.parse(data)
+        return cls.parse(read_spec_file(path))
 
     def with_views(self, views: list[View]) -> DatasetSpec:
         """The same spec with these controlled views (``--views FILE.csv``)."""

@@ -25,6 +25,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pyarrow.parquet as pq
 from tqdm import tqdm
@@ -73,10 +74,43 @@ def synthetic_specs(factor: str, conditions: list[tuple[float, float]], base: di
                                     "jitter": {"count": JITTER, "degrees": 3.0}})  # fmt: skip
     count = len(controlled.views())
     random = {"count": count - 1, **_ranges(factor, conditions)}
+    lights = {**base.get("lights", {}), "azimuth": 0, "elevation": 0}
     uncontrolled = DatasetSpec.parse({**base, "poses": {"yaw": 0, "pitch": 0},
-                                      "lights": {"azimuth": 0, "elevation": 0},
-                                      "random": random})  # fmt: skip
+                                      "lights": lights, "random": random})  # fmt: skip
     return {"controlled": controlled, "uncontrolled": uncontrolled}
+
+
+def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> dict | None:
+    """The share of the database's light that is ambient, from its ambient-only images: per
+    identity the mean grey level of the ambient-only image over that of the input photo, inside
+    the input's landmark hull (same camera, same pose: Extended Yale B takes one of each per
+    pose), and the median over identities. None without ambient-only images.
+
+    Extended Yale B measures about 0.01: one flash in a dark room. A fit of the frontal input
+    alone cannot tell ambient from frontal directional light (both light every surface that
+    faces the camera), so the controlled views take this share (spec ``lights.ambient_share``)."""
+    shares = {}
+    for identity, (frontal, _) in splits.items():
+        own = [im for im in ambient if im.identity == identity]
+        if not own:
+            continue
+        hull = cv2.convexHull(real[frontal.path].landmarks.astype(np.float32)).astype(np.int32)
+        photo = _grey(read_image(frontal.path))
+        mask = np.zeros(photo.shape, np.uint8)
+        cv2.fillConvexPoly(mask, hull, 1)
+        inside = mask.astype(bool)
+        lit = float(photo[inside].mean())
+        if lit > 0:
+            shares[identity] = float(np.mean([_grey(read_image(im.path))[inside].mean()
+                                              for im in own]) / lit)  # fmt: skip
+    if not shares:
+        return None
+    return {"share": float(np.clip(np.median(list(shares.values())), 0.0, 1.0)),
+            "per_identity": shares}  # fmt: skip
+
+
+def _grey(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float64)
 
 
 def _real_faces(images: list[RealImage], quiet: bool) -> dict[Path, Face]:
@@ -107,6 +141,8 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     out = Path(out)
     images, factor = read_labels(labels, real_dir)
     splits = split(images, factor, max_yaw=max_yaw)
+    tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
+    real = _real_faces(tested, quiet)
     inputs = out / "inputs"
     inputs.mkdir(parents=True, exist_ok=True)
     for identity, (frontal, _) in splits.items():
@@ -119,18 +155,25 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                 shutil.copyfile(annotation, target.with_suffix(suffix))
     conditions = sorted({t.condition(factor) for _, tests in splits.values() for t in tests})
     base = {"size": 128, **(spec or {})}
+    ambient = None
+    if factor == "light":  # the light experiment: cast shadows, the database's ambient share
+        lights = {"shadows": True, **base.get("lights", {})}
+        if lights.get("ambient_share") is None:
+            ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
+            if ambient is not None:
+                lights["ambient_share"] = ambient["share"]
+        base["lights"] = lights
     specs = synthetic_specs(factor, conditions, base)
     for name, s in specs.items():
         fits, target = out / "synthetic/controlled/fits", out / "synthetic" / name / "fits"
         if name != "controlled" and fits.is_dir() and not target.exists():
             shutil.copytree(fits, target)  # one fit per identity serves both sets
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
-    tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
-    real = _real_faces(tested, quiet)
     synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet)
                  for name in specs}  # fmt: skip
     results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
-               "spec": base, "recognition": {}, "per_identity": {}}  # fmt: skip
+               "spec": base, "ambient": ambient, "recognition": {},
+               "per_identity": {}}  # fmt: skip
     probes = [t for _, tests in splits.values() for t in tests]
     truth = [p.identity for p in probes]
     bins = [condition_bin(factor, p.condition(factor)) for p in probes]

@@ -39,6 +39,7 @@ class RealImage:
     light_azimuth: float = 0.0
     light_elevation: float = 0.0
     box: tuple[float, float, float, float] | None = None  # x, y, w, h
+    ambient_only: bool = False  # lit by the room alone (Extended Yale B's "Ambient" images)
 
     def condition(self, factor: str) -> tuple[float, float]:
         if factor == "pose":
@@ -51,8 +52,9 @@ def _column(header: list[str], name: str) -> str | None:
 
 
 def read_labels(labels: str | Path, root: str | Path) -> tuple[list[RealImage], str]:
-    """The labelled images (ambient-only images left out) and the factor they vary:
-    ``"pose"`` or ``"light"``."""
+    """The labelled images (ambient-only ones flagged: they are neither inputs nor tests, they
+    measure the database's ambient light) and the factor they vary: ``"pose"`` or
+    ``"light"``."""
     labels, root = Path(labels), Path(root)
     try:
         with open(labels, newline="") as fh:
@@ -74,8 +76,8 @@ def read_labels(labels: str | Path, root: str | Path) -> tuple[list[RealImage], 
                            "(light_azimuth, light_elevation), not both or neither")  # fmt: skip
     images = []
     for i, row in enumerate(rows, start=2):
-        if columns["ambient"] and row[columns["ambient"]].strip() in ("1", "true", "True"):
-            continue
+        ambient_only = bool(columns["ambient"]) and row[columns["ambient"]].strip() in (
+            "1", "true", "True")  # fmt: skip
 
         def number(name, row=row, i=i):
             column = columns[name]
@@ -98,7 +100,7 @@ def read_labels(labels: str | Path, root: str | Path) -> tuple[list[RealImage], 
             raise FacesetError(f"{labels} line {i}: {path} does not exist")
         images.append(RealImage(
             path, row[columns["identity"]], number("yaw"), number("pitch"),
-            number("light_azimuth"), number("light_elevation"), box,
+            number("light_azimuth"), number("light_elevation"), box, ambient_only,
         ))  # fmt: skip
     return images, "pose" if has_pose else "light"
 
@@ -107,10 +109,10 @@ def split(images: list[RealImage], factor: str, max_yaw: float = 45.0, max_pitch
           ) -> dict[str, tuple[RealImage, list[RealImage]]]:  # fmt: skip
     """Per identity: the input photo (the most frontal: the smallest pose or light angle, the
     first of ties) and the test images (all others; for poses within the yaw and pitch
-    limits). The input is never a test image."""
+    limits). The input is never a test image; ambient-only images are neither."""
     out = {}
     for identity in sorted({im.identity for im in images}):
-        own = [im for im in images if im.identity == identity]
+        own = [im for im in images if im.identity == identity and not im.ambient_only]
         frontal = min(own, key=lambda im: sum(a * a for a in im.condition(factor)))
         tests = [im for im in own if im is not frontal]
         if factor == "pose":

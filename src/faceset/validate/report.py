@@ -87,6 +87,11 @@ def write_report(results: dict, out: Path) -> Path:
     factor = results["factor"]
     lines = [f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
              "", f"Spec of the synthetic images: `{json.dumps(results['spec'])}`", ""]  # fmt: skip
+    ambient = results.get("ambient")
+    if ambient:
+        shares = ", ".join(f"{k} {v:.3f}" for k, v in ambient["per_identity"].items())
+        lines += [f"Ambient share of the light, from the ambient-only images: "
+                  f"{ambient['share']:.3f} (median of {shares})", ""]  # fmt: skip
     for rec, table in results["recognition"].items():
         bins = ["overall", *_bins(table)]
         lines += [f"## Recognition: {rec}", "",
