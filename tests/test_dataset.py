@@ -76,6 +76,7 @@ def test_default_spec_follows_the_paper():
         ({"fit": {"optimizer": "sgd"}}, "--optimizer"),
         ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
         ({"lights": {"ambient_share": 1.5}}, "lights.ambient_share must be a number in"),
+        ({"lights": {"relative": 1}}, "lights.relative must be true or false"),
     ],
 )
 def test_spec_errors_name_the_problem(data, message):
@@ -303,6 +304,27 @@ def test_ambient_share_redivides_the_fitted_light_and_keeps_the_exposure(made):
     peaks = [np.percentile(im.sum(axis=2)[lit], 99) for im in (frontal_hard, frontal_soft)]
     assert peaks[0] == pytest.approx(peaks[1], rel=0.08)
     assert frontal_hard.sum(axis=2)[lit].mean() < frontal_soft.sum(axis=2)[lit].mean() - 30
+
+
+def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(made):
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    fitted = asset.lighting.lights[0]
+    base = RenderSettings(size=64, supersample=1, background="colour")
+
+    def render(settings, view):
+        result = render_chunk(asset, [(0, view)], settings)
+        return next(iter(result.files.values())), result.rows[0]
+
+    relative = dataclasses.replace(base, relative_light=True)
+    image, row = render(relative, View(yaw=20.0, light_elevation=-5.0))
+    assert row["light_azimuth"] == pytest.approx(fitted.azimuth)
+    assert row["light_elevation"] == pytest.approx(fitted.elevation - 5.0)
+    same, _ = render(base, View(yaw=20.0, light_azimuth=fitted.azimuth,
+                                light_elevation=fitted.elevation - 5.0))  # fmt: skip
+    assert image == same
+    frontal, row = render(base, View(yaw=20.0))
+    assert row["light_azimuth"] == 0.0 and frontal != image
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

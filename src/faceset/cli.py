@@ -212,7 +212,7 @@ def _cmd_validate(args) -> int:
         spec = {k: v for k, v in written.items()
                 if k not in ("views", "poses", "lights", "random", "jitter")}  # fmt: skip
         lights = {k: v for k, v in (written.get("lights") or {}).items()
-                  if k in ("shadows", "ambient_share")}  # fmt: skip
+                  if k in ("shadows", "ambient_share", "relative")}  # fmt: skip
         if lights:
             spec["lights"] = lights
     model = load_model(args.model or spec.get("model"))

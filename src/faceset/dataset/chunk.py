@@ -53,6 +53,7 @@ class RenderSettings:
     seed: int = 0
     shadows: bool = False
     ambient_share: float | None = None
+    relative_light: bool = False
 
     @property
     def random(self) -> bool:
@@ -70,6 +71,7 @@ class RenderSettings:
             colour=tuple(d["background"]["colour"]), background_images=background_images,
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
             shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
+            relative_light=d["lights"]["relative"],
         )  # fmt: skip
 
 
@@ -110,9 +112,14 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
 
 
 def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
-               ambient_share: float | None = None) -> Scene:  # fmt: skip
+               ambient_share: float | None = None, relative_light: bool = False
+               ) -> Scene:  # fmt: skip
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
     shadows with ``shadows``).
+
+    ``relative_light``: the view's light azimuth and elevation are offsets from the fitted
+    light's (0, 0: the photo's own light, which stays put in the room while the head turns, as
+    a studio's lamps do); the label records the direction used.
 
     ``ambient_share`` s re-divides the fitted light: per channel, with T = I_a + I_dir the
     fitted ambient plus directional intensity (the brightness of a surface facing the light in
@@ -128,9 +135,13 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
         intensity = tuple(float(t) for t in (1.0 - ambient_share) * total)
     intensity = intensity if view.intensity is None else (view.intensity,) * 3
     ambient = ambient if view.ambient is None else (view.ambient,) * 3
+    azimuth, elevation = view.light_azimuth, view.light_elevation
+    if relative_light:
+        azimuth = (light.azimuth + azimuth + 180.0) % 360.0 - 180.0
+        elevation = float(np.clip(light.elevation + elevation, -90.0, 90.0))
     lighting = fitted.replace(
         ambient=ambient, spherical_harmonics=None, shadows=shadows,
-        lights=(DirectionalLight(view.light_azimuth, view.light_elevation, intensity),),
+        lights=(DirectionalLight(azimuth, elevation, intensity),),
     )  # fmt: skip
     pose = Pose(yaw=view.yaw, pitch=view.pitch, roll=view.roll,
                 translation=asset.pose.translation, scale=asset.pose.scale)  # fmt: skip
@@ -194,7 +205,9 @@ def render_chunk(
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         scenes = [
-            view_scene(asset, v, camera, settings.shadows, settings.ambient_share)
+            view_scene(
+                asset, v, camera, settings.shadows, settings.ambient_share, settings.relative_light
+            )
             for _, v in members
         ]
         images, coverage = renderer.render_batch(
@@ -247,7 +260,8 @@ def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
     lo, hi = marks.min(axis=0), marks.max(axis=0)
     return {
         "file_name": name, "identity": asset.identity, "yaw": v.yaw, "pitch": v.pitch,
-        "roll": v.roll, "light_azimuth": v.light_azimuth, "light_elevation": v.light_elevation,
+        "roll": v.roll, "light_azimuth": lighting.lights[0].azimuth,
+        "light_elevation": lighting.lights[0].elevation,
         "expression": v.expression.name, "source": asset.source, "seed": seed,
         "index": index, "kind": v.kind, "group": v.group,
         "ambient": float(np.mean(lighting.ambient)),

@@ -54,6 +54,7 @@ DEFAULTS: dict = {
         "elevation": {"min": -30, "max": 30, "step": 30},
         "shadows": False,  # cast shadows (render/shadow.py); eq 3.7 alone has none
         "ambient_share": None,  # None: the fitted split of ambient and directional light
+        "relative": False,  # true: azimuth and elevation are offsets from the fitted light
     },  # fmt: skip
     "random": {
         "count": 0,
@@ -182,6 +183,9 @@ class DatasetSpec:
         if not isinstance(merged["lights"]["shadows"], bool):
             raise ParameterError(f"spec: lights.shadows must be true or false, "
                                  f"got {merged['lights']['shadows']!r}")  # fmt: skip
+        if not isinstance(merged["lights"]["relative"], bool):
+            raise ParameterError(f"spec: lights.relative must be true or false, "
+                                 f"got {merged['lights']['relative']!r}")  # fmt: skip
         share = merged["lights"]["ambient_share"]
         if share is not None and (isinstance(share, bool) or not isinstance(share, int | float)
                                   or not 0 <= share <= 1):  # fmt: skip

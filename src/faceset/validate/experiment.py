@@ -32,6 +32,7 @@ from tqdm import tqdm
 
 from ..dataset.make import make_dataset
 from ..dataset.spec import DatasetSpec
+from ..errors import ParameterError
 from ..image.io import read_image
 from ..image.landmarks import FORMATS as LANDMARK_FORMATS
 from ..model.morphable import MorphableModel
@@ -158,11 +159,16 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     ambient = None
     if factor == "light":  # the light experiment: cast shadows, the database's ambient share
         lights = {"shadows": True, **base.get("lights", {})}
+        if lights.get("relative"):
+            raise ParameterError("validate: lights.relative is for pose experiments (a light "
+                                 "experiment's labels are absolute directions)")  # fmt: skip
         if lights.get("ambient_share") is None:
             ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
             if ambient is not None:
                 lights["ambient_share"] = ambient["share"]
-        base["lights"] = lights
+    else:  # the pose experiment: the input photo's own light, fixed while the head turns
+        lights = {"relative": True, **base.get("lights", {})}
+    base["lights"] = lights
     specs = synthetic_specs(factor, conditions, base)
     for name, s in specs.items():
         fits, target = out / "synthetic/controlled/fits", out / "synthetic" / name / "fits"
