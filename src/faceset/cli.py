@@ -105,6 +105,7 @@ def _cmd_fit(args) -> int:
 
     options = FitOptions(
         detector=args.detector,
+        landmarker=args.landmarker,
         face_index=args.face,
         face_box=parse_face_box(args.face_box) if args.face_box else None,
         diffusion=args.diffusion,
@@ -321,6 +322,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--face-box", metavar="x,y,w,h|full", help="skip detection: this box")
     p.add_argument("--landmarks", type=Path, metavar="FILE",
                    help="68 landmarks (.json, .csv, .pts) instead of dlib's")  # fmt: skip
+    p.add_argument("--landmarker", choices=["dlib", "mediapipe"], default="dlib",
+                   help="who marks the 68 points: dlib's shape predictor or MediaPipe's face "
+                        "mesh (steadier on turned faces; needs: pip install --no-deps "
+                        "mediapipe==0.10.14 absl-py flatbuffers)")  # fmt: skip
     p.add_argument("--diffusion", type=int, default=20, metavar="N",
                    help="anisotropic diffusion iterations (0: off)")  # fmt: skip
     p.add_argument("--optimizer", choices=["lm", "de", "de+lm"], default="de+lm")

@@ -37,6 +37,32 @@ JAW_WEIGHT = 0.5
 # this about its centre): the nose's own outline would otherwise attract them.
 INNER_SHRINK = 1.1
 
+# The model vertex of each of the 68 points as MediaPipe's face mesh places them
+# (``image/mesh.py``), per model: (vertex count, vertices). The mesh's points are surface
+# points also on the jaw, so these never slide. Found on renders of five fitted heads at known
+# yaws (-20..20): for each mesh point, the vertex whose projections lie nearest to it over the
+# renders (moving by 0.2 cm or less at the 90th percentile when any one head is left out);
+# the eyelids and the inner lips keep the iBUG vertices (the mesh's closed-mouth inner lips
+# meet at one vertex and its eyelid points fall on the eyeball, which would leave the mouth
+# and blink expressions unmeasured). A model without a table uses its iBUG vertices.
+MESH_VERTICES = {
+    "ict": (26719, np.array([
+        1640, 254, 1892, 380, 748, 765, 2199, 1497, 966, 3042, 4390, 3006, 3925, 4096, 4092,
+        3415, 3848, 432, 434, 480, 1418, 2002, 4198, 3632, 2722, 3228, 3215, 1358, 4527, 4839,
+        4857, 4561, 2088, 4556, 4282, 5328, 1507, 1542, 1537, 1528, 1518, 1511, 3742, 3751,
+        3756, 3721, 3725, 3732, 5651, 5720, 2081, 0, 4275, 6225, 6156, 6375, 6480, 5518, 5976,
+        5870, 5702, 5711, 5533, 6216, 6207, 6470, 5517, 5966,
+    ])),
+}  # fmt: skip
+
+
+def mesh_vertices(model: MorphableModel) -> np.ndarray | None:
+    """The model's vertices for MediaPipe's 68 points (None: the model has no table)."""
+    entry = MESH_VERTICES.get(model.name)
+    if entry is None or entry[0] != model.n_vertices:
+        return None
+    return entry[1].copy()
+
 
 @dataclass(frozen=True)
 class Correspondence:
@@ -123,6 +149,19 @@ class ContourMatcher:
                 d = np.linalg.norm(p.xy[rim][None] - targets[:, None], axis=2)
                 chosen[slide] = self.vertices[rim[np.argmin(d, axis=1)]]
         return Correspondence(vertices=chosen, weights=weights)
+
+
+class FixedMarkup:
+    """The correspondence of landmarks that are all fixed surface points (MediaPipe's mesh):
+    the same vertices at every pose, the jaw at ``JAW_WEIGHT`` as in dlib's markup."""
+
+    def __init__(self, vertices: np.ndarray):
+        self.fixed = np.asarray(vertices, np.int64)
+
+    def correspondence(self, vertices, pose, camera, image_landmarks=None, sliding=True):
+        weights = np.ones(68)
+        weights[JAW] = JAW_WEIGHT
+        return Correspondence(vertices=self.fixed.copy(), weights=weights)
 
 
 def landmark_residuals(

@@ -1,6 +1,8 @@
 """The staged fit of a morphable model to one photo (sec 5.2.3).
 
-1. Face and landmarks: detection with fallbacks and dlib's 68 points, or the user's file.
+1. Face and landmarks: detection with fallbacks and dlib's 68 points (or MediaPipe's face mesh
+   mapped to them, whose jaw points are fixed surface points: they do not slide), or the
+   user's file.
 2. Stage I, rigid + colour: closed-form affine pose, refined on E_marks by DE and/or LM with
    the jaw points sliding on the silhouette, alternating with the linear shape-from-landmarks
    solve; then the six HSI colour parameters on E_I (sec 5.1.3).
@@ -30,16 +32,25 @@ from ..geometry.projection import default_focal, view
 from ..image.detect import FaceBox, find_face
 from ..image.io import check_image, read_image
 from ..image.landmarks import inter_ocular, predict_landmarks
+from ..image.mesh import mesh_landmarks
 from ..image.preprocess import DEFAULT_ITERATIONS
 from ..model.morphable import MorphableModel
 from ..scene import Camera, Coefficients, ColourTransform, Lighting, Pose, Scene
 from . import appearance as ap
-from .landmarks import ContourMatcher, Correspondence, landmark_residuals, nme
+from .landmarks import (
+    ContourMatcher,
+    Correspondence,
+    FixedMarkup,
+    landmark_residuals,
+    mesh_vertices,
+    nme,
+)
 from .linear_shape import LANDMARK_NOISE, fit_shape_to_landmarks
 from .optimize import DESettings, differential_evolution, levenberg_marquardt
 from .rigid import affine_start, refine_pose
 
 OPTIMIZERS = ("lm", "de", "de+lm")
+LANDMARKERS = ("dlib", "mediapipe")
 # Expressions fitted (by name prefix): movements of the face's shape, not of the gaze.
 FIT_EXPRESSION_PREFIXES = ("jaw", "mouth", "brow", "eyeBlink", "eyeSquint", "eyeWide", "cheek",
                            "nose")  # fmt: skip
@@ -58,6 +69,7 @@ class FitOptions:
     """Everything that steers a fit (the command line's options)."""
 
     detector: str = "hog"
+    landmarker: str = "dlib"
     face_index: int | None = None
     face_box: str | tuple[float, float, float, float] | None = None
     diffusion: int = DEFAULT_ITERATIONS
@@ -76,6 +88,8 @@ class FitOptions:
     seed: int = 0
 
     def __post_init__(self):
+        if self.landmarker not in LANDMARKERS:
+            raise ParameterError(f"--landmarker must be one of {', '.join(LANDMARKERS)}")
         if self.optimizer not in OPTIMIZERS:
             raise ParameterError(f"--optimizer must be one of {', '.join(OPTIMIZERS)}")
         if self.shape_modes < 0:
@@ -126,7 +140,7 @@ class FitResult:
     image_size: tuple[int, int]  # (width, height)
     face_box: FaceBox
     landmarks: np.ndarray  # (68, 2) detected or given
-    landmarks_source: str  # "dlib" or "file"
+    landmarks_source: str  # "dlib", "mediapipe" or "file"
     scene: Scene  # at the photo's resolution
     vertices: np.ndarray  # (N, 3) fitted vertices of the full model (model space)
     reprojected: np.ndarray  # (68, 2) the fitted model's landmarks in the photo
@@ -216,14 +230,23 @@ class Fitter:
             [i for i, n in enumerate(names) if n.startswith(FIT_EXPRESSION_PREFIXES)], np.int64
         )
         self.matcher = ContourMatcher(self.fit_model)
+        # MediaPipe's points: fixed vertices (image/mesh.py), found in the fit model's indices
+        mesh = mesh_vertices(model)
+        if mesh is not None and region is not model:
+            local = np.searchsorted(self.face_indices, mesh)
+            ok = np.all(local < len(self.face_indices))
+            mesh = local if ok and np.all(self.face_indices[local] == mesh) else None
+        self.mesh_markup = FixedMarkup(self.matcher.fixed if mesh is None else mesh)
         self.base_colours = self.fit_model.colour()
         lm = model.mean[model.landmarks]
         self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
         self.batch = None
 
     # --- the whole fit ---------------------------------------------------------------
-    def fit(self, image, landmarks: np.ndarray | None = None, progress: Progress | None = None):
-        """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection."""
+    def fit(self, image, landmarks: np.ndarray | None = None, progress: Progress | None = None,
+            landmarks_source: str = "file"):  # fmt: skip
+        """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection
+        (``landmarks_source="mediapipe"``: they are MediaPipe's, fitted as its markup)."""
         started = time.perf_counter()
         options = self.options
         rgb = check_image(image) if isinstance(image, np.ndarray) else read_image(image)
@@ -237,14 +260,22 @@ class Fitter:
             landmarks = np.asarray(landmarks, dtype=np.float64)
             lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
             box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
-            source = "file"
+            source = "mediapipe" if landmarks_source == "mediapipe" else "file"
         else:
             detection = find_face(rgb, options.detector, options.face_index, options.face_box)
             if detection.message:
                 messages.append(detection.message)
             box = detection.box
-            landmarks = predict_landmarks(rgb, box)
-            source = "dlib"
+            landmarks, source = None, "dlib"
+            if options.landmarker == "mediapipe":
+                landmarks, source = mesh_landmarks(rgb, box), "mediapipe"
+                if landmarks is None:
+                    messages.append("MediaPipe's face mesh found no face in the box: dlib's "
+                                    "landmarks instead")  # fmt: skip
+                    source = "dlib"
+            if landmarks is None:
+                landmarks = predict_landmarks(rgb, box)
+        matcher = self.mesh_markup if source == "mediapipe" else self.matcher
         detect_seconds = time.perf_counter() - t0
 
         focal = options.focal or default_focal(width, height)
@@ -253,7 +284,7 @@ class Fitter:
             distance=focal * self.model_iod / max(inter_ocular(landmarks), 1.0),
             projection=options.projection,
         )  # fmt: skip
-        state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress)
+        state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress, matcher)
         rigid.detail["detection_seconds"] = detect_seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
         work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
@@ -266,7 +297,7 @@ class Fitter:
             if self.fit_model.n_colour_modes:
                 stages.append(self._albedo(state, work, rng, clock, progress))
 
-        corr = self.matcher.correspondence(state.vertices, state.pose, camera, landmarks)
+        corr = matcher.correspondence(state.vertices, state.pose, camera, landmarks)
         reprojected = view(state.vertices[corr.vertices], state.pose, camera).xy.astype(float)
         error = nme(reprojected, landmarks)
         if error > POOR_FIT_NME:
@@ -291,12 +322,13 @@ class Fitter:
         )
 
     # --- stage I: rigid registration and landmark shape -------------------------------
-    def _rigid(self, landmarks, camera, rng, clock, progress):
+    def _rigid(self, landmarks, camera, rng, clock, progress, matcher=None):
+        matcher = matcher or self.matcher
         t0 = time.perf_counter()
         options, m = self.options, self.fit_model
         vertices = m.shape()
         interior = np.arange(17, 68)
-        pose = affine_start(vertices[m.landmarks[interior]], landmarks[interior], camera)
+        pose = affine_start(vertices[matcher.fixed[interior]], landmarks[interior], camera)
         start_scene = Scene(pose=pose, camera=camera)
         curve: list[float] = []
         evaluations = 0
@@ -304,7 +336,7 @@ class Fitter:
         weights = np.zeros(m.n_expressions, np.float32)
         cost = float("nan")
         for iteration in range(options.contour_iterations):
-            corr = self.matcher.correspondence(vertices, pose, camera, landmarks)
+            corr = matcher.correspondence(vertices, pose, camera, landmarks)
             before = np.array([pose.yaw, pose.pitch, pose.roll])
             method = options.optimizer if iteration == 0 else "lm"
             pose, result = refine_pose(
@@ -326,7 +358,7 @@ class Fitter:
                 and np.abs(np.array([pose.yaw, pose.pitch, pose.roll]) - before).max() < 0.05
             ):
                 break  # pose, shape and sliding jaw points have settled
-        corr = self.matcher.correspondence(vertices, pose, camera, landmarks)
+        corr = matcher.correspondence(vertices, pose, camera, landmarks)
         state = _State(camera=camera, pose=pose, alpha=alpha, weights=weights, vertices=vertices,
                        corr=corr)  # fmt: skip
         record = StageRecord("rigid", cost, time.perf_counter() - t0, evaluations, curve,
