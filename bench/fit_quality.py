@@ -15,7 +15,10 @@ yaw errors over the photos, and the yaw MAE left after each subject's mean error
 is removed (a subject who turned further or less than the marks at every pan, or a face whose
 landmarks read as turned, is a constant offset).
 
-Run: ``python bench/fit_quality.py [--series 1 2]``.
+``--landmarker dlib mediapipe`` adds faceset's fast path on MediaPipe's face mesh landmarks
+(``image/mesh.py``; eos and solvePnP keep dlib's, whose jaw is the silhouette they expect).
+
+Run: ``python bench/fit_quality.py [--series 1 2] [--landmarker dlib mediapipe] [--no-full]``.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from faceset.geometry.rotation import angles_from_matrix
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
+from faceset.image.mesh import mesh_landmarks
 from faceset.model import load_model
 
 
@@ -99,13 +103,23 @@ def main():
     parser.add_argument("--series", type=int, nargs="+", default=[1])
     parser.add_argument("--max-pan", type=float, default=45.0)
     parser.add_argument("--generations", type=int, default=40, help="DE generations per stage")
+    parser.add_argument(
+        "--landmarker",
+        nargs="+",
+        default=["dlib"],
+        choices=["dlib", "mediapipe"],
+        help="faceset's fast path with each (eos and solvePnP: dlib's)",
+    )
+    parser.add_argument("--no-full", action="store_true", help="skip faceset de+lm (slow)")
     args = parser.parse_args()
     rows = pointing04_rows(tuple(args.series), args.max_pan)
     model = load_model("ict")
-    methods = {
-        "faceset lm": Fitter(model, FitOptions(optimizer="lm")),
-        "faceset de+lm": Fitter(model, FitOptions(optimizer="de+lm", generations=args.generations)),
-    }
+    fast = Fitter(model, FitOptions(optimizer="lm"))
+    methods = {("faceset lm" if k == "dlib" else f"faceset lm {k}"): (fast, k)
+               for k in args.landmarker}  # fmt: skip
+    if not args.no_full:
+        full = Fitter(model, FitOptions(optimizer="de+lm", generations=args.generations))
+        methods["faceset de+lm"] = (full, "dlib")
     others = {"eos": eos_fitter(), "solvePnP mean face": pnp_fitter(model)}
     errors = {k: [] for k in [*methods, *others]}
     seconds = {k: [] for k in errors}
@@ -115,13 +129,20 @@ def main():
     for row in rows:
         rgb = read_image(row["file"])
         h, w = rgb.shape[:2]
-        landmarks = predict_landmarks(rgb, find_face(rgb).box)
+        box = find_face(rgb).box
+        landmarks = predict_landmarks(rgb, box)
+        marks = {"dlib": landmarks}
+        if "mediapipe" in args.landmarker:
+            marks["mediapipe"] = mesh_landmarks(rgb, box)
         truth = np.array([float(row["pan_deg"]), float(row["tilt_deg"])])
         pans.append(float(row["pan_deg"]))
         groups.append((row["series"], row["subject"]))
-        for name, fitter in methods.items():
+        for name, (fitter, source) in methods.items():
+            if marks[source] is None:
+                print(f"{row['path']}: no {source} landmarks, dlib's instead")
             t0 = time.perf_counter()
-            result = fitter.fit(rgb, landmarks=landmarks)
+            lm = landmarks if marks[source] is None else marks[source]
+            result = fitter.fit(rgb, landmarks=lm, landmarks_source=source)
             seconds[name].append(time.perf_counter() - t0)
             errors[name].append(np.array([result.pose.yaw, result.pose.pitch]) - truth)
             nmes[name].append(result.nme)
@@ -147,7 +168,7 @@ def main():
                 f"{name:<18} yaw MAE less each subject's mean error {np.abs(left).mean():5.2f} "
                 f"(subject means {', '.join(f'{v:+.1f}' for v in sorted(means.values()))})"
             )
-    if errors["eos"]:
+    if errors["eos"] and errors.get("faceset lm"):
         a, b = np.array(errors["faceset lm"])[:, 0], np.array(errors["eos"])[:, 0]
         print(f"correlation of faceset's and eos's yaw errors: {np.corrcoef(a, b)[0, 1]:.2f}")
     print("(labels are nominal: the subjects looked at wall marks, several degrees off)")

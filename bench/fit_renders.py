@@ -12,7 +12,11 @@ faceset that the labelled photos do not give.
 Prints the yaw and pitch errors per method and the correlation of the two methods' yaw errors
 over the renders (on the labelled photos ``fit_quality.py`` prints the same).
 
-    python bench/fit_renders.py [--photos PHOTO...] [--work DIR]
+``--landmarker dlib mediapipe`` adds faceset's fast path on MediaPipe's face mesh landmarks.
+The renders' yaw 0 is the frontal photo's dlib-landmark fit, and its texture is placed by that
+fit: a bias toward dlib's markup that the photos do not have.
+
+    python bench/fit_renders.py [--photos PHOTO...] [--work DIR] [--landmarker dlib mediapipe]
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
+from faceset.image.mesh import mesh_landmarks
 from faceset.model import load_model
 
 
@@ -52,13 +57,21 @@ def main() -> None:
     parser.add_argument("--photos", type=Path, nargs="+", default=None,
                         help="frontal photos (default: Pointing'04 series 2, pan 0)")  # fmt: skip
     parser.add_argument("--work", type=Path, default=None, help="keep (and reuse) the renders")
+    parser.add_argument(
+        "--landmarker",
+        nargs="+",
+        default=["dlib"],
+        choices=["dlib", "mediapipe"],
+        help="faceset's fast path with each (eos: dlib's)",
+    )
     args = parser.parse_args()
     photos = args.photos or [Path(r["file"]) for r in pointing04_rows((2,), max_pan=0.0)]
     work = args.work or Path(tempfile.mkdtemp())
     model = load_model("ict")
     fitter = Fitter(model, FitOptions(optimizer="lm"))
     eos = eos_fitter()
-    errors = {"faceset lm": [], "eos": []}
+    names = {k: "faceset lm" if k == "dlib" else f"faceset lm {k}" for k in args.landmarker}
+    errors = {**{n: [] for n in names.values()}, "eos": []}
     seconds = {k: [] for k in errors}
     yaws = []
     for photo in photos:
@@ -68,13 +81,19 @@ def main() -> None:
         for row in csv.DictReader((out / "metadata.csv").read_text().splitlines()):
             rgb = read_image(out / row["file_name"])
             h, w = rgb.shape[:2]
-            landmarks = predict_landmarks(rgb, find_face(rgb).box)
+            box = find_face(rgb).box
+            landmarks = predict_landmarks(rgb, box)
             truth = np.array([float(row["yaw"]), float(row["pitch"])])
             yaws.append(truth[0])
-            t0 = time.perf_counter()
-            pose = fitter.fit(rgb, landmarks=landmarks).pose
-            seconds["faceset lm"].append(time.perf_counter() - t0)
-            errors["faceset lm"].append(np.array([pose.yaw, pose.pitch]) - truth)
+            for source, name in names.items():
+                marks = landmarks if source == "dlib" else mesh_landmarks(rgb, box)
+                if marks is None:
+                    print(f"{row['file_name']}: no {source} landmarks, dlib's instead")
+                    marks, source = landmarks, "dlib"
+                t0 = time.perf_counter()
+                pose = fitter.fit(rgb, landmarks=marks, landmarks_source=source).pose
+                seconds[name].append(time.perf_counter() - t0)
+                errors[name].append(np.array([pose.yaw, pose.pitch]) - truth)
             if eos is not None:
                 t0 = time.perf_counter()
                 yaw, pitch = eos(landmarks, w, h)
@@ -84,8 +103,8 @@ def main() -> None:
     for name in errors:
         if errors[name]:
             summarise(name, errors[name], yaws, seconds[name])
-    if errors["eos"]:
-        a, b = (np.array(errors[k])[:, 0] for k in errors)
+    if errors["eos"] and errors.get("faceset lm"):
+        a, b = (np.array(errors[k])[:, 0] for k in ("faceset lm", "eos"))
         print(f"correlation of the two methods' yaw errors: {np.corrcoef(a, b)[0, 1]:.2f}")
 
 
