@@ -26,6 +26,7 @@ from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, neck_texels
 from .fill import mirror_texels, push_pull, symmetric_merge
+from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
 from .projection import sample_photo
@@ -47,6 +48,7 @@ class FaceTexture:
     texels: TexelMap
     method: str
     lighting: Lighting  # the fitted light, rescaled so that albedo * shading = the photo
+    glasses: Glasses | None = None  # what the photo showed of glasses (None: not looked for)
 
 
 @dataclass(frozen=True)
@@ -97,13 +99,15 @@ def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray,
 def extract_texture(
     photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
     landmarks: np.ndarray | None = None, landmark_vertices: np.ndarray | None = None,
-    size: int = 512, method: str = "projection", segment: bool = True,
+    size: int = 512, method: str = "projection", segment: bool = True, glasses: bool = True,
 ) -> FaceTexture:  # fmt: skip
     """Texture maps of the surfaces of ``model`` fitted as ``vertices`` (full model) under
     ``scene`` (the photo's camera, pose and fitted light) from an RGB uint8 or float photo.
 
     ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``. With
-    ``segment`` (and landmarks) only the photo's head region is sampled (segment.py).
+    ``segment`` (and landmarks) only the photo's head region is sampled (segment.py). With
+    ``glasses`` (and landmarks) a frame of glasses found in the photo is not sampled: its
+    texels fill from the mirrored side and the surrounding skin (glasses.py).
     """
     if method not in METHODS:
         raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
@@ -115,7 +119,12 @@ def extract_texture(
     region = None
     if segment and landmarks is not None:
         region = head_region(to_uint8(photo), np.asarray(landmarks, float), raster.mask)
-    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region)
+    frames = None
+    if glasses and landmarks is not None:
+        frames = find_glasses(photo, np.asarray(landmarks, float))
+    exclude = frames.mask if frames is not None and frames.detected else None
+    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region,
+                          exclude)  # fmt: skip
     colour_seen, weight = sample.colour, sample.weight
     if method == "mls":
         if landmarks is None or landmark_vertices is None:
@@ -144,6 +153,10 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     known &= ~clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
+    if sample.excluded is not None:
+        # a glasses frame: its mirror lies under the other half of the frame (or behind the
+        # other lens), so it fills from the skin around it
+        known &= ~(sample.excluded & ~part)
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
@@ -164,6 +177,7 @@ def extract_texture(
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
+        glasses=frames,
     )  # fmt: skip
 
 

@@ -46,17 +46,20 @@ class PhotoSample:
     colour: np.ndarray  # (H, W, 3) float32, 0 where unseen
     weight: np.ndarray  # (H, W) float32 in [0, 1], 0 where unseen
     normal: np.ndarray  # (H, W, 3) world-space unit normals of covered texels (0 elsewhere)
+    excluded: np.ndarray | None = None  # (H, W) bool: visible texels on the ``exclude`` pixels
 
 
 def sample_photo(
     photo: np.ndarray, texels: TexelMap, triangles: np.ndarray, vertices: np.ndarray, scene: Scene,
-    raster: Raster, region: np.ndarray | None = None,
+    raster: Raster, region: np.ndarray | None = None, exclude: np.ndarray | None = None,
 ) -> PhotoSample:  # fmt: skip
     """Sample an RGB float photo into texture space (see the module docstring).
 
     ``raster`` is the mesh rasterised under ``scene`` (its z-buffer decides visibility);
     ``region`` (H, W) bool of the photo limits sampling to those pixels (the head's
-    segmentation: background never lands on the face).
+    segmentation: background never lands on the face); ``exclude`` (H, W) bool pixels are not
+    sampled either, and the texels that see them are returned as ``excluded`` (a glasses
+    frame: filled from the surrounding skin, not from the mirrored side).
     """
     camera, pose = scene.camera, scene.pose
     projected = view(vertices, pose, camera)
@@ -77,6 +80,12 @@ def sample_photo(
     visible = inside & (depth <= raster.depth[row, col] + DEPTH_TOLERANCE)
     if region is not None:
         visible &= region[row, col]
+    excluded = None
+    if exclude is not None:
+        hit = visible & exclude[row, col]
+        visible &= ~hit
+        excluded = np.zeros(texels.shape, bool)
+        excluded[rows[hit], cols[hit]] = True
     if camera.projection == "perspective":
         to_camera = np.array([0.0, 0.0, camera.distance]) - world
         to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
@@ -91,7 +100,7 @@ def sample_photo(
     colour[rows, cols] = sampled * (weight > 0)[:, None]
     weights[rows, cols] = weight
     normal_map[rows, cols] = n
-    return PhotoSample(colour, weights, normal_map)
+    return PhotoSample(colour, weights, normal_map, excluded)
 
 
 def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -1,0 +1,168 @@
+"""Glasses: found in the photo at the fitted landmarks and kept off the skin texture (issue 4:
+"treat glasses as something to detect and reduce rather than paint onto the skin").
+
+A frame is a thin line, dark or bright, running around the eyes and over the nose bridge.
+Everything happens in an aligned crop of the photo (the similarity that puts the eye centres
+``CROP_EYE_DISTANCE`` px apart on a horizontal line), so the filters' sizes are fixed in units
+of the eye distance D.
+
+1. **Line response**: the morphological black-hat (closing minus image: dark structures) and
+   top-hat (image minus opening: bright ones) of the grey crop with a line structuring element
+   of length ``LINE_LENGTH`` D, taken at four orientations (0, 45, 90, 135 degrees), the
+   strongest of them per pixel: a structure thinner than the line across its run responds
+   (Soille, *Morphological Image Analysis*, 2003, ch. 4.5: top-hats with line segments for
+   thin linear structures).
+2. **Detection**: on the nose bridge (between the inner eye corners, below the brows, down to
+   the middle of the nose) the response with the vertical line only (horizontal structures:
+   a bridge crossing the nose), averaged along each row; the best row against the 90th
+   percentile of the same response over the face (``fitting.appearance.face_mask``: the
+   photo's own contrast). A bridge of glasses gives one row of strong response across the
+   nose; a bare nose a weak one. Glasses when the ratio is at least ``DETECTION_SCORE``: on
+   the Pointing'04 dev photos (|pan| <= 30) 1.13-2.46 for the two persons with glasses,
+   0.30-0.96 for the three without, 0.32-0.82 on Yale B's ten frontally lit faces. Under
+   Yale B's strong side lights the shadows around the nose reach that score on about one
+   photo in four (a false detection costs a slightly smoothed band around the eyes).
+3. **Frame mask**: within the glasses zone (elliptic rings around the eyes, between
+   ``RIM_INNER`` and 1 times the half-axes ``LENS_HALF_WIDTH`` x ``LENS_HALF_HEIGHT`` D, and a
+   band ``BRIDGE_HALF_HEIGHT`` D about the bridge's row, inside the hull of the jaw and the
+   brows), minus the eyes themselves (the eye outline widened by ``EYE_MARGIN`` D: lids and
+   lashes) and the brows, the pixels whose line response (all four orientations) exceeds
+   ``FRAME_RESPONSE`` times its 90th percentile over the face, widened by one pixel of the
+   crop (the bicubic sampling spreads a line), then mapped back to the photo.
+4. **Reduction** (in ``extract``): texels whose photo position falls on the frame mask are
+   not sampled and count as unseen; they fill by push-pull from the surrounding seen skin
+   (fill.py), not from the mirrored side, which a symmetric frame covers too (taking the
+   mirror painted the other lens's tint and reflections into the gaps). The eyes' own texels
+   (eyeballs, and the lids and lashes, which the mask leaves out) keep the photo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..fitting.appearance import face_mask
+
+CROP_EYE_DISTANCE = 64.0  # px between the eye centres in the aligned crop
+CROP_SIZE = 192  # px, the crop's side (eyes at its vertical third)
+LINE_LENGTH = 0.12  # D: longer than a frame is thick, shorter than an eye or a brow is tall
+DETECTION_SCORE = 1.05  # the bridge's best row response / the face's 90th percentile
+LENS_HALF_WIDTH = 0.6  # D
+LENS_HALF_HEIGHT = 0.42  # D
+EYE_MARGIN = 0.07  # D
+FRAME_RESPONSE = 1.5  # times the face's 90th percentile of the response
+BROW_MARGIN = 0.1  # D below the inner brow ends
+BRIDGE_HALF_HEIGHT = 0.08  # D about the bridge's row
+RIM_INNER = 0.55  # of the lens half-axes: the rims lie between this and the lens outline
+
+
+@dataclass(frozen=True)
+class Glasses:
+    """What the photo shows of glasses."""
+
+    score: float  # the detection score (step 2)
+    detected: bool
+    mask: np.ndarray  # (H, W) bool of the photo: the frame's pixels (empty when not detected)
+
+
+def _alignment(landmarks: np.ndarray) -> np.ndarray:
+    """The 2x3 similarity from the photo to the aligned crop."""
+    left, right = landmarks[36:42].mean(axis=0), landmarks[42:48].mean(axis=0)
+    d = right - left
+    scale = CROP_EYE_DISTANCE / max(np.linalg.norm(d), 1e-6)
+    angle = np.arctan2(d[1], d[0])
+    c, s = scale * np.cos(angle), scale * np.sin(angle)
+    rotation = np.array([[c, s], [-s, c]])  # rotates by -angle, scales
+    centre = (left + right) / 2
+    target = np.array([CROP_SIZE / 2, CROP_SIZE / 3])
+    return np.hstack([rotation, (target - rotation @ centre)[:, None]])
+
+
+def _line_kernel(length: int, degrees: float) -> np.ndarray:
+    k = np.zeros((length, length), np.uint8)
+    c = (length - 1) / 2
+    t = np.deg2rad(degrees)
+    dx, dy = np.cos(t) * c, -np.sin(t) * c
+    cv2.line(k, (round(c - dx), round(c - dy)), (round(c + dx), round(c + dy)), 1)
+    return k
+
+
+def line_response(grey: np.ndarray, length: int, angles=(0.0, 45.0, 90.0, 135.0)) -> np.ndarray:
+    """max over orientations of max(black-hat, top-hat) with a line of ``length`` px (step 1).
+    A line at angle a detects structures thinner than ``length`` across a."""
+    out = np.zeros(grey.shape, np.float32)
+    for a in angles:
+        k = _line_kernel(length, a)
+        black = cv2.morphologyEx(grey, cv2.MORPH_BLACKHAT, k)
+        top = cv2.morphologyEx(grey, cv2.MORPH_TOPHAT, k)
+        out = np.maximum(out, np.maximum(black, top))
+    return out
+
+
+def _polygon(shape, points, value=1) -> np.ndarray:
+    m = np.zeros(shape, np.uint8)
+    cv2.fillPoly(m, [np.round(points).astype(np.int32)], value)
+    return m.astype(bool)
+
+
+def _hull(lm: np.ndarray, shape) -> np.ndarray:
+    """The face's hull: the jaw line and the brows (no ears, no background)."""
+    hull = cv2.convexHull(np.concatenate([lm[:17], lm[17:27]]).astype(np.float32))
+    return _polygon(shape, hull[:, 0])
+
+
+def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
+    """Detect glasses in an RGB photo (uint8 or float in [0, 1]) with its 68 landmarks and
+    mask their frame (module docstring)."""
+    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
+    h, w = photo.shape[:2]
+    grey = cv2.cvtColor(np.ascontiguousarray(photo, np.float32), cv2.COLOR_RGB2GRAY)
+    a = _alignment(np.asarray(landmarks, float))
+    crop = cv2.warpAffine(grey, a, (CROP_SIZE, CROP_SIZE), flags=cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    lm = np.asarray(landmarks, float) @ a[:, :2].T + a[:, 2]
+    d = CROP_EYE_DISTANCE
+    length = max(3, int(round(LINE_LENGTH * d)) | 1)
+    shape = (CROP_SIZE, CROP_SIZE)
+    horizontal = line_response(crop, length, angles=(90.0,))
+    face = face_mask(lm, shape)
+    spread = max(float(np.percentile(horizontal[face], 90)), 1e-3) if face.any() else 1.0
+    # the nose bridge, between the inner eye corners, below the brows
+    x0, x1 = lm[39, 0], lm[42, 0]
+    margin = 0.15 * (x1 - x0)
+    brows = max(lm[21, 1], lm[22, 1]) + BROW_MARGIN * d
+    y0 = max(brows, min(lm[37:39, 1].min(), lm[43:45, 1].min()) - 0.2 * d)
+    rows = horizontal[max(0, int(y0)) : int(lm[29, 1]) + 1, int(x0 + margin) : int(x1 - margin) + 1]
+    profile = rows.mean(axis=1) if rows.size else np.zeros(1)
+    score = float(profile.max()) / spread
+    bridge_row = max(0, int(y0)) + int(profile.argmax())
+    detected = score >= DETECTION_SCORE
+    mask = np.zeros((h, w), bool)
+    if detected:
+        response = line_response(crop, length)
+        level = FRAME_RESPONSE * max(float(np.percentile(response[face], 90)), 1e-3)
+        zone = np.zeros(shape, np.uint8)
+        for eye in (lm[36:42], lm[42:48]):
+            centre = (int(eye[:, 0].mean()), int(eye[:, 1].mean()))
+            axes = (int(LENS_HALF_WIDTH * d), int(LENS_HALF_HEIGHT * d))
+            inner = (int(RIM_INNER * axes[0]), int(RIM_INNER * axes[1]))
+            cv2.ellipse(zone, centre, axes, 0, 0, 360, 1, -1)
+            cv2.ellipse(zone, centre, inner, 0, 0, 360, 0, -1)
+        half = int(round(BRIDGE_HALF_HEIGHT * d))
+        cv2.rectangle(zone, (int(x0), bridge_row - half), (int(x1), bridge_row + half), 1, -1)
+        zone &= _hull(lm, shape).astype(np.uint8)
+        keep_out = np.zeros(shape, np.uint8)
+        pad = max(1, int(round(EYE_MARGIN * d)))
+        for eye in (lm[36:42], lm[42:48]):
+            cv2.fillPoly(keep_out, [np.round(eye).astype(np.int32)], 1)
+        keep_out = cv2.dilate(keep_out, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
+        for brow in (lm[17:22], lm[22:27]):
+            cv2.polylines(keep_out, [np.round(brow).astype(np.int32)], False, 1,
+                          thickness=2 * pad + 1)  # fmt: skip
+        frame = (response > level) & zone.astype(bool) & ~keep_out.astype(bool)
+        frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
+        back = cv2.warpAffine(frame, a, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
+        mask = back.astype(bool)
+    return Glasses(score, detected, mask)
