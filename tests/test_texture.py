@@ -7,7 +7,7 @@ from faceset.render import MeshRenderer
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 from faceset.texture.atlas import texel_map
 from faceset.texture.extract import extract_texture
-from faceset.texture.fill import push_pull
+from faceset.texture.fill import mirror_texels, push_pull
 
 SIZE = 256
 
@@ -91,6 +91,36 @@ def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
     seen = (maps.visibility > 0) & (facing > 0.3) & (facing < 0.6)
     assert seen.mean() > 0.1
     assert psnr(maps.albedo, asymmetric, seen) >= 35.0  # 29.7 dB with the mirror blended
+
+
+def test_the_far_side_outline_keeps_its_own_sample(synthetic, texture):
+    """A face at yaw 30 whose texels seen at 76-84 degrees (facing 0.1-0.25: the far cheek's
+    outline) are dark, like hair falling over it, where their mirrors (the near cheek) are
+    light: the albedo there is the photo's dark sample (0.08), not a blend with the light
+    mirror (0.39; with the direct view trusted only from facing 0.25, the median is 0.13)."""
+    from faceset.geometry.normals import vertex_normals
+    from faceset.geometry.projection import view
+
+    pose = Pose(yaw=30)
+    camera = Camera(width=768, height=768, focal=768 * 100 / 28, distance=100)
+    world = view(synthetic.mean, pose, camera).world
+    normals = vertex_normals(world, synthetic.triangles)
+    texels = texel_map(synthetic.surfaces(), SIZE)
+    facing = np.zeros(texels.shape)
+    t, b = texels.triangle[texels.covered], texels.barycentric[texels.covered]
+    facing[texels.covered] = np.einsum("mk,mk->m", b, normals[synthetic.triangles[t], 2])
+    band = texels.covered & (facing > 0.1) & (facing < 0.25)
+    dark = texture.copy()
+    dark[band] = (0.1, 0.08, 0.06)
+    lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    image, scene = render(synthetic, dark, pose, lighting, size=768)
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    # the far side's outline: texels whose mirror the photo saw squarely (the near cheek)
+    mirror = mirror_texels(texels, texels.surface_points(synthetic.mean, synthetic.triangles))
+    mirror_facing = np.where(mirror >= 0, facing.ravel()[mirror], 0.0)
+    seen = band & (facing > 0.15) & (mirror_facing > 0.5) & (maps.visibility > 0)
+    assert seen.sum() > 100
+    assert np.median(maps.albedo[seen].mean(axis=1)) < 0.1  # 0.13 with the ramp 0.05-0.25
 
 
 def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
