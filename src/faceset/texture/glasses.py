@@ -26,7 +26,8 @@ of the eye distance D.
    ``RIM_INNER`` and 1 times the half-axes ``LENS_HALF_WIDTH`` x ``LENS_HALF_HEIGHT`` D, and a
    band ``BRIDGE_HALF_HEIGHT`` D about the bridge's row, inside the hull of the jaw and the
    brows), minus the eyes themselves (the eye outline widened by ``EYE_MARGIN`` D: lids and
-   lashes) and the brows, the pixels whose line response (all four orientations) exceeds
+   lashes), the brows and the nose off the bridge (its outline is a thin line too in a turned
+   view), the pixels whose line response (all four orientations) exceeds
    ``FRAME_RESPONSE`` times its 90th percentile over the face, widened by one pixel of the
    crop (the bicubic sampling spreads a line), then mapped back to the photo.
 4. **Reduction** (in ``extract``): texels whose photo position falls on the frame mask are
@@ -161,6 +162,13 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         for brow in (lm[17:22], lm[22:27]):
             cv2.polylines(keep_out, [np.round(brow).astype(np.int32)], False, 1,
                           thickness=2 * pad + 1)  # fmt: skip
+        # the nose off the bridge: its outline is a thin line too in a turned view
+        nose = np.zeros(shape, np.uint8)
+        cv2.fillPoly(
+            nose, [np.round(cv2.convexHull(lm[27:36].astype(np.float32))[:, 0]).astype(np.int32)], 1
+        )
+        nose[max(0, bridge_row - half) : bridge_row + half + 1] = 0
+        keep_out |= nose
         frame = (response > level) & zone.astype(bool) & ~keep_out.astype(bool)
         frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
         back = cv2.warpAffine(frame, a, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
