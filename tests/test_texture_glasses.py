@@ -53,6 +53,19 @@ def test_no_glasses_found_on_a_clean_face(photos):
     assert not glasses.detected and not glasses.mask.any()
 
 
+def test_a_line_across_the_nose_alone_is_not_glasses(photos):
+    """A dark line over the nose bridge only (a crease, a shadow's edge, no rims under the
+    eyes) scores on the bridge but is not taken for glasses."""
+    _, _, landmarks, clean, _, _ = photos
+    left, right = landmarks[36:42].mean(axis=0), landmarks[42:48].mean(axis=0)
+    y = int(round((left[1] + right[1]) / 2))
+    crease = clean.copy()
+    cv2.line(crease, (int(landmarks[39, 0]), y), (int(landmarks[42, 0]), y), (25, 20, 20), 2)
+    glasses = find_glasses(crease, landmarks)
+    assert glasses.score > 2 * find_glasses(clean, landmarks).score  # the bridge responds
+    assert not glasses.detected and not glasses.mask.any()
+
+
 def test_painted_frame_is_found_and_masked(photos):
     _, _, landmarks, clean, painted, frame = photos
     glasses = find_glasses(painted, landmarks)

@@ -16,12 +16,17 @@ of the eye distance D.
    the middle of the nose) the response with the vertical line only (horizontal structures:
    a bridge crossing the nose), averaged along each row; the best row against the 90th
    percentile of the same response over the face (``fitting.appearance.face_mask``: the
-   photo's own contrast). A bridge of glasses gives one row of strong response across the
-   nose; a bare nose a weak one. Glasses when the ratio is at least ``DETECTION_SCORE``: on
-   the Pointing'04 dev photos (|pan| <= 30) 1.13-2.46 for the two persons with glasses,
-   0.30-0.96 for the three without, 0.32-0.82 on Yale B's ten frontally lit faces. Under
-   Yale B's strong side lights the shadows around the nose reach that score on about one
-   photo in four (a false detection costs a slightly smoothed band around the eyes).
+   photo's own contrast; at least ``MIN_SPREAD``, 0.04-0.05 on the dev photos). A bridge of
+   glasses gives one row of strong response across the nose; a bare nose a weak one. The same
+   below each eye (``RIM_BAND`` D under the lower lid, across the eye): the lower rims, the
+   weaker eye's best row. Glasses when the bridge scores
+   at least ``DETECTION_SCORE`` and the rims ``RIM_SCORE``. On the Pointing'04 dev photos
+   (|pan| <= 30) the bridge scores 1.13-2.46 for the two persons with glasses (rims
+   0.63-1.78), 0.30-0.96 for the three without; on Yale B's ten faces (none with glasses)
+   0.32-0.82 when lit from the front. Under Yale B's strong side lights the shadows around the
+   nose reach the bridge's threshold on one photo in four (130 of 565 with a face found);
+   with the rims too, on one in sixteen (35 of 565; a false detection costs a slightly
+   smoothed band around the eyes).
 3. **Frame mask**: within the glasses zone (elliptic rings around the eyes, between
    ``RIM_INNER`` and 1 times the half-axes ``LENS_HALF_WIDTH`` x ``LENS_HALF_HEIGHT`` D, and a
    band ``BRIDGE_HALF_HEIGHT`` D about the bridge's row, inside the hull of the jaw and the
@@ -56,6 +61,9 @@ EYE_MARGIN = 0.07  # D
 FRAME_RESPONSE = 1.5  # times the face's 90th percentile of the response
 BROW_MARGIN = 0.1  # D below the inner brow ends
 BRIDGE_HALF_HEIGHT = 0.08  # D about the bridge's row
+MIN_SPREAD = 0.01  # grey levels: a face smoother than this has no contrast to compare with
+RIM_BAND = (0.12, 0.45)  # D below the lower lids: where the lower rims lie
+RIM_SCORE = 0.5  # the weaker lower rim's best row response / the face's 90th percentile
 RIM_INNER = 0.55  # of the lens half-axes: the rims lie between this and the lens outline
 
 
@@ -63,7 +71,8 @@ RIM_INNER = 0.55  # of the lens half-axes: the rims lie between this and the len
 class Glasses:
     """What the photo shows of glasses."""
 
-    score: float  # the detection score (step 2)
+    score: float  # the bridge's detection score (step 2)
+    rim_score: float  # the weaker lower rim's (step 2)
     detected: bool
     mask: np.ndarray  # (H, W) bool of the photo: the frame's pixels (empty when not detected)
 
@@ -129,7 +138,7 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
     shape = (CROP_SIZE, CROP_SIZE)
     horizontal = line_response(crop, length, angles=(90.0,))
     face = face_mask(lm, shape)
-    spread = max(float(np.percentile(horizontal[face], 90)), 1e-3) if face.any() else 1.0
+    spread = max(float(np.percentile(horizontal[face], 90)) if face.any() else 1.0, MIN_SPREAD)
     # the nose bridge, between the inner eye corners, below the brows
     x0, x1 = lm[39, 0], lm[42, 0]
     margin = 0.15 * (x1 - x0)
@@ -139,7 +148,16 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
     profile = rows.mean(axis=1) if rows.size else np.zeros(1)
     score = float(profile.max()) / spread
     bridge_row = max(0, int(y0)) + int(profile.argmax())
-    detected = score >= DETECTION_SCORE
+    # the lower rims: under each eye, across its width, the best row; the weaker eye counts
+    rims = []
+    for lids, outer, inner in ((lm[40:42], lm[36], lm[39]), (lm[46:48], lm[45], lm[42])):
+        top = int(lids[:, 1].max() + RIM_BAND[0] * d)
+        bottom = int(lids[:, 1].max() + RIM_BAND[1] * d)
+        xa, xb = sorted([int(outer[0]), int(inner[0])])
+        band = horizontal[max(0, top) : bottom + 1, max(0, xa) : xb + 1]
+        rims.append(float(band.mean(axis=1).max()) / spread if band.size else 0.0)
+    rim_score = min(rims)
+    detected = score >= DETECTION_SCORE and rim_score >= RIM_SCORE
     mask = np.zeros((h, w), bool)
     if detected:
         response = line_response(crop, length)
@@ -173,4 +191,4 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
         back = cv2.warpAffine(frame, a, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
         mask = back.astype(bool)
-    return Glasses(score, detected, mask)
+    return Glasses(score, rim_score, detected, mask)
