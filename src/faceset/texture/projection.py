@@ -9,10 +9,16 @@ seen edge-on (stretched) count little and the mirrored side can win there.
 
 The ramp is low on purpose: the photo's own sample is this person's skin under this light,
 the mirror only a guess (faces are not exactly symmetric), so the direct view is trusted fully
-until it is foreshortened about four times (cos 0.25, 75 degrees). With the ramp at 0.15-0.6
-the mirror blended into the sides of the nose and the cheeks of frontal photos and the
-re-render drifted from the photo (5 Pointing'04 photos: PSNR in the face mask 33.9 -> 39.4 dB,
-dlib identity distance 0.107 -> 0.061; docs/texture.md).
+until it is foreshortened about seven times (cos 0.15, 81 degrees), and counts down to cos
+0.03. With the ramp at 0.15-0.6 the mirror blended into the sides of the nose and the cheeks
+of frontal photos and the re-render drifted from the photo (5 Pointing'04 photos: PSNR in the
+face mask 33.9 -> 39.4 dB, dlib identity distance 0.107 -> 0.061); from 0.05-0.25 to 0.03-0.15
+the far cheek of turned photos keeps its own outline (hair falling over it, its shadow)
+instead of a light line of the near cheek's skin (bench/texture.py, 25 Pointing'04 photos, one
+run: round-trip identity 0.072 -> 0.058, PSNR 39.7 -> 43.3 dB). The price is in other views:
+rendered with the fit of another photo of the same person (|pan| 30-60 degrees away), the
+stretched grazing samples do slightly worse than the mirror did (60 pairs: identity +0.0033 +-
+0.0015 on 0.408, PSNR -0.15 +- 0.02 dB on 19.7; docs/texture.md).
 
 The photo is sampled by bicubic convolution (Keys 1981; OpenCV's INTER_CUBIC, a = -0.75), not
 bilinearly: the texture is sampled again by the renderer, and a bilinear reconstruction of the
@@ -35,8 +41,8 @@ from ..scene import Scene
 from .atlas import TexelMap
 
 DEPTH_TOLERANCE = 0.4  # cm
-MIN_FACING = 0.05
-FULL_FACING = 0.25
+MIN_FACING = 0.03
+FULL_FACING = 0.15
 
 
 @dataclass(frozen=True)
@@ -46,17 +52,20 @@ class PhotoSample:
     colour: np.ndarray  # (H, W, 3) float32, 0 where unseen
     weight: np.ndarray  # (H, W) float32 in [0, 1], 0 where unseen
     normal: np.ndarray  # (H, W, 3) world-space unit normals of covered texels (0 elsewhere)
+    excluded: np.ndarray | None = None  # (H, W) bool: visible texels on the ``exclude`` pixels
 
 
 def sample_photo(
     photo: np.ndarray, texels: TexelMap, triangles: np.ndarray, vertices: np.ndarray, scene: Scene,
-    raster: Raster, region: np.ndarray | None = None,
+    raster: Raster, region: np.ndarray | None = None, exclude: np.ndarray | None = None,
 ) -> PhotoSample:  # fmt: skip
     """Sample an RGB float photo into texture space (see the module docstring).
 
     ``raster`` is the mesh rasterised under ``scene`` (its z-buffer decides visibility);
     ``region`` (H, W) bool of the photo limits sampling to those pixels (the head's
-    segmentation: background never lands on the face).
+    segmentation: background never lands on the face); ``exclude`` (H, W) bool pixels are not
+    sampled either, and the texels that see them are returned as ``excluded`` (a glasses
+    frame: filled from the surrounding skin, not from the mirrored side).
     """
     camera, pose = scene.camera, scene.pose
     projected = view(vertices, pose, camera)
@@ -77,6 +86,12 @@ def sample_photo(
     visible = inside & (depth <= raster.depth[row, col] + DEPTH_TOLERANCE)
     if region is not None:
         visible &= region[row, col]
+    excluded = None
+    if exclude is not None:
+        hit = visible & exclude[row, col]
+        visible &= ~hit
+        excluded = np.zeros(texels.shape, bool)
+        excluded[rows[hit], cols[hit]] = True
     if camera.projection == "perspective":
         to_camera = np.array([0.0, 0.0, camera.distance]) - world
         to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
@@ -91,7 +106,7 @@ def sample_photo(
     colour[rows, cols] = sampled * (weight > 0)[:, None]
     weights[rows, cols] = weight
     normal_map[rows, cols] = n
-    return PhotoSample(colour, weights, normal_map)
+    return PhotoSample(colour, weights, normal_map, excluded)
 
 
 def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
