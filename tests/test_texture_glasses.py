@@ -1,6 +1,8 @@
 """Glasses on synthetic renders: dark frame lines painted over a textured face at known
 places are found, and the texture under them comes back close to the clean face's."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -113,3 +115,22 @@ def test_texture_under_the_frame_is_the_clean_skin(photos):
     assert in_eye.sum() > 20
     changed = np.abs(reduced - kept).max(axis=2)[rows, cols]
     assert changed[in_eye].max() < 0.02
+
+
+def test_fidelity_leaves_the_removed_frame_out_and_records_it(photos):
+    """The reduced texture does not reproduce the frame on purpose: PSNR and SSIM are taken
+    without the frame's pixels (else the deliberate difference counts against the fit) and
+    fit.json's fidelity says what was found."""
+    from faceset.texture.fidelity import fidelity
+
+    model, scene, landmarks, _, painted, frame = photos
+    maps = extract_texture(painted, model, model.mean, scene, landmarks=landmarks,
+                           landmark_vertices=model.landmarks, size=SIZE)  # fmt: skip
+    measured = fidelity(painted, model, model.mean, scene, maps, landmarks)
+    glasses = measured["glasses"]
+    assert glasses["detected"] and glasses["frame_pixels"] == int(maps.glasses.mask.sum()) > 0
+    unmasked = dataclasses.replace(maps, glasses=None)
+    whole = fidelity(painted, model, model.mean, scene, unmasked, landmarks)
+    assert "glasses" not in whole
+    assert measured["mask_pixels"] < whole["mask_pixels"]
+    assert measured["psnr"] > whole["psnr"] + 1.0

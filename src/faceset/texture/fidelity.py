@@ -35,10 +35,17 @@ def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, sce
              maps: FaceTexture, landmarks: np.ndarray) -> dict:  # fmt: skip
     """PSNR (dB) and SSIM of the re-render against the photo inside the face mask, and the
     round-trip identity distance: dlib's descriptor of the re-render (its own landmarks, or
-    the photo's where none are found) against the photo's."""
+    the photo's where none are found) against the photo's.
+
+    Where glasses were found, their frame's pixels are left out of the PSNR and SSIM mask (the
+    texture keeps them off the skin on purpose); the identity distance sees the whole face, so
+    it counts what removing the frame costs, and ``glasses`` records the detection."""
     photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
     image = rerender(model, vertices, scene, maps, photo)
     mask = face_mask(landmarks, photo.shape[:2])
+    frames = maps.glasses
+    if frames is not None and frames.detected:
+        mask = mask & ~frames.mask
     photo8, image8 = to_uint8(photo), to_uint8(image)
     try:
         render_landmarks = predict_landmarks(image8, find_face(image8).box)
@@ -46,5 +53,10 @@ def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, sce
         render_landmarks = landmarks
     identity = descriptor_distance(face_descriptor(photo8, landmarks),
                                    face_descriptor(image8, render_landmarks))  # fmt: skip
-    return {"psnr": psnr(image, photo, mask), "ssim": ssim(image, photo, mask),
-            "identity_distance": identity, "mask_pixels": int(mask.sum())}  # fmt: skip
+    out = {"psnr": psnr(image, photo, mask), "ssim": ssim(image, photo, mask),
+           "identity_distance": identity, "mask_pixels": int(mask.sum())}  # fmt: skip
+    if frames is not None:
+        out["glasses"] = {"detected": bool(frames.detected), "score": float(frames.score),
+                          "rim_score": float(frames.rim_score),
+                          "frame_pixels": int(frames.mask.sum())}  # fmt: skip
+    return out
