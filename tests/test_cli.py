@@ -135,6 +135,16 @@ def test_fit_command_with_a_landmark_file(tmp_path, capsys, synthetic):
     data = json.loads((tmp_path / "fit" / "fit.json").read_text())
     assert abs(data["yaw"] - photo.scene.pose.yaw) < 5
     assert data["landmarks_source"] == "file"
+    # the landmarks.json a fit writes, passed back (corrected), keeps its markup: MediaPipe's
+    # is fitted with MediaPipe's vertices and fixed jaw, not dlib's sliding one
+    write_landmarks(tmp_path / "mesh.json", photo.landmarks, source="mediapipe")
+    argv[argv.index("--landmarks") + 1] = str(tmp_path / "mesh.json")
+    argv[argv.index("-o") + 1] = str(tmp_path / "fit2")
+    code, _, err = run(capsys, *argv)
+    assert code == 0, err
+    again = json.loads((tmp_path / "fit2" / "fit.json").read_text())
+    assert again["landmarks_source"] == "mediapipe"
+    assert abs(again["yaw"] - photo.scene.pose.yaw) < 5
 
 
 @pytest.mark.parametrize(

@@ -58,16 +58,17 @@ def _note(message: str, quiet: bool) -> None:
         print(f"faceset: {message}", file=sys.stderr)
 
 
-def sidecar_landmarks(photo: Path):
+def sidecar_landmarks(photo: Path) -> tuple:
     """Hand-made landmarks beside a photo (``photo.pts``, ``.json`` or ``.csv`` with the same
-    stem), as the dissertation annotated its inputs, or None."""
-    from ..image.landmarks import FORMATS, read_landmarks
+    stem), as the dissertation annotated its inputs, and their markup
+    (image.landmarks.landmarks_markup); (None, "file") without."""
+    from ..image.landmarks import FORMATS, landmarks_markup, read_landmarks
 
     for suffix in FORMATS:
         candidate = photo.with_suffix(suffix)
         if candidate.is_file():
-            return read_landmarks(candidate)
-    return None
+            return read_landmarks(candidate), landmarks_markup(candidate)
+    return None, "file"
 
 
 def input_digest(photos) -> str:
@@ -88,7 +89,8 @@ def _quick_pose(model: MorphableModel, photo_path: Path, options) -> float:
     from ..fitting.pipeline import Fitter
 
     quick = Fitter(model, options.__class__(**{**asdict(options), "optimizer": "lm"}))
-    pose = quick.fit(read_image(photo_path), sidecar_landmarks(photo_path)).pose
+    marks, markup = sidecar_landmarks(photo_path)
+    pose = quick.fit(read_image(photo_path), marks, landmarks_source=markup).pose
     return pose.yaw**2 + pose.pitch**2
 
 
@@ -129,7 +131,8 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
         return asset_path
     photo_path = choose_photo(model, identity, options, quiet)
     photo = read_image(photo_path)
-    result = Fitter(model, options).fit(photo, sidecar_landmarks(photo_path))
+    marks, markup = sidecar_landmarks(photo_path)
+    result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
     for message in result.messages:
         _note(f"{identity.name}: {message}", quiet)
     maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,

@@ -137,6 +137,20 @@ def read_landmarks(path: str | os.PathLike) -> np.ndarray:
     return _check(np.asarray(points, dtype=float), path)
 
 
+def landmarks_markup(path: str | os.PathLike) -> str:
+    """Whose markup a landmark file holds: ``"mediapipe"`` for a ``landmarks.json`` written by a
+    fit with ``--landmarker mediapipe`` (its ``source``; the fit then uses that markup's
+    vertices and fixed jaw), else ``"file"`` (the iBUG markup as dlib and annotators draw it)."""
+    path = Path(path)
+    if path.suffix.lower() != ".json":
+        return "file"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return "file"  # read_landmarks says what is wrong with it
+    return "mediapipe" if isinstance(data, dict) and data.get("source") == "mediapipe" else "file"
+
+
 def _is_number(text: str) -> bool:
     try:
         float(text)
