@@ -9,7 +9,7 @@ from faceset.errors import FacesetError
 from faceset.image.detect import find_face, parse_face_box
 from faceset.image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi
 from faceset.image.io import ImageError, read_image
-from faceset.image.landmarks import read_landmarks, write_landmarks
+from faceset.image.landmarks import eye_alignment, read_landmarks, write_landmarks
 from faceset.image.preprocess import anisotropic_diffusion
 from faceset.scene import ColourTransform
 
@@ -187,3 +187,15 @@ def test_psnr_and_ssim():
     half = a.copy()
     half[32:] = 0
     assert psnr(a, half, mask) > 100 and ssim(a, half, mask) > ssim(a, half)
+
+
+def test_eye_alignment_takes_the_eye_centres_to_their_targets_by_a_similarity():
+    rng = np.random.default_rng(3)
+    points = rng.uniform(0, 200, (68, 2))
+    M = eye_alignment(points, (20.0, 24.0), (44.0, 30.0))
+    eyes = np.array([points[36:42].mean(axis=0), points[42:48].mean(axis=0)])
+    moved = eyes @ M[:, :2].T + M[:, 2]
+    assert np.allclose(moved, [(20.0, 24.0), (44.0, 30.0)])
+    linear = M[:, :2]
+    assert np.allclose(linear.T @ linear, np.eye(2) * (linear[0] @ linear[0]))  # no shear
+    assert np.linalg.det(linear) > 0  # no mirror

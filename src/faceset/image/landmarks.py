@@ -180,3 +180,18 @@ def write_landmarks(path: str | os.PathLike, points: np.ndarray, **extra) -> Pat
 def inter_ocular(points: np.ndarray) -> float:
     """Distance between the outer eye corners (points 36 and 45), the usual NME normaliser."""
     return float(np.linalg.norm(points[36] - points[45]))
+
+
+def eye_alignment(points: np.ndarray, left: tuple[float, float], right: tuple[float, float]
+                  ) -> np.ndarray:  # fmt: skip
+    """The 2x3 similarity (rotation, uniform scale, shift) that takes the eye centres (the
+    means of points 36-41, the image's left eye, and 42-47) to the pixels ``left`` and
+    ``right``: the usual alignment of a face crop."""
+    src = np.array([points[36:42].mean(axis=0), points[42:48].mean(axis=0)], np.float64)
+    dst = np.array([left, right], np.float64)
+    d_src, d_dst = src[1] - src[0], dst[1] - dst[0]
+    scale = np.linalg.norm(d_dst) / max(float(np.linalg.norm(d_src)), 1e-6)
+    angle = np.arctan2(d_dst[1], d_dst[0]) - np.arctan2(d_src[1], d_src[0])
+    c, s = scale * np.cos(angle), scale * np.sin(angle)
+    rotation = np.array([[c, -s], [s, c]])
+    return np.hstack([rotation, (dst[0] - rotation @ src[0])[:, None]])

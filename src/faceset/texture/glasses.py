@@ -50,6 +50,7 @@ import cv2
 import numpy as np
 
 from ..fitting.appearance import face_mask
+from ..image.landmarks import eye_alignment
 
 CROP_EYE_DISTANCE = 64.0  # px between the eye centres in the aligned crop
 CROP_SIZE = 192  # px, the crop's side (eyes at its vertical third)
@@ -78,16 +79,11 @@ class Glasses:
 
 
 def _alignment(landmarks: np.ndarray) -> np.ndarray:
-    """The 2x3 similarity from the photo to the aligned crop."""
-    left, right = landmarks[36:42].mean(axis=0), landmarks[42:48].mean(axis=0)
-    d = right - left
-    scale = CROP_EYE_DISTANCE / max(np.linalg.norm(d), 1e-6)
-    angle = np.arctan2(d[1], d[0])
-    c, s = scale * np.cos(angle), scale * np.sin(angle)
-    rotation = np.array([[c, s], [-s, c]])  # rotates by -angle, scales
-    centre = (left + right) / 2
-    target = np.array([CROP_SIZE / 2, CROP_SIZE / 3])
-    return np.hstack([rotation, (target - rotation @ centre)[:, None]])
+    """The 2x3 similarity from the photo to the aligned crop (eyes level, at its upper third,
+    ``CROP_EYE_DISTANCE`` apart)."""
+    half = CROP_EYE_DISTANCE / 2
+    return eye_alignment(landmarks, (CROP_SIZE / 2 - half, CROP_SIZE / 3),
+                         (CROP_SIZE / 2 + half, CROP_SIZE / 3))  # fmt: skip
 
 
 def _line_kernel(length: int, degrees: float) -> np.ndarray:

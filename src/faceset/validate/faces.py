@@ -10,7 +10,7 @@ import numpy as np
 
 from ..image.detect import FaceBox, NoFaceError, find_face
 from ..image.identity import face_descriptor
-from ..image.landmarks import predict_landmarks
+from ..image.landmarks import eye_alignment, predict_landmarks
 
 CROP = 64  # eigenface crops are CROP x CROP
 LEFT_EYE, RIGHT_EYE = (0.32, 0.38), (0.68, 0.38)  # where the eye centres go, in crop units
@@ -40,16 +40,7 @@ def find_landmarks(rgb: np.ndarray, box: tuple[float, float, float, float] | Non
 def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np.ndarray:
     """The face rotated, scaled and shifted so that the eye centres land on fixed points
     (a similarity transform), grey, histogram-equalised, as a zero-mean unit-norm vector."""
-    left = landmarks[36:42].mean(axis=0)  # image left eye (the subject's right)
-    right = landmarks[42:48].mean(axis=0)
-    src = np.array([left, right])
-    dst = np.array([LEFT_EYE, RIGHT_EYE]) * size
-    d_src, d_dst = src[1] - src[0], dst[1] - dst[0]
-    scale = np.linalg.norm(d_dst) / max(np.linalg.norm(d_src), 1e-6)
-    angle = np.arctan2(d_src[1], d_src[0]) - np.arctan2(d_dst[1], d_dst[0])
-    c, s = scale * np.cos(-angle), scale * np.sin(-angle)
-    M = np.array([[c, -s, 0.0], [s, c, 0.0]])
-    M[:, 2] = dst[0] - M[:, :2] @ src[0]
+    M = eye_alignment(landmarks, np.multiply(LEFT_EYE, size), np.multiply(RIGHT_EYE, size))
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     crop = cv2.warpAffine(grey, M, (size, size), flags=cv2.INTER_AREA,
                           borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
