@@ -100,7 +100,7 @@ def _cmd_fit(args) -> int:
     from .fitting.report import save_fit
     from .image.detect import parse_face_box
     from .image.io import read_image
-    from .image.landmarks import landmarks_markup, read_landmarks
+    from .image.landmarks import read_marked_landmarks
     from .model.store import load_model
 
     options = FitOptions(
@@ -118,7 +118,7 @@ def _cmd_fit(args) -> int:
         time_budget=args.time_budget,
         seed=args.seed,
     )
-    landmarks = read_landmarks(args.landmarks) if args.landmarks else None
+    landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
     photo = read_image(args.photo)
     model = load_model(args.model)
     bar = None
@@ -133,7 +133,6 @@ def _cmd_fit(args) -> int:
             bar.update(1)
 
     try:
-        markup = landmarks_markup(args.landmarks) if args.landmarks else "file"
         result = Fitter(model, options).fit(photo, landmarks, progress, landmarks_source=markup)
     finally:
         if bar is not None:

@@ -61,13 +61,13 @@ def _note(message: str, quiet: bool) -> None:
 def sidecar_landmarks(photo: Path) -> tuple:
     """Hand-made landmarks beside a photo (``photo.pts``, ``.json`` or ``.csv`` with the same
     stem), as the dissertation annotated its inputs, and their markup
-    (image.landmarks.landmarks_markup); (None, "file") without."""
-    from ..image.landmarks import FORMATS, landmarks_markup, read_landmarks
+    (image.landmarks.read_marked_landmarks); (None, "file") without."""
+    from ..image.landmarks import FORMATS, read_marked_landmarks
 
     for suffix in FORMATS:
         candidate = photo.with_suffix(suffix)
         if candidate.is_file():
-            return read_landmarks(candidate), landmarks_markup(candidate)
+            return read_marked_landmarks(candidate)
     return None, "file"
 
 

@@ -108,6 +108,14 @@ def _check(points: np.ndarray, path: Path) -> np.ndarray:
 def read_landmarks(path: str | os.PathLike) -> np.ndarray:
     """68 landmarks from a .json (a list of [x, y] or {"landmarks": ...}), .csv (x, y columns,
     optionally an index column, optionally a header) or iBUG .pts file."""
+    return read_marked_landmarks(path)[0]
+
+
+def read_marked_landmarks(path: str | os.PathLike) -> tuple[np.ndarray, str]:
+    """The landmarks of a file (as :func:`read_landmarks`) and whose markup they are:
+    ``"mediapipe"`` for a ``landmarks.json`` written by a fit with ``--landmarker mediapipe``
+    (its ``source``; the fit then uses that markup's vertices and fixed jaw), else ``"file"``
+    (the iBUG markup as dlib and annotators draw it)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in FORMATS:
@@ -116,10 +124,13 @@ def read_landmarks(path: str | os.PathLike) -> np.ndarray:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise FacesetError(f"cannot read landmarks from {path}: {exc}") from None
+    markup = "file"
     try:
         if suffix == ".json":
             data = json.loads(text)
             points = data["landmarks"] if isinstance(data, dict) else data
+            if isinstance(data, dict) and data.get("source") == "mediapipe":
+                markup = "mediapipe"
         elif suffix == ".csv":
             rows = [r for r in csv.reader(io.StringIO(text)) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):
@@ -134,21 +145,7 @@ def read_landmarks(path: str | os.PathLike) -> np.ndarray:
             points = np.array(body.split(), dtype=float).reshape(-1, 2) - 1.0
     except (ValueError, KeyError, IndexError, TypeError) as exc:
         raise FacesetError(f"{path}: not a landmark file in the expected layout ({exc})") from None
-    return _check(np.asarray(points, dtype=float), path)
-
-
-def landmarks_markup(path: str | os.PathLike) -> str:
-    """Whose markup a landmark file holds: ``"mediapipe"`` for a ``landmarks.json`` written by a
-    fit with ``--landmarker mediapipe`` (its ``source``; the fit then uses that markup's
-    vertices and fixed jaw), else ``"file"`` (the iBUG markup as dlib and annotators draw it)."""
-    path = Path(path)
-    if path.suffix.lower() != ".json":
-        return "file"
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError):
-        return "file"  # read_landmarks says what is wrong with it
-    return "mediapipe" if isinstance(data, dict) and data.get("source") == "mediapipe" else "file"
+    return _check(np.asarray(points, dtype=float), path), markup
 
 
 def _is_number(text: str) -> bool:
