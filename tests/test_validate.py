@@ -8,6 +8,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from faceset.errors import FacesetError
 from faceset.image.io import write_image
@@ -110,10 +111,15 @@ def synthetic_set(tmp_path_factory, synthetic):
 def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     from faceset.validate.experiment import JITTER, run_validation
 
-    spec = {"size": 64, "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}
+    # the spec's view-making keys are the protocol's (ignored); its light options stay
+    spec = {"size": 64, "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+            "poses": {"yaw": [60]}, "lights": {"azimuth": [30], "shadows": True}}  # fmt: skip
     results = run_validation(synthetic_set, synthetic_set / "labels.csv", tmp_path / "out",
                              synthetic, spec, quiet=True)  # fmt: skip
     assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
+    assert results["spec"]["lights"] == {"relative": True, "shadows": True}
+    made = yaml.safe_load((tmp_path / "out/synthetic/controlled/spec.yaml").read_text())
+    assert made["lights"]["shadows"] is True and made["lights"]["relative"] is True
     for rec in ("eigenfaces", "embedding"):
         table = results["recognition"][rec]
         for training in ("frontal", "uncontrolled", "controlled", "real"):
@@ -176,3 +182,19 @@ def test_the_light_options_reach_both_synthetic_sets():
         assert spec.data["lights"]["ambient_share"] == 0.01
     views = specs["uncontrolled"].views()
     assert all(0 <= v.light_azimuth <= 30 and 0 <= v.light_elevation <= 10 for v in views)
+
+
+def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):
+    from faceset.errors import ParameterError
+    from faceset.validate.experiment import run_validation
+
+    for name in ("a.png", "b.png"):
+        (tmp_path / name).write_bytes(b"x")  # never read: the spec is refused first
+    (tmp_path / "labels.csv").write_text(
+        "path,subject,light_azimuth_deg,light_elevation_deg\na.png,s1,0,0\nb.png,s1,-50,10\n"
+    )
+    spec = {"lights": {"relative": True, "azimuth": [0, 30]}, "poses": {"yaw": 10}}
+    with pytest.raises(ParameterError, match="lights.relative is for pose experiments"):
+        run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic, spec,
+                       quiet=True)  # fmt: skip
+    assert not (tmp_path / "out").exists()

@@ -207,15 +207,8 @@ def _cmd_validate(args) -> int:
     if args.spec:
         from .dataset.spec import DatasetSpec, read_spec_file
 
-        written = read_spec_file(args.spec) or {}
-        DatasetSpec.parse(written)  # validates
-        # the views are the protocol's; the light's rendering options stay the user's
-        spec = {k: v for k, v in written.items()
-                if k not in ("views", "poses", "lights", "random", "jitter")}  # fmt: skip
-        lights = {k: v for k, v in (written.get("lights") or {}).items()
-                  if k in ("shadows", "ambient_share", "relative")}  # fmt: skip
-        if lights:
-            spec["lights"] = lights
+        spec = read_spec_file(args.spec) or {}
+        DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
     model = load_model(args.model or spec.get("model"))
     results = run_validation(args.real, args.labels, args.output, model, spec,
                              max_yaw=args.max_yaw, quiet=args.quiet)  # fmt: skip

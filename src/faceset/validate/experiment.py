@@ -43,6 +43,7 @@ from .recognition import RECOGNISERS, accuracy_by_bin, leave_one_out, rate
 SAME_PERSON = 0.6  # dlib's threshold on its descriptor distance
 TRAINING_SETS = ("frontal", "uncontrolled", "controlled", "real")
 JITTER = 8  # + the base view: clusters of 9
+PROTOCOL_KEYS = ("views", "poses", "random", "jitter")  # the experiment makes the views
 
 
 @dataclass
@@ -138,10 +139,20 @@ def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]
 def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                    model: MorphableModel, spec: dict | None = None, max_yaw: float = 45.0,
                    quiet: bool = False) -> dict:  # fmt: skip
-    """Run the whole experiment; returns the results (also written as results.json)."""
+    """Run the whole experiment; returns the results (also written as results.json).
+
+    ``spec``: a partial dataset spec for the synthetic images; the keys that make views
+    (``PROTOCOL_KEYS`` and the light grid) are the protocol's and are ignored, the light's
+    rendering options (shadows, ambient_share, relative) are kept."""
     out = Path(out)
     images, factor = read_labels(labels, real_dir)
     splits = split(images, factor, max_yaw=max_yaw)
+    base = {"size": 128, **{k: v for k, v in (spec or {}).items() if k not in PROTOCOL_KEYS}}
+    base["lights"] = {k: v for k, v in (base.get("lights") or {}).items()
+                      if k not in ("azimuth", "elevation")}  # fmt: skip
+    if factor == "light" and base["lights"].get("relative"):
+        raise ParameterError("validate: lights.relative is for pose experiments (a light "
+                             "experiment's labels are absolute directions)")  # fmt: skip
     tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
     real = _real_faces(tested, quiet)
     inputs = out / "inputs"
@@ -155,19 +166,15 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
             if annotation.is_file():
                 shutil.copyfile(annotation, target.with_suffix(suffix))
     conditions = sorted({t.condition(factor) for _, tests in splits.values() for t in tests})
-    base = {"size": 128, **(spec or {})}
     ambient = None
     if factor == "light":  # the light experiment: cast shadows, the database's ambient share
-        lights = {"shadows": True, **base.get("lights", {})}
-        if lights.get("relative"):
-            raise ParameterError("validate: lights.relative is for pose experiments (a light "
-                                 "experiment's labels are absolute directions)")  # fmt: skip
+        lights = {"shadows": True, **base["lights"]}
         if lights.get("ambient_share") is None:
             ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
             if ambient is not None:
                 lights["ambient_share"] = ambient["share"]
     else:  # the pose experiment: the input photo's own light, fixed while the head turns
-        lights = {"relative": True, **base.get("lights", {})}
+        lights = {"relative": True, **base["lights"]}
     base["lights"] = lights
     specs = synthetic_specs(factor, conditions, base)
     for name, s in specs.items():
