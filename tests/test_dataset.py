@@ -483,6 +483,41 @@ def test_backgrounds_and_degradations(tmp_path, photo_dir, synthetic, made):
         assert len({r["noise"] for r in rows}) > 1
 
 
+def test_photo_framing_ends_every_view_where_the_photo_ends(tmp_path, photo_dir, synthetic):
+    """``framing: photo``: the views keep a tight crop's own rectangle (its aspect, longer side
+    ``size``), and a view at the fitted pose puts the landmarks where the photo has them."""
+    photo = read_image(photo_dir / "ada.png")
+    marks = read_landmarks(photo_dir / "ada.pts")
+    lo = np.floor(marks.min(axis=0)).astype(int) - 8
+    hi = np.ceil(marks.max(axis=0)).astype(int) + 8
+    lo[1] -= 20  # a portrait crop: 20 px more above the brows
+    crop = photo[lo[1] : hi[1], lo[0] : hi[0]]
+    folder = tmp_path / "crop"
+    write_image(folder / "ada.png", crop)
+    write_landmarks(folder / "ada.pts", marks - lo)
+    spec = DatasetSpec.parse({**SMALL, "framing": "photo", "expressions": ["neutral"],
+                              "lights": {"azimuth": 0, "elevation": 0}})  # fmt: skip
+    out = tmp_path / "out"
+    make_dataset(folder / "ada.png", out, spec, synthetic, quiet=True)
+    h, w = crop.shape[:2]
+    expected = (48, round(w * 48 / h)) if h >= w else (round(h * 48 / w), 48)
+    assert expected[0] != expected[1]
+    for path in (out / "images/ada").iterdir():
+        assert read_image(path).shape[:2] == expected
+    asset = FaceAsset.load(out / "fits/ada" / ASSET_FILE)
+    pose = asset.pose
+    view = View(yaw=pose.yaw, pitch=pose.pitch, roll=pose.roll)
+    settings = dataclasses.replace(RenderSettings.of(spec), outputs=())
+    row = render_chunk(asset, [(0, view)], settings).rows[0]
+    rendered = np.reshape(row["landmarks"], (68, 2))
+    scale = 48 / max(h, w)
+    expected_marks = (marks[17:] - lo + 0.5) * scale - 0.5  # pixel centres, scaled
+    error = np.linalg.norm(rendered[17:] - expected_marks, axis=1)
+    assert np.median(error) < 0.5, np.median(error)
+    with pytest.raises(ParameterError, match="framing must be a number in .1, 10. or 'photo'"):
+        DatasetSpec.parse({"framing": "tight"})
+
+
 def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
     folder = tmp_path / "people"
     (folder / "bob").mkdir(parents=True)

@@ -11,6 +11,7 @@ from faceset.image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi
 from faceset.image.io import ImageError, read_image
 from faceset.image.landmarks import eye_alignment, read_landmarks, write_landmarks
 from faceset.image.preprocess import anisotropic_diffusion
+from faceset.image.sheet import contact_sheet
 from faceset.scene import ColourTransform
 
 from .conftest import shared_dir
@@ -199,3 +200,11 @@ def test_eye_alignment_takes_the_eye_centres_to_their_targets_by_a_similarity():
     linear = M[:, :2]
     assert np.allclose(linear.T @ linear, np.eye(2) * (linear[0] @ linear[0]))  # no shear
     assert np.linalg.det(linear) > 0  # no mirror
+
+
+def test_contact_sheet_centres_images_of_different_sizes_in_equal_cells():
+    tall, wide = np.zeros((6, 4, 3), np.float32), np.full((4, 6, 3), 0.5, np.float32)
+    sheet = contact_sheet([tall, wide], columns=2, gap=1)
+    assert sheet.shape == (6, 13, 3)  # two 6x6 cells and a gap
+    assert (sheet[:, 1:5] == 0).all() and (sheet[:, 0] == 1).all()  # tall centred in cell 1
+    assert (sheet[1:5, 7:13] == 0.5).all() and (sheet[0, 7:13] == 1).all()  # wide in cell 2

@@ -5,8 +5,9 @@ Built from a fit (:class:`~faceset.fitting.pipeline.FitResult`) and its texture 
 (:class:`~faceset.texture.extract.FaceTexture`): the fitted identity's vertices at zero
 expression, the deltas of the blendshapes the spec uses, the albedo on the UV atlas, the light
 rescaled with the albedo, the fitted pose (translation, scale) and camera, the image frame
-around the face, and the photo's background with the head removed (the "plate"), so that a
-rotated head is never painted next to a ghost of the old one.
+(a square around the face, or the photo's own rectangle: ``framing: photo``), and the
+photo's background with the head removed (the "plate"), so that a rotated head is never
+painted next to a ghost of the old one.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from ..texture.segment import head_region
 
 ASSET_FILE = "face_asset.npz"
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
-PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame side
+PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
 
 
@@ -48,8 +49,8 @@ class FaceAsset:
     albedo: np.ndarray  # (H, W, 3) float32
     scene: Scene  # fitted pose and camera (photo pixels), the albedo's light
     frame_center: tuple[float, float]  # the output frame in photo pixels
-    frame_side: float
-    plate: np.ndarray  # (P, P, 3) uint8: the frame of the photo with the head removed
+    frame_size: tuple[float, float]  # its width and height
+    plate: np.ndarray  # (Ph, Pw, 3) uint8: the frame of the photo with the head removed
     contour: ContourMatcher  # slides the jaw landmarks to the outline of turned heads
     inner: np.ndarray | None = None  # (T,) bool: triangles of inner parts (occlusion culling);
     # None in assets saved before it existed: every triangle drawn
@@ -74,18 +75,25 @@ class FaceAsset:
             out += np.float32(w) * self.deltas[self.blendshapes.index(name)]
         return out
 
+    def output_shape(self, size: int) -> tuple[int, int]:
+        """(height, width) of an output image whose longer side is ``size`` pixels."""
+        w, h = self.frame_size
+        s = size / max(w, h)
+        return max(1, round(h * s)), max(1, round(w * s))
+
     def camera(self, size: int, projection: str | None = None,
                distance: float | None = None) -> Camera:  # fmt: skip
-        """The fitted camera cropped to the frame and scaled to ``size`` pixels, optionally
-        with another projection or head distance (cm; the focal length follows, so that the
-        face keeps its size in the frame)."""
+        """The fitted camera cropped to the frame and scaled so that its longer side is
+        ``size`` pixels, optionally with another projection or head distance (cm; the focal
+        length follows, so that the face keeps its size in the frame)."""
         fitted = self.scene.camera
-        s = size / self.frame_side
-        x0 = self.frame_center[0] - self.frame_side / 2
-        y0 = self.frame_center[1] - self.frame_side / 2
+        height, width = self.output_shape(size)
+        s = size / max(self.frame_size)
+        x0 = self.frame_center[0] - self.frame_size[0] / 2
+        y0 = self.frame_center[1] - self.frame_size[1] / 2
         cx, cy = fitted.center
         camera = Camera(
-            width=size, height=size, focal=fitted.focal * s, distance=fitted.distance,
+            width=width, height=height, focal=fitted.focal * s, distance=fitted.distance,
             projection=projection or fitted.projection,
             principal_point=((cx + 0.5 - x0) * s - 0.5, (cy + 0.5 - y0) * s - 0.5),
         )  # fmt: skip
@@ -96,9 +104,10 @@ class FaceAsset:
         return camera
 
     def plate_at(self, size: int) -> np.ndarray:
-        """The head-removed background as float32 (size, size, 3)."""
-        interpolation = cv2.INTER_AREA if size < len(self.plate) else cv2.INTER_LINEAR
-        plate = cv2.resize(self.plate, (size, size), interpolation=interpolation)
+        """The head-removed background as float32 (height, width, 3) of ``output_shape``."""
+        height, width = self.output_shape(size)
+        interpolation = cv2.INTER_AREA if height < len(self.plate) else cv2.INTER_LINEAR
+        plate = cv2.resize(self.plate, (width, height), interpolation=interpolation)
         return plate.astype(np.float32) / 255.0
 
     def save(self, path: str | Path) -> Path:
@@ -107,7 +116,7 @@ class FaceAsset:
         meta = {
             "identity": self.identity, "source": self.source,
             "blendshapes": list(self.blendshapes), "scene": scene_to_dict(self.scene),
-            "frame_center": list(self.frame_center), "frame_side": self.frame_side,
+            "frame_center": list(self.frame_center), "frame_size": list(self.frame_size),
         }  # fmt: skip
         c = self.contour
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -136,48 +145,65 @@ class FaceAsset:
         return cls(
             identity=meta["identity"], source=meta["source"],
             blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
-            frame_center=tuple(meta["frame_center"]), frame_side=float(meta["frame_side"]),
+            frame_center=tuple(meta["frame_center"]), frame_size=_frame_size(meta),
             albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
             **arrays,
         )  # fmt: skip
 
 
-def face_frame(landmarks: np.ndarray, framing: float) -> tuple[tuple[float, float], float]:
-    """The square output frame around the face: the centre of the landmarks' bounding box
-    and ``framing`` times its larger side."""
+def _frame_size(meta: dict) -> tuple[float, float]:
+    if "frame_size" in meta:
+        return float(meta["frame_size"][0]), float(meta["frame_size"][1])
+    return float(meta["frame_side"]), float(meta["frame_side"])  # assets saved before 2026-12-15
+
+
+Frame = tuple[tuple[float, float], tuple[float, float]]  # centre, (width, height)
+
+
+def face_frame(landmarks: np.ndarray, framing: float | str, photo_shape: tuple[int, int]) -> Frame:
+    """The output frame, (centre, (width, height)) in photo pixels: a square about the centre
+    of the landmarks' bounding box, ``framing`` times its larger side, or with ``framing ==
+    "photo"`` the photo's own rectangle (``photo_shape`` (H, W)): every view then ends where
+    the photo ends, as the images of a tight-cropped database do."""
+    if framing == "photo":
+        h, w = photo_shape
+        return (w / 2, h / 2), (float(w), float(h))  # the frame's corner at (0, 0): x0 = 0
     lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
     centre = (lo + hi) / 2
-    return (float(centre[0]), float(centre[1])), float(framing * max(hi - lo))
+    side = float(framing * max(hi - lo))
+    return (float(centre[0]), float(centre[1])), (side, side)
 
 
-def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre, side: float) -> np.ndarray:
+def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
+                       frame_size: tuple[float, float]) -> np.ndarray:  # fmt: skip
     """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
-    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels. Where the frame reaches beyond
-    the photo (tight crops) that part is filled too (mirroring the photo there put mirrored
-    faces beside the head); with almost nothing of the background seen, the plate is the
-    median colour of the photo's border."""
-    size = int(min(PLATE_SIZE, max(32, round(side))))
-    s = size / side
-    x0, y0 = centre[0] - side / 2, centre[1] - side / 2
+    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels on its longer side. Where the
+    frame reaches beyond the photo (tight crops) that part is filled too (mirroring the photo
+    there put mirrored faces beside the head); with almost nothing of the background seen, the
+    plate is the median colour of the photo's border."""
+    fw, fh = frame_size
+    s = min(PLATE_SIZE, max(32, round(max(fw, fh)))) / max(fw, fh)
+    size = (max(1, round(fw * s)), max(1, round(fh * s)))  # (width, height)
+    x0, y0 = centre[0] - fw / 2, centre[1] - fh / 2
     M = np.array([[s, 0, (0.5 - x0) * s - 0.5], [0, s, (0.5 - y0) * s - 0.5]])
-    crop = cv2.warpAffine(photo, M, (size, size), flags=cv2.INTER_AREA,
+    crop = cv2.warpAffine(photo, M, size, flags=cv2.INTER_AREA,
                           borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
-    hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, (size, size),
+    hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, size,
                           flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
-    inside = cv2.warpAffine(np.full(photo.shape[:2], 255, np.uint8), M, (size, size),
+    inside = cv2.warpAffine(np.full(photo.shape[:2], 255, np.uint8), M, size,
                             flags=cv2.INTER_NEAREST, borderValue=0)  # fmt: skip
-    grow = max(3, int(PLATE_MARGIN * size)) | 1
+    grow = max(3, int(PLATE_MARGIN * max(size))) | 1
     hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
     hole[inside == 0] = 1
     if (hole == 0).mean() < MIN_BACKGROUND:
         border = np.concatenate([photo[0], photo[-1], photo[:, 0], photo[:, -1]])
         return np.broadcast_to(np.median(border, axis=0).astype(np.uint8), crop.shape).copy()
-    return cv2.inpaint(crop, hole, max(3, size // 40), cv2.INPAINT_TELEA)
+    return cv2.inpaint(crop, hole, max(3, max(size) // 40), cv2.INPAINT_TELEA)
 
 
 def build_asset(
     model: MorphableModel, result, maps, photo: np.ndarray, identity: str, source: str,
-    blendshapes: list[str], framing: float,
+    blendshapes: list[str], framing: float | str,
 ) -> FaceAsset:  # fmt: skip
     """The face asset of one fit (``result``) and its texture ``maps`` on ``photo``."""
     missing = [b for b in blendshapes if b not in model.expression_names]
@@ -192,13 +218,13 @@ def build_asset(
     photo8 = to_uint8(photo)
     silhouette = MeshRenderer(model.triangles).render(result.vertices, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
-    centre, side = face_frame(result.reprojected, framing)
+    centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(
         identity=identity, source=source, neutral=neutral, blendshapes=tuple(blendshapes),
         deltas=deltas.astype(np.float32), keep=model.surface_indices(),
         triangles=model.surfaces().triangles.astype(np.int32),
         corner_uv=maps.texels.corner_uv.astype(np.float32), albedo=maps.albedo, scene=scene,
-        frame_center=centre, frame_side=side,
-        plate=head_removed_plate(photo8, head, centre, side), contour=ContourMatcher(model),
+        frame_center=centre, frame_size=frame_size,
+        plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
     )  # fmt: skip

@@ -25,27 +25,28 @@ def folder_images(folder: str | Path) -> tuple[str, ...]:
 
 
 @functools.lru_cache(maxsize=64)
-def _folder_image(path: str, size: int) -> np.ndarray:
-    """A background image scaled so that its shorter side is ``size`` (float32)."""
+def _folder_image(path: str, shape: tuple[int, int]) -> np.ndarray:
+    """A background image scaled so that it just covers ``shape`` (height, width) (float32)."""
     image = read_image(path).astype(np.float32) / 255.0
     h, w = image.shape[:2]
-    s = size / min(h, w)
-    return cv2.resize(image, (max(size, round(w * s)), max(size, round(h * s))),
+    s = max(shape[0] / h, shape[1] / w)
+    return cv2.resize(image, (max(shape[1], round(w * s)), max(shape[0], round(h * s))),
                       interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)  # fmt: skip
 
 
-def background(kind: str, size: int, rng: np.random.Generator | None, plate: np.ndarray | None,
-               colour=(0.5, 0.5, 0.5), images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
-    """A (size, size, 3) float32 background of one image."""
+def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | None,
+               plate: np.ndarray | None, colour=(0.5, 0.5, 0.5),
+               images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
+    """A (height, width, 3) float32 background of one image of ``shape`` (height, width)."""
     if kind == "photo":
         return plate
     if kind == "colour":
-        return np.broadcast_to(np.asarray(colour, np.float32), (size, size, 3))
+        return np.broadcast_to(np.asarray(colour, np.float32), (*shape, 3))
     if kind == "random":
-        return np.broadcast_to(rng.uniform(0.0, 1.0, 3).astype(np.float32), (size, size, 3))
+        return np.broadcast_to(rng.uniform(0.0, 1.0, 3).astype(np.float32), (*shape, 3))
     if kind == "folder":
-        image = _folder_image(images[int(rng.integers(len(images)))], size)
-        y = int(rng.integers(image.shape[0] - size + 1))
-        x = int(rng.integers(image.shape[1] - size + 1))
-        return image[y : y + size, x : x + size]
+        image = _folder_image(images[int(rng.integers(len(images)))], shape)
+        y = int(rng.integers(image.shape[0] - shape[0] + 1))
+        x = int(rng.integers(image.shape[1] - shape[1] + 1))
+        return image[y : y + shape[0], x : x + shape[1]]
     raise ValueError(f"unknown background {kind!r}")

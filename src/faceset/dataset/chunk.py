@@ -223,7 +223,8 @@ def render_chunk(
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]
                 alpha = soft
-            back = background(settings.background, size, rng, plate, settings.colour,
+            back = background(settings.background, (camera.height, camera.width), rng, plate,
+                              settings.colour,
                               settings.background_images)  # fmt: skip
             image = over(image, alpha, back)
             applied = Applied()

@@ -102,7 +102,7 @@ def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:
         f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>faceset dataset</title>
 <style>body{{font-family:sans-serif;margin:1em}} main{{display:flex;flex-wrap:wrap;gap:8px}}
-figure{{margin:0;width:160px}} img{{width:160px;height:160px;image-rendering:auto}}
+figure{{margin:0;width:160px}} img{{width:160px;height:auto;image-rendering:auto}}
 figcaption{{font-size:11px;color:#444}}</style></head>
 <body><h1>faceset: {len(rows)} images</h1><p>A sample of {len(chosen)}; labels in
 metadata.csv and manifest.parquet.</p><main>

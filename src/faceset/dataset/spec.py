@@ -41,7 +41,7 @@ DEFAULTS: dict = {
     "format": "png",
     "jpeg_quality": 95,
     "supersample": 2,
-    "framing": 2.0,  # the image side over the size of the landmarks' bounding box
+    "framing": 2.0,  # the image side over the landmarks' bounding box, or "photo": its frame
     "camera": {"projection": None, "distance": None},  # None: as fitted
     "background": {"type": "photo", "colour": [0.5, 0.5, 0.5], "folder": None},
     "poses": {
@@ -192,8 +192,10 @@ class DatasetSpec:
             raise ParameterError(f"spec: lights.ambient_share must be a number in [0, 1] or "
                                  f"null, got {share!r}")  # fmt: skip
         framing = merged["framing"]
-        if not isinstance(framing, int | float) or not 1.0 <= framing <= 10.0:
-            raise ParameterError(f"spec: framing must be a number in [1, 10], got {framing!r}")
+        if framing != "photo" and (isinstance(framing, bool) or not isinstance(framing, int | float)
+                                   or not 1.0 <= framing <= 10.0):  # fmt: skip
+            raise ParameterError(f"spec: framing must be a number in [1, 10] or 'photo', "
+                                 f"got {framing!r}")  # fmt: skip
         camera = merged["camera"]
         if camera["projection"] is not None:
             _choice(camera["projection"], "camera.projection", PROJECTIONS)
