@@ -118,6 +118,7 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
                              synthetic, spec, quiet=True)  # fmt: skip
     assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
     assert results["spec"]["lights"] == {"relative": True, "shadows": True}
+    assert "framing" not in results["spec"]  # the photos show the whole head: not tight crops
     made = yaml.safe_load((tmp_path / "out/synthetic/controlled/spec.yaml").read_text())
     assert made["lights"]["shadows"] is True and made["lights"]["relative"] is True
     for rec in ("eigenfaces", "embedding"):
@@ -170,6 +171,23 @@ def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
     assert measured["per_identity"]["p"] == pytest.approx(0.02, abs=0.003)
     assert measured["share"] == pytest.approx(0.04, abs=0.003)  # the median
     assert ambient_share(splits, [], real) is None
+
+
+def test_tight_crops_are_told_from_photos_that_show_the_head(tmp_path):
+    """A photo cropped to the face (the default frame, twice the landmarks' box, reaches
+    past it) is a tight crop; the same face in a wider photo is not; most inputs decide."""
+    from faceset.validate.experiment import tight_crops
+    from faceset.validate.faces import Face
+
+    marks = np.array([[30, 30], [90, 30], [90, 100], [30, 100]] * 17, float)  # a 60 x 70 box
+    real, images = {}, {}
+    for name, shape, shift in (("tight", (120, 110), 0), ("wide", (300, 300), 90)):
+        write_image(tmp_path / f"{name}.png", np.zeros((*shape, 3), np.uint8))
+        images[name] = RealImage(tmp_path / f"{name}.png", name)
+        real[images[name].path] = Face(np.zeros(1), np.zeros(128), marks + shift)
+    tight, wide = images["tight"], images["wide"]
+    assert tight_crops([tight], real) and not tight_crops([wide], real)
+    assert tight_crops([tight, tight, wide], real) and not tight_crops([tight, wide], real)
 
 
 def test_the_light_options_reach_both_synthetic_sets():

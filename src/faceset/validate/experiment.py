@@ -30,8 +30,9 @@ import numpy as np
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
+from ..dataset.asset import face_frame
 from ..dataset.make import make_dataset
-from ..dataset.spec import DatasetSpec
+from ..dataset.spec import DEFAULTS, DatasetSpec
 from ..errors import ParameterError
 from ..image.io import read_image
 from ..image.landmarks import FORMATS as LANDMARK_FORMATS
@@ -44,6 +45,7 @@ SAME_PERSON = 0.6  # dlib's threshold on its descriptor distance
 TRAINING_SETS = ("frontal", "uncontrolled", "controlled", "real")
 JITTER = 8  # + the base view: clusters of 9
 PROTOCOL_KEYS = ("views", "poses", "random", "jitter")  # the experiment makes the views
+TIGHT_MARGIN = 0.1  # a default frame this much (of its side) beyond the photo: a tight crop
 
 
 @dataclass
@@ -111,6 +113,21 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
             "per_identity": shares}  # fmt: skip
 
 
+def tight_crops(inputs: list[RealImage], real: dict[Path, Face]) -> bool:
+    """Are the input photos tight crops: does the default frame (spec ``framing``, a square
+    about the landmarks) reach past most of them by more than ``TIGHT_MARGIN`` of its side?
+    Then the synthetic images take each photo's own frame (``framing: photo``): an eye-aligned
+    crop of a real tight crop repeats its edge pixels beyond the photo, and a synthetic image
+    framed wider shows ears and background there instead (Extended Yale B's 168 x 192 crops)."""
+    tight = 0
+    for im in inputs:
+        h, w = read_image(im.path).shape[:2]
+        (cx, cy), (side, _) = face_frame(real[im.path].landmarks, DEFAULTS["framing"], (h, w))
+        overshoot = max(side / 2 - cx, cx + side / 2 - w, side / 2 - cy, cy + side / 2 - h)
+        tight += overshoot > TIGHT_MARGIN * side
+    return tight > len(inputs) / 2
+
+
 def _grey(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float64)
 
@@ -143,7 +160,8 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
 
     ``spec``: a partial dataset spec for the synthetic images; the keys that make views
     (``PROTOCOL_KEYS`` and the light grid) are the protocol's and are ignored, the light's
-    rendering options (shadows, ambient_share, relative) are kept."""
+    rendering options (shadows, ambient_share, relative) are kept. Without a ``framing`` in
+    ``spec``, tight-cropped inputs are framed by their own photo (``tight_crops``)."""
     out = Path(out)
     images, factor = read_labels(labels, real_dir)
     splits = split(images, factor, max_yaw=max_yaw)
@@ -176,6 +194,8 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     else:  # the pose experiment: the input photo's own light, fixed while the head turns
         lights = {"relative": True, **base["lights"]}
     base["lights"] = lights
+    if "framing" not in base and tight_crops([f for f, _ in splits.values()], real):
+        base["framing"] = "photo"
     specs = synthetic_specs(factor, conditions, base)
     for name, s in specs.items():
         fits, target = out / "synthetic/controlled/fits", out / "synthetic" / name / "fits"
