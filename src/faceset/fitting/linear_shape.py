@@ -15,6 +15,8 @@ to the bound and the rest solved again, until none leaves (a few rounds at most)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..geometry.projection import pose_matrix, view
@@ -32,6 +34,18 @@ EYELID_SCALE = 0.5
 EYELID_PREFIXES = ("eyeBlink", "eyeSquint", "eyeWide")
 
 
+@dataclass(frozen=True)
+class LineTargets:
+    """Extra 2D targets of model vertices, each measured along one image direction only
+    (point-to-line: the outline may slide along itself): the residual of vertex v_j is
+    n_j . (x_j - y_j), weighted by w_j like a landmark's (in inter-ocular units)."""
+
+    vertices: np.ndarray  # (M,) model vertices (indices into the fitted model)
+    targets: np.ndarray  # (M, 2) image points y_j
+    normals: np.ndarray  # (M, 2) unit image directions n_j
+    weights: np.ndarray  # (M,) w_j
+
+
 def fit_shape_to_landmarks(
     model: MorphableModel,
     vertices_index: np.ndarray,
@@ -41,45 +55,61 @@ def fit_shape_to_landmarks(
     camera: Camera,
     shape_modes: int,
     expressions: np.ndarray,
+    extra: LineTargets | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(alpha, expression weights) minimising the regularised landmark error at ``pose``.
 
-    ``expressions`` lists the expression indices to fit (the others stay 0).
+    ``expressions`` lists the expression indices to fit (the others stay 0). ``extra`` adds
+    point-to-line targets to the same least squares (the silhouette term, silhouette.py):
+
+        + sum_j w_j (n_j . (x_j - y_j))^2 / iod^2
     """
     k_modes = min(shape_modes, model.n_shape_modes)
+    modes = (k_modes, expressions)
+    scale = max(inter_ocular(image_landmarks), 1e-6)
+    A, base = _image_motion(model, np.asarray(vertices_index), pose, camera, modes)
+    sw = np.sqrt(weights)[:, None] / scale
+    rows = [(A * sw[None]).reshape(len(A), -1).T]
+    rhs = [((image_landmarks - base) * sw).ravel()]
+    if extra is not None and len(extra.vertices):
+        A_e, base_e = _image_motion(model, np.asarray(extra.vertices), pose, camera, modes)
+        se = np.sqrt(extra.weights) / scale
+        rows.append(np.einsum("jmc,mc->mj", A_e, extra.normals) * se[:, None])
+        rhs.append(np.einsum("mc,mc->m", extra.targets - base_e, extra.normals) * se)
+    names = [model.expression_names[i] for i in expressions]
+    spread = np.array([EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE
+                       for n in names])  # fmt: skip
+    prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / spread])
+    solution = _bounded_ridge(np.concatenate(rows), np.concatenate(rhs), prior**2, k_modes)
+    weights_full = np.zeros(model.n_expressions)
+    weights_full[expressions] = solution[k_modes:]
+    return solution[:k_modes].astype(np.float32), weights_full.astype(np.float32)
+
+
+def _image_motion(model: MorphableModel, index: np.ndarray, pose: Pose, camera: Camera,
+                  modes: tuple[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The image motion (J, n, 2) of the mean's vertices ``index`` per unit coefficient (the
+    first K shape modes, then the listed expressions) and their projections (n, 2) at
+    ``pose``: x = base + A c, linear at fixed depths (module docstring)."""
+    k_modes, expressions = modes
     R = pose_matrix(pose)
-    mean = model.mean[vertices_index].astype(np.float64)
-    p = view(mean, pose, camera)
+    mean = model.mean[index].astype(np.float64)
     cx, cy = camera.center
     if camera.projection == "perspective":
-        k = camera.focal / p.depth.astype(np.float64)
+        k = camera.focal / view(mean, pose, camera).depth.astype(np.float64)
     elif camera.projection == "weak_perspective":
         k = np.full(len(mean), camera.focal / (camera.distance - pose.translation[2]))
     else:
         k = np.full(len(mean), camera.focal / camera.distance)
     flip = np.array([1.0, -1.0])
     basis = np.concatenate(
-        [
-            model.shape_basis[:k_modes, vertices_index],
-            model.expression_basis[expressions][:, vertices_index],
-        ]
-    ).astype(np.float64)  # (J, 68, 3)
-    # columns: the image motion of each landmark per unit coefficient
-    A = (basis @ R.T)[:, :, :2] * flip * k[None, :, None]  # (J, 68, 2)
+        [model.shape_basis[:k_modes, index], model.expression_basis[expressions][:, index]]
+    ).astype(np.float64)  # (J, n, 3)
+    A = (basis @ R.T)[:, :, :2] * flip * k[None, :, None]
     t = np.asarray(pose.translation)
-    base = np.stack([cx + k * ((mean @ R.T)[:, 0] + t[0]), cy - k * ((mean @ R.T)[:, 1] + t[1])], 1)
-    scale = max(inter_ocular(image_landmarks), 1e-6)
-    sw = np.sqrt(weights)[:, None] / scale
-    A = (A * sw[None]).reshape(len(basis), -1).T
-    b = ((image_landmarks - base) * sw).ravel()
-    names = [model.expression_names[i] for i in expressions]
-    scale = np.array([EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE
-                      for n in names])  # fmt: skip
-    prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / scale])
-    solution = _bounded_ridge(A, b, prior**2, k_modes)
-    weights_full = np.zeros(model.n_expressions)
-    weights_full[expressions] = solution[k_modes:]
-    return solution[:k_modes].astype(np.float32), weights_full.astype(np.float32)
+    rotated = mean @ R.T
+    base = np.stack([cx + k * (rotated[:, 0] + t[0]), cy - k * (rotated[:, 1] + t[1])], 1)
+    return A, base
 
 
 def _bounded_ridge(A: np.ndarray, b: np.ndarray, ridge: np.ndarray, n_free: int) -> np.ndarray:

@@ -5,7 +5,9 @@
    user's file.
 2. Stage I, rigid + colour: closed-form affine pose, refined on E_marks by DE and/or LM with
    the jaw points sliding on the silhouette, alternating with the linear shape-from-landmarks
-   solve; then the six HSI colour parameters on E_I (sec 5.1.3).
+   solve; then, at that pose, the outline below the eyes fitted to the photo's head region
+   (silhouette.py: GrabCut seeded by this landmark fit, the outline's ICP targets joining the
+   linear solve); then the six HSI colour parameters on E_I (sec 5.1.3).
 3. Stage II, light: Phong ambient and directional intensities, direction, K_s and n on E_I,
    from a closed-form Lambertian start.
 4. Stage III, shape: DE over the first K shape modes and the expression weights (Gaussian
@@ -48,6 +50,7 @@ from .landmarks import (
 from .linear_shape import LANDMARK_NOISE, fit_shape_to_landmarks
 from .optimize import DESettings, differential_evolution, levenberg_marquardt
 from .rigid import affine_start, refine_pose
+from .silhouette import OutlineModel, fit_silhouette
 
 OPTIMIZERS = ("lm", "de", "de+lm")
 LANDMARKERS = ("dlib", "mediapipe")
@@ -84,6 +87,7 @@ class FitOptions:
     strategy: str = "rand/1"
     time_budget: float | None = None
     contour_iterations: int = 12
+    silhouette: bool = True  # fit the outline below the eyes to the photo's head region
     work_size: int = ap.WORK_SIZE
     seed: int = 0
 
@@ -238,6 +242,8 @@ class Fitter:
             mesh = local if ok and np.all(self.face_indices[local] == mesh) else None
         self.mesh_markup = FixedMarkup(self.matcher.fixed if mesh is None else mesh)
         self.base_colours = self.fit_model.colour()
+        self.outline = None  # the silhouette term's outline model, made on first use
+        self.outline_model = model.truncate(shape_modes=self.k_modes)
         lm = model.mean[model.landmarks]
         self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
         self.batch = None
@@ -287,6 +293,8 @@ class Fitter:
         state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress, matcher)
         rigid.detail["detection_seconds"] = detect_seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
+        if options.silhouette:
+            stages.append(self._silhouette(state, rgb, landmarks, matcher))
         work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
         # colour and light change no geometry: both shade one G-buffer of the rigid fit
         g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work)
@@ -364,6 +372,33 @@ class Fitter:
         record = StageRecord("rigid", cost, time.perf_counter() - t0, evaluations, curve,
                              state.scene())  # fmt: skip
         return state, start_scene, record
+
+    # --- stage I, after the pose: the outline fitted to the photo's head region ----------
+    def _silhouette(self, state: _State, rgb, landmarks, matcher) -> StageRecord:
+        from ..texture.segment import head_region
+
+        t0 = time.perf_counter()
+        full = self.outline_model
+        if self.outline is None:
+            self.outline = OutlineModel(full)
+        # segmented once, seeded by the landmark fit's silhouette (never by the outline being
+        # fitted): the rounds below move the outline toward a fixed region
+        vertices = full.shape(state.alpha, state.weights)
+        _, _, _, mask = self.outline.outline(vertices, state.pose, state.camera)
+        region = head_region(rgb, landmarks, mask)
+        result = fit_silhouette(
+            full, self.outline, matcher, self.face_indices, landmarks, state.pose,
+            state.camera, state.alpha, state.weights, self.expressions, region, rgb,
+        )  # fmt: skip
+        state.alpha, state.weights = result.alpha, result.weights
+        state.vertices = self.fit_model.shape(state.alpha, state.weights)
+        state.corr = matcher.correspondence(state.vertices, state.pose, state.camera, landmarks)
+        detail = {"rounds": result.rounds, "matched": result.matched,
+                  "outline_distance_before": result.distance_before,
+                  "outline_distance_after": result.distance_after}  # fmt: skip
+        return StageRecord("silhouette", result.distance_after, time.perf_counter() - t0,
+                           result.rounds, [result.distance_before, result.distance_after],
+                           state.scene(), detail)  # fmt: skip
 
     # --- stage I, second half: the HSI colour transform -------------------------------
     def _colour(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
