@@ -8,7 +8,8 @@ of the photo, texture/segment.py) by iterative closest points along the outline'
 contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the jaw points):
 
 1. The outline vertices: the occluding-contour vertices (geometry/visibility.py) of the skin
-   (face, head and neck) below the eyes (model y under the eye landmarks') that project onto
+   (face, head and neck) below the eyes (model y under the eye landmarks') and above the
+   shoulders (``NECK_LENGTH`` inter-ocular distances under the chin) that project onto
    the edge of the rendered head's mask (within ``ON_EDGE`` px: not the nose's or the
    chin's inner contours). Their outward image normal n_j is the gradient of the mask's
    signed distance, smoothed.
@@ -16,9 +17,11 @@ contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the
    ``SEARCH_BAND`` inter-ocular distances, y_j = x_j + s_j n_j. None where the band holds no
    boundary, where the target lies at the photo's border, where the boundary runs along the
    bottom (n_j pointing down: the neck's cut against the clothes) or where the region's
-   inner side there is not skin (more than ``SKIN_SIGMAS`` robust standard deviations from
-   the cheeks' colour in Lab, texture/hair.py's skin model): hair against the wall (the
-   person's outline there is the hair's, not the head's) or a collar.
+   inner side there is not skin (the median over ``INNER_DEPTHS`` inside the boundary of
+   the distance from the cheeks' colour in the photo, in Lab, more than ``SKIN_SIGMAS``
+   robust standard deviations: texture/hair.py's skin model; not at the boundary itself,
+   where a fuzzy hair edge blends with the wall): hair against the wall (the person's outline
+   there is the hair's, not the head's) or a collar.
 3. The targets join the landmark least squares (linear_shape.py) as point-to-line terms,
 
        E = sum_i w_i |x_i - L_i|^2 / iod^2 + sum_j lambda rho_j / M (n_j . (x_j - y_j))^2 / iod^2
@@ -52,6 +55,9 @@ from .appearance import face_mask
 from .linear_shape import LineTargets
 
 SKIN_REGIONS = ("face", "head_and_neck")
+# the neck's outline down to this many inter-ocular distances below the chin (ICT's neck
+# widens into the shoulders below about 0.5; a collar lies lower still)
+NECK_LENGTH = 0.5
 ON_EDGE = 1.5  # px: a contour vertex this near the mask's edge is on the outline
 NORMAL_SMOOTH = 2.0  # px: Gaussian sigma of the signed distance whose gradient is the normal
 SEARCH_BAND = 0.3  # inter-ocular distances either side of the outline
@@ -60,7 +66,7 @@ OUTLINE_WEIGHT = 30.0  # the whole outline weighs as much as this many landmarks
 BORDER = 2.0  # px: targets nearer the photo's border than this are dropped
 DOWN = 0.7  # outline normals with an image-down component above this are the neck's bottom
 SKIN_SIGMAS = 4.0  # inner side farther than this from the cheeks' skin: hair or clothing
-INNER_STEP = 0.06  # inter-ocular distances inside the boundary where its inner side is read
+INNER_DEPTHS = (0.05, 0.1, 0.15, 0.2)  # iod inside the boundary where its inner side is read
 ROUNDS = 3
 
 
@@ -76,8 +82,10 @@ class OutlineModel:
             skin[model.regions[name]] = True
         if not names:
             skin[:] = True
-        eye_level = float(model.mean[model.landmarks[36:48], 1].mean())
-        candidate = skin & (model.mean[:, 1] < eye_level)
+        lm = model.mean[model.landmarks]
+        eye_level = float(lm[36:48, 1].mean())
+        neck_end = float(lm[8, 1] - NECK_LENGTH * np.linalg.norm(lm[36] - lm[45]))
+        candidate = skin & (model.mean[:, 1] < eye_level) & (model.mean[:, 1] > neck_end)
         self.triangles = model.triangles[np.all(skin[model.triangles], axis=1)].astype(np.int64)
         self.adjacency = edge_adjacency(self.triangles)
         self.candidate = candidate
@@ -174,13 +182,14 @@ def match_outline(vertices, points, normals, region: np.ndarray, photo: np.ndarr
     if used.any():
         cheeks = face_mask(landmarks, region.shape) & region
         cheeks[: int(max(0, landmarks[29, 1])), :] = False  # below the nose bridge's middle
-        skin = photo[cheeks]
-        if len(skin) >= 20:
-            inner = target - INNER_STEP * iod * normals
-            col = np.clip(np.rint(inner[:, 0]), 0, w - 1).astype(int)
-            row = np.clip(np.rint(inner[:, 1]), 0, h - 1).astype(int)
-            colour = photo[row, col].astype(np.float32) / 255.0
-            used &= skin_distance(skin.astype(np.float32) / 255.0, colour) <= SKIN_SIGMAS
+        skin = photo[cheeks].astype(np.float32) / 255.0
+        depth = np.asarray(INNER_DEPTHS) * iod
+        inner = target[:, None, :] - depth[None, :, None] * normals[:, None, :]  # (M, D, 2)
+        col = np.clip(np.rint(inner[..., 0]), 0, w - 1).astype(int)
+        row = np.clip(np.rint(inner[..., 1]), 0, h - 1).astype(int)
+        colour = photo[row, col].reshape(-1, 3).astype(np.float32) / 255.0
+        distance = skin_distance(skin, colour).reshape(len(points), -1)
+        used &= np.median(distance, axis=1) <= SKIN_SIGMAS
     return OutlineMatch(vertices, points, normals, offset, used)
 
 
