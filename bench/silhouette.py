@@ -81,11 +81,15 @@ def main():
     parser.add_argument("--save", type=Path, default=None)
     parser.add_argument("--weight", type=float, default=None, help="OUTLINE_WEIGHT")
     parser.add_argument("--robust", type=float, default=None, help="ROBUST_SCALE (iod)")
+    parser.add_argument("--hold", type=float, default=None, help="HOLD_WEIGHT")
     parser.add_argument("--limit", type=int, default=None, help="the first N photos only")
     args = parser.parse_args()
     silhouette.OUTLINE_WEIGHT = args.weight or silhouette.OUTLINE_WEIGHT
     silhouette.ROBUST_SCALE = args.robust or silhouette.ROBUST_SCALE
-    print(f"outline weight {silhouette.OUTLINE_WEIGHT}, robust scale {silhouette.ROBUST_SCALE}")
+    if args.hold is not None:
+        silhouette.HOLD_WEIGHT = args.hold
+    print(f"outline weight {silhouette.OUTLINE_WEIGHT}, robust scale {silhouette.ROBUST_SCALE}, "
+          f"hold {silhouette.HOLD_WEIGHT}")  # fmt: skip
     model = load_model("ict")
     fitters = {on: Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=on))
                for on in (False, True)}  # fmt: skip

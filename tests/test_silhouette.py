@@ -65,8 +65,7 @@ class Case:
     def silhouette_fit(self, alpha, weights, region):
         return sil.fit_silhouette(
             self.model, self.outline, self.matcher, self.face, self.landmarks,
-            self.scene.pose, self.scene.camera, alpha, weights, self.expressions, region,
-            self.photo,
+            self.scene.pose, self.scene.camera, alpha, weights, region, self.photo,
         )  # fmt: skip
 
     def offsets(self, alpha, weights, region):
@@ -84,12 +83,12 @@ def test_outline_moves_to_the_true_one(synthetic, truth, yaw):
     fitted = case.silhouette_fit(alpha0, weights0, case.region)
     before = np.abs(case.offsets(alpha0, weights0, case.region)).mean()
     after = np.abs(case.offsets(fitted.alpha, fitted.weights, case.region)).mean()
-    # measured: 0.93-1.43 px -> 0.39-0.56 px
+    # measured (the inner face held, HOLD_WEIGHT 300): 0.93-1.43 px -> 0.43-0.61 px
     assert before > 0.6
-    assert after < before / 1.6
+    assert after < before / 1.5
     error0 = np.linalg.norm(alpha0 - case.alpha)
     error1 = np.linalg.norm(fitted.alpha - case.alpha)
-    assert error1 < 0.85 * error0  # measured: 0.44-1.16 -> 0.30-0.56
+    assert error1 < 0.9 * error0  # measured: 0.44-1.16 -> 0.37-0.90 (0.75-0.86 of it)
     assert fitted.matched >= 30
     assert fitted.distance_after < fitted.distance_before
 
@@ -100,8 +99,9 @@ def test_a_narrower_region_pulls_the_cheeks_in(synthetic):
     own = case.mask(synthetic.shape(alpha0, weights0))
     narrow = cv2.erode(own.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)  # 4 px in
     fitted = case.silhouette_fit(alpha0, weights0, narrow)
-    assert case.offsets(alpha0, weights0, narrow).mean() > 3.0  # the outline lies outside
-    assert case.offsets(fitted.alpha, fitted.weights, narrow).mean() < 1.5
+    before = case.offsets(alpha0, weights0, narrow).mean()
+    assert before > 3.0  # the outline lies outside (measured 5.3 px)
+    assert case.offsets(fitted.alpha, fitted.weights, narrow).mean() < before / 2  # 2.0 px
     # the cheeks (image width of the head between the mouth and the eyes) are narrower
     rows = slice(int(case.landmarks[36:48, 1].mean()), int(case.landmarks[48:68, 1].mean()))
 
@@ -159,3 +159,23 @@ def test_the_fit_runs_it_and_can_switch_it_off(synthetic):
                                                     on.scene.coefficients.expression),
                        atol=1e-4)  # fmt: skip
     assert on.pose == off.pose
+
+
+def test_the_inner_face_is_held(synthetic):
+    case = Case(synthetic, TRUTHS[0], 20.0)
+    alpha0, weights0 = case.landmark_fit()
+    own = case.mask(synthetic.shape(alpha0, weights0))
+    narrow = cv2.erode(own.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    start = synthetic.shape(alpha0, weights0)[case.outline.interior]
+
+    def moved(hold):
+        fitted = sil.fit_silhouette(
+            synthetic, case.outline, case.matcher, case.face, case.landmarks, case.scene.pose,
+            case.scene.camera, alpha0, weights0, narrow, case.photo, hold=hold,
+        )  # fmt: skip
+        inner = synthetic.shape(fitted.alpha, fitted.weights)[case.outline.interior]
+        return np.linalg.norm(inner - start, axis=1).mean()
+
+    free, held = moved(0.0), moved(sil.HOLD_WEIGHT)
+    print(f"inner face moved {free:.3f} cm free, {held:.3f} cm held")
+    assert held < 0.5 * free

@@ -56,6 +56,7 @@ def fit_shape_to_landmarks(
     shape_modes: int,
     expressions: np.ndarray,
     extra: LineTargets | None = None,
+    rows: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(alpha, expression weights) minimising the regularised landmark error at ``pose``.
 
@@ -63,24 +64,30 @@ def fit_shape_to_landmarks(
     point-to-line targets to the same least squares (the silhouette term, silhouette.py):
 
         + sum_j w_j (n_j . (x_j - y_j))^2 / iod^2
+
+    and ``rows`` = (C, d) any further weighted rows |C c - d|^2 over the same unknowns c (the
+    K shape modes, then the listed expressions).
     """
     k_modes = min(shape_modes, model.n_shape_modes)
     modes = (k_modes, expressions)
     scale = max(inter_ocular(image_landmarks), 1e-6)
     A, base = _image_motion(model, np.asarray(vertices_index), pose, camera, modes)
     sw = np.sqrt(weights)[:, None] / scale
-    rows = [(A * sw[None]).reshape(len(A), -1).T]
+    rows_ = [(A * sw[None]).reshape(len(A), -1).T]
     rhs = [((image_landmarks - base) * sw).ravel()]
     if extra is not None and len(extra.vertices):
         A_e, base_e = _image_motion(model, np.asarray(extra.vertices), pose, camera, modes)
         se = np.sqrt(extra.weights) / scale
-        rows.append(np.einsum("jmc,mc->mj", A_e, extra.normals) * se[:, None])
+        rows_.append(np.einsum("jmc,mc->mj", A_e, extra.normals) * se[:, None])
         rhs.append(np.einsum("mc,mc->m", extra.targets - base_e, extra.normals) * se)
+    if rows is not None:
+        rows_.append(rows[0])
+        rhs.append(rows[1])
     names = [model.expression_names[i] for i in expressions]
     spread = np.array([EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE
                        for n in names])  # fmt: skip
     prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / spread])
-    solution = _bounded_ridge(np.concatenate(rows), np.concatenate(rhs), prior**2, k_modes)
+    solution = _bounded_ridge(np.concatenate(rows_), np.concatenate(rhs), prior**2, k_modes)
     weights_full = np.zeros(model.n_expressions)
     weights_full[expressions] = solution[k_modes:]
     return solution[:k_modes].astype(np.float32), weights_full.astype(np.float32)

@@ -388,14 +388,17 @@ class Fitter:
         region = head_region(rgb, landmarks, mask)
         result = fit_silhouette(
             full, self.outline, matcher, self.face_indices, landmarks, state.pose,
-            state.camera, state.alpha, state.weights, self.expressions, region, rgb,
+            state.camera, state.alpha, state.weights, region, rgb,
         )  # fmt: skip
         state.alpha, state.weights = result.alpha, result.weights
         state.vertices = self.fit_model.shape(state.alpha, state.weights)
         state.corr = matcher.correspondence(state.vertices, state.pose, state.camera, landmarks)
+        # the outline's mean distance from the region's edge (inter-ocular distances; None
+        # where no point matched)
+        before, after = (None if np.isnan(d) else d
+                         for d in (result.distance_before, result.distance_after))  # fmt: skip
         detail = {"rounds": result.rounds, "matched": result.matched,
-                  "outline_distance_before": result.distance_before,
-                  "outline_distance_after": result.distance_after}  # fmt: skip
+                  "outline_distance_before": before, "outline_distance_after": after}  # fmt: skip
         return StageRecord("silhouette", result.distance_after, time.perf_counter() - t0,
                            result.rounds, [result.distance_before, result.distance_after],
                            state.scene(), detail)  # fmt: skip

@@ -23,13 +23,22 @@ contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the
    where a fuzzy hair edge blends with the wall): hair against the wall (the person's outline
    there is the hair's, not the head's) or a collar.
 3. The targets join the landmark least squares (linear_shape.py) as point-to-line terms,
+   with the inner face held where the landmarks put it:
 
-       E = sum_i w_i |x_i - L_i|^2 / iod^2 + sum_j lambda rho_j / M (n_j . (x_j - y_j))^2 / iod^2
-           + sigma^2 (|alpha|^2 + |w|^2 / tau^2),
+       E = sum_i w_i |x_i - L_i|^2 / iod^2
+           + sum_j (lambda rho_j / M) (n_j . (x_j - y_j))^2 / iod^2
+           + sum_k (mu / P) |X_k(alpha) - X_k(alpha_0)|^2 / iod_model^2
+           + sigma^2 |alpha|^2,
 
    with the robust Geman-McClure weight rho_j = (1 + (s_j / c)^2)^-2 (c = ``ROBUST_SCALE``
    iod) and the whole outline weighing ``OUTLINE_WEIGHT`` (lambda, in landmarks) over its M
-   points; the jaw landmarks' sliding vertices are re-picked on the new shape. ``ROUNDS``
+   points. X_k are the P model points (cm) of the inner face (the hull of the brows, eyes,
+   nose and mouth, every ``INTERIOR_STRIDE``-th vertex) and alpha_0 the landmark solution:
+   the shape modes are global, and without the hold (mu = ``HOLD_WEIGHT``) the outline moved
+   the inner face too (its depth, which the landmarks do not see), which made the fits of
+   one person's photos disagree (bench/texture.py's cross-view PSNR, 19.5 -> 17.7 dB). The
+   expression weights keep the landmark solution (an outline is no evidence of a smile or
+   a blink). The jaw landmarks' sliding vertices are re-picked on the new shape; ``ROUNDS``
    rounds of (outline, targets, solve).
 
 The head region is segmented once, seeded by the landmark fit's silhouette, and kept fixed
@@ -39,7 +48,7 @@ only confirm itself). The texture and the asset segment again with the fitted si
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -68,6 +77,9 @@ DOWN = 0.7  # outline normals with an image-down component above this are the ne
 SKIN_SIGMAS = 4.0  # inner side farther than this from the cheeks' skin: hair or clothing
 INNER_DEPTHS = (0.05, 0.1, 0.15, 0.2)  # iod inside the boundary where its inner side is read
 ROUNDS = 3
+OUTLINE_MODES = 70  # the shape modes the outline may move (the rest keep the landmark solution)
+HOLD_WEIGHT = 300.0  # the inner face keeps its place with this weight (in landmarks)
+INTERIOR_STRIDE = 4  # every 4th vertex of it is enough to hold it
 
 
 class OutlineModel:
@@ -86,6 +98,13 @@ class OutlineModel:
         eye_level = float(lm[36:48, 1].mean())
         neck_end = float(lm[8, 1] - NECK_LENGTH * np.linalg.norm(lm[36] - lm[45]))
         candidate = skin & (model.mean[:, 1] < eye_level) & (model.mean[:, 1] > neck_end)
+        # the inner face (the hull of brows, eyes, nose and mouth, in front): held in place
+        hull = cv2.convexHull(lm[17:, :2].astype(np.float32))
+        front = skin & (model.mean[:, 2] > lm[:, 2].min() - 1.0)
+        inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
+                           for x, y in model.mean[front, :2]])  # fmt: skip
+        self.interior = np.flatnonzero(front)[inside][::INTERIOR_STRIDE]
+        self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
         self.triangles = model.triangles[np.all(skin[model.triangles], axis=1)].astype(np.int64)
         self.adjacency = edge_adjacency(self.triangles)
         self.candidate = candidate
@@ -208,20 +227,33 @@ class SilhouetteFit:
 def fit_silhouette(
     model: MorphableModel, outline: OutlineModel, matcher, face_indices: np.ndarray,
     landmarks: np.ndarray, pose: Pose, camera: Camera, alpha: np.ndarray, weights: np.ndarray,
-    expressions: np.ndarray, region: np.ndarray, photo: np.ndarray, rounds: int = ROUNDS,
-    weight: float | None = None, robust_scale: float | None = None,
+    region: np.ndarray, photo: np.ndarray, rounds: int = ROUNDS,
+    weight: float | None = None, robust_scale: float | None = None, modes: int | None = None,
+    hold: float | None = None,
 ) -> SilhouetteFit:  # fmt: skip
     """Shape and expression (alpha, w) of the full ``model`` refitted at the fixed ``pose`` to
     the landmarks plus the outline's targets in the head ``region`` (module docstring), from
     the landmark solution (alpha, w). ``matcher`` gives the landmarks' vertices on the
-    vertices ``face_indices`` of the full model (the fit's region). ``weight`` and
-    ``robust_scale`` default to ``OUTLINE_WEIGHT`` and ``ROBUST_SCALE``."""
+    vertices ``face_indices`` of the full model (the fit's region). The first ``modes`` shape
+    modes are refitted; the others and the expression weights keep the landmark solution.
+    ``weight``, ``robust_scale``, ``modes`` and ``hold`` default to ``OUTLINE_WEIGHT``,
+    ``ROBUST_SCALE``, ``OUTLINE_MODES`` and ``HOLD_WEIGHT``."""
     from .linear_shape import fit_shape_to_landmarks
 
     weight = OUTLINE_WEIGHT if weight is None else weight
     robust_scale = ROBUST_SCALE if robust_scale is None else robust_scale
     iod = max(inter_ocular(landmarks), 1e-6)
-    k_modes = len(alpha)
+    k = min(OUTLINE_MODES if modes is None else modes, len(alpha))
+    # the modes beyond k and the expressions stay as the landmarks fitted them: in the mean
+    fixed = np.asarray(alpha, np.float32).copy()
+    fixed[:k] = 0.0
+    part = replace(model, mean=model.shape(fixed, weights), shape_basis=model.shape_basis[:k])
+    none = np.zeros(0, np.int64)
+    alpha = np.asarray(alpha, np.float32).copy()
+    hold = HOLD_WEIGHT if hold is None else hold
+    basis = part.shape_basis[:, outline.interior].reshape(k, -1).T.astype(np.float64)
+    basis *= np.sqrt(hold / len(outline.interior)) / outline.model_iod
+    held = (basis, basis @ alpha[:k].astype(np.float64))
     before = after = float("nan")
     matched = 0
     for round_ in range(rounds + 1):
@@ -235,8 +267,8 @@ def fit_silhouette(
         if round_ == rounds or not match.used.any():
             break
         corr = matcher.correspondence(verts[face_indices], pose, camera, landmarks)
-        alpha, weights = fit_shape_to_landmarks(
-            model, face_indices[corr.vertices], corr.weights, landmarks, pose, camera, k_modes,
-            expressions, match.targets(iod, weight, robust_scale),
+        alpha[:k], _ = fit_shape_to_landmarks(
+            part, face_indices[corr.vertices], corr.weights, landmarks, pose, camera, k, none,
+            match.targets(iod, weight, robust_scale), held if hold > 0 else None,
         )  # fmt: skip
     return SilhouetteFit(alpha, weights, round_, matched, before, after)
