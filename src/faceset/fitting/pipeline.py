@@ -5,11 +5,11 @@
    user's file.
 2. Stage I, rigid + colour: closed-form affine pose, refined on E_marks by DE and/or LM with
    the jaw points sliding on the silhouette, alternating with the linear shape-from-landmarks
-   solve; then, at that pose, the outline below the eyes fitted to the photo's head region
-   (silhouette.py: GrabCut seeded by this landmark fit, the outline's ICP targets joining the
-   linear solve); then the six HSI colour parameters on E_I (sec 5.1.3).
+   solve; then the six HSI colour parameters on E_I (sec 5.1.3).
 3. Stage II, light: Phong ambient and directional intensities, direction, K_s and n on E_I,
-   from a closed-form Lambertian start.
+   from a closed-form Lambertian start; then, at the rigid pose, the outline below the eyes
+   fitted to the photo's head region (silhouette.py: GrabCut seeded by the landmark fit, the
+   outline's ICP targets joining the linear solve, the inner face held).
 4. Stage III, shape: DE over the first K shape modes and the expression weights (Gaussian
    population, sec 5.2.1, centred on the landmark solution) on E_I + landmark term + prior;
    then the colour coefficients beta where the model has a colour basis.
@@ -293,13 +293,16 @@ class Fitter:
         state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress, matcher)
         rigid.detail["detection_seconds"] = detect_seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
-        if options.silhouette:
-            stages.append(self._silhouette(state, rgb, landmarks, matcher))
         work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
         # colour and light change no geometry: both shade one G-buffer of the rigid fit
         g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work)
         stages.append(self._colour(state, g, rng, clock, progress))
         stages.append(self._light(state, g, rng, clock, progress))
+        if options.silhouette:
+            # after the light, which the landmark fit's inner face determines (the outline
+            # keeps it in place): the light fit is that fragile that any change of geometry
+            # can turn its direction, and the light is no business of the outline
+            stages.append(self._silhouette(state, rgb, landmarks, matcher))
         if options.uses_de:
             stages.append(self._shape(state, work, rng, clock, progress))
             if self.fit_model.n_colour_modes:
@@ -399,8 +402,8 @@ class Fitter:
                          for d in (result.distance_before, result.distance_after))  # fmt: skip
         detail = {"rounds": result.rounds, "matched": result.matched,
                   "outline_distance_before": before, "outline_distance_after": after}  # fmt: skip
-        return StageRecord("silhouette", result.distance_after, time.perf_counter() - t0,
-                           result.rounds, [result.distance_before, result.distance_after],
+        cost = float("nan") if after is None else after
+        return StageRecord("silhouette", cost, time.perf_counter() - t0, result.rounds, [],
                            state.scene(), detail)  # fmt: skip
 
     # --- stage I, second half: the HSI colour transform -------------------------------
