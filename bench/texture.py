@@ -15,9 +15,9 @@ terms (two fits' geometry and light differ), and is for comparing texture settin
 ``--facing MIN,FULL`` (repeatable) compares direct-view ramps (projection.MIN_FACING,
 FULL_FACING) side by side on the same fits, the first being the reference of the paired
 differences. Also the MLS warp time at 512x512 with 68 handles.
-``--no-silhouette`` fits without the silhouette term (fitting/silhouette.py).
+``--silhouette`` fits with the silhouette term (fitting/silhouette.py).
 Run: ``python bench/texture.py [--optimizer lm] [--max-pan 30] [--facing 0.05,0.25 ...]
-[--no-silhouette]``.
+[--silhouette]``.
 """
 
 from __future__ import annotations
@@ -84,13 +84,13 @@ def main():
     parser.add_argument("--facing", action="append", default=None,
                         help="MIN,FULL direct-view ramp; repeat to compare")  # fmt: skip
     parser.add_argument("--no-cross-view", action="store_true")
-    parser.add_argument("--no-silhouette", action="store_true",
-                        help="fit without the silhouette term (FitOptions.silhouette)")  # fmt: skip
+    parser.add_argument("--silhouette", action="store_true",
+                        help="fit with the silhouette term (FitOptions.silhouette)")  # fmt: skip
     args = parser.parse_args()
     ramps = [tuple(float(v) for v in f.split(",")) for f in args.facing or []]
     ramps = ramps or [(projection.MIN_FACING, projection.FULL_FACING)]
     model = load_model("ict")
-    fitter = Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=not args.no_silhouette))
+    fitter = Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=args.silhouette))
     fits = []
     for row in pointing04_rows((1,), args.max_pan):
         rgb = read_image(row["file"])
@@ -126,7 +126,7 @@ def main():
         per_pan = ", ".join(f"|pan| {p:g}: {s[pans == p, 2].mean():.3f}" for p in np.unique(pans))
         cross = None if args.no_cross_view else cross_view(model, fits, maps)
         summary.append((ramp, s, per_pan, cross, reduced))
-    silhouette = "no silhouette" if args.no_silhouette else "silhouette"
+    silhouette = "silhouette" if args.silhouette else "no silhouette"
     setting = f"|pan| <= {args.max_pan}, {args.optimizer}, {args.method}, {silhouette}"
     reference = summary[0][3]
     for ramp, s, per_pan, cross, reduced in summary:

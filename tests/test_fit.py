@@ -66,8 +66,8 @@ def test_full_fit_recovers_light_and_shape(synthetic):
         fitted = similarity_aligned_distance(fitted_shape, photo.vertices[face])
         mean = similarity_aligned_distance(synthetic.mean[face], photo.vertices[face])
         shape_ratio.append(fitted / mean)
-        assert [s.name for s in result.stages] == ["start", "rigid", "colour", "light",
-                                                   "silhouette", "shape", "albedo"]  # fmt: skip
+        assert [s.name for s in result.stages] == ["start", "rigid", "colour", "light", "shape",
+                                                   "albedo"]  # fmt: skip
         assert all(np.all(np.diff(s.curve) <= 1e-12) for s in result.stages if s.name != "rigid")
     assert max(light_errors) < 10.0, light_errors
     assert np.mean(shape_ratio) < 0.5, shape_ratio

@@ -141,12 +141,12 @@ def test_line_targets_act_along_their_normal_only(synthetic):
     assert np.einsum("mc,mc->m", widened, normals).mean() > 0.5
 
 
-def test_the_fit_runs_it_and_can_switch_it_off(synthetic):
+def test_the_fit_runs_it_when_switched_on(synthetic):
     case = Case(synthetic, TRUTHS[0], 15.0)
-    on = Fitter(synthetic, FitOptions(optimizer="lm")).fit(case.photo, case.landmarks)
-    off = Fitter(synthetic, FitOptions(optimizer="lm", silhouette=False)).fit(
+    on = Fitter(synthetic, FitOptions(optimizer="lm", silhouette=True)).fit(
         case.photo, case.landmarks
     )
+    off = Fitter(synthetic, FitOptions(optimizer="lm")).fit(case.photo, case.landmarks)  # default
     assert [s.name for s in off.stages][:3] == ["start", "rigid", "colour"]
     stage = next(s for s in on.stages if s.name == "silhouette")
     assert stage.detail["matched"] > 0

@@ -116,7 +116,7 @@ def _cmd_fit(args) -> int:
         population=args.population,
         generations=args.generations,
         time_budget=args.time_budget,
-        silhouette=not args.no_silhouette,
+        silhouette=args.silhouette,
         seed=args.seed,
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
@@ -338,9 +338,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--generations", type=int, default=40, metavar="G",
                    help="DE generations per stage")  # fmt: skip
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS")
-    p.add_argument("--no-silhouette", action="store_true",
-                   help="do not fit the outline below the eyes to the photo's head region "
-                        "(GrabCut): the landmarks' shape only")  # fmt: skip
+    p.add_argument("--silhouette", action="store_true",
+                   help="fit the outline below the eyes (cheeks, jaw, sides of the neck) to "
+                        "the photo's head region (GrabCut) after the landmarks; off by "
+                        "default: see docs/texture.md")  # fmt: skip
     p.add_argument("--texture", choices=["projection", "mls", "none"], default="projection",
                    help="how the photo is mapped onto the face (chapter 6)")  # fmt: skip
     p.add_argument("--texture-size", type=_positive_int, default=512, metavar="PIXELS",

@@ -87,7 +87,7 @@ class FitOptions:
     strategy: str = "rand/1"
     time_budget: float | None = None
     contour_iterations: int = 12
-    silhouette: bool = True  # fit the outline below the eyes to the photo's head region
+    silhouette: bool = False  # fit the outline below the eyes to the photo's head region
     work_size: int = ap.WORK_SIZE
     seed: int = 0
 
