@@ -12,7 +12,8 @@ above half an inter-ocular distance under the chin (the cheeks, the jaw, the sid
 Two head regions: the one the fit used (GrabCut seeded by the landmark fit's silhouette; the
 term is fitted to it, so this shows how far it got) and the one the texture uses (GrabCut
 seeded by the fitted silhouette: for the off fit the same, for the on fit re-segmented).
-Also the landmark NME and the time of the silhouette stage. ``--save DIR`` writes overlays
+Also the landmark NME, the time of the silhouette stage and the largest change of yaw or
+pitch between the two fits (the stage keeps the pose: 0). ``--save DIR`` writes overlays
 (red: the off fit's outline, green: the on fit's, blue: the region's edge).
 
 Run: ``python bench/silhouette.py [--max-pan 30] [--save DIR]``.
@@ -111,8 +112,9 @@ def main():
         iou_on, d_on = agreement(masks["on"], used, off.landmarks)
         iou_again, d_again = agreement(masks["on"], again, off.landmarks)
         stage = next(s for s in on.stages if s.name == "silhouette")
+        turn = max(abs(off.pose.yaw - on.pose.yaw), abs(off.pose.pitch - on.pose.pitch))
         table.append((iou_off, iou_on, iou_again, d_off, d_on, d_again, off.nme, on.nme,
-                      stage.seconds))  # fmt: skip
+                      stage.seconds, turn))  # fmt: skip
         print(f"{row['path']:<34} pan {float(row['pan_deg']):+4.0f}  IoU {iou_off:.3f} -> "
               f"{iou_on:.3f} (re-segmented {iou_again:.3f})  outline {d_off:.3f} -> {d_on:.3f} "
               f"({d_again:.3f}) iod  NME {off.nme:.4f} -> {on.nme:.4f}  matched "
@@ -130,7 +132,8 @@ def main():
     print(f"{len(t)} photos (|pan| <= {args.max_pan}, {args.optimizer}): IoU below the eyes "
           f"{m[0]:.3f} -> {m[1]:.3f} (re-segmented region {m[2]:.3f}); outline distance "
           f"{m[3]:.4f} -> {m[4]:.4f} ({m[5]:.4f}) iod; landmark NME {m[6]:.4f} -> {m[7]:.4f}; "
-          f"silhouette stage {m[8]:.2f} s")  # fmt: skip
+          f"silhouette stage {m[8]:.2f} s; largest yaw or pitch change "
+          f"{t[:, 9].max():.3f} deg")  # fmt: skip
     for p in np.unique(pans):
         s = t[pans == p].mean(axis=0)
         print(f"  |pan| {p:g} ({(pans == p).sum()}): IoU {s[0]:.3f} -> {s[1]:.3f} ({s[2]:.3f}), "
