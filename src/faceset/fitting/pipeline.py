@@ -242,8 +242,7 @@ class Fitter:
             mesh = local if ok and np.all(self.face_indices[local] == mesh) else None
         self.mesh_markup = FixedMarkup(self.matcher.fixed if mesh is None else mesh)
         self.base_colours = self.fit_model.colour()
-        self.outline = None  # the silhouette term's outline model, made on first use
-        self.outline_model = model.truncate(shape_modes=self.k_modes)
+        self.outline = None  # the silhouette term's model and outline, made on first use
         lm = model.mean[model.landmarks]
         self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
         self.batch = None
@@ -381,16 +380,19 @@ class Fitter:
         from ..texture.segment import head_region
 
         t0 = time.perf_counter()
-        full = self.outline_model
         if self.outline is None:
-            self.outline = OutlineModel(full)
+            self.outline = (
+                (full := self.model.truncate(shape_modes=self.k_modes)),
+                OutlineModel(full),
+            )
+        full, outline = self.outline
         # segmented once, seeded by the landmark fit's silhouette (never by the outline being
         # fitted): the rounds below move the outline toward a fixed region
         vertices = full.shape(state.alpha, state.weights)
-        _, _, _, mask = self.outline.outline(vertices, state.pose, state.camera)
+        _, _, _, mask = outline.outline(vertices, state.pose, state.camera)
         region = head_region(rgb, landmarks, mask)
         result = fit_silhouette(
-            full, self.outline, matcher, self.face_indices, landmarks, state.pose,
+            full, outline, matcher, self.face_indices, landmarks, state.pose,
             state.camera, state.alpha, state.weights, region, rgb,
         )  # fmt: skip
         state.alpha, state.weights = result.alpha, result.weights
