@@ -381,10 +381,8 @@ class Fitter:
 
         t0 = time.perf_counter()
         if self.outline is None:
-            self.outline = (
-                (full := self.model.truncate(shape_modes=self.k_modes)),
-                OutlineModel(full),
-            )
+            truncated = self.model.truncate(shape_modes=self.k_modes)
+            self.outline = truncated, OutlineModel(truncated)
         full, outline = self.outline
         # segmented once, seeded by the landmark fit's silhouette (never by the outline being
         # fitted): the rounds below move the outline toward a fixed region
