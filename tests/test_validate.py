@@ -119,6 +119,8 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
     assert results["spec"]["lights"] == {"relative": True, "shadows": True}
     assert "framing" not in results["spec"]  # the photos show the whole head: not tight crops
+    # every real image's face: by its labelled box, a detector or (none found) the whole image
+    assert sum(results["real_faces_found_by"].values()) == 2 * 4
     made = yaml.safe_load((tmp_path / "out/synthetic/controlled/spec.yaml").read_text())
     assert made["lights"]["shadows"] is True and made["lights"]["relative"] is True
     for rec in ("eigenfaces", "embedding"):
@@ -143,6 +145,7 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     report = write_report(results, tmp_path / "out")
     text = report.read_text()
     assert "gap closed" in text and "(d) real (leave-one-out)" in text
+    assert "How the real images' faces were found" in text
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
         assert (tmp_path / "out" / plot).stat().st_size > 1000
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
@@ -171,6 +174,15 @@ def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
     assert measured["per_identity"]["p"] == pytest.approx(0.02, abs=0.003)
     assert measured["share"] == pytest.approx(0.04, abs=0.003)  # the median
     assert ambient_share(splits, [], real) is None
+
+
+def test_landmarks_say_how_the_face_was_found():
+    from faceset.validate.faces import find_landmarks
+
+    blank = np.full((120, 100, 3), 128, np.uint8)  # no detector finds a face here
+    marks, found_by = find_landmarks(blank, None)
+    assert found_by == "full image" and marks.shape == (68, 2)
+    assert find_landmarks(blank, (10, 20, 60, 70))[1] == "labelled"
 
 
 def test_tight_crops_are_told_from_photos_that_show_the_head(tmp_path):

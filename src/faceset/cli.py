@@ -214,6 +214,10 @@ def _cmd_validate(args) -> int:
     results = run_validation(args.real, args.labels, args.output, model, spec,
                              max_yaw=args.max_yaw, quiet=args.quiet)  # fmt: skip
     report = write_report(results, Path(args.output))
+    unfound = results["real_faces_found_by"].get("full image", 0)
+    if unfound:
+        print(f"faceset: no detector found a face in {unfound} real image(s): their landmarks "
+              f"were predicted in the whole image (see the report)", file=sys.stderr)  # fmt: skip
     for rec, table in results["recognition"].items():
         a, c, d = (table[s]["overall"] for s in ("frontal", "controlled", "real"))
         print(f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "

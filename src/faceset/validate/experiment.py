@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import shutil
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,7 +136,7 @@ def _real_faces(images: list[RealImage], quiet: bool) -> dict[Path, Face]:
     faces = {}
     for im in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
         rgb = read_image(im.path)
-        faces[im.path] = describe(rgb, find_landmarks(rgb, im.box))
+        faces[im.path] = describe(rgb, *find_landmarks(rgb, im.box))
     return faces
 
 
@@ -204,7 +204,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
     synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet)
                  for name in specs}  # fmt: skip
+    found_by = Counter(real[im.path].found_by for im in tested)
     results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
+               "real_faces_found_by": dict(found_by.most_common()),
                "spec": base, "ambient": ambient, "recognition": {},
                "per_identity": {}}  # fmt: skip
     probes = [t for _, tests in splits.values() for t in tests]

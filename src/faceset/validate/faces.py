@@ -21,11 +21,17 @@ class Face:
     grey: np.ndarray  # (CROP * CROP,) float32, aligned, histogram-equalised, zero mean
     embedding: np.ndarray  # (128,)
     landmarks: np.ndarray  # (68, 2)
+    found_by: str = "rendered"  # how the face was found: a detector, "labelled", "full image"
 
 
-def find_landmarks(rgb: np.ndarray, box: tuple[float, float, float, float] | None) -> np.ndarray:
-    """68 landmarks: in the labelled ``box`` if there is one, else in the detected face, else
-    in the whole image (a tight crop)."""
+Box = tuple[float, float, float, float]  # x, y, w, h
+
+
+def find_landmarks(rgb: np.ndarray, box: Box | None) -> tuple[np.ndarray, str]:
+    """68 landmarks and how the face was found: in the labelled ``box`` if there is one
+    ("labelled"), else in the detected face (the detector's method, image/detect.py's
+    fallbacks included), else in the whole image ("full image": a tight crop, or a face no
+    detector finds, such as Extended Yale B's darkest images)."""
     if box is not None:
         face = FaceBox(*box, method="labelled")
     else:
@@ -34,7 +40,7 @@ def find_landmarks(rgb: np.ndarray, box: tuple[float, float, float, float] | Non
         except NoFaceError:
             h, w = rgb.shape[:2]
             face = FaceBox(0.0, 0.0, float(w), float(h), "full image")
-    return predict_landmarks(rgb, face)
+    return predict_landmarks(rgb, face), face.method
 
 
 def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np.ndarray:
@@ -49,6 +55,7 @@ def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np
     return vector / max(float(np.linalg.norm(vector)), 1e-6)
 
 
-def describe(rgb: np.ndarray, landmarks: np.ndarray) -> Face:
+def describe(rgb: np.ndarray, landmarks: np.ndarray, found_by: str = "rendered") -> Face:
     """Both recognisers' views of one face with known landmarks."""
-    return Face(aligned_grey(rgb, landmarks), face_descriptor(rgb, landmarks), landmarks)
+    return Face(aligned_grey(rgb, landmarks), face_descriptor(rgb, landmarks), landmarks,
+                found_by)  # fmt: skip

@@ -87,6 +87,11 @@ def write_report(results: dict, out: Path) -> Path:
     factor = results["factor"]
     lines = [f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
              "", f"Spec of the synthetic images: `{json.dumps(results['spec'])}`", ""]  # fmt: skip
+    found_by = results.get("real_faces_found_by")
+    if found_by:
+        counts = ", ".join(f"{method} {n}" for method, n in found_by.items())
+        lines += [f"How the real images' faces were found (their landmarks are predicted in that "
+                  f"box): {counts}", ""]  # fmt: skip
     ambient = results.get("ambient")
     if ambient:
         shares = ", ".join(f"{k} {v:.3f}" for k, v in ambient["per_identity"].items())
