@@ -1,4 +1,4 @@
-"""Shared helpers of the bench scripts: where the development data is."""
+"""Shared helpers of the bench scripts: where the development data is, the landmarker choice."""
 
 from __future__ import annotations
 
@@ -28,3 +28,17 @@ def pointing04_rows(series: tuple[int, ...] = (1,), max_pan: float = 45.0) -> li
             row["file"] = str(root / row["path"])
             rows.append(row)
     return rows
+
+
+def add_landmarker_argument(parser, anchors: str) -> None:
+    """``--landmarker NAME ...``: faceset's fast path with each of its landmarkers (the
+    ``anchors``, named in the help, keep dlib's)."""
+    from faceset.fitting.pipeline import LANDMARKERS
+
+    parser.add_argument("--landmarker", nargs="+", default=["dlib"], choices=LANDMARKERS,
+                        help=f"faceset's fast path with each ({anchors}: dlib's)")  # fmt: skip
+
+
+def fast_path_name(landmarker: str) -> str:
+    """The printed name of faceset's fast path with ``landmarker``."""
+    return "faceset lm" if landmarker == "dlib" else f"faceset lm {landmarker}"

@@ -28,7 +28,7 @@ import time
 
 import cv2
 import numpy as np
-from common import pointing04_rows, shared_dir
+from common import add_landmarker_argument, fast_path_name, pointing04_rows, shared_dir
 
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.geometry.projection import default_focal
@@ -103,20 +103,13 @@ def main():
     parser.add_argument("--series", type=int, nargs="+", default=[1])
     parser.add_argument("--max-pan", type=float, default=45.0)
     parser.add_argument("--generations", type=int, default=40, help="DE generations per stage")
-    parser.add_argument(
-        "--landmarker",
-        nargs="+",
-        default=["dlib"],
-        choices=["dlib", "mediapipe"],
-        help="faceset's fast path with each (eos and solvePnP: dlib's)",
-    )
+    add_landmarker_argument(parser, "eos and solvePnP")
     parser.add_argument("--no-full", action="store_true", help="skip faceset de+lm (slow)")
     args = parser.parse_args()
     rows = pointing04_rows(tuple(args.series), args.max_pan)
     model = load_model("ict")
     fast = Fitter(model, FitOptions(optimizer="lm"))
-    methods = {("faceset lm" if k == "dlib" else f"faceset lm {k}"): (fast, k)
-               for k in args.landmarker}  # fmt: skip
+    methods = {fast_path_name(k): (fast, k) for k in args.landmarker}
     if not args.no_full:
         full = Fitter(model, FitOptions(optimizer="de+lm", generations=args.generations))
         methods["faceset de+lm"] = (full, "dlib")

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import pointing04_rows
+from common import add_landmarker_argument, fast_path_name, pointing04_rows
 from fit_quality import eos_fitter, summarise
 
 from faceset.dataset.make import make_dataset
@@ -57,20 +57,14 @@ def main() -> None:
     parser.add_argument("--photos", type=Path, nargs="+", default=None,
                         help="frontal photos (default: Pointing'04 series 2, pan 0)")  # fmt: skip
     parser.add_argument("--work", type=Path, default=None, help="keep (and reuse) the renders")
-    parser.add_argument(
-        "--landmarker",
-        nargs="+",
-        default=["dlib"],
-        choices=["dlib", "mediapipe"],
-        help="faceset's fast path with each (eos: dlib's)",
-    )
+    add_landmarker_argument(parser, "eos")
     args = parser.parse_args()
     photos = args.photos or [Path(r["file"]) for r in pointing04_rows((2,), max_pan=0.0)]
     work = args.work or Path(tempfile.mkdtemp())
     model = load_model("ict")
     fitter = Fitter(model, FitOptions(optimizer="lm"))
     eos = eos_fitter()
-    names = {k: "faceset lm" if k == "dlib" else f"faceset lm {k}" for k in args.landmarker}
+    names = {k: fast_path_name(k) for k in args.landmarker}
     errors = {**{n: [] for n in names.values()}, "eos": []}
     seconds = {k: [] for k in errors}
     yaws = []
