@@ -75,6 +75,8 @@ def plot_results(results: dict, out: Path) -> list[str]:
     right.axhline(0.95, color="tab:red", lw=0.8, ls="--")
     right.set(xlabel=axis, ylabel="d(synthetic, real) / d(input, real)",
               title=f"{factor}-matched distance ratio")  # fmt: skip
+    for ax in (left, right):
+        ax.tick_params(axis="x", labelsize=8)  # eight light bins' labels ran into each other
     save_figure(fig, out / "identity.png")
     return [*written, "identity.png"]
 
