@@ -3,7 +3,7 @@
 The ICT face region (or the synthetic head without ../shared) with Phong shading (one light,
 specular on) and a 512x512 UV texture, random poses and lights. Run:
 
-    python bench/render.py [--model ict] [--seconds 2]
+    python bench/render.py [--model ict] [--seconds 2] [--shadows]
 
 Numba threads: the serial figures use one thread; the batched ones all of NUMBA_NUM_THREADS.
 Targets (issue 2): >= 500 renders/s at 128x128 serial; batched >= 1.7x serial on 2 cores.
@@ -23,7 +23,7 @@ from faceset.render import MeshRenderer
 from faceset.scene import DirectionalLight, Lighting, Pose, Scene
 
 
-def scenes_for(camera, centre, count, rng):
+def scenes_for(camera, centre, count, rng, shadows=False):
     out = []
     for _ in range(count):
         light = DirectionalLight(azimuth=rng.uniform(-60, 60), elevation=rng.uniform(-30, 30))
@@ -31,7 +31,7 @@ def scenes_for(camera, centre, count, rng):
             Scene(
                 pose=Pose(yaw=rng.uniform(-30, 30), pitch=rng.uniform(-10, 10), translation=centre),
                 camera=camera,
-                lighting=Lighting(lights=(light,), specular=0.1),
+                lighting=Lighting(lights=(light,), specular=0.1, shadows=shadows),
             )
         )
     return out
@@ -60,6 +60,7 @@ def main():
     parser.add_argument("--model", default=None)
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--batch", type=int, default=32)
+    parser.add_argument("--shadows", action="store_true", help="cast shadows (render/shadow.py)")
     args = parser.parse_args()
     try:
         model = load_model(args.model)
@@ -72,12 +73,13 @@ def main():
     renderer = MeshRenderer(face.triangles, face.corner_uv)
     threads = numba.config.NUMBA_NUM_THREADS
     print(f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "
-          f"Phong + specular, 512^2 UV texture; numba threads: {threads}")  # fmt: skip
+          f"Phong + specular, 512^2 UV texture{', cast shadows' if args.shadows else ''}; "
+          f"numba threads: {threads}")  # fmt: skip
     print(f"{'size':>6} {'serial/s':>10} {'batched/s':>10} {'ratio':>6}")
     for size in (128, 256, 512):
         camera, shift = frame(vertices, size, size)
         rng = np.random.default_rng(1)
-        scenes = scenes_for(camera, shift, args.batch, rng)
+        scenes = scenes_for(camera, shift, args.batch, rng, args.shadows)
 
         def serial(scenes=scenes):
             numba.set_num_threads(1)
