@@ -16,7 +16,7 @@ from faceset.image.landmarks import write_landmarks
 from faceset.scene import Pose
 from faceset.validate.labels import RealImage, condition_bin, read_labels, split
 from faceset.validate.recognition import accuracy_by_bin, eigenfaces, leave_one_out, nearest
-from faceset.validate.report import gap_closed, write_report
+from faceset.validate.report import ambient_line, gap_closed, write_report
 
 from .synthetic_faces import synthetic_photo
 
@@ -151,13 +151,20 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
 
 
+def _face_marks(x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+    """68 landmarks spanning the box, the nose line (27-30) at its middle."""
+    marks = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]] * 17, float)
+    marks[27:31] = [(x0 + x1) / 2, (y0 + y1) / 2]
+    return marks
+
+
 def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
-    """Each identity's ambient-only image over its input photo, inside the input's landmark
-    hull (pixels outside it do not count), the median over identities."""
+    """Without side-lit images: each identity's ambient-only image over its input photo,
+    inside the input's landmark hull (pixels outside it do not count), the median."""
     from faceset.validate.experiment import ambient_share
     from faceset.validate.faces import Face
 
-    marks = np.array([[20, 20], [80, 20], [80, 80], [20, 80]] * 17, float)
+    marks = _face_marks(20, 80, 20, 80)
     splits, ambient, real = {}, [], {}
     for identity, share in (("p", 0.02), ("q", 0.04), ("r", 0.3)):
         photo = np.full((100, 100, 3), 200, np.uint8)
@@ -171,9 +178,48 @@ def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
                                  ambient_only=True))  # fmt: skip
         real[frontal.path] = Face(np.zeros(1), np.zeros(128), marks)
     measured = ambient_share(splits, ambient, real)
+    assert measured["method"] == "ambient-only images"
     assert measured["per_identity"]["p"] == pytest.approx(0.02, abs=0.003)
     assert measured["share"] == pytest.approx(0.04, abs=0.003)  # the median
     assert ambient_share(splits, [], real) is None
+
+
+def test_the_ambient_share_is_what_the_unlit_cheek_gets(tmp_path):
+    """With images lit from 90 degrees or more to the side: the darker cheek of each over the
+    same cheek of the input photo (median over the images, then over identities); lights
+    nearer the front and the lit cheek do not count; the ambient-only images give the room."""
+    from faceset.validate.experiment import ambient_share
+    from faceset.validate.faces import Face
+
+    marks = _face_marks(20, 80, 20, 80)
+    splits, ambient, real = {}, [], {}
+    for identity, unlit in (("p", 0.05), ("q", 0.07), ("r", 0.2)):
+        photo = np.full((100, 100, 3), 200, np.uint8)
+        write_image(tmp_path / f"{identity}.png", photo)
+        tests = []
+        for k, (azimuth, share) in enumerate(((100, unlit), (-120, unlit), (30, 0.01))):
+            side = photo.copy()
+            side[:, : 50 if azimuth > 0 else 100] = round(200 * share)  # the unlit cheek
+            side[:, 50 if azimuth > 0 else 100 :] = 255  # the lit one
+            write_image(tmp_path / f"{identity}_{k}.png", side)
+            tests.append(RealImage(tmp_path / f"{identity}_{k}.png", identity,
+                                   light_azimuth=azimuth))  # fmt: skip
+        write_image(tmp_path / f"{identity}_ambient.png", np.full_like(photo, 2))
+        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity,
+                                 ambient_only=True))  # fmt: skip
+        frontal = RealImage(tmp_path / f"{identity}.png", identity)
+        splits[identity] = (frontal, tests)
+        real[frontal.path] = Face(np.zeros(1), np.zeros(128), marks)
+    measured = ambient_share(splits, ambient, real)
+    assert measured["method"] == "unlit side"
+    assert measured["per_identity"]["p"] == pytest.approx(0.05, abs=0.003)
+    assert measured["share"] == pytest.approx(0.07, abs=0.003)
+    assert measured["room"]["share"] == pytest.approx(0.01, abs=0.001)
+    line = ambient_line(measured)
+    assert line.startswith(
+        "Ambient share of the light, from the unlit side: 0.070 (median of p 0.050"
+    )
+    assert line.endswith("the room alone, from the ambient-only images: 0.010.")
 
 
 def test_landmarks_say_how_the_face_was_found():

@@ -46,6 +46,8 @@ TRAINING_SETS = ("frontal", "uncontrolled", "controlled", "real")
 JITTER = 8  # + the base view: clusters of 9
 PROTOCOL_KEYS = ("views", "poses", "random", "jitter")  # the experiment makes the views
 TIGHT_MARGIN = 0.1  # a default frame this much (of its side) beyond the photo: a tight crop
+UNLIT_AZIMUTH = 90.0  # a lamp this far to the side leaves one cheek without direct light
+CHEEK_GAP = 0.1  # of the face's width either side of the nose line: neither cheek
 
 
 @dataclass
@@ -84,33 +86,74 @@ def synthetic_specs(factor: str, conditions: list[tuple[float, float]], base: di
     return {"controlled": controlled, "uncontrolled": uncontrolled}
 
 
-def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> dict | None:
-    """The share of the database's light that is ambient, from its ambient-only images: per
-    identity the mean grey level of the ambient-only image over that of the input photo, inside
-    the input's landmark hull (same camera, same pose: Extended Yale B takes one of each per
-    pose), and the median over identities. None without ambient-only images.
+def _hull_mask(landmarks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    hull = cv2.convexHull(landmarks.astype(np.float32)).astype(np.int32)
+    mask = np.zeros(shape[:2], np.uint8)
+    cv2.fillConvexPoly(mask, hull, 1)
+    return mask.astype(bool)
 
-    Extended Yale B measures about 0.01: one flash in a dark room. A fit of the frontal input
-    alone cannot tell ambient from frontal directional light (both light every surface that
-    faces the camera), so the controlled views take this share (spec ``lights.ambient_share``)."""
-    shares = {}
-    for identity, (frontal, _) in splits.items():
-        own = [im for im in ambient if im.identity == identity]
-        if not own:
-            continue
-        hull = cv2.convexHull(real[frontal.path].landmarks.astype(np.float32)).astype(np.int32)
-        photo = _grey(read_image(frontal.path))
-        mask = np.zeros(photo.shape, np.uint8)
-        cv2.fillConvexPoly(mask, hull, 1)
-        inside = mask.astype(bool)
-        lit = float(photo[inside].mean())
-        if lit > 0:
-            shares[identity] = float(np.mean([_grey(read_image(im.path))[inside].mean()
-                                              for im in own]) / lit)  # fmt: skip
+
+def _cheeks(landmarks: np.ndarray, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The landmark hull's two sides of the nose line (landmarks 27-30), less a band of
+    ``CHEEK_GAP`` of the face's width either side of it."""
+    inside = _hull_mask(landmarks, shape)
+    nose = float(landmarks[27:31, 0].mean())
+    gap = CHEEK_GAP * float(landmarks[:, 0].max() - landmarks[:, 0].min())
+    columns = np.arange(shape[1])[None, :]
+    return inside & (columns < nose - gap), inside & (columns > nose + gap)
+
+
+def _median_share(shares: dict[str, float], method: str) -> dict | None:
     if not shares:
         return None
     return {"share": float(np.clip(np.median(list(shares.values())), 0.0, 1.0)),
-            "per_identity": shares}  # fmt: skip
+            "method": method, "per_identity": shares}  # fmt: skip
+
+
+def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> dict | None:
+    """The share of the database's light that does not come from the lamp's direction (spec
+    ``lights.ambient_share``), measured on its images; each image is read at the input
+    photo's landmarks (a light experiment holds camera and pose: Extended Yale B takes all
+    lights of a pose at the same pixels). Two measures, the first where the database has it:
+
+    - ``unlit side``: per identity, over its images lit from ``UNLIT_AZIMUTH`` or more to the
+      side (one cheek gets no direct light), the median of the darker cheek's mean grey over
+      that cheek's in the input photo; the median over identities. That is all the light a
+      face's unlit side gets: the room's and the lamp's own, bounced off walls and body.
+    - ``ambient-only images``: per identity, the mean grey of its ambient-only images (lamps
+      off) over the input photo's inside the landmark hull; the median. The room alone: a
+      lower bound (the lamp's bounce is missing), reported as ``room``.
+
+    Extended Yale B: unlit side 0.068, room 0.011. With the room's 0.011 the unlit sides of the
+    synthetic faces were black where the real ones show the face (eigenfaces gap closed 5%
+    against 17% with 0.06: docs/validation.md). A fit of the frontal input alone cannot tell
+    ambient from frontal directional light (both light every surface facing the camera).
+    One scalar of the capture: no identity's appearance reaches a gallery through it."""
+    room, unlit = {}, {}
+    for identity, (frontal, tests) in splits.items():
+        marks = real[frontal.path].landmarks
+        photo = _grey(read_image(frontal.path))
+        inside = _hull_mask(marks, photo.shape)
+        own = [im for im in ambient if im.identity == identity]
+        if own and photo[inside].mean() > 0:
+            room[identity] = float(np.mean([_grey(read_image(im.path))[inside].mean()
+                                            for im in own]) / photo[inside].mean())  # fmt: skip
+        cheeks = _cheeks(marks, photo.shape)
+        if min(photo[c].mean() if c.any() else 0.0 for c in cheeks) <= 0:
+            continue
+        ratios = []
+        for im in tests:
+            if abs(im.light_azimuth) < UNLIT_AZIMUTH:
+                continue
+            grey = _grey(read_image(im.path))
+            if grey.shape == photo.shape:
+                ratios.append(min(grey[c].mean() / photo[c].mean() for c in cheeks))
+        if ratios:
+            unlit[identity] = float(np.median(ratios))
+    measured = _median_share(unlit, "unlit side") or _median_share(room, "ambient-only images")
+    if measured is not None:
+        measured["room"] = _median_share(room, "ambient-only images")
+    return measured
 
 
 def tight_crops(inputs: list[RealImage], real: dict[Path, Face]) -> bool:

@@ -81,6 +81,18 @@ def plot_results(results: dict, out: Path) -> list[str]:
     return [*written, "identity.png"]
 
 
+def ambient_line(ambient: dict) -> str:
+    """The report's line on the measured ambient share (experiment.ambient_share)."""
+    shares = ", ".join(f"{k} {v:.3f}" for k, v in ambient["per_identity"].items())
+    method = ambient.get("method", "ambient-only images")
+    line = f"Ambient share of the light, from the {method}: {ambient['share']:.3f}"
+    line += f" (median of {shares})"
+    room = ambient.get("room")
+    if room and room["method"] != method:
+        line += f"; the room alone, from the ambient-only images: {room['share']:.3f}"
+    return line + "."
+
+
 def write_report(results: dict, out: Path) -> Path:
     """results.json, the plots and report.md in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -94,11 +106,8 @@ def write_report(results: dict, out: Path) -> Path:
         counts = ", ".join(f"{method} {n}" for method, n in found_by.items())
         lines += [f"How the real images' faces were found (their landmarks are predicted in that "
                   f"box): {counts}", ""]  # fmt: skip
-    ambient = results.get("ambient")
-    if ambient:
-        shares = ", ".join(f"{k} {v:.3f}" for k, v in ambient["per_identity"].items())
-        lines += [f"Ambient share of the light, from the ambient-only images: "
-                  f"{ambient['share']:.3f} (median of {shares})", ""]  # fmt: skip
+    if results.get("ambient"):
+        lines += [ambient_line(results["ambient"]), ""]
     for rec, table in results["recognition"].items():
         bins = ["overall", *_bins(table)]
         lines += [f"## Recognition: {rec}", "",
