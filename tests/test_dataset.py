@@ -327,6 +327,34 @@ def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(m
     assert row["light_azimuth"] == 0.0 and frontal != image
 
 
+def test_relative_pose_offsets_the_fitted_pose_and_labels_the_pose_used(made):
+    """With ``poses.relative`` a view's angles are added to the fitted pose (a light
+    experiment's images keep the photo's pose): (0, 0, 0) renders the photo's own pose, the
+    same image as that pose asked for absolutely, and the labels and landmarks say so."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    fitted = asset.pose
+    assert abs(fitted.yaw) + abs(fitted.pitch) > 1.0  # the test photo is not at (0, 0)
+    base = RenderSettings(size=64, supersample=1, background="colour")
+
+    def render(settings, view):
+        result = render_chunk(asset, [(0, view)], settings)
+        return next(iter(result.files.values())), result.rows[0]
+
+    relative = dataclasses.replace(base, relative_pose=True)
+    image, row = render(relative, View(pitch=5.0))
+    assert (row["yaw"], row["pitch"], row["roll"]) == pytest.approx(
+        (fitted.yaw, fitted.pitch + 5.0, fitted.roll)
+    )
+    same, same_row = render(base, View(yaw=fitted.yaw, pitch=fitted.pitch + 5.0,
+                                       roll=fitted.roll))  # fmt: skip
+    assert image == same and same_row["landmarks"] == row["landmarks"]
+    frontal, row = render(base, View(pitch=5.0))
+    assert row["yaw"] == 0.0 and frontal != image
+    with pytest.raises(ParameterError, match="poses.relative must be true or false"):
+        DatasetSpec.parse({"poses": {"relative": "yes"}})
+
+
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     out, _ = made
     before = {p: p.read_bytes() for p in (out / "images").rglob("*.png")}

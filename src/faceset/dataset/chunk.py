@@ -54,6 +54,7 @@ class RenderSettings:
     shadows: bool = False
     ambient_share: float | None = None
     relative_light: bool = False
+    relative_pose: bool = False
 
     @property
     def random(self) -> bool:
@@ -71,7 +72,7 @@ class RenderSettings:
             colour=tuple(d["background"]["colour"]), background_images=background_images,
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
             shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
-            relative_light=d["lights"]["relative"],
+            relative_light=d["lights"]["relative"], relative_pose=d["poses"]["relative"],
         )  # fmt: skip
 
 
@@ -112,14 +113,16 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
 
 
 def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
-               ambient_share: float | None = None, relative_light: bool = False
-               ) -> Scene:  # fmt: skip
+               ambient_share: float | None = None, relative_light: bool = False,
+               relative_pose: bool = False) -> Scene:  # fmt: skip
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
     shadows with ``shadows``).
 
     ``relative_light``: the view's light azimuth and elevation are offsets from the fitted
     light's (0, 0: the photo's own light, which stays put in the room while the head turns, as
-    a studio's lamps do); the label records the direction used.
+    a studio's lamps do); the label records the direction used. ``relative_pose``: the view's
+    yaw, pitch and roll are added to the fitted pose's (0, 0, 0: the photo's own pose, as a
+    light experiment's images keep it); the label records the pose used.
 
     ``ambient_share`` s re-divides the fitted light: per channel, with T = I_a + I_dir the
     fitted ambient plus directional intensity (the brightness of a surface facing the light in
@@ -143,7 +146,11 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
         ambient=ambient, spherical_harmonics=None, shadows=shadows,
         lights=(DirectionalLight(azimuth, elevation, intensity),),
     )  # fmt: skip
-    pose = Pose(yaw=view.yaw, pitch=view.pitch, roll=view.roll,
+    yaw, pitch, roll = view.yaw, view.pitch, view.roll
+    if relative_pose:
+        fitted_pose = asset.pose
+        yaw, pitch, roll = yaw + fitted_pose.yaw, pitch + fitted_pose.pitch, roll + fitted_pose.roll
+    pose = Pose(yaw=yaw, pitch=pitch, roll=roll,
                 translation=asset.pose.translation, scale=asset.pose.scale)  # fmt: skip
     return asset.scene.replace(pose=pose, camera=camera, lighting=lighting)
 
@@ -206,8 +213,14 @@ def render_chunk(
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         scenes = [
             view_scene(
-                asset, v, camera, settings.shadows, settings.ambient_share, settings.relative_light
-            )
+                asset,
+                v,
+                camera,
+                settings.shadows,
+                settings.ambient_share,
+                settings.relative_light,
+                settings.relative_pose,
+            )  # fmt: skip
             for _, v in members
         ]
         images, coverage = renderer.render_batch(
@@ -233,7 +246,7 @@ def render_chunk(
                 image = degrade(image, applied, rng)
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
-            pose_key = (v.yaw, v.pitch, v.roll)
+            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if pose_key not in marks_of_pose:
                 marks_of_pose[pose_key] = landmarks_2d(asset, vertices, scene)
             marks = marks_of_pose[pose_key]
@@ -260,8 +273,9 @@ def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
     lighting = scene.lighting
     lo, hi = marks.min(axis=0), marks.max(axis=0)
     return {
-        "file_name": name, "identity": asset.identity, "yaw": v.yaw, "pitch": v.pitch,
-        "roll": v.roll, "light_azimuth": lighting.lights[0].azimuth,
+        "file_name": name, "identity": asset.identity, "yaw": scene.pose.yaw,
+        "pitch": scene.pose.pitch, "roll": scene.pose.roll,
+        "light_azimuth": lighting.lights[0].azimuth,
         "light_elevation": lighting.lights[0].elevation,
         "expression": v.expression.name, "source": asset.source, "seed": seed,
         "index": index, "kind": v.kind, "group": v.group,

@@ -48,6 +48,7 @@ DEFAULTS: dict = {
         "yaw": {"min": -30, "max": 30, "step": 10},
         "pitch": {"min": -10, "max": 10, "step": 10},
         "roll": 0,
+        "relative": False,  # true: yaw, pitch and roll are offsets from the fitted pose
     },  # fmt: skip
     "lights": {
         "azimuth": {"min": -60, "max": 60, "step": 30},
@@ -183,6 +184,9 @@ class DatasetSpec:
         if not isinstance(merged["lights"]["shadows"], bool):
             raise ParameterError(f"spec: lights.shadows must be true or false, "
                                  f"got {merged['lights']['shadows']!r}")  # fmt: skip
+        if not isinstance(merged["poses"]["relative"], bool):
+            raise ParameterError(f"spec: poses.relative must be true or false, "
+                                 f"got {merged['poses']['relative']!r}")  # fmt: skip
         if not isinstance(merged["lights"]["relative"], bool):
             raise ParameterError(f"spec: lights.relative must be true or false, "
                                  f"got {merged['lights']['relative']!r}")  # fmt: skip

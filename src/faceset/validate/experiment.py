@@ -81,8 +81,9 @@ def synthetic_specs(factor: str, conditions: list[tuple[float, float]], base: di
     count = len(controlled.views())
     random = {"count": count - 1, **_ranges(factor, conditions)}
     lights = {**base.get("lights", {}), "azimuth": 0, "elevation": 0}
-    uncontrolled = DatasetSpec.parse({**base, "poses": {"yaw": 0, "pitch": 0},
-                                      "lights": lights, "random": random})  # fmt: skip
+    poses = {"yaw": 0, "pitch": 0, "relative": (base.get("poses") or {}).get("relative", False)}
+    uncontrolled = DatasetSpec.parse({**base, "poses": poses, "lights": lights,
+                                      "random": random})  # fmt: skip
     return {"controlled": controlled, "uncontrolled": uncontrolled}
 
 
@@ -229,6 +230,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     conditions = sorted({t.condition(factor) for _, tests in splits.values() for t in tests})
     ambient = None
     if factor == "light":  # the light experiment: cast shadows, the database's ambient share
+        base["poses"] = {"relative": True}  # its images keep the input photo's pose
         lights = {"shadows": True, **base["lights"]}
         if lights.get("ambient_share") is None:
             ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
