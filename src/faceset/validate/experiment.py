@@ -94,13 +94,12 @@ def _hull_mask(landmarks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return mask.astype(bool)
 
 
-def _cheeks(landmarks: np.ndarray, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """The landmark hull's two sides of the nose line (landmarks 27-30), less a band of
-    ``CHEEK_GAP`` of the face's width either side of it."""
-    inside = _hull_mask(landmarks, shape)
+def _cheeks(landmarks: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The landmark hull ``inside`` (a mask) on the two sides of the nose line (landmarks
+    27-30), less a band of ``CHEEK_GAP`` of the face's width either side of it."""
     nose = float(landmarks[27:31, 0].mean())
     gap = CHEEK_GAP * float(landmarks[:, 0].max() - landmarks[:, 0].min())
-    columns = np.arange(shape[1])[None, :]
+    columns = np.arange(inside.shape[1])[None, :]
     return inside & (columns < nose - gap), inside & (columns > nose + gap)
 
 
@@ -127,7 +126,7 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
 
     Extended Yale B: unlit side 0.068, room 0.011. With the room's 0.011 the unlit sides of the
     synthetic faces were black where the real ones show the face (eigenfaces gap closed 5%
-    against 17% with 0.06: docs/validation.md). A fit of the frontal input alone cannot tell
+    against 17% with 0.068: docs/validation.md). A fit of the frontal input alone cannot tell
     ambient from frontal directional light (both light every surface facing the camera).
     One scalar of the capture: no identity's appearance reaches a gallery through it."""
     room, unlit = {}, {}
@@ -139,7 +138,7 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
         if own and photo[inside].mean() > 0:
             room[identity] = float(np.mean([_grey(read_image(im.path))[inside].mean()
                                             for im in own]) / photo[inside].mean())  # fmt: skip
-        cheeks = _cheeks(marks, photo.shape)
+        cheeks = _cheeks(marks, inside)
         if min(photo[c].mean() if c.any() else 0.0 for c in cheeks) <= 0:
             continue
         ratios = []
