@@ -18,6 +18,7 @@ import yaml
 from faceset.cli import main
 from faceset.dataset import make as make_module
 from faceset.dataset.asset import ASSET_FILE, FaceAsset
+from faceset.dataset.background import relit
 from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
@@ -26,7 +27,7 @@ from faceset.errors import FacesetError, ParameterError
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.io import read_image, write_image
 from faceset.image.landmarks import read_landmarks, write_landmarks
-from faceset.scene import Pose
+from faceset.scene import DirectionalLight, Lighting, Pose
 
 from .synthetic_faces import synthetic_photo
 
@@ -77,6 +78,8 @@ def test_default_spec_follows_the_paper():
         ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
         ({"lights": {"ambient_share": 1.5}}, "lights.ambient_share must be a number in"),
         ({"lights": {"relative": 1}}, "lights.relative must be true or false"),
+        ({"background": {"relit": "yes"}}, "background.relit must be true or false"),
+        ({"background": {"type": "colour", "relit": True}}, "needs background.type photo"),
     ],
 )
 def test_spec_errors_name_the_problem(data, message):
@@ -353,6 +356,84 @@ def test_relative_pose_offsets_the_fitted_pose_and_labels_the_pose_used(made):
     assert row["yaw"] == 0.0 and frontal != image
     with pytest.raises(ParameterError, match="poses.relative must be true or false"):
         DatasetSpec.parse({"poses": {"relative": "yes"}})
+
+
+def test_relit_plate_is_a_camera_facing_wall_under_the_views_light():
+    """Eq 3.7's diffuse factor at N = +z, the view's over the photo's: unchanged under the
+    photo's own light, the cosine of the angle to the camera axis on the direct part, the
+    ambient alone from the side, per channel."""
+    plate = np.full((4, 5, 3), 0.6, np.float32)
+    photo = Lighting(ambient=(0.2, 0.2, 0.2), lights=(DirectionalLight(0.0, 0.0, (0.8,) * 3),))
+
+    def lit_from(azimuth, elevation, intensity=(0.8, 0.8, 0.8)):
+        view = photo.replace(lights=(DirectionalLight(azimuth, elevation, intensity),))
+        return relit(plate, photo, view)
+
+    assert np.allclose(lit_from(0.0, 0.0), 0.6, atol=1e-6)
+    assert np.allclose(lit_from(60.0, 0.0), 0.6 * (0.2 + 0.8 * 0.5), atol=1e-5)
+    assert np.allclose(lit_from(0.0, -60.0), 0.6 * (0.2 + 0.8 * 0.5), atol=1e-5)
+    assert np.allclose(lit_from(-120.0, 10.0), 0.6 * 0.2, atol=1e-6)
+    assert np.allclose(lit_from(0.0, 0.0, (0.8, 0.3, 2.0))[0, 0], [0.6, 0.3, 1.0], atol=1e-5)
+
+
+def test_relit_background_follows_the_light_behind_the_head(made):
+    """With ``background.relit`` the plate keeps the photo's brightness under the photo's own
+    light and falls to the fitted ambient's share of it when the lamp is behind the wall's
+    plane (L . N < 0), while the face's pixels are the same as without it."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    base = RenderSettings(size=64, supersample=1, background="photo")
+    relit_settings = dataclasses.replace(base, background_relit=True)
+
+    def render(settings, view):
+        result = render_chunk(asset, [(0, view)], settings)
+        image = cv2.imdecode(np.frombuffer(next(iter(result.files.values())), np.uint8), 1)
+        return image.astype(float)
+
+    fitted = asset.lighting.lights[0]
+    own_light = View(light_azimuth=fitted.azimuth, light_elevation=fitted.elevation)
+    assert np.abs(render(relit_settings, own_light) - render(base, own_light)).max() <= 1
+    side = View(light_azimuth=120.0)
+    plain, dark = render(base, side), render(relit_settings, side)
+    facing = max(
+        0.0, float(np.cos(np.radians(fitted.azimuth)) * np.cos(np.radians(fitted.elevation)))
+    )
+    ambient, direct = np.mean(asset.lighting.ambient), np.mean(fitted.intensity)
+    share = ambient / (ambient + direct * facing)
+    assert share < 0.8  # the test photo's light is not all ambient
+    corner = (slice(0, 6), slice(0, 6))  # the photo's frame, far from the head
+    assert plain[corner].mean() > 20
+    assert dark[corner].mean() == pytest.approx(plain[corner].mean() * share, abs=2.0)
+    centre = (slice(28, 36), slice(28, 36))  # the face
+    assert np.abs(dark[centre] - plain[centre]).max() <= 1
+
+
+def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
+    """``background: original``: behind a view at the photo's own pose lies the photo's frame
+    as photographed (where the plate has the head inpainted away), and it is saved with the
+    asset; an asset saved before it existed says how to mend it."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    assert asset.original is not None and asset.original.shape == asset.plate.shape
+    settings = RenderSettings(size=64, supersample=1, background="original", relative_pose=True,
+                              outputs=("mask",))  # fmt: skip
+    result = render_chunk(asset, [(0, View())], settings)
+    row = result.rows[0]
+
+    def decoded(name):
+        return cv2.cvtColor(cv2.imdecode(np.frombuffer(result.files[name], np.uint8), 1),
+                            cv2.COLOR_BGR2RGB).astype(float)  # fmt: skip
+
+    image = decoded(row["file_name"])
+    empty = decoded(row["mask_file"])[..., 0] == 0
+    original, plate = asset.original_at(64) * 255, asset.plate_at(64) * 255
+    assert empty.mean() > 0.3
+    assert np.abs(image[empty] - original[empty]).max() <= 1
+    assert np.abs(plate[empty] - original[empty]).max() > 40  # the head's pixels differ
+    with pytest.raises(FacesetError, match="predates background 'original'"):
+        dataclasses.replace(asset, original=None).original_at(64)
+    spec = DatasetSpec.parse({"background": {"type": "original", "relit": True}})
+    assert RenderSettings.of(spec).background == "original"
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

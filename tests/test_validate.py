@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
+from faceset.dataset.spec import DatasetSpec
 from faceset.errors import FacesetError
 from faceset.image.io import write_image
 from faceset.image.landmarks import write_landmarks
@@ -260,6 +261,22 @@ def test_the_light_options_reach_both_synthetic_sets():
         assert spec.data["lights"]["ambient_share"] == 0.01
     views = specs["uncontrolled"].views()
     assert all(0 <= v.light_azimuth <= 30 and 0 <= v.light_elevation <= 10 for v in views)
+
+
+def test_each_experiment_renders_what_its_real_images_hold_fixed():
+    from faceset.validate.experiment import experiment_rendering
+
+    light = experiment_rendering("light", {"size": 64}, {"share": 0.07})
+    assert light["poses"] == {"relative": True}  # the camera and pose stay, the lamp moves
+    assert light["background"] == {"type": "original", "relit": True}
+    assert light["lights"] == {"shadows": True, "ambient_share": 0.07}
+    DatasetSpec.parse(light)  # a valid spec
+    given = {"background": {"type": "colour"}, "lights": {"ambient_share": 0.2}}
+    own = experiment_rendering("light", given, {"share": 0.07})
+    assert own["background"] == {"type": "colour"} and own["lights"]["ambient_share"] == 0.2
+    pose = experiment_rendering("pose", {"lights": {"shadows": True}})
+    assert pose["lights"] == {"relative": True, "shadows": True}
+    assert "background" not in pose and "poses" not in pose  # the plate behind turned heads
 
 
 def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):

@@ -7,7 +7,8 @@ expression, the deltas of the blendshapes the spec uses, the albedo on the UV at
 rescaled with the albedo, the fitted pose (translation, scale) and camera, the image frame
 (a square around the face, or the photo's own rectangle: ``framing: photo``), and the
 photo's background with the head removed (the "plate"), so that a rotated head is never
-painted next to a ghost of the old one.
+painted next to a ghost of the old one, and the frame as photographed (head and all), behind
+views at the photo's own pose.
 """
 
 from __future__ import annotations
@@ -54,6 +55,8 @@ class FaceAsset:
     contour: ContourMatcher  # slides the jaw landmarks to the outline of turned heads
     inner: np.ndarray | None = None  # (T,) bool: triangles of inner parts (occlusion culling);
     # None in assets saved before it existed: every triangle drawn
+    original: np.ndarray | None = None  # (Ph, Pw, 3) uint8: the frame of the photo as it is;
+    # None in assets saved before it existed
 
     @property
     def pose(self) -> Pose:
@@ -105,10 +108,20 @@ class FaceAsset:
 
     def plate_at(self, size: int) -> np.ndarray:
         """The head-removed background as float32 (height, width, 3) of ``output_shape``."""
+        return self._at(self.plate, size)
+
+    def original_at(self, size: int) -> np.ndarray:
+        """The photo's frame as it is (head included) as float32 of ``output_shape``."""
+        if self.original is None:
+            raise FacesetError(f"the face asset of {self.identity} predates background "
+                               "'original'; delete its fits/ folder to fit it again")  # fmt: skip
+        return self._at(self.original, size)
+
+    def _at(self, frame: np.ndarray, size: int) -> np.ndarray:
         height, width = self.output_shape(size)
-        interpolation = cv2.INTER_AREA if height < len(self.plate) else cv2.INTER_LINEAR
-        plate = cv2.resize(self.plate, (width, height), interpolation=interpolation)
-        return plate.astype(np.float32) / 255.0
+        interpolation = cv2.INTER_AREA if height < len(frame) else cv2.INTER_LINEAR
+        return cv2.resize(frame, (width, height), interpolation=interpolation).astype(
+            np.float32) / 255.0  # fmt: skip
 
     def save(self, path: str | Path) -> Path:
         """Write the asset as one .npz (atomically)."""
@@ -127,6 +140,7 @@ class FaceAsset:
                 contour_vertices=c.vertices, contour_triangles=c.triangles,
                 contour_candidate=c.candidate,
                 **({} if self.inner is None else {"inner": self.inner}),
+                **({} if self.original is None else {"original": self.original}),
             )  # fmt: skip
         return path
 
@@ -174,13 +188,11 @@ def face_frame(landmarks: np.ndarray, framing: float | str, photo_shape: tuple[i
     return (float(centre[0]), float(centre[1])), (side, side)
 
 
-def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
-                       frame_size: tuple[float, float]) -> np.ndarray:  # fmt: skip
-    """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
-    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels on its longer side. Where the
-    frame reaches beyond the photo (tight crops) that part is filled too (mirroring the photo
-    there put mirrored faces beside the head); with almost nothing of the background seen, the
-    plate is the median colour of the photo's border."""
+def frame_of(photo: np.ndarray, centre, frame_size: tuple[float, float]):
+    """The frame (``centre``, ``frame_size`` in photo pixels) of ``photo`` at most
+    ``PLATE_SIZE`` pixels on its longer side: the affine map from photo to frame pixels, the
+    frame's (width, height) and the crop (borders replicated where the frame leaves the
+    photo)."""
     fw, fh = frame_size
     s = min(PLATE_SIZE, max(32, round(max(fw, fh)))) / max(fw, fh)
     size = (max(1, round(fw * s)), max(1, round(fh * s)))  # (width, height)
@@ -188,6 +200,17 @@ def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
     M = np.array([[s, 0, (0.5 - x0) * s - 0.5], [0, s, (0.5 - y0) * s - 0.5]])
     crop = cv2.warpAffine(photo, M, size, flags=cv2.INTER_AREA,
                           borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    return M, size, crop
+
+
+def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
+                       frame_size: tuple[float, float]) -> np.ndarray:  # fmt: skip
+    """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
+    by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels on its longer side. Where the
+    frame reaches beyond the photo (tight crops) that part is filled too (mirroring the photo
+    there put mirrored faces beside the head); with almost nothing of the background seen, the
+    plate is the median colour of the photo's border."""
+    M, size, crop = frame_of(photo, centre, frame_size)
     hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, size,
                           flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
     inside = cv2.warpAffine(np.full(photo.shape[:2], 255, np.uint8), M, size,
@@ -227,4 +250,5 @@ def build_asset(
         frame_center=centre, frame_size=frame_size,
         plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
+        original=frame_of(photo8, centre, frame_size)[2],
     )  # fmt: skip

@@ -1,6 +1,9 @@
 """What lies behind the rendered head: the photo's own background with the original head
-removed (the face asset's plate), a solid colour, a random colour per image, or an image
-from a folder per image (chosen and cropped from the image's own random stream)."""
+removed (the face asset's plate), the photo's frame as it is (``original``: for views at the
+photo's pose, where the render covers the face and the photo's hair, ears and neck stay
+round it), a solid colour, a random colour per image, or an image from a folder per image
+(chosen and cropped from the image's own random stream); the photo's frame optionally relit
+with each view's light (``relit``)."""
 
 from __future__ import annotations
 
@@ -12,6 +15,8 @@ import numpy as np
 
 from ..errors import FacesetError
 from ..image.io import read_image
+from ..render.shading import shading_terms
+from ..scene import Lighting
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm")
 
@@ -38,7 +43,7 @@ def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | Non
                plate: np.ndarray | None, colour=(0.5, 0.5, 0.5),
                images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
     """A (height, width, 3) float32 background of one image of ``shape`` (height, width)."""
-    if kind == "photo":
+    if kind in ("photo", "original"):
         return plate
     if kind == "colour":
         return np.broadcast_to(np.asarray(colour, np.float32), (*shape, 3))
@@ -50,3 +55,22 @@ def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | Non
         x = int(rng.integers(image.shape[1] - shape[1] + 1))
         return image[y : y + shape[0], x : x + shape[1]]
     raise ValueError(f"unknown background {kind!r}")
+
+
+CAMERA_FACING = np.float32([[0.0, 0.0, 1.0]])
+
+
+def relit(plate: np.ndarray, photo_lighting: Lighting, view_lighting: Lighting) -> np.ndarray:
+    """The photo's frame (``plate``: head removed or not) as a wall facing the camera, lit
+    by the view's lamps instead of the photo's: per channel, times the diffuse factor of eq
+    3.7 at N = +z under the view's light over the same under the photo's fitted light,
+
+        gain_c = (I_a,c + sum I_dir,c max(L . N, 0))_view / (...)_photo,
+
+    so a view lit from the photo's own direction keeps the plate, and one lit from the side
+    (L . N = cos a cos e) darkens it toward the ambient share, as a lamp moved round a head
+    leaves the room behind it in the dark. Clipped to [0, 1]."""
+    view, _ = shading_terms(CAMERA_FACING, view_lighting)
+    photo, _ = shading_terms(CAMERA_FACING, photo_lighting)
+    gain = view[0] / np.maximum(photo[0], 1e-6)
+    return np.clip(plate * gain.astype(np.float32), 0.0, 1.0)

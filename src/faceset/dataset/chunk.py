@@ -26,7 +26,7 @@ from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background
+from .background import background, relit
 from .degrade import Applied, degrade, draw
 from .spec import DatasetSpec, Degradation
 from .views import View
@@ -48,6 +48,7 @@ class RenderSettings:
     background: str = "photo"
     colour: tuple[float, float, float] = (0.5, 0.5, 0.5)
     background_images: tuple[str, ...] = ()
+    background_relit: bool = False
     degradation: Degradation = field(default_factory=Degradation)
     outputs: tuple[str, ...] = ()
     seed: int = 0
@@ -70,6 +71,7 @@ class RenderSettings:
             supersample=d["supersample"], projection=d["camera"]["projection"],
             distance=d["camera"]["distance"], background=d["background"]["type"],
             colour=tuple(d["background"]["colour"]), background_images=background_images,
+            background_relit=d["background"]["relit"],
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
             shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
             relative_light=d["lights"]["relative"], relative_pose=d["poses"]["relative"],
@@ -201,7 +203,11 @@ def render_chunk(
     lod, occluders = coarse_mesh(asset, fine)
     renderer = MeshRenderer(lod.triangles, lod.corner_uv, occluders=occluders)
     rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
-    plate = asset.plate_at(size) if settings.background == "photo" else None
+    plate = None  # the photo's frame behind the head: removed from it, or as photographed
+    if settings.background == "photo":
+        plate = asset.plate_at(size)
+    elif settings.background == "original":
+        plate = asset.original_at(size)
     files: dict[str, bytes] = {}
     rows: list[dict] = []
     groups: dict[tuple, list[tuple[int, View]]] = {}
@@ -239,6 +245,8 @@ def render_chunk(
             back = background(settings.background, (camera.height, camera.width), rng, plate,
                               settings.colour,
                               settings.background_images)  # fmt: skip
+            if settings.background_relit:
+                back = relit(back, asset.lighting, scene.lighting)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:

@@ -32,7 +32,7 @@ from .views import (
 )
 
 FORMATS = ("png", "jpg")
-BACKGROUNDS = ("photo", "colour", "random", "folder")
+BACKGROUNDS = ("photo", "original", "colour", "random", "folder")
 EXTRA_OUTPUTS = ("mask", "depth", "normals")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 
@@ -43,7 +43,12 @@ DEFAULTS: dict = {
     "supersample": 2,
     "framing": 2.0,  # the image side over the landmarks' bounding box, or "photo": its frame
     "camera": {"projection": None, "distance": None},  # None: as fitted
-    "background": {"type": "photo", "colour": [0.5, 0.5, 0.5], "folder": None},
+    "background": {
+        "type": "photo",
+        "colour": [0.5, 0.5, 0.5],
+        "folder": None,
+        "relit": False,  # true: the photo's frame is relit with each view's light
+    },
     "poses": {
         "yaw": {"min": -30, "max": 30, "step": 10},
         "pitch": {"min": -10, "max": 10, "step": 10},
@@ -212,6 +217,13 @@ class DatasetSpec:
         if not (isinstance(colour, list | tuple) and len(colour) == 3
                 and all(isinstance(c, int | float) and 0 <= c <= 1 for c in colour)):  # fmt: skip
             raise ParameterError("spec: background.colour must be [r, g, b] within [0, 1]")
+        if not isinstance(background["relit"], bool):
+            raise ParameterError(f"spec: background.relit must be true or false, "
+                                 f"got {background['relit']!r}")  # fmt: skip
+        if background["relit"] and background["type"] not in ("photo", "original"):
+            raise ParameterError("spec: background.relit relights the photo's frame; it needs "
+                                 "background.type photo or original, not "
+                                 f"{background['type']}")  # fmt: skip
         if background["type"] == "folder":
             folder = background["folder"]
             if not folder or not Path(folder).is_dir():

@@ -196,6 +196,31 @@ def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]
     return faces
 
 
+def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -> dict:
+    """``base`` (a partial dataset spec) with the rendering options of the experiment, where
+    the spec does not set them.
+
+    A light experiment's images keep the camera and the pose and move the lamp: the views are
+    rendered at the input photo's pose (``poses.relative``) in front of the photo as it is,
+    relit by each view's light (``background: original, relit``: the hair, ears and neck the
+    model lacks stay where the real images have them, and the room darkens as the lamp goes
+    round), cast shadows, with the database's ``ambient`` share (:func:`ambient_share`). A
+    pose experiment's images keep the input photo's own light, fixed while the head turns
+    (``lights.relative``)."""
+    base = dict(base)
+    lights = dict(base.get("lights") or {})
+    if factor == "light":
+        base["poses"] = {"relative": True}
+        base.setdefault("background", {"type": "original", "relit": True})
+        lights = {"shadows": True, **lights}
+        if lights.get("ambient_share") is None and ambient is not None:
+            lights["ambient_share"] = ambient["share"]
+    else:
+        lights = {"relative": True, **lights}
+    base["lights"] = lights
+    return base
+
+
 def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                    model: MorphableModel, spec: dict | None = None, max_yaw: float = 45.0,
                    quiet: bool = False) -> dict:  # fmt: skip
@@ -228,16 +253,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                 shutil.copyfile(annotation, target.with_suffix(suffix))
     conditions = sorted({t.condition(factor) for _, tests in splits.values() for t in tests})
     ambient = None
-    if factor == "light":  # the light experiment: cast shadows, the database's ambient share
-        base["poses"] = {"relative": True}  # its images keep the input photo's pose
-        lights = {"shadows": True, **base["lights"]}
-        if lights.get("ambient_share") is None:
-            ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
-            if ambient is not None:
-                lights["ambient_share"] = ambient["share"]
-    else:  # the pose experiment: the input photo's own light, fixed while the head turns
-        lights = {"relative": True, **base["lights"]}
-    base["lights"] = lights
+    if factor == "light" and base["lights"].get("ambient_share") is None:
+        ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
+    base = experiment_rendering(factor, base, ambient)
     if "framing" not in base and tight_crops([f for f, _ in splits.values()], real):
         base["framing"] = "photo"
     specs = synthetic_specs(factor, conditions, base)
