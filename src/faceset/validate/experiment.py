@@ -201,17 +201,18 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
     the spec does not set them.
 
     A light experiment's images keep the camera and the pose and move the lamp: the views are
-    rendered at the input photo's pose (``poses.relative``) in front of the photo as it is,
-    relit by each view's light (``background: original, relit``: the hair, ears and neck the
-    model lacks stay where the real images have them, and the room darkens as the lamp goes
-    round), cast shadows, with the database's ``ambient`` share (:func:`ambient_share`). A
+    rendered at the input photo's pose (``poses.relative``) in front of the photo as it is
+    (``background: original``: the hair, ears and neck the model lacks stay where the real
+    images have them; relighting that frame as a wall, ``relit``, measured no better on
+    Extended Yale B), cast shadows, with the database's ``ambient`` share
+    (:func:`ambient_share`). A
     pose experiment's images keep the input photo's own light, fixed while the head turns
     (``lights.relative``)."""
     base = dict(base)
     lights = dict(base.get("lights") or {})
     if factor == "light":
         base["poses"] = {"relative": True}
-        base.setdefault("background", {"type": "original", "relit": True})
+        base.setdefault("background", {"type": "original"})
         lights = {"shadows": True, **lights}
         if lights.get("ambient_share") is None and ambient is not None:
             lights["ambient_share"] = ambient["share"]
