@@ -205,9 +205,9 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
     (``background: original``: the hair, ears and neck the model lacks stay where the real
     images have them; relighting that frame as a wall, ``relit``, measured no better on
     Extended Yale B), cast shadows, with the database's ``ambient`` share
-    (:func:`ambient_share`). A
-    pose experiment's images keep the input photo's own light, fixed while the head turns
-    (``lights.relative``)."""
+    (:func:`ambient_share`). A pose experiment's images keep the input photo's own light,
+    fixed while the head turns (``lights.relative``), in front of the plate (the photo with
+    the head removed: a turned head must not stand beside the photographed one)."""
     base = dict(base)
     lights = dict(base.get("lights") or {})
     if factor == "light":
