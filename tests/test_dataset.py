@@ -18,7 +18,7 @@ import yaml
 from faceset.cli import main
 from faceset.dataset import make as make_module
 from faceset.dataset.asset import ASSET_FILE, FaceAsset
-from faceset.dataset.background import relit
+from faceset.dataset.background import outline_normals, relit
 from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
@@ -376,6 +376,25 @@ def test_relit_plate_is_a_camera_facing_wall_under_the_views_light():
     assert np.allclose(lit_from(0.0, 0.0, (0.8, 0.3, 2.0))[0, 0], [0.6, 0.3, 1.0], atol=1e-5)
 
 
+def test_outline_normals_continue_the_head_and_turn_to_the_camera_with_distance():
+    covered = np.zeros((60, 60), bool)
+    covered[20:40, 20:40] = True
+    normals = np.zeros((60, 60, 3), np.float32)
+    normals[..., 0] = -1.0  # the head faces the image's left (-x)
+    field = outline_normals(normals, covered)
+    assert np.allclose(field[30, 30], [-1, 0, 0])  # its own normal
+    assert field[30, 41, 0] < -0.95  # just beyond the outline: the outline's
+    far = field[30, 59]  # 19 px out, reach 9 px: mostly the camera axis
+    assert far[2] > 0.9 and far[0] < -0.05
+    assert np.allclose(np.linalg.norm(field, axis=2), 1.0, atol=1e-5)
+    lit = relit(np.full((60, 60, 3), 0.1, np.float32),
+                Lighting(ambient=(0.2,) * 3, lights=(DirectionalLight(0.0, 0.0, (0.8,) * 3),)),
+                Lighting(ambient=(0.2,) * 3, lights=(DirectionalLight(90.0, 0.0, (0.8,) * 3),)),
+                field)  # fmt: skip
+    assert lit[30, 30] == pytest.approx([0.5] * 3)  # N . L from 0 to 1: (0.2 + 0.8) / 0.2
+    assert lit[30, 59, 0] < 0.15  # the wall behind barely sees the side lamp
+
+
 def test_relit_background_follows_the_light_behind_the_head(made):
     """With ``background.relit`` the plate keeps the photo's brightness under the photo's own
     light and falls to the fitted ambient's share of it when the lamp is behind the wall's
@@ -411,29 +430,44 @@ def test_relit_background_follows_the_light_behind_the_head(made):
 def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     """``background: original``: behind a view at the photo's own pose lies the photo's frame
     as photographed (where the plate has the head inpainted away), and it is saved with the
-    asset; an asset saved before it existed says how to mend it."""
+    asset; an asset saved before it existed says how to mend it. Relit, the photo's head
+    beyond the model brightens on the lamp's side and darkens on the other."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.original is not None and asset.original.shape == asset.plate.shape
     settings = RenderSettings(size=64, supersample=1, background="original", relative_pose=True,
                               outputs=("mask",))  # fmt: skip
-    result = render_chunk(asset, [(0, View())], settings)
-    row = result.rows[0]
 
-    def decoded(name):
-        return cv2.cvtColor(cv2.imdecode(np.frombuffer(result.files[name], np.uint8), 1),
-                            cv2.COLOR_BGR2RGB).astype(float)  # fmt: skip
+    def render(settings, view):
+        row = (result := render_chunk(asset, [(0, view)], settings)).rows[0]
+        image, mask = (cv2.cvtColor(cv2.imdecode(np.frombuffer(result.files[row[k]], np.uint8), 1),
+                                    cv2.COLOR_BGR2RGB).astype(float)
+                       for k in ("file_name", "mask_file"))  # fmt: skip
+        return image, mask[..., 0]
 
-    image = decoded(row["file_name"])
-    empty = decoded(row["mask_file"])[..., 0] == 0
+    fitted = asset.lighting.lights[0]
+    image, mask = render(settings, View(light_azimuth=fitted.azimuth,
+                                        light_elevation=fitted.elevation))  # fmt: skip
+    empty = mask == 0
     original, plate = asset.original_at(64) * 255, asset.plate_at(64) * 255
     assert empty.mean() > 0.3
     assert np.abs(image[empty] - original[empty]).max() <= 1
     assert np.abs(plate[empty] - original[empty]).max() > 40  # the head's pixels differ
+    relit_settings = dataclasses.replace(settings, background_relit=True, relative_light=True)
+    own, _ = render(relit_settings, View())  # the photo's own light: the frame unchanged
+    assert np.abs(own[empty] - original[empty]).max() <= 1
+    side, _ = render(relit_settings, View(light_azimuth=90.0))  # the lamp toward image left
+    ring = cv2.dilate((mask > 0).astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool) & empty
+    columns = np.arange(64)[None, :]
+    change = side.sum(axis=2) - original.sum(axis=2)
+    assert change[ring & (columns < 32)].mean() > change[ring & (columns >= 32)].mean() + 10
     with pytest.raises(FacesetError, match="predates background 'original'"):
         dataclasses.replace(asset, original=None).original_at(64)
     spec = DatasetSpec.parse({"background": {"type": "original", "relit": True}})
-    assert RenderSettings.of(spec).background == "original"
+    assert (
+        RenderSettings.of(spec).background_relit
+        and RenderSettings.of(spec).background == "original"
+    )
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

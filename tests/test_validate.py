@@ -268,7 +268,7 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
 
     light = experiment_rendering("light", {"size": 64}, {"share": 0.07})
     assert light["poses"] == {"relative": True}  # the camera and pose stay, the lamp moves
-    assert light["background"] == {"type": "original"}
+    assert light["background"] == {"type": "original", "relit": True}
     assert light["lights"] == {"shadows": True, "ambient_share": 0.07}
     DatasetSpec.parse(light)  # a valid spec
     given = {"background": {"type": "colour"}, "lights": {"ambient_share": 0.2}}

@@ -3,7 +3,8 @@ removed (the face asset's plate), the photo's frame as it is (``original``: for 
 photo's pose, where the render covers the face and the photo's hair, ears and neck stay
 round it), a solid colour, a random colour per image, or an image from a folder per image
 (chosen and cropped from the image's own random stream); the photo's frame optionally relit
-with each view's light (``relit``)."""
+with each view's light (``relit``: the plate as a wall facing the camera, the original's head
+beyond the model by the normals of the rendered outline)."""
 
 from __future__ import annotations
 
@@ -57,20 +58,46 @@ def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | Non
     raise ValueError(f"unknown background {kind!r}")
 
 
-CAMERA_FACING = np.float32([[0.0, 0.0, 1.0]])
+CAMERA_FACING = np.float32([0.0, 0.0, 1.0])
+OUTLINE_REACH = 0.15  # of the frame's longer side: how far the head's outline normals reach
 
 
-def relit(plate: np.ndarray, photo_lighting: Lighting, view_lighting: Lighting) -> np.ndarray:
-    """The photo's frame (``plate``: head removed or not) as a wall facing the camera, lit
-    by the view's lamps instead of the photo's: per channel, times the diffuse factor of eq
-    3.7 at N = +z under the view's light over the same under the photo's fitted light,
+def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
+    """A unit normal for every pixel of a frame (H, W, 3): the rendered head's own where it
+    is ``covered``, elsewhere the normal of the nearest covered pixel (the hair, ears and neck
+    beyond the model continue its outline), turning toward the camera (+z, the room behind)
+    with the distance d from it: w = exp(-d / r), n = w n_outline + (1 - w) z, r a fraction
+    ``OUTLINE_REACH`` of the frame's longer side."""
+    h, w = covered.shape
+    field = np.broadcast_to(CAMERA_FACING, (h, w, 3)).copy()
+    if not covered.any():
+        return field
+    distance, label = cv2.distanceTransformWithLabels(
+        (~covered).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)  # fmt: skip
+    ys, xs = np.nonzero(covered)  # the labels number the covered pixels in scan order
+    nearest = normals[ys[label - 1], xs[label - 1]]
+    weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))[..., None]
+    field = weight * nearest + (1.0 - weight) * field
+    return (field / np.maximum(np.linalg.norm(field, axis=2, keepdims=True), 1e-9)).astype(
+        np.float32)  # fmt: skip
+
+
+def relit(plate: np.ndarray, photo_lighting: Lighting, view_lighting: Lighting,
+          normals: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """The photo's frame (``plate``: head removed or not) relit by the view's lamps instead
+    of the photo's: per pixel and channel, times the diffuse factor of eq 3.7 at its normal N
+    under the view's light over the same under the photo's fitted light,
 
         gain_c = (I_a,c + sum I_dir,c max(L . N, 0))_view / (...)_photo,
 
-    so a view lit from the photo's own direction keeps the plate, and one lit from the side
-    (L . N = cos a cos e) darkens it toward the ambient share, as a lamp moved round a head
-    leaves the room behind it in the dark. Clipped to [0, 1]."""
-    view, _ = shading_terms(CAMERA_FACING, view_lighting)
-    photo, _ = shading_terms(CAMERA_FACING, photo_lighting)
-    gain = view[0] / np.maximum(photo[0], 1e-6)
+    N the camera axis (a wall facing the camera) or per pixel ``normals`` (H, W, 3), e.g.
+    :func:`outline_normals`. A view lit by the photo's own light keeps the frame; one lit
+    from the side darkens what faces away from it toward the ambient share and brightens
+    what faces it. Clipped to [0, 1]."""
+    n = CAMERA_FACING[None] if normals is None else normals.reshape(-1, 3)
+    view, _ = shading_terms(n, view_lighting)
+    photo, _ = shading_terms(n, photo_lighting)
+    gain = view / np.maximum(photo, 1e-6)
+    if normals is not None:
+        gain = gain.reshape(plate.shape)
     return np.clip(plate * gain.astype(np.float32), 0.0, 1.0)

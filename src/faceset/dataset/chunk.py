@@ -26,7 +26,7 @@ from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background, relit
+from .background import background, outline_normals, relit
 from .degrade import Applied, degrade, draw
 from .spec import DatasetSpec, Degradation
 from .views import View
@@ -217,6 +217,7 @@ def render_chunk(
         vertices = asset.vertices(weights)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
+        normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
         scenes = [
             view_scene(
                 asset,
@@ -245,8 +246,15 @@ def render_chunk(
             back = background(settings.background, (camera.height, camera.width), rng, plate,
                               settings.colour,
                               settings.background_images)  # fmt: skip
+            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if settings.background_relit:
-                back = relit(back, asset.lighting, scene.lighting)
+                normals = None  # the plate: a wall facing the camera
+                if settings.background == "original":  # the photo's head beyond the model
+                    if pose_key not in normals_of_pose:
+                        depth, rgb = _maps(renderer, coarse, scene, ss)
+                        normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
+                    normals = normals_of_pose[pose_key]
+                back = relit(back, asset.lighting, scene.lighting, normals)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:
@@ -254,7 +262,6 @@ def render_chunk(
                 image = degrade(image, applied, rng)
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
-            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if pose_key not in marks_of_pose:
                 marks_of_pose[pose_key] = landmarks_2d(asset, vertices, scene)
             marks = marks_of_pose[pose_key]

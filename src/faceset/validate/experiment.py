@@ -201,10 +201,10 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
     the spec does not set them.
 
     A light experiment's images keep the camera and the pose and move the lamp: the views are
-    rendered at the input photo's pose (``poses.relative``) in front of the photo as it is
-    (``background: original``: the hair, ears and neck the model lacks stay where the real
-    images have them; relighting that frame as a wall, ``relit``, measured no better on
-    Extended Yale B), cast shadows, with the database's ``ambient`` share
+    rendered at the input photo's pose (``poses.relative``) in front of the photo as it is,
+    relit by each view's light (``background: original, relit``: the hair, ears and neck the
+    model lacks stay where the real images have them and take the lamp by the normals of the
+    rendered outline), cast shadows, with the database's ``ambient`` share
     (:func:`ambient_share`). A pose experiment's images keep the input photo's own light,
     fixed while the head turns (``lights.relative``), in front of the plate (the photo with
     the head removed: a turned head must not stand beside the photographed one)."""
@@ -212,7 +212,7 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
     lights = dict(base.get("lights") or {})
     if factor == "light":
         base["poses"] = {"relative": True}
-        base.setdefault("background", {"type": "original"})
+        base.setdefault("background", {"type": "original", "relit": True})
         lights = {"shadows": True, **lights}
         if lights.get("ambient_share") is None and ambient is not None:
             lights["ambient_share"] = ambient["share"]
