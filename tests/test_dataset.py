@@ -470,6 +470,20 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     )
 
 
+def test_an_original_background_behind_turned_heads_is_pointed_out(made, photo_dir,
+                                                                   synthetic, capsys):  # fmt: skip
+    out, _ = made  # its fit is reused: only the note and the renders are new
+    spec = DatasetSpec.parse({**SMALL, "background": {"type": "original"}})
+    target = out.parent / "original"
+    shutil.copytree(out / "fits", target / "fits")
+    make_dataset(photo_dir / "ada.png", target, spec, synthetic)
+    assert "background original: 8 of 12 views turn the head more than 5 degrees" in (
+        capsys.readouterr().err)  # fmt: skip
+    relative = DatasetSpec.parse({**spec.data, "poses": {"yaw": [0, 4], "pitch": 0,
+                                                         "relative": True}})  # fmt: skip
+    assert make_module.turned_from_photo(relative, relative.views()) == 0
+
+
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     out, _ = made
     before = {p: p.read_bytes() for p in (out / "images").rglob("*.png")}
