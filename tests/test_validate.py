@@ -33,6 +33,11 @@ def test_accuracy_counts_by_bin():
 def test_gap_closed_is_c_minus_a_over_d_minus_a():
     table = {"frontal": {"x": [2, 10]}, "controlled": {"x": [8, 10]}, "real": {"x": [10, 10]}}
     assert gap_closed(table, "x") == pytest.approx((0.8 - 0.2) / (1.0 - 0.2))
+    from faceset.validate.report import _percent
+
+    level = {"frontal": {"x": [9, 10]}, "controlled": {"x": [8, 10]}, "real": {"x": [9, 10]}}
+    assert _percent(gap_closed(level, "x"), "no gap") == "no gap"  # real training no better
+    assert _percent(gap_closed(table, "x"), "no gap") == "75%"
 
 
 def test_nearest_neighbour_and_eigenfaces_on_clusters():

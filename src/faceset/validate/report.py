@@ -30,6 +30,10 @@ def gap_closed(table: dict, key: str) -> float:
     return (c - a) / (d - a) if d - a > 1e-9 else float("nan")
 
 
+def _percent(value: float, undefined: str) -> str:
+    return undefined if np.isnan(value) else f"{100 * value:.0f}%"
+
+
 def _bins(table: dict) -> list[str]:
     return sorted((k for k in table["frontal"] if k != "overall"), key=bin_order)
 
@@ -118,7 +122,7 @@ def write_report(results: dict, out: Path) -> Path:
                      for b in bins]  # fmt: skip
             lines.append(f"| {LABELS[s]} | " + " | ".join(cells) + " |")
         lines.append("| gap closed (c-a)/(d-a) | " + " | ".join(
-            f"{100 * gap_closed(table, b):.0f}%" for b in bins) + " |")  # fmt: skip
+            _percent(gap_closed(table, b), "no gap (d <= a)") for b in bins) + " |")  # fmt: skip
         lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
     ident = results["identity"]
     within, ratio = ident["within_same_person"], ident["matched_ratio"]
