@@ -367,13 +367,16 @@ def test_relit_plate_is_a_camera_facing_wall_under_the_views_light():
 
     def lit_from(azimuth, elevation, intensity=(0.8, 0.8, 0.8)):
         view = photo.replace(lights=(DirectionalLight(azimuth, elevation, intensity),))
-        return relit(plate, photo, view)
+        return relit(plate, view, (0.0, 0.0))
 
     assert np.allclose(lit_from(0.0, 0.0), 0.6, atol=1e-6)
     assert np.allclose(lit_from(60.0, 0.0), 0.6 * (0.2 + 0.8 * 0.5), atol=1e-5)
     assert np.allclose(lit_from(0.0, -60.0), 0.6 * (0.2 + 0.8 * 0.5), atol=1e-5)
     assert np.allclose(lit_from(-120.0, 10.0), 0.6 * 0.2, atol=1e-6)
-    assert np.allclose(lit_from(0.0, 0.0, (0.8, 0.3, 2.0))[0, 0], [0.6, 0.3, 1.0], atol=1e-5)
+    # a coloured lamp lit the photo too: from the photo's direction the frame stays
+    assert np.allclose(lit_from(0.0, 0.0, (0.8, 0.3, 2.0))[0, 0], 0.6, atol=1e-5)
+    tinted = lit_from(90.0, 0.0, (0.8, 0.3, 2.0))[0, 0]
+    assert np.allclose(tinted, 0.6 * 0.2 / (0.2 + np.array([0.8, 0.3, 2.0])), atol=1e-5)
 
 
 def test_outline_normals_continue_the_head_and_turn_to_the_camera_with_distance():
@@ -387,12 +390,13 @@ def test_outline_normals_continue_the_head_and_turn_to_the_camera_with_distance(
     far = field[30, 59]  # 19 px out, reach 9 px: mostly the camera axis
     assert far[2] > 0.9 and far[0] < -0.05
     assert np.allclose(np.linalg.norm(field, axis=2), 1.0, atol=1e-5)
-    lit = relit(np.full((60, 60, 3), 0.1, np.float32),
-                Lighting(ambient=(0.2,) * 3, lights=(DirectionalLight(0.0, 0.0, (0.8,) * 3),)),
-                Lighting(ambient=(0.2,) * 3, lights=(DirectionalLight(90.0, 0.0, (0.8,) * 3),)),
-                field)  # fmt: skip
+    side = Lighting(ambient=(0.2,) * 3, lights=(DirectionalLight(90.0, 0.0, (0.8,) * 3),))
+    lit = relit(np.full((60, 60, 3), 0.1, np.float32), side, (0.0, 0.0), field)
     assert lit[30, 30] == pytest.approx([0.5] * 3)  # N . L from 0 to 1: (0.2 + 0.8) / 0.2
     assert lit[30, 59, 0] < 0.15  # the wall behind barely sees the side lamp
+    hard = Lighting(ambient=(0.05,) * 3, lights=(DirectionalLight(10.0, 5.0, (0.95,) * 3),))
+    same = relit(np.full((60, 60, 3), 0.1, np.float32), hard, (10.0, 5.0), field)
+    assert np.allclose(same, 0.1, atol=1e-6)  # the photo's lamp, however hard: as photographed
 
 
 def test_relit_background_follows_the_light_behind_the_head(made):

@@ -82,21 +82,27 @@ def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
         np.float32)  # fmt: skip
 
 
-def relit(plate: np.ndarray, photo_lighting: Lighting, view_lighting: Lighting,
+def relit(plate: np.ndarray, lighting: Lighting, photo_direction: tuple[float, float],
           normals: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
-    """The photo's frame (``plate``: head removed or not) relit by the view's lamps instead
-    of the photo's: per pixel and channel, times the diffuse factor of eq 3.7 at its normal N
-    under the view's light over the same under the photo's fitted light,
+    """The photo's frame (``plate``: head removed or not) relit by a view's ``lighting``: per
+    pixel and channel, times the diffuse factor of eq 3.7 at its normal N under the view's
+    lamp over the same under that lamp at the photo's own light direction,
 
-        gain_c = (I_a,c + sum I_dir,c max(L . N, 0))_view / (...)_photo,
+        gain_c = (I_a,c + I_dir,c max(L . N, 0)) / (I_a,c + I_dir,c max(L_photo . N, 0)),
 
-    N the camera axis (a wall facing the camera) or per pixel ``normals`` (H, W, 3), e.g.
-    :func:`outline_normals`. A view lit by the photo's own light keeps the frame; one lit
+    since the photo is what the scene's lamps gave from there (with an ``ambient_share``, the
+    fitted light's re-divided split, not the fitted split, is what lit its hair and room).
+    N is the camera axis (a wall facing the camera) or per pixel ``normals`` (H, W, 3), e.g.
+    :func:`outline_normals`. A view lit from the photo's direction keeps the frame; one lit
     from the side darkens what faces away from it toward the ambient share and brightens
     what faces it. Clipped to [0, 1]."""
+    lamp, *others = lighting.lights
+    azimuth, elevation = photo_direction
+    at_photo = lighting.replace(lights=(lamp.replace(azimuth=azimuth, elevation=elevation),
+                                        *others))  # fmt: skip
     n = CAMERA_FACING[None] if normals is None else normals.reshape(-1, 3)
-    view, _ = shading_terms(n, view_lighting)
-    photo, _ = shading_terms(n, photo_lighting)
+    view, _ = shading_terms(n, lighting)
+    photo, _ = shading_terms(n, at_photo)
     gain = view / np.maximum(photo, 1e-6)
     if normals is not None:
         gain = gain.reshape(plate.shape)

@@ -254,7 +254,8 @@ def render_chunk(
                         depth, rgb = _maps(renderer, coarse, scene, ss)
                         normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
                     normals = normals_of_pose[pose_key]
-                back = relit(back, asset.lighting, scene.lighting, normals)
+                fitted = asset.lighting.lights[0]
+                back = relit(back, scene.lighting, (fitted.azimuth, fitted.elevation), normals)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:
