@@ -9,6 +9,11 @@ steady state (from a quarter of the chunks on), and the time a 100,000-image run
 
     python bench/make.py [--images 4096] [--engines inprocess,local2,ray]
                          [--settings 128:1:png,128:1:jpg,128:2:png,256:2:png] [--no-memory]
+                         [--backgrounds photo,original,original+relit]
+
+``--backgrounds``: the background types to measure side by side (``+relit``: relit by each
+view's light; every random view has its own pose, the worst case for a relit original's one
+normal render per pose).
 """
 
 from __future__ import annotations
@@ -40,11 +45,14 @@ print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
 """
 
 
-def spec_for(size: int, images: int, supersample: int, fmt: str = "png") -> dict:
+def spec_for(size: int, images: int, supersample: int, fmt: str = "png",
+             background: str = "photo") -> dict:  # fmt: skip
     # random views: as many as asked, every one a different pose and light
+    kind, _, relit = background.partition("+")
     return {"size": size, "supersample": supersample, "format": fmt,
             "poses": {"yaw": 0, "pitch": 0}, "lights": {"azimuth": 0, "elevation": 0},
-            "random": {"count": images - 1}, "fit": {"optimizer": "lm"}}  # fmt: skip
+            "random": {"count": images - 1}, "fit": {"optimizer": "lm"},
+            "background": {"type": kind, "relit": relit == "relit"}}  # fmt: skip
 
 
 def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
@@ -64,6 +72,11 @@ def main() -> None:
     parser.add_argument("--engines", default="inprocess,local2,ray")
     parser.add_argument("--settings", default="128:1:png,128:1:jpg,128:2:png,256:2:png",
                         help="size:supersample:format, comma-separated")  # fmt: skip
+    parser.add_argument(
+        "--backgrounds",
+        default="photo",
+        help="background types, comma-separated (photo, original, +relit)",
+    )
     parser.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True,
                         help="also measure peak memory against run length")  # fmt: skip
     args = parser.parse_args()
@@ -77,20 +90,22 @@ def main() -> None:
     first = run_fit(photo, work)
     engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
     chosen = [e for e in args.engines.split(",") if e]
-    print(f"{'size':>5} {'ss':>3} {'format':>6} {'engine':>10} {'images':>7} {'img/s':>8} "
-          f"{'steady':>8} {'peak MB':>8} {'100k images':>12}")  # fmt: skip
-    for setting in args.settings.split(","):
+    print(f"{'size':>5} {'ss':>3} {'format':>6} {'background':>15} {'engine':>10} "
+          f"{'images':>7} {'img/s':>8} {'steady':>8} {'peak MB':>8} "
+          f"{'100k images':>12}")  # fmt: skip
+    runs = [(s, b, e) for s in args.settings.split(",") for b in args.backgrounds.split(",")
+            for e in chosen]  # fmt: skip
+    for setting, background, name in runs:
         size, supersample, fmt = setting.split(":")
-        spec = spec_for(int(size), args.images, int(supersample), fmt)
-        for name in chosen:
-            engine, workers = engines[name]
-            r = run(photo, first, spec, engine, workers)
-            rate, steady = r["images"] / r["seconds"], r["steady"]
-            startup = max(r["seconds"] - r["images"] / steady, 0.0)
-            hundred_k = (startup + 100_000 / steady) / 60
-            print(f"{size:>5} {supersample:>3} {fmt:>6} {name:>10} {r['images']:>7} {rate:>8.0f} "
-                  f"{steady:>8.0f} {r['peak_mb']:>8.0f} {hundred_k:>9.1f} min",
-                  flush=True)  # fmt: skip
+        spec = spec_for(int(size), args.images, int(supersample), fmt, background)
+        engine, workers = engines[name]
+        r = run(photo, first, spec, engine, workers)
+        rate, steady = r["images"] / r["seconds"], r["steady"]
+        startup = max(r["seconds"] - r["images"] / steady, 0.0)
+        hundred_k = (startup + 100_000 / steady) / 60
+        print(f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
+              f"{r['images']:>7} {rate:>8.0f} {steady:>8.0f} {r['peak_mb']:>8.0f} "
+              f"{hundred_k:>9.1f} min", flush=True)  # fmt: skip
     if not args.memory:
         shutil.rmtree(work)
         return

@@ -208,6 +208,10 @@ def render_chunk(
         plate = asset.plate_at(size)
     elif settings.background == "original":
         plate = asset.original_at(size)
+    wants_maps = "depth" in settings.outputs or "normals" in settings.outputs
+    relit_original = settings.background_relit and settings.background == "original"
+    fitted_light = asset.lighting.lights[0] if asset.lighting.lights else DirectionalLight()
+    photo_direction = (fitted_light.azimuth, fitted_light.elevation)  # where relit starts from
     files: dict[str, bytes] = {}
     rows: list[dict] = []
     groups: dict[tuple, list[tuple[int, View]]] = {}
@@ -217,6 +221,7 @@ def render_chunk(
         vertices = asset.vertices(weights)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
+        maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
         normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
         scenes = [
             view_scene(
@@ -247,15 +252,16 @@ def render_chunk(
                               settings.colour,
                               settings.background_images)  # fmt: skip
             pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+            if (relit_original or wants_maps) and pose_key not in maps_of_pose:
+                maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
             if settings.background_relit:
                 normals = None  # the plate: a wall facing the camera
-                if settings.background == "original":  # the photo's head beyond the model
+                if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
-                        depth, rgb = _maps(renderer, coarse, scene, ss)
+                        depth, rgb = maps_of_pose[pose_key]
                         normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
                     normals = normals_of_pose[pose_key]
-                fitted = asset.lighting.lights[0]
-                back = relit(back, scene.lighting, (fitted.azimuth, fitted.elevation), normals)
+                back = relit(back, scene.lighting, photo_direction, normals)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:
@@ -270,8 +276,8 @@ def render_chunk(
             if "mask" in settings.outputs:
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
                 files[row["mask_file"]] = encode_image(to_uint8(alpha), ".png")
-            if "depth" in settings.outputs or "normals" in settings.outputs:
-                depth, normals = _maps(renderer, coarse, scene, ss)
+            if wants_maps:
+                depth, normals = maps_of_pose[pose_key]
                 if "depth" in settings.outputs:
                     row["depth_file"] = image_name(asset.identity, index, "png", "depth")
                     files[row["depth_file"]] = encode_image(depth, ".png")
