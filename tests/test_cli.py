@@ -154,6 +154,9 @@ def test_fit_command_with_a_landmark_file(tmp_path, capsys, synthetic):
         (["--modes", "-3"], "--modes must be"),
         (["--face-box", "1,2,3"], "--face-box takes"),
         (["--landmarks", "missing.pts"], "cannot read landmarks"),
+        (["--light-direction", "0,x"], "expected AZIMUTH,ELEVATION"),
+        (["--light-direction", "0,100"], "elevation in [-90, 90]"),
+        (["--ambient-share", "1.5"], "ambient share must be in [0, 1)"),
     ],
 )
 def test_fit_bad_options(tmp_path, capsys, argv, message):

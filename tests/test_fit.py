@@ -95,3 +95,55 @@ def test_poor_landmarks_give_a_warning(synthetic, lm_fitter):
     scrambled = photo.landmarks[np.random.default_rng(0).permutation(68)]
     result = lm_fitter.fit(photo.image, landmarks=scrambled)
     assert any("poorly" in m for m in result.messages)
+
+
+def test_known_light_keeps_its_parts_and_fits_the_rest():
+    from faceset.fitting.appearance import KnownLight, light_bounds
+
+    v = np.array([0.2, 0.2, 0.3, 0.6, 0.6, 0.9, 20.0, -10.0, 0.1, 8.0])  # share 0.25 per channel
+    cases = [(KnownLight(), 10), (KnownLight((20.0, -10.0)), 8), (KnownLight(None, 0.25), 7),
+             (KnownLight((20.0, -10.0), 0.25), 5)]  # fmt: skip
+    for known, size in cases:
+        free = known.free(v)
+        assert free.shape == (size,)
+        assert np.allclose(known.full(free), v)
+        assert np.allclose(known.full(np.stack([free, free])), [v, v])  # populations
+        lower, upper = known.bounds()
+        assert lower.shape == upper.shape == (size,) and np.all(lower < upper)
+    assert np.allclose(KnownLight().bounds(), light_bounds())
+    both = KnownLight((20.0, -10.0), 0.25)
+    assert np.allclose(both.free(v)[:3], [0.8, 0.8, 1.2])  # the summed intensities T
+
+
+def test_a_known_light_is_kept_and_the_fit_prefers_the_true_one(synthetic):
+    rng = np.random.default_rng(8)
+    for _ in range(2):
+        photo = synthetic_photo(synthetic, rng)
+        truth = photo.scene.lighting
+        lamp = truth.lights[0]
+        share = truth.ambient[0] / (truth.ambient[0] + lamp.intensity[0])  # 0.4
+        costs = {}
+        for name, direction in (("true", (lamp.azimuth, lamp.elevation)),
+                                ("mirrored", (-lamp.azimuth, -lamp.elevation))):  # fmt: skip
+            options = FitOptions(optimizer="lm", shape_modes=10, light_direction=direction,
+                                 ambient_share=share)  # fmt: skip
+            result = Fitter(synthetic, options).fit(photo.image, landmarks=photo.landmarks)
+            got = result.scene.lighting
+            assert (got.lights[0].azimuth, got.lights[0].elevation) == pytest.approx(direction)
+            total = np.add(got.ambient, got.lights[0].intensity)
+            assert np.allclose(got.ambient, share * total)
+            costs[name] = next(s.cost for s in result.stages if s.name == "light")
+            if name == "true":
+                assert np.allclose(total, 1.0, atol=0.2), total  # the photo's T is 1
+        assert costs["true"] < costs["mirrored"], costs
+
+
+def test_fit_options_refuse_a_bad_known_light():
+    from faceset.errors import ParameterError
+
+    assert FitOptions(light_direction=[10, "20"]).light_direction == (10.0, 20.0)
+    bad_options = [{"light_direction": d} for d in ((0, 95), (200, 0), "up", (1, 2, 3))]
+    bad_options += [{"ambient_share": s} for s in (1.0, -0.1, "x")]
+    for bad in bad_options:
+        with pytest.raises(ParameterError):
+            FitOptions(**bad)

@@ -271,17 +271,26 @@ def test_the_light_options_reach_both_synthetic_sets():
 def test_each_experiment_renders_what_its_real_images_hold_fixed():
     from faceset.validate.experiment import experiment_rendering
 
-    light = experiment_rendering("light", {"size": 64}, {"share": 0.07})
+    light = experiment_rendering("light", {"size": 64}, {"share": 0.07}, (0, 0))
     assert light["poses"] == {"relative": True}  # the camera and pose stay, the lamp moves
     assert light["background"] == {"type": "original", "relit": True}
     assert light["lights"] == {"shadows": True, "ambient_share": 0.07}
-    DatasetSpec.parse(light)  # a valid spec
-    given = {"background": {"type": "colour"}, "lights": {"ambient_share": 0.2}}
-    own = experiment_rendering("light", given, {"share": 0.07})
+    # the input photos' light is known: the fit keeps their lamp and the same ambient share
+    assert light["fit"]["light_direction"] == [0.0, 0.0]
+    assert light["fit"]["ambient_share"] == 0.07 and light["fit"]["optimizer"] == "de+lm"
+    options = DatasetSpec.parse(light).fit_options()[0]  # a valid spec
+    assert options.light_direction == (0.0, 0.0) and options.ambient_share == 0.07
+    given = {"background": {"type": "colour"}, "lights": {"ambient_share": 0.2},
+             "fit": {"optimizer": "lm", "light_direction": [10, 0]}}  # fmt: skip
+    own = experiment_rendering("light", given, {"share": 0.07}, (0, 0))
     assert own["background"] == {"type": "colour"} and own["lights"]["ambient_share"] == 0.2
+    assert own["fit"] == {"optimizer": "lm", "light_direction": [10, 0], "ambient_share": 0.2}
+    unlabelled = experiment_rendering("light", {}, None, None)  # inputs under different lamps
+    assert "light_direction" not in unlabelled["fit"] and "ambient_share" not in unlabelled["fit"]
     pose = experiment_rendering("pose", {"lights": {"shadows": True}})
     assert pose["lights"] == {"relative": True, "shadows": True}
     assert "background" not in pose and "poses" not in pose  # the plate behind turned heads
+    assert "fit" not in pose  # the photo's light is not labelled in a pose experiment
 
 
 def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):

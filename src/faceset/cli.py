@@ -21,6 +21,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _light_direction(text: str) -> tuple[float, float]:
+    try:
+        azimuth, elevation = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected AZIMUTH,ELEVATION in degrees, got {text!r}"
+        ) from None
+    return azimuth, elevation
+
+
 def _workers(text: str) -> int | None:
     return None if text == "auto" else _positive_int(text)
 
@@ -117,6 +127,8 @@ def _cmd_fit(args) -> int:
         generations=args.generations,
         time_budget=args.time_budget,
         silhouette=args.silhouette,
+        light_direction=args.light_direction,
+        ambient_share=args.ambient_share,
         seed=args.seed,
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
@@ -346,6 +358,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fit the outline below the eyes (cheeks, jaw, sides of the neck) to "
                         "the photo's head region (GrabCut) after the landmarks; off by "
                         "default: see docs/texture.md")  # fmt: skip
+    p.add_argument("--light-direction", type=_light_direction, default=None, metavar="AZ,EL",
+                   help="the photo's lamp where it is known (degrees, the labels' convention: "
+                        "azimuth positive on the subject's right, elevation up); the fit keeps "
+                        "it")  # fmt: skip
+    p.add_argument("--ambient-share", type=float, default=None, metavar="S",
+                   help="the share of the photo's light that is ambient, where it is known "
+                        "(0: one flash in a dark room); the fit keeps it")  # fmt: skip
     p.add_argument("--texture", choices=["projection", "mls", "none"], default="projection",
                    help="how the photo is mapped onto the face (chapter 6)")  # fmt: skip
     p.add_argument("--texture-size", type=_positive_int, default=512, metavar="PIXELS",

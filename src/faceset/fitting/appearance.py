@@ -170,15 +170,18 @@ def shaded_error(g: GBuffer, colours: np.ndarray, lighting: Lighting) -> float:
 
 
 class LightCost:
-    """E_I of a population of Phong parameter vectors (see :func:`lighting_from_vector`) at
-    fixed geometry and albedo; ``residuals`` gives the per-pixel square roots for LM."""
+    """E_I of a population of light vectors (:meth:`KnownLight.full` of them: the Phong
+    parameters of :func:`lighting_from_vector`) at fixed geometry and albedo; ``residuals``
+    gives the per-pixel square roots for LM."""
 
-    def __init__(self, g: GBuffer, colours: np.ndarray):
+    def __init__(self, g: GBuffer, colours: np.ndarray, known: KnownLight | None = None):
         self.g = g
         self.albedo = g.albedo(colours)
+        self.known = known or KnownLight()
 
     def _rho(self, v: np.ndarray) -> np.ndarray:
-        diffuse, specular = shading_terms(self.g.normals, lighting_from_vector(v))
+        lighting = lighting_from_vector(self.known.full(v))
+        diffuse, specular = shading_terms(self.g.normals, lighting)
         return geman_mcclure(np.clip(self.albedo * diffuse + specular, 0.0, 1.0), self.g.target)
 
     def __call__(self, population: np.ndarray) -> np.ndarray:
@@ -238,10 +241,61 @@ def light_bounds() -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def linear_light(g: GBuffer, colours: np.ndarray) -> Lighting:
+@dataclass(frozen=True)
+class KnownLight:
+    """What is known of the photo's light before the fit (a calibrated studio lamp, a
+    database's label): the ``direction`` (azimuth, elevation, degrees, the labels'
+    convention) of its lamp and / or the ``ambient_share`` s of its intensity, per channel
+    I_a = s T and I_dir = (1 - s) T with T the brightness of a surface facing the lamp
+    (eq 3.7). Stage II fits the rest, as the *free* vector: T RGB (a share known) or I_a and
+    I_dir RGB, then azimuth and elevation (no direction known), K_s and n. Nothing known: the
+    free vector is :func:`lighting_to_vector`'s.
+
+    Why: from one photo the fit cannot tell ambient from directional light that comes from
+    near the camera (both light every surface facing it; Extended Yale B's frontal flash is
+    fitted as 40-60% ambient), and the albedo, the photo divided by that shading, is darker
+    on the sides of the face by as much; lit from the side, those sides then render too dark
+    (docs/validation.md)."""
+
+    direction: tuple[float, float] | None = None
+    ambient_share: float | None = None
+
+    def full(self, free: np.ndarray) -> np.ndarray:
+        """The Phong vector(s) (..., 10) of free vector(s) (..., k)."""
+        free = np.asarray(free, float)
+        if self.ambient_share is None:
+            intensities, rest = free[..., :6], free[..., 6:]
+        else:
+            total, rest = free[..., :3], free[..., 3:]
+            s = self.ambient_share
+            intensities = np.concatenate([s * total, (1.0 - s) * total], axis=-1)
+        if self.direction is not None:
+            direction = np.broadcast_to(np.array(self.direction, float), rest.shape[:-1] + (2,))
+            rest = np.concatenate([direction, rest], axis=-1)
+        return np.concatenate([intensities, rest], axis=-1)
+
+    def free(self, full: np.ndarray) -> np.ndarray:
+        """The free part of a Phong vector (10,) (its intensities summed with a share)."""
+        full = np.asarray(full, float)
+        parts = [full[:6]] if self.ambient_share is None else [full[:3] + full[3:6]]
+        parts.append(full[8:] if self.direction is not None else full[6:])
+        return np.concatenate(parts)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lower, upper = light_bounds()
+        if self.ambient_share is not None:  # the summed intensities; the share is known
+            lower, upper = lower.copy(), upper.copy()
+            upper[:3] = upper[:3] + upper[3:6]
+            lower[3:6] = upper[3:6] = 0.0
+        return self.free(lower), self.free(upper)
+
+
+def linear_light(g: GBuffer, colours: np.ndarray, known: KnownLight | None = None) -> Lighting:
     """Closed-form start for Stage II: per channel I / A = a + n . l over the face pixels
     (Lambert with ambient, the clamp ignored), solved by least squares twice, the second time
-    without the pixels that face away from the first estimate's light."""
+    without the pixels that face away from the first estimate's light. What is ``known``
+    replaces the estimate: a known direction's I / A = a + I_dir max(0, n . l) and a known
+    share's I / A = T (s + (1 - s) max(0, n . l)) are solved by least squares again."""
     ratio = g.target / np.maximum(g.albedo(colours), 0.05)
     design = np.c_[np.ones(len(g.normals)), g.normals]
     keep = np.ones(len(design), bool)
@@ -257,6 +311,21 @@ def linear_light(g: GBuffer, colours: np.ndarray) -> Lighting:
     elevation = float(np.degrees(np.arcsin(np.clip(d[1], -1, 1))))
     per_channel = np.clip(coef[1:].T @ d, 0.0, 1.5)
     ambient = np.clip(coef[0], 0.0, 1.5)
+    known = known or KnownLight()
+    if known.direction is not None:
+        azimuth, elevation = known.direction
+    if known.direction is not None or known.ambient_share is not None:
+        unit = DirectionalLight(azimuth, elevation, (1.0, 1.0, 1.0))
+        lamp = Lighting(ambient=(0.0, 0.0, 0.0), lights=(unit,), specular=0.0)
+        lit = shading_terms(g.normals, lamp)[0][:, :1].astype(np.float64)
+        if known.ambient_share is None:
+            coef, *_ = np.linalg.lstsq(np.c_[np.ones(len(lit)), lit], ratio, rcond=None)
+            ambient, per_channel = np.clip(coef[0], 0.0, 1.5), np.clip(coef[1], 0.0, 1.5)
+        else:
+            s = known.ambient_share
+            shade = s + (1.0 - s) * lit
+            total = np.clip((shade * ratio).sum(0) / max(float((shade**2).sum()), 1e-9), 0, 3)
+            ambient, per_channel = s * total, (1.0 - s) * total
     return Lighting(
         ambient=tuple(ambient),
         lights=(DirectionalLight(azimuth=float(np.clip(azimuth, -90, 90)),

@@ -88,6 +88,10 @@ class FitOptions:
     time_budget: float | None = None
     contour_iterations: int = 12
     silhouette: bool = False  # fit the outline below the eyes to the photo's head region
+    # the photo's light where it is known (appearance.KnownLight): its lamp's (azimuth,
+    # elevation) in degrees and / or the ambient share of its intensity; Stage II fits the rest
+    light_direction: tuple[float, float] | None = None
+    ambient_share: float | None = None
     work_size: int = ap.WORK_SIZE
     seed: int = 0
 
@@ -104,6 +108,27 @@ class FitOptions:
             raise ParameterError(f"--time-budget must be positive, got {self.time_budget}")
         if not 32 <= self.work_size <= 512:
             raise ParameterError(f"the working size must be in [32, 512], got {self.work_size}")
+        if self.light_direction is not None:
+            bad = ParameterError(
+                "the light direction must be an azimuth in [-180, 180] and an elevation in "
+                f"[-90, 90] (degrees), got {self.light_direction!r}"
+            )
+            try:
+                azimuth, elevation = (float(a) for a in self.light_direction)
+            except (TypeError, ValueError):
+                raise bad from None
+            if not (-180.0 <= azimuth <= 180.0 and -90.0 <= elevation <= 90.0):
+                raise bad
+            object.__setattr__(self, "light_direction", (azimuth, elevation))
+        if self.ambient_share is not None:
+            try:
+                share = float(self.ambient_share)
+            except (TypeError, ValueError):
+                share = float("nan")
+            if not 0.0 <= share < 1.0:
+                got = self.ambient_share
+                raise ParameterError(f"the ambient share must be in [0, 1), got {got!r}")
+            object.__setattr__(self, "ambient_share", share)
         if self.contour_iterations < 1:
             raise ParameterError("at least one rigid iteration is needed")
         DESettings(
@@ -121,6 +146,10 @@ class FitOptions:
     @property
     def uses_lm(self) -> bool:
         return "lm" in self.optimizer
+
+    @property
+    def known_light(self) -> ap.KnownLight:
+        return ap.KnownLight(self.light_direction, self.ambient_share)
 
 
 @dataclass
@@ -428,10 +457,11 @@ class Fitter:
     def _light(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
         t0 = time.perf_counter()
         colours = ap.transformed_colours(self.base_colours, state.colour)
-        lower, upper = ap.light_bounds()
-        x0 = np.clip(ap.lighting_to_vector(ap.linear_light(g, colours)), lower, upper)
-
-        cost = ap.LightCost(g, colours)
+        known = self.options.known_light
+        lower, upper = known.bounds()
+        start = ap.linear_light(g, colours, known)
+        x0 = np.clip(known.free(ap.lighting_to_vector(start)), lower, upper)
+        cost = ap.LightCost(g, colours, known)
 
         curve, evaluations = [float(cost(x0[None])[0])], 1
         if self.options.uses_de:
@@ -449,14 +479,14 @@ class Fitter:
             # each LM step costs a 10-column finite-difference Jacobian; the fast path polishes
             # on every 4th pixel and for a few steps (measured: 28.5 -> 31 dB of texture PSNR)
             fast = not self.options.uses_de
-            lm_cost = ap.LightCost(g.every(4), colours) if fast else cost
+            lm_cost = ap.LightCost(g.every(4), colours, known) if fast else cost
             polished = levenberg_marquardt(lm_cost.residuals, x0, lower, upper,
                                            max_evaluations=8 if fast else 60)  # fmt: skip
             evaluations += polished.evaluations
             if cost(polished.x[None])[0] <= cost(x0[None])[0]:
                 x0 = polished.x
                 curve.append(float(cost(x0[None])[0]))
-        state.lighting = ap.lighting_from_vector(x0)
+        state.lighting = ap.lighting_from_vector(known.full(x0))
         return StageRecord("light", float(cost(x0[None])[0]), time.perf_counter() - t0,
                            evaluations, curve, state.scene())  # fmt: skip
 

@@ -196,7 +196,8 @@ def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]
     return faces
 
 
-def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -> dict:
+def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
+                         input_light: tuple[float, float] | None = None) -> dict:  # fmt: skip
     """``base`` (a partial dataset spec) with the rendering options of the experiment, where
     the spec does not set them.
 
@@ -205,7 +206,11 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
     relit by each view's light (``background: original, relit``: the hair, ears and neck the
     model lacks stay where the real images have them and take the lamp by the normals of the
     rendered outline), cast shadows, with the database's ``ambient`` share
-    (:func:`ambient_share`). A pose experiment's images keep the input photo's own light,
+    (:func:`ambient_share`). The input photos' light is known there: the fit keeps the
+    labelled direction of their lamp (``input_light``, where all inputs share one) and the
+    same ambient share (spec ``fit.light_direction``, ``fit.ambient_share``;
+    fitting/appearance.py ``KnownLight``), so that the albedo is the photo divided by the
+    shading it was taken under. A pose experiment's images keep the input photo's own light,
     fixed while the head turns (``lights.relative``), in front of the plate (the photo with
     the head removed: a turned head must not stand beside the photographed one)."""
     base = dict(base)
@@ -216,6 +221,12 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None) -
         lights = {"shadows": True, **lights}
         if lights.get("ambient_share") is None and ambient is not None:
             lights["ambient_share"] = ambient["share"]
+        fit = dict(base.get("fit") or DEFAULTS["fit"])
+        if lights.get("ambient_share") is not None:
+            fit.setdefault("ambient_share", lights["ambient_share"])
+        if input_light is not None:
+            fit.setdefault("light_direction", [float(a) for a in input_light])
+        base["fit"] = fit
     else:
         lights = {"relative": True, **lights}
     base["lights"] = lights
@@ -256,7 +267,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     ambient = None
     if factor == "light" and base["lights"].get("ambient_share") is None:
         ambient = ambient_share(splits, [im for im in images if im.ambient_only], real)
-    base = experiment_rendering(factor, base, ambient)
+    input_lights = {frontal.condition(factor) for frontal, _ in splits.values()}
+    input_light = next(iter(input_lights)) if len(input_lights) == 1 else None
+    base = experiment_rendering(factor, base, ambient, input_light)
     if "framing" not in base and tight_crops([f for f, _ in splits.values()], real):
         base["framing"] = "photo"
     specs = synthetic_specs(factor, conditions, base)
