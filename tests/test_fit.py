@@ -132,7 +132,8 @@ def test_a_known_light_is_kept_and_the_fit_prefers_the_true_one(synthetic):
             assert (got.lights[0].azimuth, got.lights[0].elevation) == pytest.approx(direction)
             total = np.add(got.ambient, got.lights[0].intensity)
             assert np.allclose(got.ambient, share * total)
-            costs[name] = next(s.cost for s in result.stages if s.name == "light")
+            assert [s.name for s in result.stages][-2:] == ["light", "known light"]
+            costs[name] = result.stages[-1].cost
             if name == "true":
                 assert np.allclose(total, 1.0, atol=0.2), total  # the photo's T is 1
         assert costs["true"] < costs["mirrored"], costs

@@ -255,7 +255,10 @@ class KnownLight:
     near the camera (both light every surface facing it; Extended Yale B's frontal flash is
     fitted as 40-60% ambient), and the albedo, the photo divided by that shading, is darker
     on the sides of the face by as much; lit from the side, those sides then render too dark
-    (docs/validation.md)."""
+    (docs/validation.md). The known light is fitted last, at the final geometry (the pipeline's
+    "known light" stage); the stages before fit the light freely, as a nuisance of the shape
+    fit: with the known light held there, a model without an albedo basis took the skin's
+    own brightness for shape (Extended Yale B: eigenfaces gap closed 72% -> 48%)."""
 
     direction: tuple[float, float] | None = None
     ambient_share: float | None = None

@@ -335,6 +335,14 @@ class Fitter:
             stages.append(self._shape(state, work, rng, clock, progress))
             if self.fit_model.n_colour_modes:
                 stages.append(self._albedo(state, work, rng, clock, progress))
+        if options.known_light != ap.KnownLight():
+            # the photo's own light, where it is known, at the final geometry: the albedo is
+            # the photo divided by its shading. The stages before fit the light freely: with
+            # the known light a model without an albedo basis explains the skin's own
+            # brightness (brows, beard, a darker jaw) by its shape (KnownLight)
+            g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work)
+            stages.append(self._light(state, g, rng, clock, progress, options.known_light,
+                                      "known light"))  # fmt: skip
 
         corr = matcher.correspondence(state.vertices, state.pose, camera, landmarks)
         reprojected = view(state.vertices[corr.vertices], state.pose, camera).xy.astype(float)
@@ -454,10 +462,12 @@ class Fitter:
                            evaluations, curve, state.scene())  # fmt: skip
 
     # --- stage II: light ----------------------------------------------------------------
-    def _light(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
+    def _light(self, state: _State, g: ap.GBuffer, rng, clock, progress,
+               known: ap.KnownLight | None = None, name: str = "light") -> StageRecord:  # fmt: skip
+        """Stage II's light at the geometry of ``g``: free, or its ``known`` part kept."""
         t0 = time.perf_counter()
         colours = ap.transformed_colours(self.base_colours, state.colour)
-        known = self.options.known_light
+        known = known or ap.KnownLight()
         lower, upper = known.bounds()
         start = ap.linear_light(g, colours, known)
         x0 = np.clip(known.free(ap.lighting_to_vector(start)), lower, upper)
@@ -468,7 +478,7 @@ class Fitter:
             result = differential_evolution(
                 cost, lower, upper, clock.settings(self.options, "light"), rng=rng, centre=x0,
                 spread=(upper - lower) / 8, seed_members=x0[None],
-                callback=_reporter(progress, "light"),
+                callback=_reporter(progress, name),
             )  # fmt: skip
             x0, curve, evaluations = (
                 result.x,
@@ -487,7 +497,7 @@ class Fitter:
                 x0 = polished.x
                 curve.append(float(cost(x0[None])[0]))
         state.lighting = ap.lighting_from_vector(known.full(x0))
-        return StageRecord("light", float(cost(x0[None])[0]), time.perf_counter() - t0,
+        return StageRecord(name, float(cost(x0[None])[0]), time.perf_counter() - t0,
                            evaluations, curve, state.scene())  # fmt: skip
 
     # --- stage III: shape and expression, then colour coefficients --------------------
