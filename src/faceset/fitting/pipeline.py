@@ -13,6 +13,9 @@
 4. Stage III, shape: DE over the first K shape modes and the expression weights (Gaussian
    population, sec 5.2.1, centred on the landmark solution) on E_I + landmark term + prior;
    then the colour coefficients beta where the model has a colour basis.
+5. Where the photo's light is known (``light_direction``, ``ambient_share``): Stage II's
+   search again at the final geometry with the known part kept (appearance.KnownLight); the
+   fit's light, which the texture is de-lit by.
 
 The photometric stages work on the face crop at a working resolution, diffused first
 (sec 5.1.4). Each stage keeps a record (cost, time, learning curve, scene) for
