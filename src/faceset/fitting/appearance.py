@@ -247,9 +247,9 @@ class KnownLight:
     database's label): the ``direction`` (azimuth, elevation, degrees, the labels'
     convention) of its lamp and / or the ``ambient_share`` s of its intensity, per channel
     I_a = s T and I_dir = (1 - s) T with T the brightness of a surface facing the lamp
-    (eq 3.7). Stage II fits the rest, as the *free* vector: T RGB (a share known) or I_a and
-    I_dir RGB, then azimuth and elevation (no direction known), K_s and n. Nothing known: the
-    free vector is :func:`lighting_to_vector`'s.
+    (eq 3.7). The light's search fits the rest, as the *free* vector: T RGB (a share known)
+    or I_a and I_dir RGB, then azimuth and elevation (no direction known), K_s and n. Nothing
+    known: the free vector is :func:`lighting_to_vector`'s.
 
     Why: from one photo the fit cannot tell ambient from directional light that comes from
     near the camera (both light every surface facing it; Extended Yale B's frontal flash is
@@ -258,7 +258,8 @@ class KnownLight:
     (docs/validation.md). The known light is fitted last, at the final geometry (the pipeline's
     "known light" stage); the stages before fit the light freely, as a nuisance of the shape
     fit: with the known light held there, a model without an albedo basis took the skin's
-    own brightness for shape (Extended Yale B: eigenfaces gap closed 72% -> 48%)."""
+    own brightness for shape (Extended Yale B, eigenfaces gap closed: 73% fitted last, 48%
+    held in Stage II, 66% with the free light alone)."""
 
     direction: tuple[float, float] | None = None
     ambient_share: float | None = None
