@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from faceset.render import MeshRenderer
+from faceset.geometry.normals import vertex_normals
+from faceset.render import MeshRenderer, light_vector
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 from faceset.texture.atlas import texel_map
 from faceset.texture.extract import extract_texture
@@ -166,6 +167,45 @@ def test_a_small_highlight_is_not_clipped(synthetic):
     bright = photo.raster.mask & (photo.image[..., 0] > 0.8)
     assert bright.sum() > 20
     assert np.abs(again.image[bright] - photo.image[bright]).mean() < 0.03
+
+
+def test_creases_the_light_barely_reached_take_their_surroundings_albedo(synthetic):
+    """A photo under soft light (ambient 0.45) de-lit by a hard fitted light (ambient 0.05, a
+    lamp on the camera axis): wherever the surface turns from the camera the photo is brighter
+    than the fitted shading, and photo / shading grows without bound there (23 % of the seen
+    texels more than 1.5 times the median albedo, on a uniform skin). Weighted by the shading's
+    trust, those texels take the albedo of the better-lit skin around them."""
+    texels = texel_map(synthetic, SIZE)
+    texture = np.full((SIZE, SIZE, 3), 0.45, np.float32)
+    camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
+    soft = Lighting(ambient=(0.45,) * 3, lights=(DirectionalLight(0, 0, (0.5,) * 3),),
+                    specular=0.0)  # fmt: skip
+    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+        synthetic.mean, Scene(camera=camera, lighting=soft), texture=texture,
+        background=(0.2, 0.2, 0.2),
+    )  # fmt: skip
+    hard = Lighting(ambient=(0.05,) * 3, lights=(DirectionalLight(0, 0, (0.9,) * 3),),
+                    specular=0.0)  # fmt: skip
+    maps = extract_texture(photo.image, synthetic, synthetic.mean,
+                           Scene(camera=camera, lighting=hard), size=SIZE)  # fmt: skip
+    albedo = maps.albedo[maps.visibility > 0].mean(axis=1)
+    assert np.mean(albedo > 1.5 * np.median(albedo)) < 0.02
+
+
+def test_a_hard_light_fitted_right_keeps_the_albedo(synthetic, texture):
+    """The trust only blends where the light barely reached: under a hard lamp the fit knows,
+    the albedo where the surface faces the lamp is the texture itself."""
+    light = DirectionalLight(azimuth=30, elevation=10, intensity=(0.95, 0.95, 0.95))
+    lighting = Lighting(ambient=(0.05,) * 3, lights=(light,), specular=0.0)
+    image, scene = render(synthetic, texture, Pose(), lighting)  # model space = camera space
+    maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
+    normals = maps.texels.surface_points(vertex_normals(synthetic.mean, synthetic.triangles),
+                                         synthetic.triangles)  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        facing = (normals @ light_vector(30, 10)) / np.linalg.norm(normals, axis=-1)
+    lit = (maps.visibility > 0.5) & (facing > 0.7)
+    assert lit.mean() > 0.05
+    assert psnr(maps.albedo, texture, lit) >= 30.0
 
 
 def test_push_pull_fills_smoothly():

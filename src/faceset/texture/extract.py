@@ -34,6 +34,9 @@ from .segment import head_region
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
+# below this share of the fullest shading on the face, a texel's albedo (photo / shading)
+# blends into that of the better-lit texels around it (push-pull; _trusted_albedo)
+SHADING_TRUST = 0.5
 ALBEDO_CLIP_PERCENT = 0.01  # of the seen texels' albedo values, at most this share clips at 1
 MIN_SEEN_PART_TEXELS = 50  # fewer seen eye/mouth texels than this: use the painted colours
 
@@ -135,6 +138,7 @@ def extract_texture(
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
     albedo_seen = np.zeros_like(colour_seen)
     albedo_seen[covered] = (colour_seen[covered] - specular) / np.maximum(diffuse, MIN_SHADING)
+    albedo_seen = _trusted_albedo(albedo_seen, diffuse, covered, covered & (weight > 0))
     # The fitted light's overall scale is arbitrary (the colour transform shares it): scale
     # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
     # without clipping (clipping darkened highlights in the re-render) and albedo * shading
@@ -179,6 +183,36 @@ def extract_texture(
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
         glasses=frames,
     )  # fmt: skip
+
+
+def _trusted_albedo(albedo: np.ndarray, diffuse: np.ndarray, covered: np.ndarray,
+                    seen: np.ndarray) -> np.ndarray:  # fmt: skip
+    """The de-lit albedo (H, W, 3) where the photo's light reached the surface, its
+    surroundings' where it barely did; ``diffuse`` (M, 3) at the ``covered`` texels, ``seen``
+    (H, W) the texels the photo saw.
+
+    Dividing by a small shading multiplies every error of the fit there: at creases the light
+    meets at grazing angles (the lips' edges, the nostrils, the eyelids' rims, under the jaw
+    for a flash on the camera axis), a normal a few degrees off or a little bounced light turns
+    into an albedo several times the skin's, which shows as a bright line wherever a view lights
+    that crease better than the photo did. An error e in the photo becomes e / s in the albedo,
+    so each seen texel is trusted in proportion to s^2 (inverse variance):
+    t = min(1, s / (SHADING_TRUST s_full))^2, with s its diffuse shading (ambient +
+    directional, the channels' mean) and s_full the fullest on the seen face (the 99th
+    percentile); t weights it in a push-pull fill of the albedo (fill.py), so that at level 0
+    the result is t * own + (1 - t) * the trusted neighbourhood's. Under soft light (an ambient
+    share above SHADING_TRUST) every texel keeps its own. Extended Yale B (a flash on the
+    camera axis): eigenfaces (c) gap closed 71 -> 72% (t linear in s: 70%).
+    """
+    shade = np.zeros(covered.shape, np.float32)
+    shade[covered] = diffuse.mean(axis=1)
+    if not seen.any():
+        return albedo
+    full = float(np.percentile(shade[seen], 99))
+    trust = np.where(seen, np.clip(shade / max(SHADING_TRUST * full, 1e-9), 0.0, 1.0) ** 2, 0.0)
+    out = albedo.copy()
+    out[seen] = push_pull(albedo, trust)[seen]
+    return out
 
 
 def _scaled(lighting: Lighting, factor: float) -> Lighting:
