@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,6 +153,8 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     text = report.read_text()
     assert "gap closed" in text and "(d) real (leave-one-out)" in text
     assert "How the real images' faces were found" in text
+    assert "real test photos within 0.6 of the input" in text
+    assert results["identity"]["real_within_same_person"]["overall"][1] == 6
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
         assert (tmp_path / "out" / plot).stat().st_size > 1000
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
@@ -307,3 +310,39 @@ def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, sy
         run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic, spec,
                        quiet=True)  # fmt: skip
     assert not (tmp_path / "out").exists()
+
+
+def test_identity_preservation_counts_synthetic_and_real_views_by_hand():
+    """Embeddings placed by hand along one axis: the synthetic views and the real test photos
+    within 0.6 of their input photo, per light bin, and the matched ratio."""
+    from faceset.validate.experiment import SyntheticFace, identity_preservation
+    from faceset.validate.faces import Face
+
+    def face(x: float) -> Face:
+        e = np.zeros(128, np.float32)
+        e[0] = x
+        return Face(grey=np.zeros(4, np.float32), embedding=e, landmarks=np.zeros((68, 2)))
+
+    def image(name, identity, azimuth):
+        return RealImage(Path(name), identity, light_azimuth=azimuth)
+
+    a0, a30, a70 = image("a0", "a", 0), image("a30", "a", 30), image("a70", "a", 70)
+    b0, b30 = image("b0", "b", 0), image("b30", "b", 30)
+    real = {Path("a0"): face(0.0), Path("a30"): face(0.5), Path("a70"): face(0.8),
+            Path("b0"): face(10.0), Path("b30"): face(10.3)}  # fmt: skip
+    splits = {"a": (a0, [a30, a70]), "b": (b0, [b30])}
+    synthetic = [SyntheticFace("a", "controlled", (30.0, 0.0), face(0.7)),   # 0.7: out
+                 SyntheticFace("a", "jitter", (31.0, 0.0), face(0.2)),       # 0.2: in
+                 SyntheticFace("a", "controlled", (70.0, 0.0), face(0.4)),   # 0.4: in
+                 SyntheticFace("b", "controlled", (30.0, 0.0), face(10.1))]  # 0.1: in  # fmt: skip
+    got = identity_preservation("light", splits, real, synthetic)
+    within, real_within = got["within_same_person"], got["real_within_same_person"]
+    assert within["overall"][:2] == [3, 4]
+    assert within["20-40"][:2] == [2, 3] and within["60-80"][:2] == [1, 1]
+    assert real_within["overall"][:2] == [2, 3]  # a30 (0.5) and b30 (0.3); a70 (0.8) is not
+    assert real_within["20-40"][:2] == [2, 2] and real_within["60-80"][:2] == [0, 1]
+    ratio = got["matched_ratio"]
+    # a30: |0.7 - 0.5| / 0.5; b30: |10.1 - 10.3| / 0.3; a70: |0.4 - 0.8| / 0.8
+    assert ratio["20-40"][0] == pytest.approx((0.2 / 0.5 + 0.2 / 0.3) / 2, rel=1e-5)
+    assert ratio["60-80"][0] == pytest.approx(0.5, rel=1e-5)
+    assert ratio["overall"][1] == 3

@@ -326,7 +326,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
 
 def identity_preservation(factor, splits, real: dict[Path, Face], synthetic) -> dict:
     """The fraction of controlled synthetic images within dlib's same-person distance of
-    their input photo, per bin, and the condition-matched distance ratio per bin."""
+    their input photo, per bin; the same fraction of the real test images (the reference: a
+    synthetic view can hardly be expected to stay closer to the input photo than the person's
+    own photos under that condition do); and the condition-matched distance ratio per bin."""
     inputs = {identity: real[frontal.path].embedding for identity, (frontal, _) in splits.items()}
     within: dict[str, list[int]] = defaultdict(lambda: [0, 0])
     base_view = {}
@@ -338,19 +340,24 @@ def identity_preservation(factor, splits, real: dict[Path, Face], synthetic) -> 
         if s.kind == "controlled":
             base_view[(s.identity, tuple(round(c, 3) for c in s.condition))] = s.face.embedding
     ratios: dict[str, list[float]] = defaultdict(list)
+    real_within: dict[str, list[int]] = defaultdict(lambda: [0, 0])
     for identity, (_, tests) in splits.items():
         for t in tests:
+            photo = real[t.path].embedding
+            d_input = float(np.linalg.norm(inputs[identity] - photo))
+            b = condition_bin(factor, t.condition(factor))
+            for k in ("overall", b):
+                real_within[k][0] += int(d_input < SAME_PERSON)
+                real_within[k][1] += 1
             key = (identity, tuple(round(c, 3) for c in t.condition(factor)))
             if key not in base_view:
                 continue
-            photo = real[t.path].embedding
-            d_input = float(np.linalg.norm(inputs[identity] - photo))
             d_synthetic = float(np.linalg.norm(base_view[key] - photo))
             if d_input > 1e-9:
-                b = condition_bin(factor, t.condition(factor))
                 ratios[b].append(d_synthetic / d_input)
                 ratios["overall"].append(d_synthetic / d_input)
     return {
         "within_same_person": {k: [v[0], v[1], rate(v)] for k, v in within.items()},
+        "real_within_same_person": {k: [v[0], v[1], rate(v)] for k, v in real_within.items()},
         "matched_ratio": {k: [float(np.mean(v)), len(v)] for k, v in ratios.items()},
     }

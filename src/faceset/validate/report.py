@@ -68,8 +68,15 @@ def plot_results(results: dict, out: Path) -> list[str]:
     ident = results["identity"]
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
     within = ident["within_same_person"]
+    real_within = ident.get("real_within_same_person", {})
     bins = sorted((k for k in within if k != "overall"), key=bin_order)
-    left.bar(bins, [100 * within[b][2] for b in bins], color="tab:green")
+    x = np.arange(len(bins))
+    left.bar(x - 0.2, [100 * within[b][2] for b in bins], 0.4, color="tab:green",
+             label="synthetic (controlled)")  # fmt: skip
+    left.bar(x + 0.2, [100 * real_within[b][2] if b in real_within else 0 for b in bins], 0.4,
+             color="tab:gray", label="real test photos")  # fmt: skip
+    left.set_xticks(x, bins)
+    left.legend(fontsize=7, loc="lower left")
     left.set(xlabel=axis, ylabel="% within 0.6 of the input", ylim=(0, 102),
              title="identity preservation")  # fmt: skip
     ratio = ident["matched_ratio"]
@@ -126,12 +133,17 @@ def write_report(results: dict, out: Path) -> Path:
         lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
     ident = results["identity"]
     within, ratio = ident["within_same_person"], ident["matched_ratio"]
-    lines += ["## Identity preservation (dlib)", "", "| bin | within 0.6 of the input | "
-              f"{factor}-matched ratio |", "|---|---|---|"]  # fmt: skip
+    real_within = ident.get("real_within_same_person", {})
+    lines += ["## Identity preservation (dlib)", "", "| bin | synthetic within 0.6 of the input "
+              f"| real test photos within 0.6 of the input | {factor}-matched ratio |",
+              "|---|---|---|---|"]  # fmt: skip
+
+    def share(counts: dict, b: str) -> str:
+        return f"{100 * counts[b][2]:.1f}% ({counts[b][0]}/{counts[b][1]})" if b in counts else "-"
+
     for b in sorted(set(within) | set(ratio), key=lambda k: -1 if k == "overall" else bin_order(k)):
-        w = f"{100 * within[b][2]:.1f}% ({within[b][0]}/{within[b][1]})" if b in within else "-"
         r = f"{ratio[b][0]:.3f} (n={ratio[b][1]})" if b in ratio else "-"
-        lines.append(f"| {b} | {w} | {r} |")
+        lines.append(f"| {b} | {share(within, b)} | {share(real_within, b)} | {r} |")
     lines += ["", "![identity](identity.png)", "", "## Fidelity at the input view", ""]
     lines += ["| identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|"]
     for identity, f in results["fidelity"].items():
