@@ -68,7 +68,7 @@ def plot_results(results: dict, out: Path) -> list[str]:
     ident = results["identity"]
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
     within = ident["within_same_person"]
-    real_within = ident.get("real_within_same_person", {})
+    real_within = ident.get("real_within_same_person", {})  # absent from older results.json
     bins = sorted((k for k in within if k != "overall"), key=bin_order)
     x = np.arange(len(bins))
     left.bar(x - 0.2, [100 * within[b][2] for b in bins], 0.4, color="tab:green",
