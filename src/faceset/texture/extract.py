@@ -210,6 +210,8 @@ def _trusted_albedo(albedo: np.ndarray, diffuse: np.ndarray, covered: np.ndarray
         return albedo
     full = float(np.percentile(shade[seen], 99))
     trust = np.where(seen, np.clip(shade / max(SHADING_TRUST * full, 1e-9), 0.0, 1.0) ** 2, 0.0)
+    if np.all(trust[seen] >= 1.0):
+        return albedo  # soft light: every texel keeps its own (and the fill is 0.7 s at 512 px)
     out = albedo.copy()
     out[seen] = push_pull(albedo, trust)[seen]
     return out
