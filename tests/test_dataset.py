@@ -474,18 +474,24 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     )
 
 
-def test_an_original_background_behind_turned_heads_is_pointed_out(made, photo_dir,
-                                                                   synthetic, capsys):  # fmt: skip
-    out, _ = made  # its fit is reused: only the note and the renders are new
-    spec = DatasetSpec.parse({**SMALL, "background": {"type": "original"}})
+def test_an_original_background_turns_its_surroundings_with_the_head(made, photo_dir,
+                                                                     synthetic, capsys):  # fmt: skip
+    out, _ = made  # its fit is reused: only the renders are new
+    spec = DatasetSpec.parse({**SMALL, "background": {"type": "original"}, "outputs": ["mask"],
+                              "expressions": ["neutral"], "lights": {"azimuth": 0, "elevation": 0},
+                              "poses": {"yaw": [0, 25], "pitch": 0, "relative": True}})  # fmt: skip
     target = out.parent / "original"
     shutil.copytree(out / "fits", target / "fits")
     make_dataset(photo_dir / "ada.png", target, spec, synthetic)
-    assert "background original: 8 of 12 views turn the head more than 5 degrees" in (
-        capsys.readouterr().err)  # fmt: skip
-    relative = DatasetSpec.parse({**spec.data, "poses": {"yaw": [0, 4], "pitch": 0,
-                                                         "relative": True}})  # fmt: skip
-    assert make_module.turned_from_photo(relative, relative.views()) == 0
+    assert "turn the head" not in capsys.readouterr().err  # no ghost to point out any more
+    original = FaceAsset.load(target / "fits" / "ada" / ASSET_FILE).original_at(48)
+    rows = pq.read_table(target / "manifest.parquet").to_pylist()
+    still, turned = (read_image(target / r["file_name"]).astype(np.float32) / 255 for r in rows)
+    mask = [read_image(target / r["mask_file"])[..., 0] == 0 for r in rows]  # no face
+    assert np.abs(still - original)[mask[0]].max() < 1.5 / 255  # the photo's pose: the photo
+    behind = np.abs(turned - original).max(axis=2)
+    assert behind[0].max() < 1.5 / 255 and behind[-1].max() < 1.5 / 255  # the frame's edges stay
+    assert behind[mask[0] & mask[1]].max() > 0.1  # and the head's surroundings moved
 
 
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):

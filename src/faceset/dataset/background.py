@@ -58,6 +58,16 @@ def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | Non
     raise ValueError(f"unknown background {kind!r}")
 
 
+def nearest_covered(covered: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every pixel of a (H, W) mask: its distance to the nearest ``covered`` pixel and
+    that pixel's row and column (a covered pixel is its own nearest). ``covered`` must hold
+    at least one pixel."""
+    distance, label = cv2.distanceTransformWithLabels(
+        (~covered).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)  # fmt: skip
+    ys, xs = np.nonzero(covered)  # the labels number the covered pixels in scan order
+    return distance, ys[label - 1], xs[label - 1]
+
+
 CAMERA_FACING = np.float32([0.0, 0.0, 1.0])
 OUTLINE_REACH = 0.15  # of the frame's longer side: how far the head's outline normals reach
 
@@ -72,10 +82,8 @@ def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
     field = np.broadcast_to(CAMERA_FACING, (h, w, 3)).copy()
     if not covered.any():
         return field
-    distance, label = cv2.distanceTransformWithLabels(
-        (~covered).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)  # fmt: skip
-    ys, xs = np.nonzero(covered)  # the labels number the covered pixels in scan order
-    nearest = normals[ys[label - 1], xs[label - 1]]
+    distance, ys, xs = nearest_covered(covered)
+    nearest = normals[ys, xs]
     weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))[..., None]
     field = weight * nearest + (1.0 - weight) * field
     return (field / np.maximum(np.linalg.norm(field, axis=2, keepdims=True), 1e-9)).astype(

@@ -27,6 +27,7 @@ from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
 from .background import background, outline_normals, relit
+from .meshing import ImageMesh
 from .degrade import Applied, degrade, draw
 from .spec import DatasetSpec, Degradation
 from .views import View
@@ -235,6 +236,9 @@ def render_chunk(
             )  # fmt: skip
             for _, v in members
         ]
+        meshed = None  # the photo's frame turned with the head (background original)
+        if settings.background == "original":
+            meshed = ImageMesh.of(coarse, renderer.triangles, asset.pose, camera)
         images, coverage = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
@@ -251,6 +255,8 @@ def render_chunk(
             back = background(settings.background, (camera.height, camera.width), rng, plate,
                               settings.colour,
                               settings.background_images)  # fmt: skip
+            if meshed is not None:
+                back = meshed.warp(back, scene.pose)
             pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)

@@ -40,7 +40,6 @@ from .writer import DatasetWriter
 
 CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
 MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
-GHOST_DEGREES = 5.0  # a view turned further shows the photographed head behind it
 
 
 @dataclass
@@ -155,15 +154,6 @@ def chunks_of(identity: str, views: list[View]) -> list[Task]:
             for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))]  # fmt: skip
 
 
-def turned_from_photo(spec: DatasetSpec, views) -> int:
-    """How many ``views`` of a ``background: original`` spec turn the head more than
-    ``GHOST_DEGREES`` from the photo's pose (their offsets with ``poses.relative``, else their
-    angles: a frontal photo's pose); 0 for other backgrounds."""
-    if spec.data["background"]["type"] != "original":
-        return 0
-    return sum(max(abs(v.yaw), abs(v.pitch), abs(v.roll)) > GHOST_DEGREES for v in views)
-
-
 def make_dataset(
     source: str | Path, out: str | Path, spec: DatasetSpec, model: MorphableModel,
     identity: str | None = None, engine: str = "local", workers: int | None = None,
@@ -175,11 +165,6 @@ def make_dataset(
     out = Path(out)
     identities = find_identities(source, identity)
     views = spec.views()
-    turned = turned_from_photo(spec, views)
-    if turned:
-        _note(f"background original: {turned} of {len(views)} views turn the head more than "
-              f"{GHOST_DEGREES:g} degrees from the photo's, which shows behind them "
-              "(background photo removes it)", quiet)  # fmt: skip
     for expression in spec.expressions:
         expression.check(model.expression_names)
     blendshapes = sorted({k for v in views for k, _ in v.expression.weights})

@@ -1,0 +1,132 @@
+"""The photo's frame turned with the head: 3D image meshing (Zhu, Lei, Liu, Shi and Li 2016,
+"Face Alignment Across Large Poses: A 3D Solution", sec 3.2, face profiling).
+
+Behind a head turned away from the photo's pose, the photo as it is keeps its hair, ears
+and neck beyond the model where they were (a ghost beside the turned head), and the plate
+removes them (a bald outline). Here the frame is a mesh that turns with the head. Anchors on
+a grid over the frame each get a point M in the model's frame:
+
+- inside the fitted head's silhouette, the surface point the pixel shows (the z-buffer at
+  the fitted pose);
+- outside it, the nearest vertex Q of the head's outline (its occluding contour or open
+  border), moved by the pixel's offset from Q's in the plane through Q parallel to the image
+  (the hair, ears and neck beyond the model continue its outline, at its depth).
+
+A view moves each anchor x by w times the displacement of its point from the fitted pose to
+the view's,
+
+    x' = x + w (P_view(M) - P_fitted(M)),   w = 1 inside,  w = exp(-(d / r)^2) outside,
+
+with d the anchor's distance to the silhouette and r ``REACH`` of the frame's longer side:
+what lies around the head turns with it, the room far from it stays, and so do the frame's
+edges (w = 0 there: no strip of the frame is left empty). The anchor mesh is
+drawn at the moved positions with a z-buffer (where it folds, the nearer surface wins) and
+the photo sampled at the anchors' own positions (a piecewise-affine backward mapping). At the
+photo's pose no anchor moves and the frame is the photo; inside the rendered silhouette the
+photo's face lands under the rendered face (the same surface points), so what shows is the
+hair and the rest of the head around it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..geometry.projection import pose_matrix, view
+from ..geometry.visibility import silhouette_vertices
+from ..render.raster import rasterize
+from ..scene import Camera, Pose
+from .background import nearest_covered
+
+REACH = 0.2  # of the frame's longer side: how far beyond the head the frame turns with it
+ANCHOR_SPACING = 48  # anchors along the frame's longer side (at least 2 px apart)
+
+
+def _anchor_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Anchor pixels (A, 2) on a grid that includes the frame's edges, and its triangles."""
+    step = max(2.0, max(height, width) / ANCHOR_SPACING)
+    xs = np.linspace(0, width - 1, max(2, int(np.ceil((width - 1) / step)) + 1))
+    ys = np.linspace(0, height - 1, max(2, int(np.ceil((height - 1) / step)) + 1))
+    gx, gy = np.meshgrid(xs, ys)
+    nx = len(xs)
+    i = (np.arange(len(ys) - 1)[:, None] * nx + np.arange(nx - 1)[None, :]).ravel()
+    triangles = np.concatenate([np.stack([i, i + 1, i + nx], 1),
+                                np.stack([i + 1, i + nx + 1, i + nx], 1)])  # fmt: skip
+    return np.stack([gx.ravel(), gy.ravel()], 1).astype(np.float32), triangles.astype(np.int32)
+
+
+@dataclass(frozen=True)
+class ImageMesh:
+    """The frame as a mesh on the fitted head (see the module docstring)."""
+
+    source: np.ndarray  # (A, 2) float32 anchor pixels in the frame
+    points: np.ndarray  # (A, 3) float32 their points in the model's frame
+    weight: np.ndarray  # (A,) how much of the head's motion each anchor follows
+    triangles: np.ndarray  # (T, 3) int32 over the anchors
+    fitted: Pose
+    camera: Camera
+
+    @classmethod
+    def of(cls, vertices: np.ndarray, triangles: np.ndarray, fitted: Pose,
+           camera: Camera) -> ImageMesh:  # fmt: skip
+        """The image mesh of a head (model-space ``vertices``, outward ``triangles``) seen at
+        its ``fitted`` pose by ``camera`` (the output frame)."""
+        projected = view(vertices, fitted, camera)
+        raster = rasterize(projected.xy, projected.depth, triangles, camera.height,
+                           camera.width, camera.projection == "perspective",
+                           cull_back=True)  # fmt: skip
+        source, grid_triangles = _anchor_grid(camera.height, camera.width)
+        covered = raster.mask
+        if not covered.any():
+            raise ValueError("the head is not in the frame: nothing to mesh the photo on")
+        distance = nearest_covered(covered)[0]
+        col, row = np.rint(source).astype(int).T
+        outside = ~covered[row, col]
+        q = np.zeros((len(source), 3))
+        inside = ~outside  # the surface point the pixel shows
+        tri = raster.triangle[row[inside], col[inside]]
+        q[inside] = np.einsum("ak,akc->ac", raster.barycentric[row[inside], col[inside]],
+                              vertices[triangles[tri]])  # fmt: skip
+        # beyond the outline: the nearest outline vertex (on the occluding contour, or the
+        # mesh's open border), moved in the plane through it parallel to the image
+        contour = silhouette_vertices(projected.world, triangles, camera, include_border=True)
+        nearest = contour[cKDTree(projected.xy[contour]).query(source[outside])[1]]
+        q[outside] = vertices[nearest]
+        offset = source[outside] - projected.xy[nearest]
+        world_to_model = np.linalg.inv(pose_matrix(fitted))
+        steps = world_to_model[:, :2].T  # (2, 3): one world cm along x, along y, in the model
+        at_q = view(q[outside], fitted, camera).xy  # the pixel offset a step makes: any camera
+        jacobian = np.stack([view(q[outside] + s, fitted, camera).xy - at_q for s in steps], 2)
+        points = q.copy()
+        points[outside] += np.linalg.solve(jacobian, offset[..., None])[..., 0] @ steps
+        d = distance[row, col] / (REACH * max(camera.height, camera.width))
+        weight = np.where(outside, np.exp(-np.square(d)), 1.0)
+        edge = (col == 0) | (row == 0) | (col == camera.width - 1) | (row == camera.height - 1)
+        weight[edge] = 0.0  # the frame's edges stay: no strip of it is left unfilled
+        return cls(source, points.astype(np.float32), weight.astype(np.float32),
+                   grid_triangles, fitted, camera)  # fmt: skip
+
+    def warp(self, frame: np.ndarray, pose: Pose) -> np.ndarray:
+        """The photo's ``frame`` (H, W, 3 float32, the output frame) with the head at
+        ``pose``: x' = x + w (P_view(M) - P_fitted(M)) per anchor, drawn with a z-buffer,
+        the frame sampled at the anchors' own positions (bilinear; pixels no triangle
+        reaches keep their own)."""
+        if pose == self.fitted:
+            return frame
+        before = view(self.points, self.fitted, self.camera)
+        after = view(self.points, pose, self.camera)
+        w = self.weight[:, None]
+        moved = self.source + w * (after.xy - before.xy)
+        depth = before.depth + self.weight * (after.depth - before.depth)
+        h, w_ = frame.shape[:2]
+        raster = rasterize(moved, depth, self.triangles, h, w_)
+        covered = raster.mask
+        rows, cols = np.mgrid[0:h, 0:w_].astype(np.float32)
+        corners = self.source[self.triangles[np.where(covered, raster.triangle, 0)]]
+        sampled = np.einsum("hwk,hwkc->hwc", raster.barycentric, corners)
+        map_x = np.where(covered, sampled[..., 0], cols).astype(np.float32)
+        map_y = np.where(covered, sampled[..., 1], rows).astype(np.float32)
+        return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

@@ -1,0 +1,61 @@
+"""The photo's frame meshed on the fitted head (dataset/meshing.py): at a turned pose the
+head's surroundings follow the head and the room stays."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from faceset.dataset.meshing import ImageMesh
+from faceset.geometry.projection import view
+from faceset.scene import Camera, Pose
+
+from .meshes import uv_sphere
+
+SIZE = 96
+CAMERA = Camera(width=SIZE, height=SIZE, focal=400.0, distance=100.0,
+                projection="weak_perspective")  # fmt: skip  # 4 px per cm
+
+
+def _blob(frame, channel, centre, sigma=1.5):
+    rows, cols = np.mgrid[0:SIZE, 0:SIZE]
+    frame[..., channel] += np.exp(-((cols - centre[0]) ** 2 + (rows - centre[1]) ** 2)
+                                  / (2 * sigma**2))  # fmt: skip
+
+
+def _centroid(frame, channel):
+    weights = frame[..., channel]
+    rows, cols = np.mgrid[0:SIZE, 0:SIZE]
+    return np.array([(weights * cols).sum(), (weights * rows).sum()]) / weights.sum()
+
+
+def test_the_meshed_photo_turns_the_head_surroundings_with_it_and_leaves_the_room():
+    vertices, triangles = uv_sphere(6.0, 48, 96)  # a head of radius 24 px at the centre
+    fitted, turned = Pose(), Pose(yaw=30.0)
+    mesh = ImageMesh.of(vertices, triangles, fitted, CAMERA)
+    on_face = np.array([[2.0, 3.0, np.sqrt(36.0 - 13.0)]])  # a point of the visible surface
+    face_before = view(on_face, fitted, CAMERA).xy[0]
+    # beside the head on the side the turn brings forward (a limb point at depth 0 comes
+    # toward the camera on one side and goes behind the head on the other)
+    sides = np.array([[-6.0, 0.0, 0.0], [6.0, 0.0, 0.0]])
+    forward = int(np.argmin(view(sides, turned, CAMERA).depth))
+    limb = view(sides[forward : forward + 1], fitted, CAMERA).xy[0]
+    outward = np.sign(limb[0] - (SIZE - 1) / 2)
+    tuft = limb + [3.0 * outward, 0.0]  # 3 px beyond the outline: 0.75 cm
+    frame = np.zeros((SIZE, SIZE, 3), np.float32)
+    _blob(frame, 0, face_before)
+    _blob(frame, 1, tuft)
+    _blob(frame, 2, (3.0, 3.0))  # the room, two reaches (0.2 of the frame) from the head
+    assert mesh.warp(frame, fitted) is frame  # the photo's own pose: the photo
+
+    warped = mesh.warp(frame, turned)
+    # the face's own pixels go where the turned surface point goes
+    face_after = view(on_face, turned, CAMERA).xy[0]
+    assert np.linalg.norm(face_after - face_before) > 8.0
+    assert np.linalg.norm(_centroid(warped, 0) - face_after) < 1.0
+    # the tuft rides on the outline point, in the image plane through it
+    anchor = sides[forward] + [0.75 * outward, 0.0, 0.0]
+    moved = view(anchor[None], turned, CAMERA).xy[0] - view(anchor[None], fitted, CAMERA).xy[0]
+    assert np.linalg.norm(moved) > 3.0
+    assert np.linalg.norm(_centroid(warped, 1) - (tuft + moved)) < 1.0
+    # the room stays
+    assert np.linalg.norm(_centroid(warped, 2) - (3.0, 3.0)) < 0.3
