@@ -474,8 +474,9 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     )
 
 
-def test_an_original_background_turns_its_surroundings_with_the_head(made, photo_dir,
-                                                                     synthetic, capsys):  # fmt: skip
+def test_an_original_background_turns_its_surroundings_with_the_head(
+    made, photo_dir, synthetic, capsys
+):
     out, _ = made  # its fit is reused: only the renders are new
     spec = DatasetSpec.parse({**SMALL, "background": {"type": "original"}, "outputs": ["mask"],
                               "expressions": ["neutral"], "lights": {"azimuth": 0, "elevation": 0},

@@ -27,8 +27,8 @@ from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
 from .background import background, outline_normals, relit
-from .meshing import ImageMesh
 from .degrade import Applied, degrade, draw
+from .meshing import ImageMesh
 from .spec import DatasetSpec, Degradation
 from .views import View
 
