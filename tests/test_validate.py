@@ -38,7 +38,7 @@ def test_gap_closed_is_c_minus_a_over_d_minus_a():
 
     level = {"frontal": {"x": [9, 10]}, "controlled": {"x": [8, 10]}, "real": {"x": [9, 10]}}
     assert _percent(gap_closed(level, "x"), "no gap") == "no gap"  # real training no better
-    assert _percent(gap_closed(table, "x"), "no gap") == "75%"
+    assert _percent(gap_closed(table, "x"), "no gap") == "75.0%"
 
 
 def test_nearest_neighbour_and_eigenfaces_on_clusters():
@@ -292,7 +292,8 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
     assert "light_direction" not in unlabelled["fit"] and "ambient_share" not in unlabelled["fit"]
     pose = experiment_rendering("pose", {"lights": {"shadows": True}})
     assert pose["lights"] == {"relative": True, "shadows": True}
-    assert "background" not in pose and "poses" not in pose  # the plate behind turned heads
+    # the photo meshed on the head: its hair, ears and neck turn with it
+    assert pose["background"] == {"type": "original"} and "poses" not in pose
     assert "fit" not in pose  # the photo's light is not labelled in a pose experiment
 
 

@@ -233,7 +233,7 @@ def _cmd_validate(args) -> int:
     for rec, table in results["recognition"].items():
         a, c, d = (table[s]["overall"] for s in ("frontal", "controlled", "real"))
         print(f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "
-              f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.0f}%)")  # fmt: skip
+              f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.1f}%)")  # fmt: skip
     print(f"report: {report}")
     return 0
 

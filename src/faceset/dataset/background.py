@@ -1,7 +1,8 @@
 """What lies behind the rendered head: the photo's own background with the original head
-removed (the face asset's plate), the photo's frame as it is (``original``: for views at the
-photo's pose, where the render covers the face and the photo's hair, ears and neck stay
-round it), a solid colour, a random colour per image, or an image from a folder per image
+removed (the face asset's plate), the photo's frame as it is (``original``: at the photo's
+pose the render covers the face and the photo's hair, ears and neck stay round it; at other
+poses they turn with the head, the frame meshed on it: dataset/meshing.py), a solid colour,
+a random colour per image, or an image from a folder per image
 (chosen and cropped from the image's own random stream); the photo's frame optionally relit
 with each view's light (``relit``: the plate as a wall facing the camera, the original's head
 beyond the model by the normals of the rendered outline)."""

@@ -211,8 +211,9 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
     same ambient share (spec ``fit.light_direction``, ``fit.ambient_share``;
     fitting/appearance.py ``KnownLight``), so that the albedo is the photo divided by the
     shading it was taken under. A pose experiment's images keep the input photo's own light,
-    fixed while the head turns (``lights.relative``), in front of the plate (the photo with
-    the head removed: a turned head must not stand beside the photographed one)."""
+    fixed while the head turns (``lights.relative``), in front of the photo meshed on the
+    fitted head (``background: original``, dataset/meshing.py): the hair, ears and neck beyond
+    the model turn with the rendered head, and the room stays."""
     base = dict(base)
     lights = dict(base.get("lights") or {})
     if factor == "light":
@@ -228,6 +229,7 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
             fit.setdefault("light_direction", [float(a) for a in input_light])
         base["fit"] = fit
     else:
+        base.setdefault("background", {"type": "original"})
         lights = {"relative": True, **lights}
     base["lights"] = lights
     return base

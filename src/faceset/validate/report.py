@@ -31,7 +31,7 @@ def gap_closed(table: dict, key: str) -> float:
 
 
 def _percent(value: float, undefined: str) -> str:
-    return undefined if np.isnan(value) else f"{100 * value:.0f}%"
+    return undefined if np.isnan(value) else f"{100 * value:.1f}%"  # a target is a threshold
 
 
 def _bins(table: dict) -> list[str]:
