@@ -46,7 +46,7 @@ class RenderSettings:
     supersample: int = 2
     projection: str | None = None
     distance: float | None = None
-    background: str = "photo"
+    background: str = "original"
     colour: tuple[float, float, float] = (0.5, 0.5, 0.5)
     background_images: tuple[str, ...] = ()
     background_relit: bool = False
@@ -104,6 +104,16 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     lod = LevelOfDetail(representatives=lod.representatives, triangles=lod.triangles[order],
                         corner_uv=lod.corner_uv[order], source=lod.source[order])  # fmt: skip
     return lod, occluders
+
+
+@functools.lru_cache(maxsize=8)
+def meshed_photo(asset: FaceAsset, camera, fine, weights: tuple) -> ImageMesh:
+    """The photo's frame meshed on the asset's head with these expression ``weights``, seen
+    by the output ``camera`` (dataset/meshing.py), on the coarse mesh of the ``fine`` grid
+    (the one the images are rendered with): made once per worker, not per chunk."""
+    lod, _ = coarse_mesh(asset, fine)
+    vertices = asset.vertices(weights)[asset.keep[lod.representatives]]
+    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera)
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -224,6 +234,7 @@ def render_chunk(
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
         normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
+        meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         scenes = [
             view_scene(
                 asset,
@@ -238,7 +249,7 @@ def render_chunk(
         ]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
-            meshed = ImageMesh.of(coarse, renderer.triangles, asset.pose, camera)
+            meshed = meshed_photo(asset, camera, fine, weights)
         images, coverage = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
@@ -255,9 +266,11 @@ def render_chunk(
             back = background(settings.background, (camera.height, camera.width), rng, plate,
                               settings.colour,
                               settings.background_images)  # fmt: skip
-            if meshed is not None:
-                back = meshed.warp(back, scene.pose)
             pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+            if meshed is not None:  # the grid repeats each pose per light
+                if pose_key not in meshed_of_pose:
+                    meshed_of_pose[pose_key] = meshed.warp(back, scene.pose)
+                back = meshed_of_pose[pose_key]
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
             if settings.background_relit:

@@ -32,11 +32,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.projection import pose_matrix, view
 from ..geometry.visibility import silhouette_vertices
+from ..kernels import KERNEL_OPTIONS
 from ..render.raster import rasterize
 from ..scene import Camera, Pose
 from .background import nearest_covered
@@ -68,6 +70,7 @@ class ImageMesh:
     triangles: np.ndarray  # (T, 3) int32 over the anchors
     fitted: Pose
     camera: Camera
+    at_fitted: tuple[np.ndarray, np.ndarray]  # P_fitted(M): (A, 2) pixels and (A,) depths
 
     @classmethod
     def of(cls, vertices: np.ndarray, triangles: np.ndarray, fitted: Pose,
@@ -106,8 +109,10 @@ class ImageMesh:
         weight = np.where(outside, np.exp(-np.square(d)), 1.0)
         edge = (col == 0) | (row == 0) | (col == camera.width - 1) | (row == camera.height - 1)
         weight[edge] = 0.0  # the frame's edges stay: no strip of it is left unfilled
-        return cls(source, points.astype(np.float32), weight.astype(np.float32),
-                   grid_triangles, fitted, camera)  # fmt: skip
+        points = points.astype(np.float32)
+        at_fitted = view(points, fitted, camera)
+        return cls(source, points, weight.astype(np.float32), grid_triangles, fitted, camera,
+                   (at_fitted.xy, at_fitted.depth))  # fmt: skip
 
     def warp(self, frame: np.ndarray, pose: Pose) -> np.ndarray:
         """The photo's ``frame`` (H, W, 3 float32, the output frame) with the head at
@@ -116,17 +121,32 @@ class ImageMesh:
         reaches keep their own)."""
         if pose == self.fitted:
             return frame
-        before = view(self.points, self.fitted, self.camera)
+        xy, depth = self.at_fitted
         after = view(self.points, pose, self.camera)
-        w = self.weight[:, None]
-        moved = self.source + w * (after.xy - before.xy)
-        depth = before.depth + self.weight * (after.depth - before.depth)
-        h, w_ = frame.shape[:2]
-        raster = rasterize(moved, depth, self.triangles, h, w_)
-        covered = raster.mask
-        rows, cols = np.mgrid[0:h, 0:w_].astype(np.float32)
-        corners = self.source[self.triangles[np.where(covered, raster.triangle, 0)]]
-        sampled = np.einsum("hwk,hwkc->hwc", raster.barycentric, corners)
-        map_x = np.where(covered, sampled[..., 0], cols).astype(np.float32)
-        map_y = np.where(covered, sampled[..., 1], rows).astype(np.float32)
+        moved = self.source + self.weight[:, None] * (after.xy - xy)
+        moved_depth = depth + self.weight * (after.depth - depth)
+        h, w = frame.shape[:2]
+        raster = rasterize(moved, moved_depth, self.triangles, h, w)
+        map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
+        _source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x,
+                     map_y)  # fmt: skip
         return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _source_maps(triangle, barycentric, triangles, source, map_x, map_y):
+    """Per pixel, the source position its barycentrics give on the anchor mesh; a pixel no
+    triangle covers keeps its own position."""
+    h, w = triangle.shape
+    for row in numba.prange(h):
+        for col in range(w):
+            t = triangle[row, col]
+            if t < 0:
+                map_x[row, col], map_y[row, col] = col, row
+                continue
+            x = y = 0.0
+            for k in range(3):
+                b = barycentric[row, col, k]
+                x += b * source[triangles[t, k], 0]
+                y += b * source[triangles[t, k], 1]
+            map_x[row, col], map_y[row, col] = x, y

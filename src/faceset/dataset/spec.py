@@ -44,7 +44,7 @@ DEFAULTS: dict = {
     "framing": 2.0,  # the image side over the landmarks' bounding box, or "photo": its frame
     "camera": {"projection": None, "distance": None},  # None: as fitted
     "background": {
-        "type": "photo",
+        "type": "original",  # the photo meshed on the head (dataset/meshing.py)
         "colour": [0.5, 0.5, 0.5],
         "folder": None,
         "relit": False,  # true: the photo's frame is relit with each view's light
