@@ -59,3 +59,11 @@ def test_the_meshed_photo_turns_the_head_surroundings_with_it_and_leaves_the_roo
     assert np.linalg.norm(_centroid(warped, 1) - (tuft + moved)) < 1.0
     # the room stays
     assert np.linalg.norm(_centroid(warped, 2) - (3.0, 3.0)) < 0.3
+
+
+def test_a_head_outside_the_frame_leaves_the_frame_as_it_is():
+    vertices, triangles = uv_sphere(6.0, 16, 32)
+    away = Pose(translation=(100.0, 0.0, 0.0))  # 400 px to the right of a 96 px frame
+    mesh = ImageMesh.of(vertices, triangles, away, CAMERA)
+    frame = np.random.default_rng(0).uniform(0, 1, (SIZE, SIZE, 3)).astype(np.float32)
+    assert np.allclose(mesh.warp(frame, away.replace(yaw=30.0)), frame, atol=1e-5)

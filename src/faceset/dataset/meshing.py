@@ -83,8 +83,10 @@ class ImageMesh:
                            cull_back=True)  # fmt: skip
         source, grid_triangles = _anchor_grid(camera.height, camera.width)
         covered = raster.mask
-        if not covered.any():
-            raise ValueError("the head is not in the frame: nothing to mesh the photo on")
+        if not covered.any():  # the head outside the frame: nothing turns with it
+            still = np.zeros(len(source), np.float32)
+            return cls(source, np.zeros((len(source), 3), np.float32), still, grid_triangles,
+                       fitted, camera, (source, still))  # fmt: skip
         distance = nearest_covered(covered)[0]
         col, row = np.rint(source).astype(int).T
         outside = ~covered[row, col]
