@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 
 from ..dataset.asset import ASSET_FILE, FaceAsset, build_asset
 from ..dataset.chunk import view_scene
+from ..dataset.meshing import ImageMesh
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import PRESETS, View
 from ..errors import FacesetError, ParameterError
@@ -35,7 +36,7 @@ class Service:
         self.store = store
         self.model = model
         self.pool = ThreadPoolExecutor(max_workers=1)  # one heavy job at a time (2 cores)
-        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer]] = {}
+        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, ImageMesh]] = {}
         self._lock = threading.Lock()
         store.mark_interrupted()
 
@@ -211,9 +212,11 @@ class Service:
                 if not path.is_file():
                     raise ParameterError("fit the photo first")
                 asset = FaceAsset.load(path)
-                self._renderers[photo_id] = (asset, MeshRenderer(asset.triangles,
-                                                                 asset.corner_uv))  # fmt: skip
-            asset, renderer = self._renderers[photo_id]
+                meshed = ImageMesh.of(asset.neutral[asset.keep], asset.triangles, asset.pose,
+                                      asset.camera(PREVIEW_SIZE))  # fmt: skip
+                renderer = MeshRenderer(asset.triangles, asset.corner_uv)
+                self._renderers[photo_id] = (asset, renderer, meshed)
+            asset, renderer, meshed = self._renderers[photo_id]
         weights: dict[str, float] = {}
         for name, w in (view.get("expressions") or {}).items():
             if name not in self.preview_expressions():
@@ -226,8 +229,8 @@ class Service:
         camera = asset.camera(PREVIEW_SIZE)
         scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
         vertices = asset.vertices(weights)[asset.keep]
-        out = renderer.render(vertices, scene, texture=asset.albedo,
-                              background=asset.plate_at(PREVIEW_SIZE))  # fmt: skip
+        behind = meshed.warp(asset.original_at(PREVIEW_SIZE), scene.pose)  # as in a dataset
+        out = renderer.render(vertices, scene, texture=asset.albedo, background=behind)
         return encode_image(out.image, ".png")
 
     # -- datasets ------------------------------------------------------------------------------
