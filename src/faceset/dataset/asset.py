@@ -6,9 +6,9 @@ Built from a fit (:class:`~faceset.fitting.pipeline.FitResult`) and its texture 
 expression, the deltas of the blendshapes the spec uses, the albedo on the UV atlas, the light
 rescaled with the albedo, the fitted pose (translation, scale) and camera, the image frame
 (a square around the face, or the photo's own rectangle: ``framing: photo``), and the
-photo's background with the head removed (the "plate"), so that a rotated head is never
-painted next to a ghost of the old one, and the frame as photographed (head and all), behind
-views at the photo's own pose.
+photo's background with the head removed (the "plate", ``background: photo``), and the frame
+as photographed (head and all: ``background: original``, meshed on the head for turned views
+by dataset/meshing.py).
 """
 
 from __future__ import annotations
