@@ -36,7 +36,8 @@ class Service:
         self.store = store
         self.model = model
         self.pool = ThreadPoolExecutor(max_workers=1)  # one heavy job at a time (2 cores)
-        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, ImageMesh]] = {}
+        # per fitted photo: its asset, renderer, and the photo's frame meshed on its head
+        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, ImageMesh, np.ndarray]] = {}
         self._lock = threading.Lock()
         store.mark_interrupted()
 
@@ -215,8 +216,9 @@ class Service:
                 meshed = ImageMesh.of(asset.neutral[asset.keep], asset.triangles, asset.pose,
                                       asset.camera(PREVIEW_SIZE))  # fmt: skip
                 renderer = MeshRenderer(asset.triangles, asset.corner_uv)
-                self._renderers[photo_id] = (asset, renderer, meshed)
-            asset, renderer, meshed = self._renderers[photo_id]
+                frame = asset.original_at(PREVIEW_SIZE)
+                self._renderers[photo_id] = (asset, renderer, meshed, frame)
+            asset, renderer, meshed, frame = self._renderers[photo_id]
         weights: dict[str, float] = {}
         for name, w in (view.get("expressions") or {}).items():
             if name not in self.preview_expressions():
@@ -229,7 +231,7 @@ class Service:
         camera = asset.camera(PREVIEW_SIZE)
         scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
         vertices = asset.vertices(weights)[asset.keep]
-        behind = meshed.warp(asset.original_at(PREVIEW_SIZE), scene.pose)  # as in a dataset
+        behind = meshed.warp(frame, scene.pose)  # as in a dataset
         out = renderer.render(vertices, scene, texture=asset.albedo, background=behind)
         return encode_image(out.image, ".png")
 
