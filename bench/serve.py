@@ -1,6 +1,7 @@
 """faceset serve: the live preview's latency (target <= 100 ms a 256 x 256 preview), through
 the HTTP API (FastAPI's TestClient, no network), on the demo photo fitted with the default
-model. Prints the median and 90th percentile over a sweep of the yaw slider.
+model. Prints the median and 90th percentile over a sweep of the yaw slider and one of
+the smile slider.
 
     python bench/serve.py [--count 40]
 """
@@ -34,20 +35,27 @@ def main() -> None:
     while client.get(f"/api/jobs/{job['id']}").json()["status"] not in ("done", "failed"):
         time.sleep(0.2)
     client.post(f"/api/photos/{pid}/preview", json={"yaw": 0})  # warm-up (asset load, JIT)
-    times = []
-    for yaw in np.linspace(-45, 45, args.count):
-        start = time.perf_counter()
-        r = client.post(
-            f"/api/photos/{pid}/preview",
-            json={"yaw": float(yaw), "light_azimuth": 30, "expressions": {"smile": 0.5}},
+    # the yaw slider (one expression: the photo's frame is meshed on that head once), then the
+    # smile slider (every step a new head to mesh the frame on)
+    sweeps = {
+        "yaw": [{"yaw": float(y), "expressions": {"smile": 0.5}}
+                for y in np.linspace(-45, 45, args.count)],
+        "smile": [{"yaw": 30.0, "expressions": {"smile": float(w)}}
+                  for w in np.linspace(0.0, 1.0, args.count)],
+    }  # fmt: skip
+    for slider, views in sweeps.items():
+        times = []
+        for view in views:
+            start = time.perf_counter()
+            r = client.post(f"/api/photos/{pid}/preview", json={"light_azimuth": 30, **view})
+            times.append(time.perf_counter() - start)
+            assert r.status_code == 200, r.text
+        ms = 1000 * np.array(times)
+        print(
+            f"preview 256x256 over {args.count} {slider} steps: median {np.median(ms):.1f} ms, "
+            f"90th percentile {np.percentile(ms, 90):.1f} ms, max {ms.max():.1f} ms "
+            "(target <= 100)"
         )
-        times.append(time.perf_counter() - start)
-        assert r.status_code == 200, r.text
-    ms = 1000 * np.array(times)
-    print(
-        f"preview 256x256 over {args.count} yaw steps: median {np.median(ms):.1f} ms, "
-        f"90th percentile {np.percentile(ms, 90):.1f} ms, max {ms.max():.1f} ms (target <= 100)"
-    )
 
 
 if __name__ == "__main__":

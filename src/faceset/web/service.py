@@ -14,8 +14,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from ..dataset.asset import ASSET_FILE, FaceAsset, build_asset
-from ..dataset.chunk import view_scene
-from ..dataset.meshing import ImageMesh
+from ..dataset.chunk import meshed_photo, view_scene
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import PRESETS, View
 from ..errors import FacesetError, ParameterError
@@ -36,8 +35,8 @@ class Service:
         self.store = store
         self.model = model
         self.pool = ThreadPoolExecutor(max_workers=1)  # one heavy job at a time (2 cores)
-        # per fitted photo: its asset, renderer, and the photo's frame meshed on its head
-        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, ImageMesh, np.ndarray]] = {}
+        # per fitted photo: its asset, renderer, and the photo's frame at the preview's size
+        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, np.ndarray]] = {}
         self._lock = threading.Lock()
         store.mark_interrupted()
 
@@ -213,12 +212,10 @@ class Service:
                 if not path.is_file():
                     raise ParameterError("fit the photo first")
                 asset = FaceAsset.load(path)
-                meshed = ImageMesh.of(asset.neutral[asset.keep], asset.triangles, asset.pose,
-                                      asset.camera(PREVIEW_SIZE))  # fmt: skip
                 renderer = MeshRenderer(asset.triangles, asset.corner_uv)
                 frame = asset.original_at(PREVIEW_SIZE)
-                self._renderers[photo_id] = (asset, renderer, meshed, frame)
-            asset, renderer, meshed, frame = self._renderers[photo_id]
+                self._renderers[photo_id] = (asset, renderer, frame)
+            asset, renderer, frame = self._renderers[photo_id]
         weights: dict[str, float] = {}
         for name, w in (view.get("expressions") or {}).items():
             if name not in self.preview_expressions():
@@ -231,7 +228,9 @@ class Service:
         camera = asset.camera(PREVIEW_SIZE)
         scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
         vertices = asset.vertices(weights)[asset.keep]
-        behind = meshed.warp(frame, scene.pose)  # as in a dataset
+        # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
+        # meshes it per expression, which costs an expression slider's step 26 -> 63 ms
+        behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose)
         out = renderer.render(vertices, scene, texture=asset.albedo, background=behind)
         return encode_image(out.image, ".png")
 
