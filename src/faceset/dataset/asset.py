@@ -8,7 +8,8 @@ rescaled with the albedo, the fitted pose (translation, scale) and camera, the i
 (a square around the face, or the photo's own rectangle: ``framing: photo``), and the
 photo's background with the head removed (the "plate", ``background: photo``), and the frame
 as photographed (head and all: ``background: original``, meshed on the head for turned views
-by dataset/meshing.py).
+by dataset/meshing.py), and the frame of the glasses the photo shows, as a mesh of its own
+(dataset/worn_glasses.py, drawn with ``glasses: worn``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ..model.morphable import MorphableModel
 from ..render import MeshRenderer
 from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
 from ..texture.segment import head_region
+from .worn_glasses import WornGlasses
 
 ASSET_FILE = "face_asset.npz"
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
@@ -57,6 +59,7 @@ class FaceAsset:
     # None in assets saved before it existed: every triangle drawn
     original: np.ndarray | None = None  # (Ph, Pw, 3) uint8: the frame of the photo as it is;
     # None in assets saved before it existed
+    glasses: WornGlasses | None = None  # the photo's glasses frame (None: none found)
 
     @property
     def pose(self) -> Pose:
@@ -112,13 +115,24 @@ class FaceAsset:
 
     def original_at(self, size: int) -> np.ndarray:
         """The photo's frame as it is (head included) as float32 of ``output_shape``."""
+        return self._at(self._original(), size)
+
+    def original_in(self, camera: Camera) -> np.ndarray:
+        """The photo's frame as it is, as float32 at ``camera``'s grid (an output camera or
+        its supersampled one)."""
+        return self._resized(self._original(), camera.height, camera.width)
+
+    def _original(self) -> np.ndarray:
         if self.original is None:
             raise FacesetError(f"the face asset of {self.identity} predates background "
                                "'original'; delete its fits/ folder to fit it again")  # fmt: skip
-        return self._at(self.original, size)
+        return self.original
 
     def _at(self, frame: np.ndarray, size: int) -> np.ndarray:
-        height, width = self.output_shape(size)
+        return self._resized(frame, *self.output_shape(size))
+
+    @staticmethod
+    def _resized(frame: np.ndarray, height: int, width: int) -> np.ndarray:
         interpolation = cv2.INTER_AREA if height < len(frame) else cv2.INTER_LINEAR
         return cv2.resize(frame, (width, height), interpolation=interpolation).astype(
             np.float32) / 255.0  # fmt: skip
@@ -141,6 +155,7 @@ class FaceAsset:
                 contour_candidate=c.candidate,
                 **({} if self.inner is None else {"inner": self.inner}),
                 **({} if self.original is None else {"original": self.original}),
+                **({} if self.glasses is None else self.glasses.to_arrays()),
             )  # fmt: skip
         return path
 
@@ -156,8 +171,9 @@ class FaceAsset:
             arrays.pop("contour_fixed"), arrays.pop("contour_vertices"),
             arrays.pop("contour_triangles"), arrays.pop("contour_candidate"),
         )  # fmt: skip
+        glasses = WornGlasses.from_arrays(arrays)
         return cls(
-            identity=meta["identity"], source=meta["source"],
+            identity=meta["identity"], source=meta["source"], glasses=glasses,
             blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
             frame_center=tuple(meta["frame_center"]), frame_size=_frame_size(meta),
             albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
@@ -239,6 +255,10 @@ def build_asset(
         (0,) + neutral.shape, np.float32)  # fmt: skip
     scene = result.scene.replace(lighting=maps.lighting)
     photo8 = to_uint8(photo)
+    glasses = None
+    if model.landmarks is not None:
+        glasses = WornGlasses.of(maps.glasses, photo8, neutral, model.landmarks, scene.pose,
+                                 scene.camera)  # fmt: skip
     silhouette = MeshRenderer(model.triangles).render(result.vertices, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
@@ -250,5 +270,5 @@ def build_asset(
         frame_center=centre, frame_size=frame_size,
         plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
-        original=frame_of(photo8, centre, frame_size)[2],
+        original=frame_of(photo8, centre, frame_size)[2], glasses=glasses,
     )  # fmt: skip

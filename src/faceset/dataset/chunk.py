@@ -57,6 +57,7 @@ class RenderSettings:
     ambient_share: float | None = None
     relative_light: bool = False
     relative_pose: bool = False
+    glasses_worn: bool = False
 
     @property
     def random(self) -> bool:
@@ -76,6 +77,7 @@ class RenderSettings:
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
             shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
             relative_light=d["lights"]["relative"], relative_pose=d["poses"]["relative"],
+            glasses_worn=d["glasses"] == "worn",
         )  # fmt: skip
 
 
@@ -223,6 +225,8 @@ def render_chunk(
     relit_original = settings.background_relit and settings.background == "original"
     fitted_light = asset.lighting.lights[0] if asset.lighting.lights else DirectionalLight()
     photo_direction = (fitted_light.azimuth, fitted_light.elevation)  # where relit starts from
+    glasses = asset.glasses if settings.glasses_worn else None
+    photo_fine = asset.original_in(fine) if glasses is not None else None
     files: dict[str, bytes] = {}
     rows: list[dict] = []
     groups: dict[tuple, list[tuple[int, View]]] = {}
@@ -258,6 +262,9 @@ def render_chunk(
         for (index, v), scene, image, alpha in zip(members, scenes, images, coverage,
                                                     strict=True):  # fmt: skip
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
+            if glasses is not None:
+                glasses.draw(image, alpha, photo_fine, project_view(coarse, scene.pose, fine),
+                             lod.triangles, asset.pose, scene.pose, fine)  # fmt: skip
             image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)

@@ -130,13 +130,13 @@ class ImageMesh:
         h, w = frame.shape[:2]
         raster = rasterize(moved, moved_depth, self.triangles, h, w)
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
-        _source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x,
+        source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x,
                      map_y)  # fmt: skip
         return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def _source_maps(triangle, barycentric, triangles, source, map_x, map_y):
+def source_maps(triangle, barycentric, triangles, source, map_x, map_y):
     """Per pixel, the source position its barycentrics give on the anchor mesh; a pixel no
     triangle covers keeps its own position."""
     h, w = triangle.shape

@@ -35,6 +35,7 @@ FORMATS = ("png", "jpg")
 BACKGROUNDS = ("photo", "original", "colour", "random", "folder")
 EXTRA_OUTPUTS = ("mask", "depth", "normals")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
+GLASSES = ("removed", "worn")
 
 DEFAULTS: dict = {
     "size": 128,
@@ -49,6 +50,7 @@ DEFAULTS: dict = {
         "folder": None,
         "relit": False,  # true: the photo's frame is relit with each view's light
     },
+    "glasses": "removed",  # worn: the photo's glasses frame on the head (dataset/worn_glasses.py)
     "poses": {
         "yaw": {"min": -30, "max": 30, "step": 10},
         "pitch": {"min": -10, "max": 10, "step": 10},
@@ -183,6 +185,7 @@ class DatasetSpec:
         spec.degradation  # noqa: B018  (validates)
         _int(merged["size"], "size", 16, 4096)
         _choice(merged["format"], "format", FORMATS)
+        _choice(merged["glasses"], "glasses", GLASSES)
         _int(merged["jpeg_quality"], "jpeg_quality", 1, 100)
         _int(merged["supersample"], "supersample", 1, 4)
         _int(merged["seed"], "seed", 0, 2**32 - 1)

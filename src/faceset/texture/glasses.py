@@ -35,7 +35,20 @@ of the eye distance D.
    view), the pixels whose line response (all four orientations) exceeds
    ``FRAME_RESPONSE`` times its 90th percentile over the face, widened by one pixel of the
    crop (the bicubic sampling spreads a line), then mapped back to the photo.
-4. **Reduction** (in ``extract``): texels whose photo position falls on the frame mask are
+4. **Frame outline**: the two lenses as mirrored superellipses about the eyes' midpoint,
+   |x / a|^p + |y / b|^p = 1 (p 2: an ellipse, 4: a rounded rectangle), the ones along which
+   the line response is strongest: an exhaustive search over the half-axes a, b (``LENS_A``,
+   ``LENS_B`` D), the exponent (``LENS_P``) and the lens centres' offset from the eye centres
+   (``LENS_DX``, ``LENS_DY`` D), among the lenses that hold the eye (its outline within
+   ``EYE_INSIDE`` of the lens's level set) and leave the nose's bridge free (each inner edge at
+   least ``BRIDGE_FREE`` D from the midline); the bridge joins the lenses' inner edges at the
+   bridge's row. The outline's band (``OUTLINE_BAND`` D wide) joins the frame mask: a frame's
+   faint stretches, which the response threshold misses, are not painted into the skin. Each
+   outline point's strength is the largest line response within a pixel of it over the frame
+   threshold of step 3, clipped to 1 and smoothed along the outline: 1 where a rim shows, near
+   0 along a rimless lens's edge. The outline is what `dataset/worn_glasses.py` puts on the
+   rendered head.
+5. **Reduction** (in ``extract``): texels whose photo position falls on the frame mask are
    not sampled and count as unseen; they fill by push-pull from the surrounding seen skin
    (fill.py), not from the mirrored side, which a symmetric frame covers too (taking the
    mirror painted the other lens's tint and reflections into the gaps). The eyes' own texels
@@ -66,6 +79,15 @@ MIN_SPREAD = 0.01  # grey levels: a face smoother than this has no contrast to c
 RIM_BAND = (0.12, 0.45)  # D below the lower lids: where the lower rims lie
 RIM_SCORE = 0.5  # the weaker lower rim's best row response / the face's 90th percentile
 RIM_INNER = 0.55  # of the lens half-axes: the rims lie between this and the lens outline
+LENS_A = np.arange(0.36, 0.63, 0.02)  # D: the lens half-widths tried (step 4)
+LENS_B = np.arange(0.20, 0.47, 0.02)  # D: half-heights
+LENS_P = (2.0, 2.5, 3.0, 4.0)  # superellipse exponents: an ellipse to a rounded rectangle
+LENS_DX = np.arange(-0.08, 0.09, 0.02)  # D: the lens centre outward of the eye centre
+LENS_DY = np.arange(-0.14, 0.15, 0.02)  # D: below it
+LENS_POINTS = 96  # points along each lens outline
+EYE_INSIDE = 0.6  # the eye outline's largest superellipse level inside its lens
+BRIDGE_FREE = 0.06  # D: each lens's inner edge at least this far from the midline
+OUTLINE_BAND = 0.05  # D: the outline's band added to the frame mask
 
 
 @dataclass(frozen=True)
@@ -76,6 +98,9 @@ class Glasses:
     rim_score: float  # the weaker lower rim's (step 2)
     detected: bool
     mask: np.ndarray  # (H, W) bool of the photo: the frame's pixels (empty when not detected)
+    lenses: tuple[np.ndarray, ...] = ()  # two closed (K, 2) outlines in photo pixels (step 4)
+    strength: tuple[np.ndarray, ...] = ()  # (K,) per outline point: how much frame shows there
+    bridge: np.ndarray | None = None  # (2, 2): from the left lens's inner edge to the right's
 
 
 def _alignment(landmarks: np.ndarray) -> np.ndarray:
@@ -117,6 +142,56 @@ def _hull(lm: np.ndarray, shape) -> np.ndarray:
     """The face's hull: the jaw line and the brows (no ears, no background)."""
     hull = cv2.convexHull(np.concatenate([lm[:17], lm[17:27]]).astype(np.float32))
     return _polygon(shape, hull[:, 0])
+
+
+def _unit_superellipse(p: float, n: int = LENS_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of n points on |x|^p + |y|^p = 1, from (1, 0) round."""
+    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    return np.sign(c) * np.abs(c) ** (2 / p), np.sign(s) * np.abs(s) ** (2 / p)
+
+
+def trace_lenses(response: np.ndarray, lm: np.ndarray, d: float) -> tuple[np.ndarray, ...]:
+    """The two lens outlines (left, right; (LENS_POINTS, 2) each, from the outer end round)
+    in the aligned crop along which ``response`` is strongest (step 4)."""
+    eyes = (lm[36:42], lm[42:48])
+    middle = (eyes[0].mean(axis=0) + eyes[1].mean(axis=0)) / 2
+    dx, dy = (g.ravel() for g in np.meshgrid(LENS_DX * d, LENS_DY * d, indexing="ij"))
+    best, best_score = (LENS_A[-1] * d, LENS_B[-1] * d, 2.0, 0.0, 0.0), -np.inf
+    for p in LENS_P:
+        ux, uy = _unit_superellipse(p)
+        for a in LENS_A * d:
+            for b in LENS_B * d:
+                score = np.zeros(len(dx))
+                ok = d / 2 + dx - a >= BRIDGE_FREE * d
+                for side, eye in ((-1.0, eyes[0]), (1.0, eyes[1])):
+                    cx, cy = middle[0] + side * (d / 2 + dx), middle[1] + dy
+                    level = (np.abs((eye[None, :, 0] - cx[:, None]) / a) ** p
+                             + np.abs((eye[None, :, 1] - cy[:, None]) / b) ** p)  # fmt: skip
+                    ok &= level.max(axis=1) <= EYE_INSIDE
+                    xs = (cx[:, None] + side * a * ux[None]).astype(np.float32)
+                    ys = (cy[:, None] + b * uy[None]).astype(np.float32)
+                    score += cv2.remap(response, xs, ys, cv2.INTER_LINEAR,
+                                       borderMode=cv2.BORDER_CONSTANT).mean(axis=1)  # fmt: skip
+                score[~ok] = -np.inf
+                i = int(np.argmax(score))
+                if score[i] > best_score:
+                    best, best_score = (a, b, p, dx[i], dy[i]), score[i]
+    a, b, p, ox, oy = best  # without a lens holding both eyes: the largest ellipses
+    ux, uy = _unit_superellipse(p)
+    y = middle[1] + oy + b * uy
+    return tuple(np.column_stack([middle[0] + side * (d / 2 + ox + a * ux), y])
+                 for side in (-1.0, 1.0))  # fmt: skip
+
+
+def _strength(response: np.ndarray, outline: np.ndarray, level: float) -> np.ndarray:
+    """min(1, response / level) at the points of a closed outline, averaged over 5 points
+    along it."""
+    xs, ys = outline[:, 0].astype(np.float32), outline[:, 1].astype(np.float32)
+    r = cv2.remap(response, xs[None], ys[None], cv2.INTER_LINEAR,
+                  borderMode=cv2.BORDER_CONSTANT)[0]  # fmt: skip
+    s = np.minimum(1.0, r / level)
+    return np.mean([np.roll(s, k) for k in range(-2, 3)], axis=0).astype(np.float32)
 
 
 def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
@@ -183,8 +258,23 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         )
         nose[max(0, bridge_row - half) : bridge_row + half + 1] = 0
         keep_out |= nose
-        frame = (response > level) & zone.astype(bool) & ~keep_out.astype(bool)
+        frame = (response > level) & zone.astype(bool)
+        lenses = trace_lenses(cv2.GaussianBlur(response, (3, 3), 0.7), lm, d)
+        inner = [lens[np.argmin(np.abs(lens[:, 0] - (x0 + x1) / 2))] for lens in lenses]
+        bridge = np.array([[inner[0][0], bridge_row], [inner[1][0], bridge_row]], float)
+        band = np.zeros(shape, np.uint8)
+        thickness = max(1, int(round(OUTLINE_BAND * d)))
+        cv2.polylines(band, [np.round(lens).astype(np.int32) for lens in lenses], True, 1,
+                      thickness=thickness)  # fmt: skip
+        cv2.polylines(band, [np.round(bridge).astype(np.int32)], False, 1, thickness=thickness)
+        frame = (frame | band.astype(bool)) & ~keep_out.astype(bool)
         frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
         back = cv2.warpAffine(frame, a, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
         mask = back.astype(bool)
+        nearby = cv2.dilate(response, np.ones((3, 3), np.uint8))
+        strength = tuple(_strength(nearby, lens, level) for lens in lenses)
+        to_photo = cv2.invertAffineTransform(a)
+        lenses_photo = tuple(lens @ to_photo[:, :2].T + to_photo[:, 2] for lens in lenses)
+        return Glasses(score, rim_score, detected, mask, lenses_photo, strength,
+                       bridge @ to_photo[:, :2].T + to_photo[:, 2])  # fmt: skip
     return Glasses(score, rim_score, detected, mask)
