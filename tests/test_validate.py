@@ -295,6 +295,9 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
     # the photo meshed on the head: its hair, ears and neck turn with it
     assert pose["background"] == {"type": "original"} and "poses" not in pose
     assert "fit" not in pose  # the photo's light is not labelled in a pose experiment
+    # the synthetic views wear the input's glasses, as the real test images do, unless told
+    assert pose["glasses"] == light["glasses"] == "worn"
+    assert experiment_rendering("pose", {"glasses": "removed"})["glasses"] == "removed"
 
 
 def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):

@@ -213,8 +213,10 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
     shading it was taken under. A pose experiment's images keep the input photo's own light,
     fixed while the head turns (``lights.relative``), in front of the photo meshed on the
     fitted head (``background: original``, dataset/meshing.py): the hair, ears and neck beyond
-    the model turn with the rendered head, and the room stays."""
+    the model turn with the rendered head, and the room stays. Both wear the glasses the input
+    photo shows (``glasses: worn``, dataset/worn_glasses.py), as the real test images do."""
     base = dict(base)
+    base.setdefault("glasses", "worn")
     lights = dict(base.get("lights") or {})
     if factor == "light":
         base["poses"] = {"relative": True}
