@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+import faceset
 from faceset.dataset.spec import DatasetSpec
 from faceset.errors import FacesetError
 from faceset.image.io import write_image
@@ -154,6 +155,10 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     assert "gap closed" in text and "(d) real (leave-one-out)" in text
     assert "How the real images' faces were found" in text
     assert "real test photos within 0.6 of the input" in text
+    # what produced the figures: the package versions
+    software = results["software"]
+    assert software["numpy"] == np.__version__ and software["faceset"] == faceset.__version__
+    assert f"numpy {np.__version__}" in text
     assert results["identity"]["real_within_same_person"]["overall"][1] == 6
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
         assert (tmp_path / "out" / plot).stat().st_size > 1000

@@ -20,9 +20,11 @@ other than (d)'s, and (d) never holds its own probe.
 from __future__ import annotations
 
 import json
+import platform
 import shutil
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 import cv2
@@ -286,6 +288,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                  for name in specs}  # fmt: skip
     found_by = Counter(real[im.path].found_by for im in tested)
     results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
+               "software": software_versions(),
                "real_faces_found_by": dict(found_by.most_common()),
                "spec": base, "ambient": ambient, "recognition": {},
                "per_identity": {}}  # fmt: skip
@@ -326,6 +329,32 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         for identity in splits
     }  # fmt: skip
     return results
+
+
+SOFTWARE = (
+    "faceset",
+    "numpy",
+    "scipy",
+    "numba",
+    "opencv-contrib-python-headless",
+    "dlib-bin",
+    "scikit-learn",
+    "scikit-image",
+)  # what the figures depend on
+
+
+def software_versions() -> dict[str, str]:
+    """The Python and package versions a run used. The figures depend on them: the fits are
+    seeded, but a different OpenCV (5.0.0 against 5.1.0: the diffused photo, GrabCut) sends
+    the Differential Evolution down another path, and one Extended Yale B fit came out 3.7 dB
+    apart at the input view (docs/validation.md)."""
+    out = {"python": platform.python_version()}
+    for name in SOFTWARE:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
 
 
 def identity_preservation(factor, splits, real: dict[Path, Face], synthetic) -> dict:

@@ -119,6 +119,9 @@ def write_report(results: dict, out: Path) -> Path:
                   f"box): {counts}", ""]  # fmt: skip
     if results.get("ambient"):
         lines += [ambient_line(results["ambient"]), ""]
+    if results.get("software"):  # absent from older results.json
+        lines += ["Software: " + ", ".join(f"{k} {v}" for k, v in results["software"].items()),
+                  ""]  # fmt: skip
     for rec, table in results["recognition"].items():
         bins = ["overall", *_bins(table)]
         lines += [f"## Recognition: {rec}", "",
