@@ -4,6 +4,9 @@ Writes each run's report, plots and results.json under ``bench-out/validate/<set
 the overall table; docs/validation.md holds the measured figures.
 
     python bench/validate.py [--sets pointing04,yaleb]
+
+The figures depend on the package versions (each report lists them): ``bench/constraints.txt``
+holds the ones docs/validation.md was measured with.
 """
 
 from __future__ import annotations
