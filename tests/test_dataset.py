@@ -541,6 +541,35 @@ def _assert_same_images(out: Path, reference: Path) -> None:
         assert (out / path.relative_to(reference)).read_bytes() == path.read_bytes(), path
 
 
+def test_several_fits_share_the_views(tmp_path, photo_dir, synthetic):
+    """spec ``fits: 2``: the photo fitted with two Differential Evolution seeds, view i
+    rendered from fit i mod 2 (the manifest's ``fit`` column), the second fit beside the
+    first; a rerun fits and renders nothing again."""
+    fit = {"optimizer": "de+lm", "shape_modes": 10, "population": 12, "generations": 5,
+           "texture_size": 128}  # fmt: skip
+    spec = DatasetSpec.parse({**SMALL, "fits": 2, "fit": fit})
+    out = tmp_path / "out"
+    report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    assert report.images == 12 and report.identities == ["ada"]
+    first, second = (FaceAsset.load(out / "fits/ada" / sub / ASSET_FILE) for sub in ("", "fit1"))
+    assert (first.fit, second.fit) == (0, 1)
+    assert np.abs(first.neutral - second.neutral).max() > 0.01  # another seed, another shape
+    rows = sorted(pq.read_table(out / "manifest.parquet").to_pylist(), key=lambda r: r["index"])
+    assert [r["fit"] for r in rows] == [0, 1] * 6
+    settings = RenderSettings.of(spec)
+    for asset, index in ((first, 2), (second, 3)):
+        view = spec.views()[index]
+        result = render_chunk(asset, [(index, view)], settings)
+        name = rows[index]["file_name"]
+        assert result.files[name] == (out / name).read_bytes()
+    fitted = (out / "fits/ada/fit1/fit.json").stat().st_mtime_ns
+    again = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    assert again.rendered == 0 and again.images == 12
+    assert (out / "fits/ada/fit1/fit.json").stat().st_mtime_ns == fitted
+    with pytest.raises(ParameterError, match="fits"):
+        DatasetSpec.parse({"fits": 0})
+
+
 def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, synthetic, made,
                                                    monkeypatch):  # fmt: skip
     reference, _ = made

@@ -60,6 +60,7 @@ class FaceAsset:
     original: np.ndarray | None = None  # (Ph, Pw, 3) uint8: the frame of the photo as it is;
     # None in assets saved before it existed
     glasses: WornGlasses | None = None  # the photo's glasses frame (None: none found)
+    fit: int = 0  # which of the identity's fits (spec ``fits``) it comes from
 
     @property
     def pose(self) -> Pose:
@@ -144,6 +145,7 @@ class FaceAsset:
             "identity": self.identity, "source": self.source,
             "blendshapes": list(self.blendshapes), "scene": scene_to_dict(self.scene),
             "frame_center": list(self.frame_center), "frame_size": list(self.frame_size),
+            "fit": self.fit,
         }  # fmt: skip
         c = self.contour
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -174,6 +176,7 @@ class FaceAsset:
         glasses = WornGlasses.from_arrays(arrays)
         return cls(
             identity=meta["identity"], source=meta["source"], glasses=glasses,
+            fit=int(meta.get("fit", 0)),
             blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
             frame_center=tuple(meta["frame_center"]), frame_size=_frame_size(meta),
             albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
@@ -242,9 +245,10 @@ def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
 
 def build_asset(
     model: MorphableModel, result, maps, photo: np.ndarray, identity: str, source: str,
-    blendshapes: list[str], framing: float | str,
+    blendshapes: list[str], framing: float | str, fit: int = 0,
 ) -> FaceAsset:  # fmt: skip
-    """The face asset of one fit (``result``) and its texture ``maps`` on ``photo``."""
+    """The face asset of one fit (``result``, the identity's ``fit``-th) and its texture
+    ``maps`` on ``photo``."""
     missing = [b for b in blendshapes if b not in model.expression_names]
     if missing:
         raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
@@ -270,5 +274,5 @@ def build_asset(
         frame_center=centre, frame_size=frame_size,
         plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
-        original=frame_of(photo8, centre, frame_size)[2], glasses=glasses,
+        original=frame_of(photo8, centre, frame_size)[2], glasses=glasses, fit=fit,
     )  # fmt: skip

@@ -32,11 +32,21 @@ AUTO_PROCESS_CHUNKS = 8  # from 8 chunks (512 images) on, worker processes beat 
 
 @dataclass(frozen=True)
 class Task:
-    """One chunk of one identity."""
+    """One chunk of one identity, rendered from one of its fits (spec ``fits``)."""
 
     identity: str
     chunk: int
     views: tuple[tuple[int, View], ...]
+    fit: int = 0
+
+    @property
+    def asset(self) -> str:
+        """The key of its face asset in an engine's ``assets``."""
+        return asset_key(self.identity, self.fit)
+
+
+def asset_key(identity: str, fit: int) -> str:
+    return identity if fit == 0 else f"{identity}#{fit}"
 
 
 @functools.lru_cache(maxsize=8)
@@ -56,7 +66,7 @@ def _one_thread() -> None:
 
 def in_process(tasks, assets: dict[str, Path], settings) -> Iterator[tuple[Task, ChunkResult]]:
     for task in tasks:
-        yield task, _render_task(str(assets[task.identity]), task, settings)
+        yield task, _render_task(str(assets[task.asset]), task, settings)
 
 
 def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
@@ -68,9 +78,7 @@ def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
         queue = iter(tasks)
         try:
             for task in queue:
-                pending[pool.submit(_render_task, str(assets[task.identity]), task, settings)] = (
-                    task
-                )
+                pending[pool.submit(_render_task, str(assets[task.asset]), task, settings)] = task
                 if len(pending) >= 2 * workers:
                     break
             while pending:
@@ -80,7 +88,7 @@ def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
                     yield task, future.result()
                     nxt = next(queue, None)
                     if nxt is not None:
-                        pending[pool.submit(_render_task, str(assets[nxt.identity]), nxt,
+                        pending[pool.submit(_render_task, str(assets[nxt.asset]), nxt,
                                             settings)] = nxt  # fmt: skip
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -104,11 +112,11 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
                                f"{str(exc).splitlines()[0]}") from None  # fmt: skip
     try:
         remote = ray.remote(num_cpus=1)(_render_remote)
-        refs = {identity: ray.put(FaceAsset.load(path)) for identity, path in assets.items()}
+        refs = {key: ray.put(FaceAsset.load(path)) for key, path in assets.items()}
         limit = 2 * max(1, int(ray.cluster_resources().get("CPU", workers)))
         pending, queue = {}, iter(list(tasks))
         for task in queue:
-            pending[remote.remote(refs[task.identity], str(assets[task.identity]), task,
+            pending[remote.remote(refs[task.asset], str(assets[task.asset]), task,
                                   settings)] = task  # fmt: skip
             if len(pending) >= limit:
                 break
@@ -118,7 +126,7 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
             yield task, ray.get(done[0])
             nxt = next(queue, None)
             if nxt is not None:
-                pending[remote.remote(refs[nxt.identity], str(assets[nxt.identity]), nxt,
+                pending[remote.remote(refs[nxt.asset], str(assets[nxt.asset]), nxt,
                                       settings)] = nxt  # fmt: skip
     finally:
         if started:

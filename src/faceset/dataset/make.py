@@ -3,10 +3,14 @@
 1. find the identities of the input (inputs.py);
 2. fit each one's photo, or reuse the fit a previous run left in ``OUT/fits/<identity>``
    (several photos of one person: the most frontal, judged by a quick landmark fit of each),
-   and turn it into a face asset (asset.py);
-3. split each identity's views (spec.py, views.py) into chunks, skip the finished ones and
-   render the rest on an engine (engines.py, chunk.py), writing each chunk as it arrives
-   (writer.py);
+   and turn it into a face asset (asset.py); with spec ``fits`` n > 1, n fits from the
+   Differential Evolution seeds ``fit.seed`` + 0 .. n - 1 (the others in
+   ``OUT/fits/<identity>/fit<k>``): one photo leaves the 3D shape open, and fits that explain
+   it within a few percent of each other's image error differ in the cheeks and the nose, so
+   the views sample them (view i from fit i mod n; the labels' ``fit`` column);
+3. split each identity's views (spec.py, views.py) into chunks (per fit), skip the finished
+   ones and render the rest on an engine (engines.py, chunk.py), writing each chunk as it
+   arrives (writer.py);
 4. write the manifest, the metadata, views.png and the contact sheets.
 
 Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
@@ -18,7 +22,7 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -31,7 +35,7 @@ from ..model.morphable import MorphableModel
 from .asset import ASSET_FILE, FaceAsset, build_asset
 from .background import folder_images
 from .chunk import RenderSettings
-from .engines import Task, run
+from .engines import Task, asset_key, run
 from .inputs import Identity, find_identities
 from .plot import plot_views, write_contact_sheets
 from .spec import DatasetSpec
@@ -113,18 +117,22 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
 
 
 def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
-                  blendshapes: list[str], quiet: bool) -> Path:  # fmt: skip
-    """Fit one identity (or reuse its fit) and return its face asset's path."""
+                  blendshapes: list[str], quiet: bool, fit: int = 0) -> Path:  # fmt: skip
+    """Fit one identity (its ``fit``-th fit: the fit options' seed + ``fit``), or reuse that
+    fit, and return its face asset's path."""
     from ..fitting.pipeline import Fitter
     from ..fitting.report import save_fit
     from ..texture.extract import extract_texture
 
     options, method, texture_size = spec.fit_options()
+    options = replace(options, seed=options.seed + fit)
     fit_dir = out / "fits" / identity.name
     key = {
         "photos": input_digest(identity.photos), "model": model.name,
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
     }  # fmt: skip
+    if fit:
+        fit_dir, key["restart"] = fit_dir / f"fit{fit}", fit
     asset_path = fit_dir / ASSET_FILE
     saved_key = fit_dir / MAKE_KEY
     if asset_path.exists() and saved_key.exists() and json.loads(saved_key.read_text()) == key:
@@ -139,7 +147,7 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
                            result.landmark_vertices, texture_size, method)  # fmt: skip
     save_fit(result, model, photo, fit_dir, maps)
     asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
-                        spec.data["framing"])  # fmt: skip
+                        spec.data["framing"], fit)  # fmt: skip
     asset.save(asset_path)
     write_text(fit_dir / MAKE_KEY, json.dumps(key, indent=1))
     p = result.pose
@@ -148,10 +156,14 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
     return asset_path
 
 
-def chunks_of(identity: str, views: list[View]) -> list[Task]:
-    indexed = list(enumerate(views))
-    return [Task(identity, c, tuple(indexed[s : s + CHUNK_SIZE]))
-            for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))]  # fmt: skip
+def chunks_of(identity: str, views: list[View], fits: int = 1) -> list[Task]:
+    """The chunks of an identity's views: view i rendered from fit i mod ``fits``."""
+    tasks = []
+    for fit in range(fits):
+        indexed = list(enumerate(views))[fit::fits]
+        tasks += [Task(identity, len(tasks) + c, tuple(indexed[s : s + CHUNK_SIZE]), fit)
+                  for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))]  # fmt: skip
+    return tasks
 
 
 def make_dataset(
@@ -170,20 +182,25 @@ def make_dataset(
     blendshapes = sorted({k for v in views for k, _ in v.expression.weights})
     writer = DatasetWriter(out, spec)
     report = MakeReport(out)
-    assets: dict[str, Path] = {}
+    fits = spec.data["fits"]
+    assets: dict[str, Path] = {}  # engines.asset_key(identity, fit) -> face asset
     for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
                       len(identities) == 1, leave=False):  # fmt: skip
         try:
-            assets[ident.name] = prepare_asset(model, ident, spec, out, blendshapes, quiet)
+            for fit in range(fits):
+                assets[asset_key(ident.name, fit)] = prepare_asset(
+                    model, ident, spec, out, blendshapes, quiet, fit)  # fmt: skip
         except FacesetError as exc:
+            for fit in range(fits):
+                assets.pop(asset_key(ident.name, fit), None)
             if len(identities) == 1:
                 raise
             report.skipped.append(f"{ident.name}: {exc}")
             _note(f"{ident.name} skipped: {exc}", quiet)
     if not assets:
         raise FacesetError("no identity could be fitted: " + "; ".join(report.skipped))
-    report.identities = list(assets)
-    all_tasks = [t for name in assets for t in chunks_of(name, views)]
+    report.identities = [i.name for i in identities if i.name in assets]
+    all_tasks = [t for name in report.identities for t in chunks_of(name, views, fits)]
     todo = [t for t in all_tasks if not writer.is_done(t.identity, t.chunk)]
     images_todo = sum(len(t.views) for t in todo)
     background = spec.data["background"]

@@ -36,6 +36,7 @@ BACKGROUNDS = ("photo", "original", "colour", "random", "folder")
 EXTRA_OUTPUTS = ("mask", "depth", "normals")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
+MAX_FITS = 16
 
 DEFAULTS: dict = {
     "size": 128,
@@ -80,6 +81,7 @@ DEFAULTS: dict = {
     "seed": 0,
     "model": None,  # None: the model store's default
     "fit": {"optimizer": "de+lm", "texture": "projection", "texture_size": 512},
+    "fits": 1,  # n > 1: n fits of the photo (seeds fit.seed + 0 .. n - 1), view i from fit i mod n
 }
 
 
@@ -189,6 +191,7 @@ class DatasetSpec:
         _int(merged["jpeg_quality"], "jpeg_quality", 1, 100)
         _int(merged["supersample"], "supersample", 1, 4)
         _int(merged["seed"], "seed", 0, 2**32 - 1)
+        _int(merged["fits"], "fits", 1, MAX_FITS)
         if not isinstance(merged["lights"]["shadows"], bool):
             raise ParameterError(f"spec: lights.shadows must be true or false, "
                                  f"got {merged['lights']['shadows']!r}")  # fmt: skip
