@@ -303,6 +303,9 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
     # the synthetic views wear the input's glasses, as the real test images do, unless told
     assert pose["glasses"] == light["glasses"] == "worn"
     assert experiment_rendering("pose", {"glasses": "removed"})["glasses"] == "removed"
+    # ... and draw from several fits of the input photo
+    assert pose["fits"] == light["fits"] == 3
+    assert experiment_rendering("light", {"fits": 1})["fits"] == 1
 
 
 def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):

@@ -46,6 +46,7 @@ from .recognition import RECOGNISERS, accuracy_by_bin, leave_one_out, rate
 SAME_PERSON = 0.6  # dlib's threshold on its descriptor distance
 TRAINING_SETS = ("frontal", "uncontrolled", "controlled", "real")
 JITTER = 8  # + the base view: clusters of 9
+FITS = 3  # fits of each input photo the synthetic views are drawn from
 PROTOCOL_KEYS = ("views", "poses", "random", "jitter")  # the experiment makes the views
 TIGHT_MARGIN = 0.1  # a default frame this much (of its side) beyond the photo: a tight crop
 UNLIT_AZIMUTH = 90.0  # a lamp this far to the side leaves one cheek without direct light
@@ -216,9 +217,13 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
     fixed while the head turns (``lights.relative``), in front of the photo meshed on the
     fitted head (``background: original``, dataset/meshing.py): the hair, ears and neck beyond
     the model turn with the rendered head, and the room stays. Both wear the glasses the input
-    photo shows (``glasses: worn``, dataset/worn_glasses.py), as the real test images do."""
+    photo shows (``glasses: worn``, dataset/worn_glasses.py), as the real test images do, and
+    both draw their views from ``FITS`` fits of the input (spec ``fits``: one photo leaves the
+    shape open, and a single fit's seed moved Extended Yale B's recognition by up to 70 of 630
+    probes; docs/validation.md)."""
     base = dict(base)
     base.setdefault("glasses", "worn")
+    base.setdefault("fits", FITS)
     lights = dict(base.get("lights") or {})
     if factor == "light":
         base["poses"] = {"relative": True}
