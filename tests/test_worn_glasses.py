@@ -67,8 +67,10 @@ def _drawn(wearing, photo, scene, pose, face_depth=np.inf):
     image = np.zeros((camera.height, camera.width, 3), np.float32)
     alpha = np.zeros((camera.height, camera.width), np.float32)
     face, triangles = _fake_face(camera, face_depth if np.isfinite(face_depth) else 1e9)
-    wearing.draw(image, alpha, photo.astype(np.float32) / 255, face, triangles, scene.pose, pose,
-                 camera)  # fmt: skip
+    layer = wearing.layer(photo.astype(np.float32) / 255, face, triangles, scene.pose, pose,
+                          camera)  # fmt: skip
+    if layer is not None:
+        layer.over(image, alpha)
     return image, alpha
 
 

@@ -31,6 +31,7 @@ from .degrade import Applied, degrade, draw
 from .meshing import ImageMesh
 from .spec import DatasetSpec, Degradation
 from .views import View
+from .worn_glasses import Layer
 
 DEPTH_UNITS_PER_CM = 100  # depth PNGs: uint16 in 1/100 cm (0 where empty)
 LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering grid
@@ -239,6 +240,7 @@ def render_chunk(
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
         normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
+        glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
         scenes = [
             view_scene(
                 asset,
@@ -263,8 +265,13 @@ def render_chunk(
                                                     strict=True):  # fmt: skip
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
             if glasses is not None:
-                glasses.draw(image, alpha, photo_fine, project_view(coarse, scene.pose, fine),
-                             lod.triangles, asset.pose, scene.pose, fine)  # fmt: skip
+                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+                if key not in glasses_of_pose:  # the grid repeats each pose per light
+                    glasses_of_pose[key] = glasses.layer(
+                        photo_fine, project_view(coarse, scene.pose, fine), lod.triangles,
+                        asset.pose, scene.pose, fine)  # fmt: skip
+                if glasses_of_pose[key] is not None:
+                    glasses_of_pose[key].over(image, alpha)
             image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)

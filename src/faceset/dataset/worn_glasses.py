@@ -108,19 +108,18 @@ class WornGlasses:
                    np.concatenate(sources).astype(np.float32),
                    np.concatenate(opacity).astype(np.float32))  # fmt: skip
 
-    def draw(self, image: np.ndarray, alpha: np.ndarray, photo: np.ndarray, face: Projected,
-             face_triangles: np.ndarray, fitted: Pose, pose: Pose,
-             camera: Camera) -> None:  # fmt: skip
-        """Draw the frame at ``pose`` over a render (``image`` (H, W, 3), coverage ``alpha``,
-        both changed in place) of the face ``face_triangles`` projected as ``face`` by
-        ``camera``; ``photo`` is the fit's photo at ``camera``'s grid (the output frame at
-        this resolution), ``fitted`` the pose it was taken at."""
-        h, w = image.shape[:2]
+    def layer(self, photo: np.ndarray, face: Projected, face_triangles: np.ndarray,
+              fitted: Pose, pose: Pose, camera: Camera) -> Layer | None:  # fmt: skip
+        """The frame at ``pose`` in front of the face ``face_triangles`` projected as ``face``
+        by ``camera`` (None where none of it shows); ``photo`` is the fit's photo at
+        ``camera``'s grid (the output frame at this resolution), ``fitted`` the pose it was
+        taken at. The same under every light: made once per pose."""
+        h, w = camera.height, camera.width
         perspective = camera.projection == "perspective"
         at = view(self.vertices, pose, camera)
         frame = rasterize(at.xy, at.depth, self.triangles, h, w, perspective)
         if not frame.mask.any():
-            return
+            return None
         face_raster = rasterize(face.xy, face.depth, face_triangles, h, w, perspective,
                                 cull_back=True)  # fmt: skip
         shown = frame.mask & (~face_raster.mask | (frame.depth < face_raster.depth - NEARER))
@@ -129,9 +128,24 @@ class WornGlasses:
         source_maps(frame.triangle, frame.barycentric, self.triangles, source, map_x, map_y)
         colour = cv2.remap(photo, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         corners = self.triangles[frame.triangle[shown]]
-        o = np.einsum("nk,nk->n", frame.barycentric[shown], self.opacity[corners])[:, None]
-        image[shown] = (1.0 - o) * image[shown] + o * colour[shown]
-        alpha[shown] = np.maximum(alpha[shown], o[:, 0])
+        opacity = np.einsum("nk,nk->n", frame.barycentric[shown], self.opacity[corners])
+        return Layer(shown, colour[shown], opacity.astype(np.float32))
+
+
+@dataclass(frozen=True)
+class Layer:
+    """What of the frame one view shows: its pixels, their colours and opacities."""
+
+    shown: np.ndarray  # (H, W) bool
+    colour: np.ndarray  # (n, 3) at the shown pixels
+    opacity: np.ndarray  # (n,)
+
+    def over(self, image: np.ndarray, alpha: np.ndarray) -> None:
+        """Composite the frame over a render (``image`` (H, W, 3), coverage ``alpha``, both
+        changed in place)."""
+        o = self.opacity[:, None]
+        image[self.shown] = (1.0 - o) * image[self.shown] + o * self.colour
+        alpha[self.shown] = np.maximum(alpha[self.shown], self.opacity)
 
 
 def _photo_to_plane(plane_z: float, pose: Pose, camera: Camera):
