@@ -144,10 +144,10 @@ def test_the_spec_knows_glasses():
         DatasetSpec.parse({"glasses": "sunglasses"})
 
 
-def test_a_dataset_wears_the_photos_glasses(tmp_path, photos, synthetic):  # noqa: F811
-    """``faceset make`` on the photo with the painted frame: the face asset keeps the frame
-    (saved and loaded), ``glasses: worn`` draws it at the photo's pose where the photo has it
-    (dark) and ``removed`` leaves the skin there."""
+def test_a_dataset_wears_the_photos_glasses(tmp_path, photos, synthetic, capsys):  # noqa: F811
+    """``faceset make`` on the photo with the painted frame: it says what it found, the face
+    asset keeps the frame (saved and loaded), ``glasses: worn`` draws it at the photo's pose
+    where the photo has it (dark) and ``removed`` leaves the skin there."""
     _, _, landmarks, _, painted, frame = photos
     write_image(tmp_path / "ann.png", painted)
     write_landmarks(tmp_path / "ann.pts", landmarks)
@@ -158,7 +158,10 @@ def test_a_dataset_wears_the_photos_glasses(tmp_path, photos, synthetic):  # noq
     for glasses in ("removed", "worn"):
         out = tmp_path / glasses
         make_dataset(tmp_path / "ann.png", out, DatasetSpec.parse({**base, "glasses": glasses}),
-                     synthetic, quiet=True)  # fmt: skip
+                     synthetic)  # fmt: skip
+        said = capsys.readouterr().err
+        assert "ann: glasses found in ann.png" in said
+        assert ("views wear them" in said) == (glasses == "worn")
         images[glasses] = [read_image(out / f"images/ann/{i:06d}.png").astype(float)
                            for i in (0, 1)]  # fmt: skip
     asset = FaceAsset.load(tmp_path / "worn/fits/ann" / ASSET_FILE)

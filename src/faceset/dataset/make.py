@@ -145,6 +145,11 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
         _note(f"{identity.name}: {message}", quiet)
     maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,
                            result.landmark_vertices, texture_size, method)  # fmt: skip
+    if maps.glasses is not None and maps.glasses.detected and not fit:
+        worn = spec.data["glasses"] == "worn"
+        _note(f"{identity.name}: glasses found in {photo_path.name}: kept off the skin; the "
+              + ("views wear them" if worn else "views show the face without them (spec "
+                 "glasses: worn draws them)"), quiet)  # fmt: skip
     save_fit(result, model, photo, fit_dir, maps)
     asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
                         spec.data["framing"], fit)  # fmt: skip
