@@ -116,28 +116,42 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
     return best
 
 
-def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
-                  blendshapes: list[str], quiet: bool, fit: int = 0) -> Path:  # fmt: skip
-    """Fit one identity (its ``fit``-th fit: the fit options' seed + ``fit``), or reuse that
-    fit, and return its face asset's path."""
+def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
+                   blendshapes: list[str], quiet: bool) -> list[Path]:  # fmt: skip
+    """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
+    reuse those fits, and return their face assets' paths. The photo (the most frontal of
+    several) is chosen once, and only if a fit is missing."""
+    key = {
+        "photos": input_digest(identity.photos), "model": model.name,
+        "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
+    }  # fmt: skip
+    paths, photo_path = [], None
+    for fit in range(spec.data["fits"]):
+        fit_dir = out / "fits" / identity.name
+        fit_key = dict(key)
+        if fit:
+            fit_dir, fit_key["restart"] = fit_dir / f"fit{fit}", fit
+        asset_path, saved_key = fit_dir / ASSET_FILE, fit_dir / MAKE_KEY
+        if not (asset_path.exists() and saved_key.exists()
+                and json.loads(saved_key.read_text()) == fit_key):  # fmt: skip
+            if photo_path is None:
+                photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
+            _fit_asset(model, identity, spec, photo_path, fit, fit_dir, blendshapes, quiet)
+            write_text(saved_key, json.dumps(fit_key, indent=1))
+        paths.append(asset_path)
+    return paths
+
+
+def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, photo_path: Path,
+               fit: int, fit_dir: Path, blendshapes: list[str], quiet: bool) -> None:  # fmt: skip
+    """Fit ``photo_path`` with the fit options' seed + ``fit`` and write the fit and its face
+    asset into ``fit_dir``."""
     from ..fitting.pipeline import Fitter
     from ..fitting.report import save_fit
     from ..texture.extract import extract_texture
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
-    fit_dir = out / "fits" / identity.name
-    key = {
-        "photos": input_digest(identity.photos), "model": model.name,
-        "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
-    }  # fmt: skip
-    if fit:
-        fit_dir, key["restart"] = fit_dir / f"fit{fit}", fit
-    asset_path = fit_dir / ASSET_FILE
-    saved_key = fit_dir / MAKE_KEY
-    if asset_path.exists() and saved_key.exists() and json.loads(saved_key.read_text()) == key:
-        return asset_path
-    photo_path = choose_photo(model, identity, options, quiet)
     photo = read_image(photo_path)
     marks, markup = sidecar_landmarks(photo_path)
     result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
@@ -153,12 +167,10 @@ def prepare_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, 
     save_fit(result, model, photo, fit_dir, maps)
     asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
                         spec.data["framing"], fit)  # fmt: skip
-    asset.save(asset_path)
-    write_text(fit_dir / MAKE_KEY, json.dumps(key, indent=1))
+    asset.save(fit_dir / ASSET_FILE)
     p = result.pose
     _note(f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
           f"NME {result.nme:.3f})", quiet)  # fmt: skip
-    return asset_path
 
 
 def chunks_of(identity: str, views: list[View], fits: int = 1) -> list[Task]:
@@ -192,16 +204,14 @@ def make_dataset(
     for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
                       len(identities) == 1, leave=False):  # fmt: skip
         try:
-            for fit in range(fits):
-                assets[asset_key(ident.name, fit)] = prepare_asset(
-                    model, ident, spec, out, blendshapes, quiet, fit)  # fmt: skip
+            paths = prepare_assets(model, ident, spec, out, blendshapes, quiet)
         except FacesetError as exc:
-            for fit in range(fits):
-                assets.pop(asset_key(ident.name, fit), None)
             if len(identities) == 1:
                 raise
             report.skipped.append(f"{ident.name}: {exc}")
             _note(f"{ident.name} skipped: {exc}", quiet)
+            continue
+        assets.update((asset_key(ident.name, fit), p) for fit, p in enumerate(paths))
     if not assets:
         raise FacesetError("no identity could be fitted: " + "; ".join(report.skipped))
     report.identities = [i.name for i in identities if i.name in assets]
