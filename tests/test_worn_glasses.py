@@ -11,7 +11,7 @@ from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
 from faceset.dataset.worn_glasses import WornGlasses
 from faceset.errors import ParameterError
-from faceset.geometry.projection import Projected, view
+from faceset.geometry.projection import view
 from faceset.image.io import read_image, write_image
 from faceset.image.landmarks import write_landmarks
 from faceset.render import MeshRenderer
@@ -53,22 +53,12 @@ def test_the_lenses_are_traced_on_the_painted_rims(photos, worn):  # noqa: F811
     assert left[0, 0] == left[:, 0].min() and right[0, 0] == right[:, 0].max()
 
 
-def _fake_face(camera, depth: float) -> tuple[Projected, np.ndarray]:
-    """A face that is one square over the whole frame at ``depth``."""
-    w, h = camera.width, camera.height
-    xy = np.array([[-1, -1], [w + 1, -1], [w + 1, h + 1], [-1, h + 1]], np.float32)
-    face = Projected(world=np.zeros((4, 3), np.float32), xy=xy, depth=np.full(4, depth,
-                     np.float32))  # fmt: skip
-    return face, np.array([[0, 2, 1], [0, 3, 2]], np.int32)
-
-
 def _drawn(wearing, photo, scene, pose, face_depth=np.inf):
     camera = scene.camera
     image = np.zeros((camera.height, camera.width, 3), np.float32)
     alpha = np.zeros((camera.height, camera.width), np.float32)
-    face, triangles = _fake_face(camera, face_depth if np.isfinite(face_depth) else 1e9)
-    layer = wearing.layer(photo.astype(np.float32) / 255, face, triangles, scene.pose, pose,
-                          camera)  # fmt: skip
+    depth = np.full((camera.height, camera.width), face_depth, np.float32)  # a face over all
+    layer = wearing.layer(photo.astype(np.float32) / 255, depth, scene.pose, pose, camera)
     if layer is not None:
         layer.over(image, alpha)
     return image, alpha

@@ -256,20 +256,20 @@ def render_chunk(
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
             meshed = meshed_photo(asset, camera, fine, weights)
-        images, coverage = renderer.render_batch(
+        images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
             texture=asset.albedo,
+            with_depth=True,
         )
-        for (index, v), scene, image, alpha in zip(members, scenes, images, coverage,
-                                                    strict=True):  # fmt: skip
+        for (index, v), scene, image, alpha, depth in zip(members, scenes, images, coverage,
+                                                           depths, strict=True):  # fmt: skip
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
             if glasses is not None:
                 key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
                 if key not in glasses_of_pose:  # the grid repeats each pose per light
-                    glasses_of_pose[key] = glasses.layer(
-                        photo_fine, project_view(coarse, scene.pose, fine), lod.triangles,
-                        asset.pose, scene.pose, fine)  # fmt: skip
+                    glasses_of_pose[key] = glasses.layer(photo_fine, depth, asset.pose,
+                                                         scene.pose, fine)  # fmt: skip
                 if glasses_of_pose[key] is not None:
                     glasses_of_pose[key].over(image, alpha)
             image, alpha = downsample(image, ss), downsample(alpha, ss)

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..geometry.projection import Projected, view
+from ..geometry.projection import view
 from ..render.raster import rasterize
 from ..scene import Camera, Pose
 from .meshing import source_maps
@@ -108,21 +108,20 @@ class WornGlasses:
                    np.concatenate(sources).astype(np.float32),
                    np.concatenate(opacity).astype(np.float32))  # fmt: skip
 
-    def layer(self, photo: np.ndarray, face: Projected, face_triangles: np.ndarray,
-              fitted: Pose, pose: Pose, camera: Camera) -> Layer | None:  # fmt: skip
-        """The frame at ``pose`` in front of the face ``face_triangles`` projected as ``face``
-        by ``camera`` (None where none of it shows); ``photo`` is the fit's photo at
-        ``camera``'s grid (the output frame at this resolution), ``fitted`` the pose it was
-        taken at. The same under every light: made once per pose."""
+    def layer(self, photo: np.ndarray, face_depth: np.ndarray, fitted: Pose, pose: Pose,
+              camera: Camera) -> Layer | None:  # fmt: skip
+        """The frame at ``pose`` in front of the rendered face, whose z-buffer by ``camera``
+        is ``face_depth`` (H, W; +inf where empty; MeshRenderer.render_batch's), or None
+        where none of it shows; ``photo`` is the fit's photo at ``camera``'s grid (the output
+        frame at this resolution), ``fitted`` the pose it was taken at. The same under every
+        light: made once per pose."""
         h, w = camera.height, camera.width
-        perspective = camera.projection == "perspective"
         at = view(self.vertices, pose, camera)
-        frame = rasterize(at.xy, at.depth, self.triangles, h, w, perspective)
+        frame = rasterize(at.xy, at.depth, self.triangles, h, w,
+                          camera.projection == "perspective")  # fmt: skip
         if not frame.mask.any():
             return None
-        face_raster = rasterize(face.xy, face.depth, face_triangles, h, w, perspective,
-                                cull_back=True)  # fmt: skip
-        shown = frame.mask & (~face_raster.mask | (frame.depth < face_raster.depth - NEARER))
+        shown = frame.mask & (frame.depth < face_depth - NEARER)
         source = view(self.sources, fitted, camera).xy
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
         source_maps(frame.triangle, frame.barycentric, self.triangles, source, map_x, map_y)

@@ -267,12 +267,14 @@ class MeshRenderer:
         scenes: Sequence[Scene],
         colours: np.ndarray | None = None,
         texture: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        with_depth: bool = False,
+    ) -> tuple[np.ndarray, ...]:
         """Render B parameter sets at once: vertices (B, N, 3) or (N, 3) shared, one scene
         each (all with the same camera), colours (B, N, 3) or (N, 3) shared.
 
-        Returns premultiplied images (B, H, W, 3) in [0, 1] and coverage masks (B, H, W).
-        The batch is split over numba's threads (``NUMBA_NUM_THREADS``).
+        Returns premultiplied images (B, H, W, 3) in [0, 1] and coverage masks (B, H, W);
+        ``with_depth`` adds the z-buffers (B, H, W), the nearest depth per pixel (+inf where
+        empty). The batch is split over numba's threads (``NUMBA_NUM_THREADS``).
         """
         scenes = list(scenes)
         batch = len(scenes)
@@ -330,4 +332,4 @@ class MeshRenderer:
             model_normals, normal_maps, xy, depth, world, normals, image, coverage, depth_buf,
             tri_buf, bary_buf,
         )  # fmt: skip
-        return image, coverage
+        return (image, coverage, depth_buf) if with_depth else (image, coverage)
