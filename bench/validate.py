@@ -25,6 +25,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default="pointing04,yaleb")
     parser.add_argument("--out", type=Path, default=REPO / "bench-out" / "validate")
+    parser.add_argument(
+        "--recognisers",
+        default="eigenfaces,embedding",
+        help="eigenfaces alone skips dlib's descriptors: several times faster",
+    )
     args = parser.parse_args()
     data = shared_dir() / "data"
     for name in args.sets.split(","):
@@ -32,7 +37,8 @@ def main() -> None:
         out = args.out / name
         print(f"== {name}: {root}", flush=True)
         subprocess.run([sys.executable, "-m", "faceset.cli", "-q", "validate", "--real",
-                        str(root), "--labels", str(root / "labels.csv"), "-o", str(out)],
+                        str(root), "--labels", str(root / "labels.csv"), "-o", str(out),
+                        "--recognisers", args.recognisers],
                        check=True)  # fmt: skip
         print((out / "report.md").read_text())
 

@@ -57,6 +57,22 @@ def test_sample_modes_side_by_side(tmp_path, capsys):
         (["sample", "-o", "X", "--modes", "99", "--model", "synthetic"], "has 30 shape modes"),
         (["sample", "-o", "X", "--model", "/no/such/model.npz"], "does not exist"),
         (["models", "info", "nosuch"], "is not installed"),
+        (
+            [
+                "validate",
+                "--real",
+                "X",
+                "--labels",
+                "X",
+                "-o",
+                "X",
+                "--recognisers",
+                "pca",
+                "--model",
+                "synthetic",
+            ],
+            "recognisers are eigenfaces, embedding (got pca)",
+        ),
     ],
 )
 def test_bad_parameters_are_one_line_errors(tmp_path, capsys, argv, message):

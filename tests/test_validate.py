@@ -165,6 +165,31 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
 
 
+def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synthetic,
+                                                 monkeypatch):  # fmt: skip
+    """``recognisers=("eigenfaces",)``: the same protocol and counts, no dlib descriptor
+    computed (the quick run to try a change), and a report that says what was not measured."""
+    from faceset.validate import faces
+    from faceset.validate.experiment import run_validation
+
+    def no_descriptor(*args, **kwargs):
+        raise AssertionError("a descriptor was computed")
+
+    monkeypatch.setattr(faces, "face_descriptor", no_descriptor)
+    spec = {"size": 64, "fits": 1, "fit": {"optimizer": "lm", "shape_modes": 10,
+                                          "texture_size": 128}}  # fmt: skip
+    results = run_validation(synthetic_set, synthetic_set / "labels.csv", tmp_path / "out",
+                             synthetic, spec, quiet=True, recognisers=("eigenfaces",))  # fmt: skip
+    assert list(results["recognition"]) == ["eigenfaces"] and "identity" not in results
+    table = results["recognition"]["eigenfaces"]
+    assert table["controlled"]["overall"][1] == 6 and table["real"]["30-45"][1] == 2
+    text = write_report(results, tmp_path / "out").read_text()
+    assert "## Recognition: eigenfaces" in text and "## Recognition: embedding" not in text
+    assert "Not measured: this run used only eigenfaces." in text
+    assert (tmp_path / "out/accuracy_eigenfaces.png").is_file()
+    assert not (tmp_path / "out/identity.png").exists()
+
+
 def _face_marks(x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
     """68 landmarks spanning the box, the nose line (27-30) at its middle."""
     marks = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]] * 17, float)

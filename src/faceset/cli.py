@@ -224,7 +224,8 @@ def _cmd_validate(args) -> int:
         DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
     model = load_model(args.model or spec.get("model"))
     results = run_validation(args.real, args.labels, args.output, model, spec,
-                             max_yaw=args.max_yaw, quiet=args.quiet)  # fmt: skip
+                             max_yaw=args.max_yaw, quiet=args.quiet,
+                             recognisers=tuple(args.recognisers.split(",")))  # fmt: skip
     report = write_report(results, Path(args.output))
     unfound = results["real_faces_found_by"].get("full image", 0)
     if unfound:
@@ -402,6 +403,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "are the protocol's)")  # fmt: skip
     p.add_argument("--max-yaw", type=float, default=45.0, metavar="DEGREES",
                    help="test poses up to this |yaw|")  # fmt: skip
+    p.add_argument(
+        "--recognisers",
+        default="eigenfaces,embedding",
+        metavar="LIST",
+        help="eigenfaces and/or embedding (dlib's; with it the identity checks), "
+        "comma-separated (default: both; eigenfaces alone is several times faster)",
+    )
     _model_option(p)
     p.set_defaults(func=_cmd_validate)
 

@@ -178,15 +178,15 @@ def _grey(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float64)
 
 
-def _real_faces(images: list[RealImage], quiet: bool) -> dict[Path, Face]:
+def _real_faces(images: list[RealImage], quiet: bool, embed: bool) -> dict[Path, Face]:
     faces = {}
     for im in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
         rgb = read_image(im.path)
-        faces[im.path] = describe(rgb, *find_landmarks(rgb, im.box))
+        faces[im.path] = describe(rgb, *find_landmarks(rgb, im.box), embed=embed)
     return faces
 
 
-def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]:
+def _synthetic_faces(out: Path, factor: str, quiet: bool, embed: bool) -> list[SyntheticFace]:
     rows = pq.read_table(out / "manifest.parquet").to_pylist()
     faces = []
     for r in tqdm(rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet,
@@ -195,7 +195,8 @@ def _synthetic_faces(out: Path, factor: str, quiet: bool) -> list[SyntheticFace]
         marks = np.reshape(r["landmarks"], (68, 2))
         condition = ((r["yaw"], r["pitch"]) if factor == "pose"
                      else (r["light_azimuth"], r["light_elevation"]))  # fmt: skip
-        faces.append(SyntheticFace(r["identity"], r["kind"], condition, describe(rgb, marks)))
+        faces.append(SyntheticFace(r["identity"], r["kind"], condition,
+                                   describe(rgb, marks, embed=embed)))  # fmt: skip
     return faces
 
 
@@ -246,14 +247,25 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
 
 def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
                    model: MorphableModel, spec: dict | None = None, max_yaw: float = 45.0,
-                   quiet: bool = False) -> dict:  # fmt: skip
+                   quiet: bool = False, recognisers: tuple[str, ...] = tuple(RECOGNISERS)
+                   ) -> dict:  # fmt: skip
     """Run the whole experiment; returns the results (also written as results.json).
+
+    ``recognisers``: those of ``RECOGNISERS`` to run. Without dlib's ("embedding") no
+    descriptor is computed and there is no identity preservation: a run to try a change with
+    eigenfaces takes a fraction of the time (dlib's descriptors, some ten images a second,
+    are most of a full run's hour on Extended Yale B).
 
     ``spec``: a partial dataset spec for the synthetic images; the keys that make views
     (``PROTOCOL_KEYS`` and the light grid) are the protocol's and are ignored, the light's
     rendering options (shadows, ambient_share, relative) are kept. Without a ``framing`` in
     ``spec``, tight-cropped inputs are framed by their own photo (``tight_crops``)."""
     out = Path(out)
+    unknown = [r for r in recognisers if r not in RECOGNISERS]
+    if unknown or not recognisers:
+        raise ParameterError(f"validate: recognisers are {', '.join(RECOGNISERS)} (got "
+                             f"{', '.join(recognisers) or 'none'})")  # fmt: skip
+    embed = "embedding" in recognisers
     images, factor = read_labels(labels, real_dir)
     splits = split(images, factor, max_yaw=max_yaw)
     base = {"size": 128, **{k: v for k, v in (spec or {}).items() if k not in PROTOCOL_KEYS}}
@@ -263,7 +275,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         raise ParameterError("validate: lights.relative is for pose experiments (a light "
                              "experiment's labels are absolute directions)")  # fmt: skip
     tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
-    real = _real_faces(tested, quiet)
+    real = _real_faces(tested, quiet, embed)
     inputs = out / "inputs"
     inputs.mkdir(parents=True, exist_ok=True)
     for identity, (frontal, _) in splits.items():
@@ -289,7 +301,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         if name != "controlled" and fits.is_dir() and not target.exists():
             shutil.copytree(fits, target)  # one fit per identity serves both sets
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
-    synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet)
+    synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet, embed)
                  for name in specs}  # fmt: skip
     found_by = Counter(real[im.path].found_by for im in tested)
     results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
@@ -301,7 +313,8 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     truth = [p.identity for p in probes]
     bins = [condition_bin(factor, p.condition(factor)) for p in probes]
     inputs_list = [frontal for frontal, _ in splits.values()]
-    for rec_name, recogniser in RECOGNISERS.items():
+    for rec_name in recognisers:
+        recogniser = RECOGNISERS[rec_name]
 
         def vectors(faces, rec_name=rec_name):
             return np.array([f.grey if rec_name == "eigenfaces" else f.embedding for f in faces])
@@ -327,7 +340,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         results["per_identity"][rec_name] = {
             name: accuracy_by_bin(predictions[name], truth, truth) for name in TRAINING_SETS
         }
-    results["identity"] = identity_preservation(factor, splits, real, synthetic["controlled"])
+    if embed:
+        results["identity"] = identity_preservation(factor, splits, real,
+                                                    synthetic["controlled"])  # fmt: skip
     results["fidelity"] = {
         identity: json.loads((out / "synthetic/controlled/fits" / identity / "fit.json")
                              .read_text()).get("fidelity", {})

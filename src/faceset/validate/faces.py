@@ -19,7 +19,7 @@ LEFT_EYE, RIGHT_EYE = (0.32, 0.38), (0.68, 0.38)  # where the eye centres go, in
 @dataclass(frozen=True)
 class Face:
     grey: np.ndarray  # (CROP * CROP,) float32, aligned, histogram-equalised, zero mean
-    embedding: np.ndarray  # (128,)
+    embedding: np.ndarray  # (128,); (0,) where the run does not use dlib's recogniser
     landmarks: np.ndarray  # (68, 2)
     found_by: str = "rendered"  # how the face was found: a detector, "labelled", "full image"
 
@@ -55,7 +55,9 @@ def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np
     return vector / max(float(np.linalg.norm(vector)), 1e-6)
 
 
-def describe(rgb: np.ndarray, landmarks: np.ndarray, found_by: str = "rendered") -> Face:
-    """Both recognisers' views of one face with known landmarks."""
-    return Face(aligned_grey(rgb, landmarks), face_descriptor(rgb, landmarks), landmarks,
-                found_by)  # fmt: skip
+def describe(rgb: np.ndarray, landmarks: np.ndarray, found_by: str = "rendered",
+             embed: bool = True) -> Face:  # fmt: skip
+    """Both recognisers' views of one face with known landmarks (without ``embed`` only the
+    eigenface crop: dlib's descriptor is most of a run's time)."""
+    embedding = face_descriptor(rgb, landmarks) if embed else np.zeros(0, np.float32)
+    return Face(aligned_grey(rgb, landmarks), embedding, landmarks, found_by)

@@ -65,7 +65,9 @@ def plot_results(results: dict, out: Path) -> list[str]:
         ax.legend(fontsize=7)
         save_figure(fig, out / f"subjects_{rec}.png")
         written += [f"accuracy_{rec}.png", f"subjects_{rec}.png"]
-    ident = results["identity"]
+    ident = results.get("identity")
+    if ident is None:  # a run without dlib's recogniser
+        return written
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
     within = ident["within_same_person"]
     real_within = ident.get("real_within_same_person", {})  # absent from older results.json
@@ -104,6 +106,23 @@ def ambient_line(ambient: dict) -> str:
     return line + "."
 
 
+def _identity_lines(ident: dict, factor: str) -> list[str]:
+    """The report's identity preservation table (experiment.identity_preservation)."""
+    within, ratio = ident["within_same_person"], ident["matched_ratio"]
+    real_within = ident.get("real_within_same_person", {})
+    lines = ["## Identity preservation (dlib)", "", "| bin | synthetic within 0.6 of the input "
+             f"| real test photos within 0.6 of the input | {factor}-matched ratio |",
+             "|---|---|---|---|"]  # fmt: skip
+
+    def share(counts: dict, b: str) -> str:
+        return f"{100 * counts[b][2]:.1f}% ({counts[b][0]}/{counts[b][1]})" if b in counts else "-"
+
+    for b in sorted(set(within) | set(ratio), key=lambda k: -1 if k == "overall" else bin_order(k)):
+        r = f"{ratio[b][0]:.3f} (n={ratio[b][1]})" if b in ratio else "-"
+        lines.append(f"| {b} | {share(within, b)} | {share(real_within, b)} | {r} |")
+    return [*lines, "", "![identity](identity.png)", ""]
+
+
 def write_report(results: dict, out: Path) -> Path:
     """results.json, the plots and report.md in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -134,20 +153,13 @@ def write_report(results: dict, out: Path) -> Path:
         lines.append("| gap closed (c-a)/(d-a) | " + " | ".join(
             _percent(gap_closed(table, b), "no gap (d <= a)") for b in bins) + " |")  # fmt: skip
         lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
-    ident = results["identity"]
-    within, ratio = ident["within_same_person"], ident["matched_ratio"]
-    real_within = ident.get("real_within_same_person", {})
-    lines += ["## Identity preservation (dlib)", "", "| bin | synthetic within 0.6 of the input "
-              f"| real test photos within 0.6 of the input | {factor}-matched ratio |",
-              "|---|---|---|---|"]  # fmt: skip
-
-    def share(counts: dict, b: str) -> str:
-        return f"{100 * counts[b][2]:.1f}% ({counts[b][0]}/{counts[b][1]})" if b in counts else "-"
-
-    for b in sorted(set(within) | set(ratio), key=lambda k: -1 if k == "overall" else bin_order(k)):
-        r = f"{ratio[b][0]:.3f} (n={ratio[b][1]})" if b in ratio else "-"
-        lines.append(f"| {b} | {share(within, b)} | {share(real_within, b)} | {r} |")
-    lines += ["", "![identity](identity.png)", "", "## Fidelity at the input view", ""]
+    if results.get("identity") is not None:
+        lines += _identity_lines(results["identity"], factor)
+    else:
+        lines += ["## Identity preservation (dlib)", "",
+                  "Not measured: this run used only " + ", ".join(results["recognition"]) + ".",
+                  ""]  # fmt: skip
+    lines += ["## Fidelity at the input view", ""]
     lines += ["| identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|"]
     for identity, f in results["fidelity"].items():
         if f:
