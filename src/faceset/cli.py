@@ -223,9 +223,10 @@ def _cmd_validate(args) -> int:
         spec = read_spec_file(args.spec) or {}
         DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
     model = load_model(args.model or spec.get("model"))
+    recognisers = tuple(dict.fromkeys(args.recognisers.split(",")))  # each named once
     results = run_validation(args.real, args.labels, args.output, model, spec,
                              max_yaw=args.max_yaw, quiet=args.quiet,
-                             recognisers=tuple(args.recognisers.split(",")))  # fmt: skip
+                             recognisers=recognisers)  # fmt: skip
     report = write_report(results, Path(args.output))
     unfound = results["real_faces_found_by"].get("full image", 0)
     if unfound:
