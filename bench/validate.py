@@ -25,21 +25,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default="pointing04,yaleb")
     parser.add_argument("--out", type=Path, default=REPO / "bench-out" / "validate")
-    parser.add_argument(
-        "--recognisers",
-        default="eigenfaces,embedding",
-        help="eigenfaces alone skips dlib's descriptors: several times faster",
-    )
+    parser.add_argument("--recognisers", metavar="LIST",
+                        help="passed to validate (default: both; eigenfaces alone skips "
+                        "dlib's descriptors, several times faster)")  # fmt: skip
     args = parser.parse_args()
     data = shared_dir() / "data"
     for name in args.sets.split(","):
         root = data / SETS[name]
         out = args.out / name
         print(f"== {name}: {root}", flush=True)
+        chosen = ["--recognisers", args.recognisers] if args.recognisers else []
         subprocess.run([sys.executable, "-m", "faceset.cli", "-q", "validate", "--real",
                         str(root), "--labels", str(root / "labels.csv"), "-o", str(out),
-                        "--recognisers", args.recognisers],
-                       check=True)  # fmt: skip
+                        *chosen], check=True)  # fmt: skip
         print((out / "report.md").read_text())
 
 

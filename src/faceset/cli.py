@@ -223,10 +223,11 @@ def _cmd_validate(args) -> int:
         spec = read_spec_file(args.spec) or {}
         DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
     model = load_model(args.model or spec.get("model"))
-    recognisers = tuple(dict.fromkeys(args.recognisers.split(",")))  # each named once
+    chosen = {}  # run_validation's default: every recogniser
+    if args.recognisers is not None:
+        chosen["recognisers"] = tuple(dict.fromkeys(args.recognisers.split(",")))  # each once
     results = run_validation(args.real, args.labels, args.output, model, spec,
-                             max_yaw=args.max_yaw, quiet=args.quiet,
-                             recognisers=recognisers)  # fmt: skip
+                             max_yaw=args.max_yaw, quiet=args.quiet, **chosen)  # fmt: skip
     report = write_report(results, Path(args.output))
     unfound = results["real_faces_found_by"].get("full image", 0)
     if unfound:
@@ -406,10 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="test poses up to this |yaw|")  # fmt: skip
     p.add_argument(
         "--recognisers",
-        default="eigenfaces,embedding",
         metavar="LIST",
-        help="eigenfaces and/or embedding (dlib's; with it the identity checks), "
-        "comma-separated (default: both; eigenfaces alone is several times faster)",
+        help="eigenfaces and/or embedding (dlib's, with the identity checks), "
+        "comma-separated; default both (eigenfaces alone: several times faster)",
     )
     _model_option(p)
     p.set_defaults(func=_cmd_validate)
