@@ -62,7 +62,8 @@ def plot_results(results: dict, out: Path) -> list[str]:
         ax.set_xticks(np.arange(len(ids)) + 0.4 - width / 2, ids, rotation=30, fontsize=8)
         ax.set(ylabel="recognition rate (%)", ylim=(0, 102),
                title=f"{rec}: per subject and training set (Fig 6.10)")  # fmt: skip
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.22))  # below:
+        # inside the axes it hid the first subjects' bars
         save_figure(fig, out / f"subjects_{rec}.png")
         written += [f"accuracy_{rec}.png", f"subjects_{rec}.png"]
     ident = results.get("identity")
