@@ -153,7 +153,7 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     report = write_report(results, tmp_path / "out")
     text = report.read_text()
     assert "gap closed" in text and "(d) real (leave-one-out)" in text
-    assert "How the real images' faces were found" in text
+    assert "How the real images' landmarks were found" in text
     assert "real test photos within 0.6 of the input" in text
     # what produced the figures: the package versions
     software = results["software"]
@@ -259,6 +259,31 @@ def test_the_ambient_share_is_what_the_unlit_cheek_gets(tmp_path):
         "Ambient share of the light, from the unlit side: 0.070 (median of p 0.050"
     )
     assert line.endswith("the room alone, from the ambient-only images: 0.010.")
+
+
+def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, synthetic):
+    """Camera and pose are held under every lamp: a test image takes its input photo's
+    landmarks (not its own: its face is 12 px to the side here), a pose experiment's test
+    image its own, and an image of another size than its input photo is refused."""
+    from faceset.validate.experiment import INPUT_LANDMARKS, _real_faces
+
+    photo = synthetic_photo(synthetic, np.random.default_rng(3), size=160, noise=0.0,
+                            pose=Pose(yaw=0.0)).image  # fmt: skip
+    write_image(tmp_path / "input.png", photo)
+    write_image(tmp_path / "shifted.png", np.roll(photo, 12, axis=1))
+    write_image(tmp_path / "smaller.png", photo[:150])
+    frontal = RealImage(tmp_path / "input.png", "p")
+    shifted = RealImage(tmp_path / "shifted.png", "p", light_azimuth=50.0)
+    light = _real_faces({"p": (frontal, [shifted])}, "light", quiet=True, embed=False)
+    pose = _real_faces({"p": (frontal, [shifted])}, "pose", quiet=True, embed=False)
+    assert light[shifted.path].found_by == INPUT_LANDMARKS
+    np.testing.assert_array_equal(light[shifted.path].landmarks, light[frontal.path].landmarks)
+    assert pose[shifted.path].found_by != INPUT_LANDMARKS
+    moved = pose[shifted.path].landmarks - pose[frontal.path].landmarks
+    assert np.median(moved[:, 0]) == pytest.approx(12, abs=2)  # its own face, found
+    smaller = RealImage(tmp_path / "smaller.png", "p", light_azimuth=50.0)
+    with pytest.raises(FacesetError, match="holds camera and pose.*160x150.*160x160"):
+        _real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
 
 
 def test_landmarks_say_how_the_face_was_found():

@@ -51,6 +51,7 @@ PROTOCOL_KEYS = ("views", "poses", "random", "jitter")  # the experiment makes t
 TIGHT_MARGIN = 0.1  # a default frame this much (of its side) beyond the photo: a tight crop
 UNLIT_AZIMUTH = 90.0  # a lamp this far to the side leaves one cheek without direct light
 CHEEK_GAP = 0.1  # of the face's width either side of the nose line: neither cheek
+INPUT_LANDMARKS = "input photo's landmarks"  # how a light experiment's test images are aligned
 
 
 @dataclass
@@ -178,11 +179,37 @@ def _grey(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float64)
 
 
-def _real_faces(images: list[RealImage], quiet: bool, embed: bool) -> dict[Path, Face]:
-    faces = {}
-    for im in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
+def _real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Path, Face]:
+    """Every real image's face, input photos and test images.
+
+    Each input photo's landmarks are found (:func:`find_landmarks`), and in a pose
+    experiment each test image's too. A light experiment holds camera and pose: a person's
+    images are one head in one frame under different lamps (Extended Yale B takes them at the
+    same pixels), and its synthetic images are rendered at the input photo's pose in that
+    frame. So its test images are aligned on their input photo's landmarks
+    (``INPUT_LANDMARKS``), as the synthetic images are on the landmarks rendered there, and
+    an image of another size than its input photo is refused. dlib's predictor in a face lit
+    from the side guesses the dark half: on Extended Yale B 53 of the 630 test images' own
+    landmarks lie more than 0.15 eye distances from their input photo's, 75 are predicted in
+    the whole image (no detector finds a face), and eigenfaces then see the misalignment as
+    a difference of faces in every gallery (docs/validation.md: frontal-only 44 -> 52%, real
+    leave-one-out 85 -> 96%)."""
+    images = [(im, frontal) for frontal, tests in splits.values() for im in [frontal, *tests]]
+    faces: dict[Path, Face] = {}
+    sizes: dict[Path, tuple[int, ...]] = {}
+    for im, frontal in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
         rgb = read_image(im.path)
-        faces[im.path] = describe(rgb, *find_landmarks(rgb, im.box), embed=embed)
+        sizes[im.path] = rgb.shape[:2]
+        if factor == "light" and im is not frontal:  # the input photo came first
+            if sizes[im.path] != sizes[frontal.path]:
+                (h, w), (fh, fw) = sizes[im.path], sizes[frontal.path]
+                raise ParameterError(f"validate: a light experiment holds camera and pose, "
+                                     f"but {im.path} is {w}x{h} and its input photo "
+                                     f"{fw}x{fh}")  # fmt: skip
+            marks = faces[frontal.path].landmarks
+            faces[im.path] = describe(rgb, marks, INPUT_LANDMARKS, embed=embed)
+        else:
+            faces[im.path] = describe(rgb, *find_landmarks(rgb, im.box), embed=embed)
     return faces
 
 
@@ -275,7 +302,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         raise ParameterError("validate: lights.relative is for pose experiments (a light "
                              "experiment's labels are absolute directions)")  # fmt: skip
     tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
-    real = _real_faces(tested, quiet, embed)
+    real = _real_faces(splits, factor, quiet, embed)
     inputs = out / "inputs"
     inputs.mkdir(parents=True, exist_ok=True)
     for identity, (frontal, _) in splits.items():

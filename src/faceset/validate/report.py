@@ -135,8 +135,9 @@ def write_report(results: dict, out: Path) -> Path:
     found_by = results.get("real_faces_found_by")
     if found_by:
         counts = ", ".join(f"{method} {n}" for method, n in found_by.items())
-        lines += [f"How the real images' faces were found (their landmarks are predicted in that "
-                  f"box): {counts}", ""]  # fmt: skip
+        lines += [f"How the real images' landmarks were found (dlib's predictor in the labelled "
+                  f"box, a detector's or the whole image; a light experiment's test images take "
+                  f"their input photo's): {counts}", ""]  # fmt: skip
     if results.get("ambient"):
         lines += [ambient_line(results["ambient"]), ""]
     if results.get("software"):  # absent from older results.json
