@@ -120,6 +120,31 @@ def test_the_face_in_front_hides_the_frame(photos, worn):  # noqa: F811
     assert hidden.sum() == 0
 
 
+@pytest.mark.parametrize("rim_strength", [0.9, 0.2])
+def test_the_temples_take_the_rims_colour_or_a_rimless_frames_bridge(rim_strength):
+    """The temples' colour: the rims' where they show at least half strength; a rimless
+    frame's rims are skin in the photo, so there the bridge's metal."""
+    from faceset.dataset.worn_glasses import _frame_colour_point
+    from faceset.texture.glasses import Glasses
+
+    skin, rim, metal = (200, 160, 140), (40, 30, 30), (150, 150, 160)
+    photo = np.full((100, 160, 3), skin, np.uint8)
+    circle = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    lenses = tuple(np.column_stack([cx + 20 * np.cos(circle), 50 + 15 * np.sin(circle)])
+                   for cx in (50, 110))  # fmt: skip
+    if rim_strength > 0.5:
+        for lens in lenses:
+            cv2.polylines(photo, [np.round(lens).astype(np.int32)], True, rim, 3)
+    cv2.line(photo, (70, 48), (90, 48), metal, 3)
+    strength = (np.full(24, rim_strength), np.full(24, rim_strength))
+    glasses = Glasses(1.0, 1.0, True, np.zeros(photo.shape[:2], bool), lenses, strength,
+                      np.array([[70.0, 48.0], [90.0, 48.0]]))  # fmt: skip
+    point = _frame_colour_point(glasses, photo, lambda xy: np.asarray(xy, float), 1.5)
+    assert point[2] == 1.5
+    x, y = np.round(point[:2]).astype(int)
+    assert tuple(photo[y, x]) == (rim if rim_strength > 0.5 else metal)
+
+
 def test_no_frame_without_glasses(photos):  # noqa: F811
     model, scene, landmarks, clean, _, _ = photos
     glasses = find_glasses(clean, landmarks)

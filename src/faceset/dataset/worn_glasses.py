@@ -25,7 +25,7 @@ surface:
   contour's top (landmarks 0 and 16, where the ear begins), ``TEMPLE_CLEARANCE`` cm outside
   the head's widest point at that height, as an opaque vertical ribbon ``TEMPLE_HEIGHT`` cm tall
   in the frame's colour (the median colour of the rims where they show, at least half
-  strength, else the strongest point's). The photo shows a temple end-on, so it has no texture
+  strength; a rimless frame's bridge). The photo shows a temple end-on, so it has no texture
   of its own.
 
 The frame keeps the photo's colours under every light (it is not relit: the pose experiments'
@@ -182,12 +182,18 @@ def _ribbon(points: np.ndarray, plane_z: float, half: float, closed: bool):
 
 
 def _frame_colour_point(glasses, photo: np.ndarray, to_plane, plane_z: float) -> np.ndarray:
-    """The point of the rims (on the plane) whose photo colour is nearest the median colour of
-    the rims where they show: the temples' colour."""
+    """The point of the frame (on the plane) whose photo colour is nearest the median colour of
+    the rims where they show at least half strength: the temples' colour. A rimless frame
+    shows no rim: there the bridge's, the metal the detection rests on (along a rimless lens's
+    edge the outline lies on skin)."""
     outline = np.concatenate(glasses.lenses)
-    strength = np.concatenate(glasses.strength)
-    shows = strength >= 0.5 if (strength >= 0.5).any() else strength == strength.max()
-    outline = outline[shows]
+    shows = np.concatenate(glasses.strength) >= 0.5
+    if shows.any():
+        outline = outline[shows]
+    else:
+        (x0, y0), (x1, y1) = glasses.bridge
+        along = np.linspace(0.0, 1.0, 9)
+        outline = np.column_stack([x0 + along * (x1 - x0), y0 + along * (y1 - y0)])
     xs, ys = outline[:, 0].astype(np.float32), outline[:, 1].astype(np.float32)
     colours = cv2.remap(np.ascontiguousarray(photo, np.float32), xs[None], ys[None],
                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]  # fmt: skip
