@@ -265,7 +265,7 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     """Camera and pose are held under every lamp: a test image takes its input photo's
     landmarks (not its own: its face is 12 px to the side here), a pose experiment's test
     image its own, and an image of another size than its input photo is refused."""
-    from faceset.validate.experiment import INPUT_LANDMARKS, _real_faces
+    from faceset.validate.experiment import INPUT_LANDMARKS, _real_faces, ambient_share
 
     photo = synthetic_photo(synthetic, np.random.default_rng(3), size=160, noise=0.0,
                             pose=Pose(yaw=0.0)).image  # fmt: skip
@@ -282,8 +282,11 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     moved = pose[shifted.path].landmarks - pose[frontal.path].landmarks
     assert np.median(moved[:, 0]) == pytest.approx(12, abs=2)  # its own face, found
     smaller = RealImage(tmp_path / "smaller.png", "p", light_azimuth=50.0)
-    with pytest.raises(FacesetError, match="holds camera and pose.*160x150.*160x160"):
+    with pytest.raises(FacesetError, match="holds camera and pose.*160x150.*input.png 160x160"):
         _real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
+    dark = RealImage(tmp_path / "smaller.png", "p", ambient_only=True)  # read there too
+    with pytest.raises(FacesetError, match="holds camera and pose.*160x150"):
+        ambient_share({"p": (frontal, [shifted])}, [dark], light)
 
 
 def test_landmarks_say_how_the_face_was_found():

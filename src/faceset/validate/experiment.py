@@ -114,6 +114,18 @@ def _median_share(shares: dict[str, float], method: str) -> dict | None:
             "method": method, "per_identity": shares}  # fmt: skip
 
 
+def _same_frame(image: np.ndarray, im: RealImage, photo: np.ndarray,
+                frontal: RealImage) -> np.ndarray:  # fmt: skip
+    """``image`` (of ``im``), refused unless it has the size of its identity's input photo
+    ``photo`` (of ``frontal``): a light experiment holds camera and pose."""
+    if image.shape[:2] != photo.shape[:2]:
+        (h, w), (fh, fw) = image.shape[:2], photo.shape[:2]
+        raise ParameterError(f"validate: a light experiment holds camera and pose, but "
+                             f"{im.path} is {w}x{h} and its input photo {frontal.path.name} "
+                             f"{fw}x{fh}")  # fmt: skip
+    return image
+
+
 def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> dict | None:
     """The share of the database's light that does not come from the lamp's direction (spec
     ``lights.ambient_share``), measured on its images; each image is read at the input
@@ -140,7 +152,8 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
         inside = _hull_mask(marks, photo.shape)
         own = [im for im in ambient if im.identity == identity]
         if own and photo[inside].mean() > 0:
-            room[identity] = float(np.mean([_grey(read_image(im.path))[inside].mean()
+            room[identity] = float(np.mean([_same_frame(_grey(read_image(im.path)), im, photo,
+                                                        frontal)[inside].mean()
                                             for im in own]) / photo[inside].mean())  # fmt: skip
         cheeks = _cheeks(marks, inside)
         if min(photo[c].mean() if c.any() else 0.0 for c in cheeks) <= 0:
@@ -149,9 +162,8 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
         for im in tests:
             if abs(im.light_azimuth) < UNLIT_AZIMUTH:
                 continue
-            grey = _grey(read_image(im.path))
-            if grey.shape == photo.shape:
-                ratios.append(min(grey[c].mean() / photo[c].mean() for c in cheeks))
+            grey = _same_frame(_grey(read_image(im.path)), im, photo, frontal)
+            ratios.append(min(grey[c].mean() / photo[c].mean() for c in cheeks))
         if ratios:
             unlit[identity] = float(np.median(ratios))
     measured = _median_share(unlit, "unlit side") or _median_share(room, "ambient-only images")
@@ -196,16 +208,13 @@ def _real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Pat
     leave-one-out 85 -> 96%)."""
     images = [(im, frontal) for frontal, tests in splits.values() for im in [frontal, *tests]]
     faces: dict[Path, Face] = {}
-    sizes: dict[Path, tuple[int, ...]] = {}
+    inputs: dict[Path, np.ndarray] = {}
     for im, frontal in tqdm(images, desc="real faces", unit="img", disable=quiet, leave=False):
         rgb = read_image(im.path)
-        sizes[im.path] = rgb.shape[:2]
+        if im is frontal:
+            inputs[im.path] = rgb
         if factor == "light" and im is not frontal:  # the input photo came first
-            if sizes[im.path] != sizes[frontal.path]:
-                (h, w), (fh, fw) = sizes[im.path], sizes[frontal.path]
-                raise ParameterError(f"validate: a light experiment holds camera and pose, "
-                                     f"but {im.path} is {w}x{h} and its input photo "
-                                     f"{fw}x{fh}")  # fmt: skip
+            _same_frame(rgb, im, inputs[frontal.path], frontal)
             marks = faces[frontal.path].landmarks
             faces[im.path] = describe(rgb, marks, INPUT_LANDMARKS, embed=embed)
         else:
