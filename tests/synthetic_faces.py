@@ -26,15 +26,17 @@ class SyntheticPhoto:
 
 def synthetic_photo(model: MorphableModel, rng: np.random.Generator, size: int = 256,
                     shape_modes: int = 10, noise: float = 0.5,
-                    pose: Pose | None = None) -> SyntheticPhoto:  # fmt: skip
+                    pose: Pose | None = None,
+                    light: DirectionalLight | None = None) -> SyntheticPhoto:  # fmt: skip
     alpha, beta = model.sample(rng, shape_modes=shape_modes)
     vertices, colours = model.instance(alpha, None, beta)
     if pose is None:
         pose = Pose(yaw=rng.uniform(-45, 45), pitch=rng.uniform(-20, 20),
                     roll=rng.uniform(-10, 10),
                     translation=(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0))  # fmt: skip
-    light = DirectionalLight(azimuth=rng.uniform(-50, 50), elevation=rng.uniform(-30, 30),
-                             intensity=(0.6, 0.6, 0.6))  # fmt: skip
+    if light is None:
+        light = DirectionalLight(azimuth=rng.uniform(-50, 50), elevation=rng.uniform(-30, 30),
+                                 intensity=(0.6, 0.6, 0.6))  # fmt: skip
     camera = Camera(width=size, height=size, focal=size * 100 / 30, distance=100)
     lighting = Lighting(ambient=(0.4,) * 3, lights=(light,), specular=0.05)
     scene = Scene(pose=pose, camera=camera, lighting=lighting)

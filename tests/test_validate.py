@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
@@ -163,6 +164,57 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
         assert (tmp_path / "out" / plot).stat().st_size > 1000
     assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
+
+
+def test_a_light_experiment_end_to_end(tmp_path, synthetic):
+    """Two synthetic identities under a frontal lamp (the input), lamps at -50, 50 and 100
+    degrees (the tests) and one with the lamp off: the test images take the input photo's
+    landmarks, the ambient share comes from the side-lit one, the fit is told the input's
+    lamp, and the synthetic images are lit from the tests' directions."""
+    from faceset.scene import DirectionalLight
+    from faceset.validate.experiment import INPUT_LANDMARKS, run_validation
+
+    lamps = ((0, 0, 0.6), (-50, 0, 0.6), (50, 0, 0.6), (100, 10, 0.6), (0, 0, 0.0))
+    rows = []
+    for person, seed in (("ann", 1), ("bea", 2)):
+        for k, (azimuth, elevation, strength) in enumerate(lamps):
+            rng = np.random.default_rng(seed)  # the same identity under every lamp
+            light = DirectionalLight(azimuth=azimuth, elevation=elevation,
+                                     intensity=(strength,) * 3)  # fmt: skip
+            photo = synthetic_photo(synthetic, rng, size=160, pose=Pose(yaw=0.0), noise=0.0,
+                                    light=light)  # fmt: skip
+            name = f"{person}/{person}_{k}.png"
+            write_image(tmp_path / name, photo.image)
+            if k == 0:
+                write_landmarks((tmp_path / name).with_suffix(".pts"), photo.landmarks)
+            lo, hi = photo.landmarks.min(0), photo.landmarks.max(0)
+            (cx, cy), (w, h) = (lo + hi) / 2, hi - lo
+            rows.append([name, person, azimuth, elevation, int(strength == 0), cx, cy, w, h])
+    with open(tmp_path / "labels.csv", "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["path", "subject", "light_azimuth_deg", "light_elevation_deg",
+                      "is_ambient", "face_center_x", "face_center_y", "face_width",
+                      "face_height"])  # fmt: skip
+        out.writerows(rows)
+    spec = {"size": 64, "fits": 1,
+            "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}  # fmt: skip
+    results = run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic,
+                             spec, quiet=True, recognisers=("eigenfaces",))  # fmt: skip
+    assert results["factor"] == "light"
+    assert results["real_faces_found_by"] == {INPUT_LANDMARKS: 6, "labelled": 2}
+    table = results["recognition"]["eigenfaces"]
+    for training in ("frontal", "uncontrolled", "controlled", "real"):
+        assert table[training]["overall"][1] == 6  # 2 identities x 3 lamps
+        assert table[training]["40-60"][1] == 4 and table[training]["80-100"][1] == 2
+    assert results["ambient"]["method"] == "unlit side"  # from the lamp at 100 degrees
+    # the unlit cheek keeps the ambient 0.4, over the frontal lamp's 0.4 + 0.6 cos: 0.4-0.7
+    assert 0.4 <= results["ambient"]["share"] < 0.7
+    made = results["spec"]
+    assert made["fit"]["light_direction"] == [0.0, 0.0]  # the inputs' lamp, told the fit
+    assert made["lights"]["shadows"] is True and made["poses"] == {"relative": True}
+    rows = pq.read_table(tmp_path / "out/synthetic/controlled/manifest.parquet").to_pylist()
+    lit = {round(r["light_azimuth"]) for r in rows if r["kind"] == "controlled"}  # base views
+    assert lit == {-50, 50, 100}
 
 
 def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synthetic,
