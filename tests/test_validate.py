@@ -92,29 +92,38 @@ def test_labels_with_the_development_data_columns(tmp_path):
         read_labels(tmp_path / "both.csv", tmp_path)
 
 
+def _labelled_set(root: Path, synthetic, size: int, columns: list[str], photos) -> Path:
+    """Two synthetic identities, ann and bea, one photo of each per entry of ``photos``
+    ((label values, Pose, DirectionalLight or None), the first the input, with its landmarks
+    beside it), and labels.csv: path, subject, ``columns`` and the face box."""
+    rows = []
+    for person, seed in (("ann", 1), ("bea", 2)):
+        for k, (values, pose, light) in enumerate(photos):
+            rng = np.random.default_rng(seed)  # the same identity in every photo
+            photo = synthetic_photo(synthetic, rng, size=size, pose=pose, noise=0.0,
+                                    light=light)  # fmt: skip
+            name = f"{person}/{person}_{k}.png"
+            write_image(root / name, photo.image)
+            if k == 0:
+                write_landmarks((root / name).with_suffix(".pts"), photo.landmarks)
+            lo, hi = photo.landmarks.min(0), photo.landmarks.max(0)
+            (cx, cy), (w, h) = (lo + hi) / 2, hi - lo
+            rows.append([name, person, *values, cx, cy, w, h])
+    with open(root / "labels.csv", "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["path", "subject", *columns, "face_center_x", "face_center_y",
+                      "face_width", "face_height"])  # fmt: skip
+        out.writerows(rows)
+    return root
+
+
 @pytest.fixture(scope="module")
 def synthetic_set(tmp_path_factory, synthetic):
     """Two synthetic identities, each photographed at yaw 0 (with landmarks beside it, the
     input) and at yaw -20, 20 and 40 (the test images), with face boxes in the labels."""
-    root = tmp_path_factory.mktemp("real")
-    rows = []
-    for person, seed in (("ann", 1), ("bea", 2)):
-        for yaw in (0, -20, 20, 40):
-            rng = np.random.default_rng(seed)  # the same identity at every pose
-            photo = synthetic_photo(synthetic, rng, size=192, pose=Pose(yaw=yaw), noise=0.0)
-            name = f"{person}/{person}_{yaw:+d}.png"
-            write_image(root / name, photo.image)
-            if yaw == 0:
-                write_landmarks((root / name).with_suffix(".pts"), photo.landmarks)
-            lo, hi = photo.landmarks.min(0), photo.landmarks.max(0)
-            (cx, cy), (w, h) = (lo + hi) / 2, hi - lo
-            rows.append([name, person, yaw, 0, cx, cy, w, h])
-    with open(root / "labels.csv", "w", newline="") as fh:
-        out = csv.writer(fh)
-        out.writerow(["path", "subject", "pan_deg", "tilt_deg", "face_center_x",
-                      "face_center_y", "face_width", "face_height"])  # fmt: skip
-        out.writerows(rows)
-    return root
+    photos = [((yaw, 0), Pose(yaw=yaw), None) for yaw in (0, -20, 20, 40)]
+    return _labelled_set(tmp_path_factory.mktemp("real"), synthetic, 192,
+                         ["pan_deg", "tilt_deg"], photos)  # fmt: skip
 
 
 def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
@@ -175,27 +184,11 @@ def test_a_light_experiment_end_to_end(tmp_path, synthetic):
     from faceset.validate.experiment import INPUT_LANDMARKS, run_validation
 
     lamps = ((0, 0, 0.6), (-50, 0, 0.6), (50, 0, 0.6), (100, 10, 0.6), (0, 0, 0.0))
-    rows = []
-    for person, seed in (("ann", 1), ("bea", 2)):
-        for k, (azimuth, elevation, strength) in enumerate(lamps):
-            rng = np.random.default_rng(seed)  # the same identity under every lamp
-            light = DirectionalLight(azimuth=azimuth, elevation=elevation,
-                                     intensity=(strength,) * 3)  # fmt: skip
-            photo = synthetic_photo(synthetic, rng, size=160, pose=Pose(yaw=0.0), noise=0.0,
-                                    light=light)  # fmt: skip
-            name = f"{person}/{person}_{k}.png"
-            write_image(tmp_path / name, photo.image)
-            if k == 0:
-                write_landmarks((tmp_path / name).with_suffix(".pts"), photo.landmarks)
-            lo, hi = photo.landmarks.min(0), photo.landmarks.max(0)
-            (cx, cy), (w, h) = (lo + hi) / 2, hi - lo
-            rows.append([name, person, azimuth, elevation, int(strength == 0), cx, cy, w, h])
-    with open(tmp_path / "labels.csv", "w", newline="") as fh:
-        out = csv.writer(fh)
-        out.writerow(["path", "subject", "light_azimuth_deg", "light_elevation_deg",
-                      "is_ambient", "face_center_x", "face_center_y", "face_width",
-                      "face_height"])  # fmt: skip
-        out.writerows(rows)
+    photos = [((azimuth, elevation, int(strength == 0)), Pose(yaw=0.0),
+               DirectionalLight(azimuth=azimuth, elevation=elevation, intensity=(strength,) * 3))
+              for azimuth, elevation, strength in lamps]  # fmt: skip
+    _labelled_set(tmp_path, synthetic, 160,
+                  ["light_azimuth_deg", "light_elevation_deg", "is_ambient"], photos)  # fmt: skip
     spec = {"size": 64, "fits": 1,
             "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}  # fmt: skip
     results = run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic,
