@@ -78,6 +78,9 @@ def test_default_spec_follows_the_paper():
         ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
         ({"lights": {"ambient_share": 1.5}}, "lights.ambient_share must be a number in"),
         ({"lights": {"relative": 1}}, "lights.relative must be true or false"),
+        ({"lights": {"specular": "shiny"}}, "lights.specular must be a number in"),
+        ({"lights": {"specular": -0.1}}, "lights.specular must be a number in"),
+        ({"lights": {"specular": True}}, "lights.specular must be a number in"),
         ({"background": {"relit": "yes"}}, "background.relit must be true or false"),
         ({"background": {"type": "colour", "relit": True}}, "needs background.type photo"),
     ],
@@ -307,6 +310,32 @@ def test_ambient_share_redivides_the_fitted_light_and_keeps_the_exposure(made):
     peaks = [np.percentile(im.sum(axis=2)[lit], 99) for im in (frontal_hard, frontal_soft)]
     assert peaks[0] == pytest.approx(peaks[1], rel=0.08)
     assert frontal_hard.sum(axis=2)[lit].mean() < frontal_soft.sum(axis=2)[lit].mean() - 30
+
+
+def test_the_views_are_matte_unless_the_spec_keeps_the_fitted_specular_lobe(made):
+    """lights.specular: 0 (the default) renders without eq 3.7's specular term, "fitted"
+    keeps the fit's K_s and n, a number sets K_s; the highlight only ever adds light."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    def lit(specular):  # the asset with this fitted K_s and a broad lobe, n = 5
+        lighting = asset.lighting.replace(specular=specular, shininess=5.0)
+        return dataclasses.replace(asset, scene=asset.scene.replace(lighting=lighting))
+
+    shiny, dull = lit(0.5), lit(0.0)
+    base = RenderSettings(size=64, supersample=1, background="colour")
+
+    def render(asset, settings):
+        data = next(iter(render_chunk(asset, [(0, View(yaw=10.0))], settings).files.values()))
+        return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR).astype(int)
+
+    assert RenderSettings.of(DatasetSpec.parse(SMALL)).specular == 0.0
+    fitted = DatasetSpec.parse({**SMALL, "lights": {**SMALL["lights"], "specular": "fitted"}})
+    assert RenderSettings.of(fitted).specular is None
+    matte, kept = render(shiny, base), render(shiny, dataclasses.replace(base, specular=None))
+    assert np.array_equal(matte, render(dull, base))
+    highlight = kept - matte
+    assert highlight.min() >= -1 and (highlight.max(axis=2) > 5).sum() > 10 and highlight.max() > 15
+    assert np.array_equal(render(dull, dataclasses.replace(base, specular=0.5)), kept)
 
 
 def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(made):

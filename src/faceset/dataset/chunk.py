@@ -56,6 +56,7 @@ class RenderSettings:
     seed: int = 0
     shadows: bool = False
     ambient_share: float | None = None
+    specular: float | None = 0.0  # None: the fitted K_s
     relative_light: bool = False
     relative_pose: bool = False
     glasses_worn: bool = False
@@ -77,6 +78,7 @@ class RenderSettings:
             background_relit=d["background"]["relit"],
             degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
             shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
+            specular=None if d["lights"]["specular"] == "fitted" else d["lights"]["specular"],
             relative_light=d["lights"]["relative"], relative_pose=d["poses"]["relative"],
             glasses_worn=d["glasses"] == "worn",
         )  # fmt: skip
@@ -130,7 +132,7 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
 
 def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
                ambient_share: float | None = None, relative_light: bool = False,
-               relative_pose: bool = False) -> Scene:  # fmt: skip
+               relative_pose: bool = False, specular: float | None = 0.0) -> Scene:  # fmt: skip
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
     shadows with ``shadows``).
 
@@ -144,7 +146,15 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
     fitted ambient plus directional intensity (the brightness of a surface facing the light in
     eq 3.7), the view gets I_a = s T and I_dir = (1 - s) T, so the input photo's exposure
     stays while the light becomes as hard (s near 0: one flash in a dark room, like Extended
-    Yale B) or as soft as asked. A view's own ``ambient`` / ``intensity`` win over both."""
+    Yale B) or as soft as asked. A view's own ``ambient`` / ``intensity`` win over both.
+
+    ``specular``: the views' K_s of eq 3.7 (spec ``lights.specular``), with the fitted
+    exponent n; None keeps the fitted K_s. The default is 0, matte: from one photo the fit uses
+    the lobe as a nuisance (on Extended Yale B's flash photos K_s up to 0.38 and n at its
+    search's lower bound 2 in 6 of 30 fits, a broad sheen, not skin's highlight), and the
+    albedo is de-lit with it, so the views carry the photo's own highlights and no lobe that
+    moves with the light. Without the fitted lobe the views were recognised better in every
+    draw of both validation sets (docs/validation.md, "the views without the fitted lobe")."""
     fitted = asset.lighting
     light = fitted.lights[0] if fitted.lights else DirectionalLight()
     ambient, intensity = fitted.ambient, light.intensity
@@ -161,6 +171,7 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
     lighting = fitted.replace(
         ambient=ambient, spherical_harmonics=None, shadows=shadows,
         lights=(DirectionalLight(azimuth, elevation, intensity),),
+        specular=fitted.specular if specular is None else float(specular),
     )  # fmt: skip
     yaw, pitch, roll = view.yaw, view.pitch, view.roll
     if relative_pose:
@@ -250,6 +261,7 @@ def render_chunk(
                 settings.ambient_share,
                 settings.relative_light,
                 settings.relative_pose,
+                settings.specular,
             )  # fmt: skip
             for _, v in members
         ]

@@ -63,6 +63,7 @@ DEFAULTS: dict = {
         "elevation": {"min": -30, "max": 30, "step": 30},
         "shadows": False,  # cast shadows (render/shadow.py); eq 3.7 alone has none
         "ambient_share": None,  # None: the fitted split of ambient and directional light
+        "specular": 0.0,  # K_s of the views (eq 3.7); "fitted": the fit's K_s (chunk.view_scene)
         "relative": False,  # true: azimuth and elevation are offsets from the fitted light
     },  # fmt: skip
     "random": {
@@ -206,6 +207,12 @@ class DatasetSpec:
                                   or not 0 <= share <= 1):  # fmt: skip
             raise ParameterError(f"spec: lights.ambient_share must be a number in [0, 1] or "
                                  f"null, got {share!r}")  # fmt: skip
+        specular = merged["lights"]["specular"]
+        if specular != "fitted" and (isinstance(specular, bool)
+                                     or not isinstance(specular, int | float)
+                                     or not 0 <= specular <= 1):  # fmt: skip
+            raise ParameterError(f"spec: lights.specular must be a number in [0, 1] or "
+                                 f"'fitted', got {specular!r}")  # fmt: skip
         framing = merged["framing"]
         if framing != "photo" and (isinstance(framing, bool) or not isinstance(framing, int | float)
                                    or not 1.0 <= framing <= 10.0):  # fmt: skip
