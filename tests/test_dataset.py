@@ -317,6 +317,7 @@ def test_the_views_are_matte_unless_the_spec_keeps_the_fitted_specular_lobe(made
     keeps the fit's K_s and n, a number sets K_s; the highlight only ever adds light."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+
     def lit(specular):  # the asset with this fitted K_s and a broad lobe, n = 5
         lighting = asset.lighting.replace(specular=specular, shininess=5.0)
         return dataclasses.replace(asset, scene=asset.scene.replace(lighting=lighting))
