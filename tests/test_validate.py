@@ -363,13 +363,16 @@ def test_tight_crops_are_told_from_photos_that_show_the_head(tmp_path):
 def test_the_light_options_reach_both_synthetic_sets():
     from faceset.validate.experiment import synthetic_specs
 
-    base = {"size": 64, "lights": {"shadows": True, "ambient_share": 0.01},
+    base = {"size": 64, "lights": {"shadows": True, "ambient_share": 0.01, "specular": "fitted"},
             "poses": {"relative": True}}  # fmt: skip
     specs = synthetic_specs("light", [(0.0, 0.0), (30.0, 10.0)], base)
     for spec in specs.values():
         assert spec.data["poses"]["relative"] is True  # the input photo's pose
         assert spec.data["lights"]["shadows"] is True
         assert spec.data["lights"]["ambient_share"] == 0.01
+        assert spec.data["lights"]["specular"] == "fitted"
+    matte = synthetic_specs("pose", [(0.0, 0.0), (30.0, 0.0)], {"size": 64})
+    assert all(spec.data["lights"]["specular"] == 0 for spec in matte.values())
     views = specs["uncontrolled"].views()
     assert all(0 <= v.light_azimuth <= 30 and 0 <= v.light_elevation <= 10 for v in views)
 

@@ -294,8 +294,9 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
 
     ``spec``: a partial dataset spec for the synthetic images; the keys that make views
     (``PROTOCOL_KEYS`` and the light grid) are the protocol's and are ignored, the light's
-    rendering options (shadows, ambient_share, relative) are kept. Without a ``framing`` in
-    ``spec``, tight-cropped inputs are framed by their own photo (``tight_crops``)."""
+    rendering options (shadows, ambient_share, specular, relative) are kept. Without a
+    ``framing`` in ``spec``, tight-cropped inputs are framed by their own photo
+    (``tight_crops``)."""
     out = Path(out)
     unknown = [r for r in recognisers if r not in RECOGNISERS]
     if unknown or not recognisers:
