@@ -5,7 +5,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pytest
+# one BLAS thread, as scripts/test.sh runs the suite, set before numpy loads: the synthetic
+# model's SVD depends on the BLAS thread count (with more threads one of its shape modes came
+# out zero: its sign is taken from a sum that is zero up to rounding)
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 from faceset.model import store
 from faceset.model.synthetic import synthetic_model
