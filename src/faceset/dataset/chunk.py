@@ -150,11 +150,12 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
 
     ``specular``: the views' K_s of eq 3.7 (spec ``lights.specular``), with the fitted
     exponent n; None keeps the fitted K_s. The default is 0, matte: from one photo the fit uses
-    the lobe as a nuisance (on Extended Yale B's flash photos K_s up to 0.38 and n at its
-    search's lower bound 2 in 6 of 30 fits, a broad sheen, not skin's highlight), and the
-    albedo is de-lit with it, so the views carry the photo's own highlights and no lobe that
-    moves with the light. Without the fitted lobe the views were recognised better in every
-    draw of both validation sets (docs/validation.md, "the views without the fitted lobe")."""
+    the lobe as a nuisance (on Extended Yale B's flash photos K_s up to 0.38, and n 2.0-2.2,
+    at or next to its search's lower bound, in 7 of 30 fits: a broad sheen, not skin's
+    highlight). The albedo is de-lit with it, so the views keep the photo's own highlights and
+    no lobe that moves with the light. Matte views were recognised as well or better in every
+    draw of both validation sets (docs/validation.md, "the views without the fitted specular
+    lobe")."""
     fitted = asset.lighting
     light = fitted.lights[0] if fitted.lights else DirectionalLight()
     ambient, intensity = fitted.ambient, light.intensity
