@@ -41,9 +41,9 @@ def test_sample_is_deterministic(tmp_path, capsys):
 
 def test_sample_modes_side_by_side(tmp_path, capsys):
     code, *_ = run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path),
-                   "--count", "1", "--size", "48", "--modes", "0,5,30")  # fmt: skip
+                   "--count", "1", "--size", "48", "--modes", "0,5,23")  # fmt: skip
     assert code == 0
-    image = cv2.imread(str(tmp_path / "sample_0000_modes_0-5-30.png"))
+    image = cv2.imread(str(tmp_path / "sample_0000_modes_0-5-23.png"))
     assert image.shape == (48, 3 * 48, 3)
     first, last = image[:, :48].astype(float), image[:, 96:].astype(float)
     assert abs(first - last).mean() > 0.5  # more modes change the face
@@ -54,7 +54,7 @@ def test_sample_modes_side_by_side(tmp_path, capsys):
     [
         (["sample", "-o", "X", "--modes", "a,b", "--model", "synthetic"], "--modes takes"),
         (["sample", "-o", "X", "--size", "8", "--model", "synthetic"], "size must be"),
-        (["sample", "-o", "X", "--modes", "99", "--model", "synthetic"], "has 30 shape modes"),
+        (["sample", "-o", "X", "--modes", "99", "--model", "synthetic"], "has 24 shape modes"),
         (["sample", "-o", "X", "--model", "/no/such/model.npz"], "does not exist"),
         (["models", "info", "nosuch"], "is not installed"),
         (

@@ -304,12 +304,13 @@ def test_ambient_share_redivides_the_fitted_light_and_keeps_the_exposure(made):
     assert far[0] < far[1] - 30  # hard light: the far side much darker
     frontal_hard, _ = render(0.0, 0.0)
     frontal_soft, _ = render(0.9, 0.0)
-    # the brightest skin faces the frontal light (n . l = 1): the same under both splits,
-    # while the mean darkens with the hard light's cosine falloff
-    lit = np.abs(frontal_hard - frontal_soft).sum(axis=2) > 0
-    peaks = [np.percentile(im.sum(axis=2)[lit], 99) for im in (frontal_hard, frontal_soft)]
-    assert peaks[0] == pytest.approx(peaks[1], rel=0.08)
-    assert frontal_hard.sum(axis=2)[lit].mean() < frontal_soft.sum(axis=2)[lit].mean() - 30
+    # per pixel hard / soft = (n . l) / (0.9 + 0.1 n . l): never above 1, 1 where the skin
+    # faces the light (the same brightness under both splits), while the mean darkens with
+    # the hard light's cosine falloff
+    lit = (np.abs(frontal_hard - frontal_soft).sum(axis=2) > 0) & (frontal_soft.max(axis=2) < 250)
+    hard, soft = frontal_hard.sum(axis=2)[lit], frontal_soft.sum(axis=2)[lit]
+    assert np.all(hard <= soft + 3) and (hard / soft).max() > 0.95
+    assert hard.mean() < soft.mean() - 30
 
 
 def test_the_views_are_matte_unless_the_spec_keeps_the_fitted_specular_lobe(made):
@@ -575,7 +576,7 @@ def test_several_fits_share_the_views(tmp_path, photo_dir, synthetic):
     """spec ``fits: 2``: the photo fitted with two Differential Evolution seeds, view i
     rendered from fit i mod 2 (the manifest's ``fit`` column), the second fit beside the
     first; a rerun fits and renders nothing again."""
-    fit = {"optimizer": "de+lm", "shape_modes": 10, "population": 12, "generations": 5,
+    fit = {"optimizer": "de+lm", "shape_modes": 10, "population": 12, "generations": 10,
            "texture_size": 128}  # fmt: skip
     spec = DatasetSpec.parse({**SMALL, "fits": 2, "fit": fit})
     out = tmp_path / "out"

@@ -3,6 +3,7 @@ import pytest
 
 from faceset.errors import ParameterError
 from faceset.geometry import vertex_normals
+from faceset.model.synthetic import synthetic_model
 
 
 def test_instance_is_linear_in_the_coefficients(synthetic):
@@ -56,6 +57,21 @@ def test_modes_have_decreasing_variance(synthetic):
     flat = synthetic.shape_basis.reshape(synthetic.n_shape_modes, -1)
     gram = flat @ flat.T
     assert np.abs(gram - np.diag(np.diag(gram))).max() < 1e-3 * gram.max()
+
+
+def test_the_synthetic_model_is_the_same_whatever_the_blas_threads():
+    """Its modes come from an SVD, whose signs (and, beyond the fields' span, directions) are
+    arbitrary: they are fixed so that the model does not depend on the BLAS thread count
+    (with the sign taken from each mode's sum, zero up to rounding, 2 threads flipped modes
+    and zeroed one)."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    bases = []
+    for threads in (1, 2):
+        with threadpoolctl.threadpool_limits(threads):
+            bases.append(synthetic_model().shape_basis)
+    assert np.allclose(bases[0], bases[1], atol=1e-5)
+    with pytest.raises(ValueError, match="span 24 modes"):
+        synthetic_model(shape_modes=25)
 
 
 def test_synthetic_landmarks_are_anatomical(synthetic):

@@ -17,7 +17,7 @@ from faceset.scene import Camera, Pose, Scene
 
 # a head wide at the cheeks and narrow at the jaw (and the reverse): the synthetic model's
 # modes 0, 2 and 4 move its outline most
-TRUTHS = [(-2.5, 0.0, 2.0, 0.0, 2.0), (2.5, 0.0, 0.0, 0.0, -2.0)]
+TRUTHS = [(2.5, 0.0, -2.0, 0.0, 2.0), (-2.5, 0.0, 0.0, 0.0, -2.0)]
 
 
 class Case:

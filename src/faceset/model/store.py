@@ -78,7 +78,7 @@ KNOWN_MODELS = {
     ),
     "synthetic": KnownModel(
         name="synthetic",
-        description="procedural test head: 6,913 vertices, 30 shape and 10 colour modes, "
+        description="procedural test head: 6,913 vertices, 24 shape and 10 colour modes, "
         "5 expressions",
         licence="part of faceset",
         development_path=None,

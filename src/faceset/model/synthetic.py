@@ -156,12 +156,20 @@ def _without_similarity(fields: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def _orthonormal_modes(fields: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """PCA-like modes: orthonormalise the fields (SVD), then give mode k an RMS
-    per-vertex displacement of sigma_k."""
+    per-vertex displacement of sigma_k. An SVD's signs are arbitrary: each mode's is set so
+    that it correlates positively with a ramp over its entries (not by its sum: modes without
+    translation sum to zero, so a sign taken from that sum was rounding noise, flipped with the
+    BLAS thread count, and zeroed a mode where the sum came out exactly 0). Only as many modes
+    as the fields span: beyond them an SVD returns arbitrary directions of the null space."""
     m, n, c = fields.shape
-    _, _, vt = np.linalg.svd(fields.reshape(m, n * c), full_matrices=False)
-    modes = vt[: len(sigmas)].reshape(-1, n, c)
-    signs = np.sign(modes.reshape(len(modes), -1).sum(axis=1, keepdims=True))[:, :, None]
-    return (modes * signs * (sigmas * np.sqrt(n))[:, None, None]).astype(np.float32)
+    _, singular, vt = np.linalg.svd(fields.reshape(m, n * c), full_matrices=False)
+    rank = int((singular > 1e-6 * singular[0]).sum())
+    if rank < len(sigmas):
+        raise ValueError(f"the shape fields span {rank} modes, {len(sigmas)} asked")
+    modes = vt[: len(sigmas)]
+    signs = np.where(modes @ np.linspace(1.0, 2.0, n * c) < 0, -1.0, 1.0)[:, None]
+    modes = (modes * signs).reshape(-1, n, c)
+    return (modes * (sigmas * np.sqrt(n))[:, None, None]).astype(np.float32)
 
 
 def _shape_fields(points, normals, front, rng, count):
@@ -264,8 +272,11 @@ def _frontal_outline(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return rim[(points[rim, 1] < 3.0) & (points[rim, 1] > -10.5)]
 
 
-def synthetic_model(shape_modes: int = 30, colour_modes: int = 10) -> MorphableModel:
-    """The procedural head model (deterministic)."""
+SHAPE_FIELDS = 30  # smooth random fields; less their similarity motions they span 24 modes
+
+
+def synthetic_model(shape_modes: int = 24, colour_modes: int = 10) -> MorphableModel:
+    """The procedural head model (deterministic), with up to 24 shape modes."""
     phi, theta = _grid()
     points, normals = _surface(phi, theta)
     top = np.array([[0.0, RADII[1], 0.0]])
@@ -277,7 +288,7 @@ def synthetic_model(shape_modes: int = 30, colour_modes: int = 10) -> MorphableM
     front = np.clip(np.cos(theta) * 1.6 - 0.3, 0, 1) ** 2
     rng = np.random.default_rng(20120101)
     shape_basis = _orthonormal_modes(
-        _without_similarity(_shape_fields(points, normals, front, rng, shape_modes), points),
+        _without_similarity(_shape_fields(points, normals, front, rng, SHAPE_FIELDS), points),
         0.35 * 0.88 ** np.arange(shape_modes),
     )
     names, expression_basis = _expressions(points, front)
