@@ -5,9 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-# one BLAS thread, as scripts/test.sh runs the suite, set before numpy loads: the synthetic
-# model's SVD depends on the BLAS thread count (with more threads one of its shape modes came
-# out zero: its sign is taken from a sum that is zero up to rounding)
+# one BLAS thread, as scripts/test.sh runs the suite, set before numpy loads: plain pytest then
+# runs what the README's command runs (fit paths and their timings included)
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
