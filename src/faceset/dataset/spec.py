@@ -137,6 +137,16 @@ def _int(value, what: str, lo: int, hi: int) -> int:
     return int(value)
 
 
+def _number_or(value, what: str, lo: float, hi: float, keyword: str | None) -> None:
+    """Refuse ``value`` unless it is a number in [lo, hi] or ``keyword`` (None: null)."""
+    if (value is None) if keyword is None else (value == keyword):
+        return
+    if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
+        other = "null" if keyword is None else repr(keyword)
+        raise ParameterError(f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, "
+                             f"got {value!r}")  # fmt: skip
+
+
 def _choice(value, what: str, choices) -> str:
     if value not in choices:
         raise ParameterError(f"spec: {what} must be one of {', '.join(choices)}, got {value!r}")
@@ -202,22 +212,9 @@ class DatasetSpec:
         if not isinstance(merged["lights"]["relative"], bool):
             raise ParameterError(f"spec: lights.relative must be true or false, "
                                  f"got {merged['lights']['relative']!r}")  # fmt: skip
-        share = merged["lights"]["ambient_share"]
-        if share is not None and (isinstance(share, bool) or not isinstance(share, int | float)
-                                  or not 0 <= share <= 1):  # fmt: skip
-            raise ParameterError(f"spec: lights.ambient_share must be a number in [0, 1] or "
-                                 f"null, got {share!r}")  # fmt: skip
-        specular = merged["lights"]["specular"]
-        if specular != "fitted" and (isinstance(specular, bool)
-                                     or not isinstance(specular, int | float)
-                                     or not 0 <= specular <= 1):  # fmt: skip
-            raise ParameterError(f"spec: lights.specular must be a number in [0, 1] or "
-                                 f"'fitted', got {specular!r}")  # fmt: skip
-        framing = merged["framing"]
-        if framing != "photo" and (isinstance(framing, bool) or not isinstance(framing, int | float)
-                                   or not 1.0 <= framing <= 10.0):  # fmt: skip
-            raise ParameterError(f"spec: framing must be a number in [1, 10] or 'photo', "
-                                 f"got {framing!r}")  # fmt: skip
+        _number_or(merged["lights"]["ambient_share"], "lights.ambient_share", 0, 1, None)
+        _number_or(merged["lights"]["specular"], "lights.specular", 0, 1, "fitted")
+        _number_or(merged["framing"], "framing", 1, 10, "photo")
         camera = merged["camera"]
         if camera["projection"] is not None:
             _choice(camera["projection"], "camera.projection", PROJECTIONS)
