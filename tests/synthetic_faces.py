@@ -26,10 +26,10 @@ class SyntheticPhoto:
 
 def synthetic_photo(model: MorphableModel, rng: np.random.Generator, size: int = 256,
                     shape_modes: int = 10, noise: float = 0.5,
-                    pose: Pose | None = None,
-                    light: DirectionalLight | None = None) -> SyntheticPhoto:  # fmt: skip
+                    pose: Pose | None = None, light: DirectionalLight | None = None,
+                    expression: np.ndarray | None = None) -> SyntheticPhoto:  # fmt: skip
     alpha, beta = model.sample(rng, shape_modes=shape_modes)
-    vertices, colours = model.instance(alpha, None, beta)
+    vertices, colours = model.instance(alpha, expression, beta)
     if pose is None:
         pose = Pose(yaw=rng.uniform(-45, 45), pitch=rng.uniform(-20, 20),
                     roll=rng.uniform(-10, 10),

@@ -22,7 +22,7 @@ from faceset.dataset.background import outline_normals, relit
 from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
-from faceset.dataset.views import Expression, View, read_views_csv
+from faceset.dataset.views import Expression, View, read_views_csv, view_from_row, view_to_row
 from faceset.errors import FacesetError, ParameterError
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.io import read_image, write_image
@@ -134,6 +134,12 @@ def test_expressions_presets_scaled_and_custom():
     assert custom.name == "half" and custom.weights == (("jawOpen", 0.3),)
     with pytest.raises(ParameterError, match="eyeBlink_L"):
         Expression.parse("blink").check(("jawOpen", "mouthSmile_L"))
+    photo = Expression.parse("photo")
+    assert photo.photographed and photo.name == "photo" and photo.weights == ()
+    assert not Expression.parse("neutral").photographed
+    with pytest.raises(ParameterError, match="takes no weight"):
+        Expression.parse("photo:0.5")
+    assert view_from_row(view_to_row(View(expression=photo))).expression == photo
 
 
 def test_controlled_views_csv(tmp_path):
@@ -185,6 +191,8 @@ def _metadata(out: Path) -> list[dict]:
 def test_layout_counts_and_labels(made):
     out, report = made
     assert report.images == report.rendered == 12
+    # a spec without expression "photo" keeps the assets' keys of before it existed
+    assert "photographed" not in json.loads((out / "fits/ada/make.json").read_text())
     rows = _metadata(out)
     assert [r["file_name"] for r in rows] == [f"images/ada/{i:06d}.png" for i in range(12)]
     assert list(rows[0]) == ["file_name", "identity", "yaw", "pitch", "roll", "light_azimuth",
@@ -235,6 +243,47 @@ def test_labels_agree_with_the_render(made, synthetic):
         mask = read_image(out / m["mask_file"])[..., 0] > 127
         x, y = marks[3].round().astype(int)
         assert mask[y, max(x - 2, 0)] == 0 or x < 2, "jaw point 3 is not on the outline"
+
+
+def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic):
+    """Expression ``photo`` renders the face as fitted, expression and all: its mesh is the
+    fit's, its label the fitted weights, and at the photo's own pose and frame its landmarks
+    are the fit's reprojected ones. The neutral face closes the mouth the photo opened (the
+    fit's prior holds the jaw well below the photo's 1.0)."""
+    rng = np.random.default_rng(5)
+    jaw = np.zeros(synthetic.n_expressions, np.float32)
+    jaw[synthetic.expression_names.index("jawOpen")] = 1.0
+    photo = synthetic_photo(synthetic, rng, size=128, pose=Pose(yaw=0.0, pitch=0.0),
+                            expression=jaw)  # fmt: skip
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    write_image(folder / "ada.png", photo.image)
+    write_landmarks(folder / "ada.pts", photo.landmarks)
+    spec = DatasetSpec.parse({**SMALL, "size": 128, "framing": "photo",
+                              "poses": {"yaw": 0, "pitch": 0, "relative": True},
+                              "lights": {"azimuth": 0, "elevation": 0},
+                              "expressions": ["neutral", "photo"]})  # fmt: skip
+    out = tmp_path / "out"
+    make_dataset(folder / "ada.png", out, spec, synthetic, quiet=True)
+    asset = FaceAsset.load(out / "fits/ada" / ASSET_FILE)
+    fitted = np.load(out / "fits/ada/fit.npz")
+    assert np.allclose(asset.vertices(photographed=True), fitted["vertices"], atol=1e-4)
+    rows = {r["expression"]: r for r in pq.read_table(out / "manifest.parquet").to_pylist()}
+    weights = json.loads(rows["photo"]["expression_weights"])
+    fit_scene = json.loads((out / "fits/ada/fit.json").read_text())["scene"]
+    fitted_weights = fit_scene["coefficients"]["expression"]
+    assert weights == {
+        name: round(w, 4)
+        for name, w in zip(synthetic.expression_names, fitted_weights, strict=False)
+        if w
+    }
+    assert weights["jawOpen"] > 0.1
+    assert json.loads(rows["neutral"]["expression_weights"]) == {}
+    marks = {k: np.reshape(r["landmarks"], (68, 2)) for k, r in rows.items()}
+    reprojected = fitted["reprojected"]
+    assert np.abs(marks["photo"] - reprojected).max() < 0.01
+    assert np.abs(marks["neutral"] - reprojected).max() > 0.3  # the mouth closed
+    assert json.loads((out / "fits/ada/make.json").read_text())["photographed"] is True
 
 
 def test_expression_changes_the_mouth(made):

@@ -61,6 +61,9 @@ class FaceAsset:
     # None in assets saved before it existed
     glasses: WornGlasses | None = None  # the photo's glasses frame (None: none found)
     fit: int = 0  # which of the identity's fits (spec ``fits``) it comes from
+    photographed: np.ndarray | None = None  # (N, 3) float32: the fitted expression's offsets
+    # from ``neutral`` (expression ``photo``); None unless the spec renders it
+    photographed_weights: tuple[tuple[str, float], ...] = ()  # its blendshape weights
 
     @property
     def pose(self) -> Pose:
@@ -70,12 +73,20 @@ class FaceAsset:
     def lighting(self) -> Lighting:
         return self.scene.lighting
 
-    def vertices(self, weights: dict[str, float] | tuple = ()) -> np.ndarray:
-        """(N, 3) vertices under blendshape ``weights`` (name -> weight)."""
+    def vertices(self, weights: dict[str, float] | tuple = (),
+                 photographed: bool = False) -> np.ndarray:  # fmt: skip
+        """(N, 3) vertices under blendshape ``weights`` (name -> weight), from the neutral
+        face or, with ``photographed``, from the face as photographed (expression ``photo``)."""
         weights = dict(weights)
+        base = self.neutral
+        if photographed:
+            if self.photographed is None:
+                raise FacesetError(f"face asset {self.identity} has no photographed "
+                                   "expression (made for a spec without 'photo')")  # fmt: skip
+            base = self.neutral + self.photographed
         if not weights:
-            return self.neutral
-        out = self.neutral.copy()
+            return base
+        out = base.copy()
         for name, w in weights.items():
             if name not in self.blendshapes:
                 raise FacesetError(f"face asset {self.identity} has no blendshape {name!r}")
@@ -145,7 +156,7 @@ class FaceAsset:
             "identity": self.identity, "source": self.source,
             "blendshapes": list(self.blendshapes), "scene": scene_to_dict(self.scene),
             "frame_center": list(self.frame_center), "frame_size": list(self.frame_size),
-            "fit": self.fit,
+            "fit": self.fit, "photographed_weights": dict(self.photographed_weights),
         }  # fmt: skip
         c = self.contour
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -157,6 +168,7 @@ class FaceAsset:
                 contour_candidate=c.candidate,
                 **({} if self.inner is None else {"inner": self.inner}),
                 **({} if self.original is None else {"original": self.original}),
+                **({} if self.photographed is None else {"photographed": self.photographed}),
                 **({} if self.glasses is None else self.glasses.to_arrays()),
             )  # fmt: skip
         return path
@@ -177,6 +189,7 @@ class FaceAsset:
         return cls(
             identity=meta["identity"], source=meta["source"], glasses=glasses,
             fit=int(meta.get("fit", 0)),
+            photographed_weights=tuple(meta.get("photographed_weights", {}).items()),
             blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
             frame_center=tuple(meta["frame_center"]), frame_size=_frame_size(meta),
             albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
@@ -245,10 +258,11 @@ def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
 
 def build_asset(
     model: MorphableModel, result, maps, photo: np.ndarray, identity: str, source: str,
-    blendshapes: list[str], framing: float | str, fit: int = 0,
+    blendshapes: list[str], framing: float | str, fit: int = 0, photographed: bool = False,
 ) -> FaceAsset:  # fmt: skip
     """The face asset of one fit (``result``, the identity's ``fit``-th) and its texture
-    ``maps`` on ``photo``."""
+    ``maps`` on ``photo``; with ``photographed`` it keeps the fitted expression too
+    (expression ``photo``)."""
     missing = [b for b in blendshapes if b not in model.expression_names]
     if missing:
         raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
@@ -257,6 +271,12 @@ def build_asset(
     neutral = model.shape(alpha).astype(np.float32)
     deltas = np.stack([model.expression_basis[i] for i in index]) if index else np.zeros(
         (0,) + neutral.shape, np.float32)  # fmt: skip
+    offsets, fitted_weights = None, ()
+    if photographed:
+        offsets = (np.asarray(result.vertices, np.float32) - neutral).astype(np.float32)
+        fitted = result.scene.coefficients.expression
+        fitted_weights = tuple((model.expression_names[i], round(float(w), 4))
+                               for i, w in enumerate(fitted) if w != 0)  # fmt: skip
     scene = result.scene.replace(lighting=maps.lighting)
     photo8 = to_uint8(photo)
     glasses = None
@@ -275,4 +295,5 @@ def build_asset(
         plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
         original=frame_of(photo8, centre, frame_size)[2], glasses=glasses, fit=fit,
+        photographed=offsets, photographed_weights=fitted_weights,
     )  # fmt: skip

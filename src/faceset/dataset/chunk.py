@@ -100,8 +100,11 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     z = camera.distance - asset.pose.translation[2]
     pixel = z / camera.focal / float(np.mean(asset.pose.scale))  # model units per pixel
     vertices = asset.neutral[asset.keep]
+    deltas = asset.deltas[:, asset.keep]
+    if asset.photographed is not None:  # expression "photo": its offsets are one more
+        deltas = np.concatenate([deltas, asset.photographed[None, asset.keep]])
     lod = cluster(vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel,
-                  deltas=asset.deltas[:, asset.keep])  # fmt: skip
+                  deltas=deltas)  # fmt: skip
     if asset.inner is None:
         return lod, len(lod.triangles)
     order, occluders = occlusion_order(vertices[lod.representatives], lod.triangles,
@@ -112,12 +115,14 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
 
 
 @functools.lru_cache(maxsize=8)
-def meshed_photo(asset: FaceAsset, camera, fine, weights: tuple) -> ImageMesh:
-    """The photo's frame meshed on the asset's head with these expression ``weights``, seen
+def meshed_photo(asset: FaceAsset, camera, fine, weights: tuple,
+                 photographed: bool = False) -> ImageMesh:  # fmt: skip
+    """The photo's frame meshed on the asset's head with these expression ``weights`` (from
+    the face as photographed with ``photographed``), seen
     by the output ``camera`` (dataset/meshing.py), on the coarse mesh of the ``fine`` grid
     (the one the images are rendered with): made once per worker, not per chunk."""
     lod, _ = coarse_mesh(asset, fine)
-    vertices = asset.vertices(weights)[asset.keep[lod.representatives]]
+    vertices = asset.vertices(weights, photographed)[asset.keep[lod.representatives]]
     return ImageMesh.of(vertices, lod.triangles, asset.pose, camera)
 
 
@@ -152,8 +157,9 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
     exponent n; None keeps the fitted K_s. The default is 0, matte: from one photo the fit uses
     the lobe as a nuisance (on Extended Yale B's flash photos K_s up to 0.38, and n 2.0-2.2,
     at or next to its search's lower bound, in 7 of 30 fits: a broad sheen, not skin's
-    highlight). The albedo is de-lit with it, so the views keep the photo's own highlights and
-    no lobe that moves with the light. Matte views were recognised as well or better in every
+    highlight). The albedo is the photo less that lobe, divided by the diffuse shading, so a
+    matte view also lacks what the lobe explained at the input view, and shows no lobe that
+    moves with the light. Matte views were recognised as well or better in every
     draw of both validation sets (docs/validation.md, "the views without the fitted specular
     lobe")."""
     fitted = asset.lighting
@@ -244,9 +250,10 @@ def render_chunk(
     rows: list[dict] = []
     groups: dict[tuple, list[tuple[int, View]]] = {}
     for item in views:
-        groups.setdefault(item[1].expression.weights, []).append(item)
-    for weights, members in groups.items():
-        vertices = asset.vertices(weights)
+        expression = item[1].expression
+        groups.setdefault((expression.photographed, expression.weights), []).append(item)
+    for (photographed, weights), members in groups.items():
+        vertices = asset.vertices(weights, photographed)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
@@ -268,7 +275,7 @@ def render_chunk(
         ]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
-            meshed = meshed_photo(asset, camera, fine, weights)
+            meshed = meshed_photo(asset, camera, fine, weights, photographed)
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
@@ -335,6 +342,15 @@ def render_chunk(
     return ChunkResult(files, rows)
 
 
+def expression_weights(asset: FaceAsset, view: View) -> dict[str, float]:
+    """The blendshape weights a view was rendered with: expression ``photo`` labels the
+    identity's fitted weights."""
+    weights = dict(asset.photographed_weights) if view.expression.photographed else {}
+    for name, w in view.expression.weights:
+        weights[name] = weights.get(name, 0.0) + w
+    return weights
+
+
 def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
               marks: np.ndarray, applied: Applied, seed: int) -> dict:  # fmt: skip
     """The labels of one image (metadata.csv columns first, then the manifest's)."""
@@ -349,7 +365,7 @@ def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
         "index": index, "kind": v.kind, "group": v.group, "fit": asset.fit,
         "ambient": float(np.mean(lighting.ambient)),
         "intensity": float(np.mean(lighting.lights[0].intensity)),
-        "expression_weights": json.dumps(dict(v.expression.weights)),
+        "expression_weights": json.dumps(expression_weights(asset, v)),
         "landmarks": np.round(marks, 3).ravel().tolist(),
         "face_box": [round(float(lo[0]), 3), round(float(lo[1]), 3),
                      round(float(hi[0] - lo[0]), 3), round(float(hi[1] - lo[1]), 3)],

@@ -117,14 +117,18 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
 
 
 def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
-                   blendshapes: list[str], quiet: bool) -> list[Path]:  # fmt: skip
+                   blendshapes: list[str], quiet: bool,
+                   photographed: bool = False) -> list[Path]:  # fmt: skip
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths. The photo (the most frontal of
-    several) is chosen once, and only if a fit is missing."""
+    several) is chosen once, and only if a fit is missing. ``photographed``: the assets keep
+    the fitted expression (a spec with expression ``photo``)."""
     key = {
         "photos": input_digest(identity.photos), "model": model.name,
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
     }  # fmt: skip
+    if photographed:  # only then: the assets of other specs keep their keys
+        key["photographed"] = True
     paths, photo_path = [], None
     for fit in range(spec.data["fits"]):
         fit_dir = out / "fits" / identity.name
@@ -136,14 +140,16 @@ def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec,
                 and json.loads(saved_key.read_text()) == fit_key):  # fmt: skip
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            _fit_asset(model, identity, spec, photo_path, fit, fit_dir, blendshapes, quiet)
+            _fit_asset(model, identity, spec, photo_path, fit, fit_dir, blendshapes, quiet,
+                       photographed)  # fmt: skip
             write_text(saved_key, json.dumps(fit_key, indent=1))
         paths.append(asset_path)
     return paths
 
 
 def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, photo_path: Path,
-               fit: int, fit_dir: Path, blendshapes: list[str], quiet: bool) -> None:  # fmt: skip
+               fit: int, fit_dir: Path, blendshapes: list[str], quiet: bool,
+               photographed: bool = False) -> None:  # fmt: skip
     """Fit ``photo_path`` with the fit options' seed + ``fit`` and write the fit and its face
     asset into ``fit_dir``."""
     from ..fitting.pipeline import Fitter
@@ -166,7 +172,7 @@ def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, pho
                  "glasses: worn draws them)"), quiet)  # fmt: skip
     save_fit(result, model, photo, fit_dir, maps)
     asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
-                        spec.data["framing"], fit)  # fmt: skip
+                        spec.data["framing"], fit, photographed)  # fmt: skip
     asset.save(fit_dir / ASSET_FILE)
     p = result.pose
     _note(f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
@@ -197,6 +203,7 @@ def make_dataset(
     for expression in spec.expressions:
         expression.check(model.expression_names)
     blendshapes = sorted({k for v in views for k, _ in v.expression.weights})
+    photographed = any(v.expression.photographed for v in views)
     writer = DatasetWriter(out, spec)
     report = MakeReport(out)
     fits = spec.data["fits"]
@@ -204,7 +211,7 @@ def make_dataset(
     for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
                       len(identities) == 1, leave=False):  # fmt: skip
         try:
-            paths = prepare_assets(model, ident, spec, out, blendshapes, quiet)
+            paths = prepare_assets(model, ident, spec, out, blendshapes, quiet, photographed)
         except FacesetError as exc:
             if len(identities) == 1:
                 raise

@@ -9,8 +9,9 @@ Four ways to make views, as in the dissertation's experiments:
 - **random** ("uncontrolled", sec 6.4.2): uniform within ranges, from a seed;
 - **jitter** clusters: each view plus N small random offsets (Fig 5.17);
 
-and each of them under every expression of the spec (neutral, presets such as ``smile``, or
-explicit blendshape weights). Angles are degrees with the signs of docs/design.md.
+and each of them under every expression of the spec (neutral, presets such as ``smile``,
+explicit blendshape weights, or ``photo``: the expression fitted to the photo). Angles are
+degrees with the signs of docs/design.md.
 """
 
 from __future__ import annotations
@@ -47,19 +48,31 @@ PRESETS: dict[str, dict[str, float]] = {
     },  # fmt: skip
     "pucker": {"mouthPucker": 0.8},
 }
+# The expression fitted to the photo (each identity its own weights): the face as photographed.
+PHOTOGRAPHED = "photo"
 
 
 @dataclass(frozen=True)
 class Expression:
-    """A named set of blendshape weights (empty: neutral)."""
+    """A named set of blendshape weights (empty: neutral), or with ``photographed`` the
+    expression fitted to each identity's photo (``"photo"``; its weights are the asset's).
+
+    The texture is sampled from the photo on the fitted mesh, expression and all. Where the
+    fitted expression partly stands in for the identity's shape (68 landmarks leave the two
+    mixed: an Extended Yale B fit put 0.7 on eyeWide_L and 0.4 on mouthSmile_R of a face that
+    does neither), the neutral mesh drags the photo's lips and eyelids with it: a ghost of the
+    upper lip on the philtrum and dark folds under the eyes. ``photo`` renders the face as
+    photographed, as a database's other images of the person show it."""
 
     name: str = "neutral"
     weights: tuple[tuple[str, float], ...] = ()
+    photographed: bool = False
 
     @classmethod
     def parse(cls, item) -> Expression:
         """A preset name (``"smile"``), ``"name:weight"`` (a preset scaled, or one blendshape:
-        ``"jawOpen:0.7"``) or a mapping ``{"name": ..., "weights": {blendshape: w}}``."""
+        ``"jawOpen:0.7"``), a mapping ``{"name": ..., "weights": {blendshape: w}}``, or
+        ``"photo"`` (the fitted expression)."""
         if isinstance(item, Expression):
             return item
         if isinstance(item, dict):
@@ -74,14 +87,18 @@ class Expression:
             return cls(name, tuple((str(k), _number(v, f"weight of {k}")) for k, v in
                                    sorted(weights.items())))  # fmt: skip
         text = str(item).strip()
+        if text == PHOTOGRAPHED:
+            return cls(PHOTOGRAPHED, (), photographed=True)
         name, _, scale_text = text.partition(":")
+        if name == PHOTOGRAPHED:
+            raise ParameterError(f"expression {text!r}: {PHOTOGRAPHED!r} takes no weight")
         scale = _number(scale_text, f"expression {text!r}") if scale_text else 1.0
         if name in PRESETS:
             weights = {k: v * scale for k, v in PRESETS[name].items()}
             return cls(text if scale_text else name, tuple(sorted(weights.items())))
         if scale_text:
             return cls(text, ((name, scale),))
-        presets = ", ".join(PRESETS)
+        presets = ", ".join([*PRESETS, PHOTOGRAPHED])
         raise ParameterError(f"unknown expression {name!r}: use a preset ({presets}), "
                              "'blendshape:weight' or a mapping")  # fmt: skip
 
@@ -266,7 +283,9 @@ def view_to_row(view: View) -> dict:
     """The inverse of :func:`view_from_row` (for the saved spec)."""
     row = {c: getattr(view, c) for c in POSE_COLUMNS + LIGHT_COLUMNS}
     row.update({c: getattr(view, c) for c in OPTIONAL_COLUMNS if getattr(view, c) is not None})
-    if view.expression.weights:
+    if view.expression.photographed:
+        row["expression"] = PHOTOGRAPHED
+    elif view.expression.weights:
         row["expression"] = {"name": view.expression.name,
                              "weights": dict(view.expression.weights)}  # fmt: skip
     return row
