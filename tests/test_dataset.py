@@ -245,7 +245,7 @@ def test_labels_agree_with_the_render(made, synthetic):
         assert mask[y, max(x - 2, 0)] == 0 or x < 2, "jaw point 3 is not on the outline"
 
 
-def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic):
+def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic, made):
     """Expression ``photo`` renders the face as fitted, expression and all: its mesh is the
     fit's, its label the fitted weights, and at the photo's own pose and frame its landmarks
     are the fit's reprojected ones. The neutral face closes the mouth the photo opened (the
@@ -284,6 +284,9 @@ def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic):
     assert np.abs(marks["photo"] - reprojected).max() < 0.01
     assert np.abs(marks["neutral"] - reprojected).max() > 0.3  # the mouth closed
     assert json.loads((out / "fits/ada/make.json").read_text())["photographed"] is True
+    # an asset made for a spec without "photo" has no fitted expression to render
+    with pytest.raises(FacesetError, match="no photographed expression"):
+        FaceAsset.load(made[0] / "fits/ada" / ASSET_FILE).vertices(photographed=True)
 
 
 def test_expression_changes_the_mouth(made):
