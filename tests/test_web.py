@@ -111,7 +111,8 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     assert client.post(f"/api/photos/{pid}/preview",
                        json={"expressions": {"sneer": 1}}).status_code == 400  # fmt: skip
     # a dataset in the background, then its gallery and its zip
-    job = client.post(f"/api/photos/{pid}/datasets", json={"spec": SMALL_SPEC}).json()
+    spec = {**SMALL_SPEC, "expressions": ["photo"]}  # the face as photographed (the form's box)
+    job = client.post(f"/api/photos/{pid}/datasets", json={"spec": spec}).json()
     job = wait(client, job["id"])
     assert job["status"] == "done", job["error"]
     assert job["result"]["images"] == 6 and job["progress"]["done"] == 6
@@ -119,6 +120,7 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     assert len(rows) == 6
     turned = client.get(f"/api/jobs/{job['id']}/images", params={"yaw": 20}).json()
     assert len(turned) == 2 and all(r["yaw"] == 20 for r in turned)
+    assert {r["expression"] for r in rows} == {"photo"}
     image = client.get(f"/api/jobs/{job['id']}/images/{turned[0]['index']}.png")
     assert image.status_code == 200 and image.content[:4] == b"\x89PNG"
     archive = zipfile.ZipFile(io.BytesIO(client.get(f"/api/jobs/{job['id']}/dataset.zip").content))

@@ -227,7 +227,7 @@ function buildSliders() {
   SLIDERS.forEach(([n, lo, hi]) => add(n, lo, hi, 1, 0));
   state.info.expressions.forEach((e) => add(e, 0, 1, 0.05, 0));
   const boxes = $("expression-boxes");
-  ["neutral", ...state.info.expressions].forEach((e) => {
+  ["neutral", "photo", ...state.info.expressions].forEach((e) => {
     const l = document.createElement("label");
     l.innerHTML = `<input type="checkbox" name="expression" value="${e}" ${e === "neutral" ? "checked" : ""}> ${e}`;
     boxes.appendChild(l);
