@@ -232,7 +232,7 @@ def dlib_figures(runs: list[Path]) -> None:
 
     from faceset.image.io import read_image
     from faceset.validate.faces import describe, find_landmarks
-    from faceset.validate.labels import condition_bin, read_labels, split
+    from faceset.validate.labels import bin_order, condition_bin, read_labels, split
 
     data = shared_dir() / "data" / "yaleb-dev"
     images, factor = read_labels(data / "labels.csv", data)
@@ -259,7 +259,7 @@ def dlib_figures(runs: list[Path]) -> None:
         share = np.mean([v for vs in within.values() for v in vs])
         ratio = np.mean([v for vs in ratios.values() for v in vs])
         print(f"{run}: {share:.1%} within 0.6, matched ratio {ratio:.3f}")
-        for b in within:
+        for b in sorted(within, key=bin_order):
             print(f"  {b:8s} {np.mean(within[b]):.2f}  {np.mean(ratios[b]):.2f}")
 
 
