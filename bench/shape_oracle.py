@@ -81,19 +81,9 @@ class NormalMaps:
         self.renderer = MeshRenderer(self.surfaces.triangles)
 
     def __call__(self, alpha) -> tuple[np.ndarray, np.ndarray]:
-        """(H, W, 3) unit normals, (H, W) coverage: vertex normals interpolated with the
-        rasteriser's barycentric coordinates."""
-        from faceset.geometry.normals import vertex_normals
-
+        """(H, W, 3) unit normals, (H, W) coverage."""
         rendering = self.renderer.render(self.model.shape(alpha, None)[self.keep], self.scene)
-        triangle = rendering.raster.triangle
-        covered = triangle >= 0
-        corners = self.surfaces.triangles[triangle[covered]]
-        normals = vertex_normals(rendering.projected.world, self.surfaces.triangles)
-        n = (rendering.raster.barycentric[covered][..., None] * normals[corners]).sum(1)
-        out = np.zeros((*covered.shape, 3))
-        out[covered] = n / np.linalg.norm(n, axis=1, keepdims=True)
-        return out, covered
+        return rendering.pixel_normals(self.surfaces.triangles), rendering.raster.mask
 
 
 def model_oracle(normal_maps: NormalMaps, start, stereo, valid) -> np.ndarray:

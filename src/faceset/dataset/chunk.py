@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..geometry.normals import vertex_normals
 from ..geometry.projection import view as project_view
 from ..image.io import encode_image, to_uint8
 from ..render import MeshRenderer, downsample, over
@@ -205,18 +204,10 @@ def landmarks_2d(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> np.nda
 def _maps(renderer: MeshRenderer, vertices: np.ndarray, scene: Scene, ss: int):
     """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size, from
     the mesh the image was rendered with (so they share its silhouette)."""
-    triangles = renderer.triangles
     fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
     out = renderer.render(vertices, fine)
-    raster = out.raster
-    covered = raster.mask
-    depth = np.where(covered, raster.depth, 0.0)
-    normals = vertex_normals(out.projected.world, triangles)
-    tri = np.where(covered, raster.triangle, 0)
-    bary = np.where(covered[..., None], raster.barycentric, 0.0)
-    pixel_normals = np.einsum("hwk,hwkc->hwc", bary, normals[triangles[tri]])
-    pixel_normals /= np.maximum(np.linalg.norm(pixel_normals, axis=2, keepdims=True), 1e-9)
-    pixel_normals[~covered] = 0.0
+    depth = np.where(out.raster.mask, out.raster.depth, 0.0)
+    pixel_normals = out.pixel_normals(renderer.triangles)
     # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
     pick = (slice(ss // 2, None, ss), slice(ss // 2, None, ss))
     depth, pixel_normals = depth[pick], pixel_normals[pick]

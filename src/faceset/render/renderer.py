@@ -172,6 +172,19 @@ class Rendering:
     raster: Raster  # buffers at the rendering resolution (supersampled grid if any)
     projected: Projected  # the vertices as seen at the output resolution
 
+    def pixel_normals(self, triangles: np.ndarray) -> np.ndarray:
+        """(H, W, 3) unit camera-space normals at the raster's resolution, zero where empty:
+        the vertex normals of ``triangles`` interpolated with the rasterizer's barycentric
+        coordinates, n = sum_k b_k n_k / |sum_k b_k n_k| (Phong's per-pixel normal)."""
+        covered = self.raster.mask
+        normals = vertex_normals(self.projected.world, triangles)
+        triangle = np.where(covered, self.raster.triangle, 0)
+        weights = np.where(covered[..., None], self.raster.barycentric, 0.0)
+        pixel = np.einsum("hwk,hwkc->hwc", weights, normals[triangles[triangle]])
+        pixel /= np.maximum(np.linalg.norm(pixel, axis=2, keepdims=True), 1e-9)
+        pixel[~covered] = 0.0
+        return pixel
+
 
 class MeshRenderer:
     """Renders one mesh topology (triangles and optional per-corner UVs) many times.
