@@ -218,39 +218,22 @@ def harness(run: Path, out: Path) -> None:
 
 
 def dlib_figures(runs: list[Path]) -> None:
-    import pyarrow.parquet as pq
-
-    from faceset.image.io import read_image
-    from faceset.validate.faces import describe, find_landmarks
-    from faceset.validate.labels import bin_order, condition_bin, read_labels, split
+    from faceset.validate.experiment import identity_preservation, real_faces, synthetic_faces
+    from faceset.validate.labels import bin_order, read_labels, split
 
     data = shared_dir() / "data" / "yaleb-dev"
     images, factor = read_labels(data / "labels.csv", data)
-    inputs, reals = {}, {}
-    for name, (frontal, tests) in split(images, factor).items():
-        rgb = read_image(frontal.path)
-        marks, _ = find_landmarks(rgb, frontal.box)
-        inputs[name] = describe(rgb, marks).embedding
-        for t in tests:  # on the input photo's landmarks, as validate aligns them
-            reals[name, t.condition(factor)] = describe(read_image(t.path), marks).embedding
+    splits = split(images, factor)
+    real = real_faces(splits, factor, quiet=True, embed=True)
     for run in runs:
-        folder = run / "yaleb/synthetic/controlled"
-        rows = pq.read_table(folder / "manifest.parquet").to_pylist()
-        within, ratios = defaultdict(list), defaultdict(list)
-        for r in (r for r in rows if r["kind"] == "controlled"):
-            condition = (r["light_azimuth"], r["light_elevation"])
-            embedding = describe(read_image(folder / r["file_name"]),
-                                 np.reshape(r["landmarks"], (68, 2))).embedding  # fmt: skip
-            source, real = inputs[r["identity"]], reals[r["identity"], condition]
-            light_bin = condition_bin(factor, condition)
-            within[light_bin].append(np.linalg.norm(embedding - source) < 0.6)
-            ratios[light_bin].append(np.linalg.norm(embedding - real)
-                                     / np.linalg.norm(source - real))  # fmt: skip
-        share = np.mean([v for vs in within.values() for v in vs])
-        ratio = np.mean([v for vs in ratios.values() for v in vs])
-        print(f"{run}: {share:.1%} within 0.6, matched ratio {ratio:.3f}")
-        for b in sorted(within, key=bin_order):
-            print(f"  {b:8s} {np.mean(within[b]):.2f}  {np.mean(ratios[b]):.2f}")
+        base_views = synthetic_faces(run / "yaleb/synthetic/controlled", factor, quiet=True,
+                                     embed=True, kinds=("controlled",))  # fmt: skip
+        figures = identity_preservation(factor, splits, real, base_views)
+        within, ratio = figures["within_same_person"], figures["matched_ratio"]
+        print(f"{run}: {within['overall'][2]:.1%} within 0.6, "
+              f"matched ratio {ratio['overall'][0]:.3f}")  # fmt: skip
+        for b in sorted((b for b in within if b != "overall"), key=bin_order):
+            print(f"  {b:8s} {within[b][2]:.2f}  {ratio[b][0]:.2f}")
 
 
 def main() -> None:

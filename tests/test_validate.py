@@ -310,7 +310,7 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     """Camera and pose are held under every lamp: a test image takes its input photo's
     landmarks (not its own: its face is 12 px to the side here), a pose experiment's test
     image its own, and an image of another size than its input photo is refused."""
-    from faceset.validate.experiment import INPUT_LANDMARKS, _real_faces, ambient_share
+    from faceset.validate.experiment import INPUT_LANDMARKS, ambient_share, real_faces
 
     photo = synthetic_photo(synthetic, np.random.default_rng(3), size=160, noise=0.0,
                             pose=Pose(yaw=0.0)).image  # fmt: skip
@@ -319,8 +319,8 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     write_image(tmp_path / "smaller.png", photo[:150])
     frontal = RealImage(tmp_path / "input.png", "p")
     shifted = RealImage(tmp_path / "shifted.png", "p", light_azimuth=50.0)
-    light = _real_faces({"p": (frontal, [shifted])}, "light", quiet=True, embed=False)
-    pose = _real_faces({"p": (frontal, [shifted])}, "pose", quiet=True, embed=False)
+    light = real_faces({"p": (frontal, [shifted])}, "light", quiet=True, embed=False)
+    pose = real_faces({"p": (frontal, [shifted])}, "pose", quiet=True, embed=False)
     assert light[shifted.path].found_by == INPUT_LANDMARKS
     np.testing.assert_array_equal(light[shifted.path].landmarks, light[frontal.path].landmarks)
     assert pose[shifted.path].found_by != INPUT_LANDMARKS
@@ -328,7 +328,7 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     assert np.median(moved[:, 0]) == pytest.approx(12, abs=2)  # its own face, found
     smaller = RealImage(tmp_path / "smaller.png", "p", light_azimuth=50.0)
     with pytest.raises(FacesetError, match="holds camera and pose.*160x150.*input.png 160x160"):
-        _real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
+        real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
     dark = RealImage(tmp_path / "smaller.png", "p", ambient_only=True)  # read there too
     with pytest.raises(FacesetError, match="holds camera and pose.*160x150"):
         ambient_share({"p": (frontal, [shifted])}, [dark], light)

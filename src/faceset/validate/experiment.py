@@ -191,7 +191,7 @@ def _grey(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float64)
 
 
-def _real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Path, Face]:
+def real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Path, Face]:
     """Every real image's face, input photos and test images.
 
     Each input photo's landmarks are found (:func:`find_landmarks`), and in a pose
@@ -222,8 +222,12 @@ def _real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Pat
     return faces
 
 
-def _synthetic_faces(out: Path, factor: str, quiet: bool, embed: bool) -> list[SyntheticFace]:
+def synthetic_faces(out: Path, factor: str, quiet: bool, embed: bool,
+                    kinds: tuple[str, ...] | None = None) -> list[SyntheticFace]:  # fmt: skip
+    """The faces of the dataset in ``out`` (of the manifest's ``kinds``, all without), each
+    aligned on the landmarks rendered with it."""
     rows = pq.read_table(out / "manifest.parquet").to_pylist()
+    rows = [r for r in rows if kinds is None or r["kind"] in kinds]
     faces = []
     for r in tqdm(rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet,
                   leave=False):  # fmt: skip
@@ -312,7 +316,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         raise ParameterError("validate: lights.relative is for pose experiments (a light "
                              "experiment's labels are absolute directions)")  # fmt: skip
     tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
-    real = _real_faces(splits, factor, quiet, embed)
+    real = real_faces(splits, factor, quiet, embed)
     inputs = out / "inputs"
     inputs.mkdir(parents=True, exist_ok=True)
     for identity, (frontal, _) in splits.items():
@@ -338,7 +342,7 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         if name != "controlled" and fits.is_dir() and not target.exists():
             shutil.copytree(fits, target)  # one fit per identity serves both sets
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
-    synthetic = {name: _synthetic_faces(out / "synthetic" / name, factor, quiet, embed)
+    synthetic = {name: synthetic_faces(out / "synthetic" / name, factor, quiet, embed)
                  for name in specs}  # fmt: skip
     found_by = Counter(real[im.path].found_by for im in tested)
     results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
