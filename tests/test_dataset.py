@@ -578,6 +578,66 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
     assert behind[mask[0] & mask[1]].max() > 0.1  # and the head's surroundings moved
 
 
+def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
+    """With the texture's opacity, a turned view over the photo as photographed draws the
+    model only where the photo saw it (the mask is fractional where the frame shows through:
+    the unseen back and sides of the head); over a solid colour the whole head is drawn, and
+    an asset saved before the opacity existed draws it whole over the original too."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    assert asset.opacity is not None and asset.opacity.shape == asset.albedo.shape[:2]
+    assert asset.texture_over("colour") is asset.albedo
+    assert asset.texture_over("original").shape == asset.albedo.shape[:2] + (4,)
+
+    def mask(background: str, asset: FaceAsset) -> np.ndarray:
+        settings = RenderSettings(size=64, supersample=2, background=background,
+                                  outputs=("mask",))  # fmt: skip
+        result = render_chunk(asset, [(0, View(yaw=60.0))], settings)
+        png = result.files[result.rows[0]["mask_file"]]
+        return cv2.imdecode(np.frombuffer(png, np.uint8), 0).astype(float) / 255
+
+    whole, over_photo = mask("colour", asset), mask("original", asset)
+    head = whole > 0.99
+    assert head.sum() > 300
+    assert np.all(over_photo <= whole + 1 / 255)
+    assert (over_photo[head] < 0.5).mean() > 0.05  # the head's unseen side is the photo's
+    assert (over_photo[head] > 0.99).mean() > 0.5  # its face the model's
+    legacy = dataclasses.replace(asset, opacity=None)
+    assert np.array_equal(mask("original", legacy), whole)
+
+
+def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
+    tmp_path, photo_dir, synthetic, made, monkeypatch, capsys
+):
+    """Fits made for an older face-asset format (or another framing) are re-textured, not
+    fitted again, and the images the old assets rendered are rendered again."""
+    reference, _ = made
+    out = _with_reference_fits(tmp_path, reference)
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+    key_file, fit_npz = out / "fits/ada/make.json", out / "fits/ada/fit.npz"
+    key = json.loads(key_file.read_text())
+    assert key["asset"] == make_module.ASSET_FORMAT
+    key_file.write_text(json.dumps({k: v for k, v in key.items() if k != "asset"}))  # before
+    fitted = fit_npz.read_bytes()
+
+    def no_fitting(*args, **kwargs):
+        raise AssertionError("the saved fit should have been reused")
+
+    monkeypatch.setattr(Fitter, "fit", no_fitting)
+    report = make_dataset(photo_dir / "ada.png", out, spec, synthetic)
+    assert "face asset made again" in capsys.readouterr().err
+    assert report.rendered == report.images == 12
+    assert json.loads(key_file.read_text()) == key and fit_npz.read_bytes() == fitted
+    _assert_same_images(out, reference)  # the same fit, the same texture: the same images
+    photo_framing = DatasetSpec.parse({**SMALL, "framing": "photo"})
+    other = tmp_path / "photo-framing"
+    shutil.copytree(out / "fits", other / "fits")
+    assert make_dataset(photo_dir / "ada.png", other, photo_framing, synthetic,
+                        quiet=True).images == 12  # fmt: skip
+    assert json.loads((other / "fits/ada/make.json").read_text())["framing"] == "photo"
+
+
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     out, _ = made
     before = {p: p.read_bytes() for p in (out / "images").rglob("*.png")}

@@ -120,6 +120,31 @@ def test_texture_maps_exactly_on_a_frontal_plane():
     assert np.abs(out.image - texture).max() < 1e-4
 
 
+def test_a_texture_s_fourth_channel_is_its_opacity():
+    """RGBA: the alpha channel scales the coverage and premultiplies the colour, in a single
+    render and a batch alike; over a background the transparent half shows it."""
+    size = 32
+    camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
+    vertices, triangles, uv = grid_plane(size - 1.0, 5)
+    rng = np.random.default_rng(1)
+    colour = rng.random((size, size, 3)).astype(np.float32)
+    opacity = np.where(np.arange(size)[None, :] < size // 2, 0.0, 0.75)  # left half clear
+    rgba = np.dstack([colour, np.broadcast_to(opacity, (size, size))]).astype(np.float32)
+    scene = Scene(camera=camera, lighting=Lighting(ambient=(1, 1, 1), lights=(), specular=0))
+    renderer = MeshRenderer(triangles, uv[triangles])
+    out = renderer.render(vertices, scene, texture=rgba)
+    left, right = slice(0, size // 2 - 1), slice(size // 2 + 1, size)
+    assert out.raster.mask.all()  # the geometry is all there; only its coverage is not
+    assert np.abs(out.alpha[:, left]).max() < 1e-6
+    assert np.abs(out.alpha[:, right] - 0.75).max() < 1e-5
+    assert np.abs(out.image[:, right] - 0.75 * colour[:, right]).max() < 1e-4
+    images, coverage = renderer.render_batch(vertices, [scene], texture=rgba)
+    assert np.abs(images[0] - out.image).max() < 1e-6
+    assert np.abs(coverage[0] - out.alpha).max() < 1e-6
+    shown = renderer.render(vertices, scene, texture=rgba, background=(0.0, 1.0, 0.0)).image
+    assert np.abs(shown[:, left] - (0.0, 1.0, 0.0)).max() < 1e-6
+
+
 def test_sample_texture_bilinear():
     texture = np.arange(12, dtype=np.float32).reshape(2, 6, 1)
     # u = 0.1 is column 0.5; v = 1 is the top row

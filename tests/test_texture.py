@@ -1,5 +1,6 @@
 """Texture extraction on synthetic renders with known textures and poses."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -383,3 +384,53 @@ def test_a_collar_on_the_neck_is_not_painted_onto_the_head(synthetic):
     assert seen_collar.sum() > 200 and seen_mark.sum() > 20
     assert np.abs(maps.texture[seen_collar].mean(axis=0) - skin).max() < 0.1
     assert np.abs(maps.texture[seen_mark].mean(axis=0) - blue).max() < 0.1
+    # over the photo's own frame the collar is the photo's, the mark the model's
+    assert np.median(maps.opacity[seen_collar]) < 0.1
+    assert np.median(maps.opacity[seen_mark]) > 0.99
+
+
+def test_opacity_leaves_to_the_photo_what_it_did_not_see_of_the_head(synthetic):
+    """A frontal photo: the face and what the photo saw squarely are the model's (opacity 1),
+    the unseen back of the head and what it saw only edge-on are the photo frame's (0). A
+    turned photo: the hidden cheek (the face) stays opaque, and so does what the photo saw of
+    the other side through the mirror."""
+    from faceset.texture.fill import mirror_texels
+    from faceset.texture.opacity import FACING_FROM, face_texels
+
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    face = face_texels(texels, synthetic, points)
+    core = face & (cv2.erode(face.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0)
+    texture = np.broadcast_to(np.float32([0.8, 0.6, 0.5]), (SIZE, SIZE, 3))
+    facing = _facing(synthetic, texels, Pose())
+    maps = _extracted_from_a_photo(synthetic, texels, texture, Pose())
+    outside = texels.covered & (cv2.dilate(face.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0)
+    unseen = outside & (maps.visibility == 0)
+    squarely = outside & (maps.visibility > 0) & (facing > 0.5)
+    edge_on = outside & (maps.visibility > 0) & (facing > 0.0) & (facing < FACING_FROM)
+    assert core.sum() > 1000 and unseen.sum() > 1000 and squarely.sum() > 300
+    assert edge_on.sum() > 50
+    assert maps.opacity[core].min() > 0.999
+    assert np.percentile(maps.opacity[unseen], 95) < 0.05
+    assert np.percentile(maps.opacity[squarely], 5) > 0.95
+    assert np.median(maps.opacity[edge_on]) < 0.3
+    turned = _extracted_from_a_photo(synthetic, texels, texture, Pose(yaw=60))
+    assert turned.opacity[core].min() > 0.999  # the hidden cheek too
+    mirror = mirror_texels(texels, points)
+    turned_facing = _facing(synthetic, texels, Pose(yaw=60)).ravel()
+    mirror_facing = np.where(mirror >= 0, turned_facing[np.maximum(mirror, 0)], 0.0)
+    through_mirror = outside & (turned.visibility == 0) & (mirror_facing > 0.5)
+    assert through_mirror.sum() > 200
+    assert np.percentile(turned.opacity[through_mirror], 10) > 0.9
+
+
+def _facing(model, texels, pose: Pose) -> np.ndarray:
+    """(H, W) each texel's normal towards a distant camera at ``pose`` (normal z)."""
+    from faceset.geometry.projection import view
+
+    camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
+    normals = vertex_normals(view(model.mean, pose, camera).world, model.triangles)
+    facing = np.zeros(texels.shape)
+    t, b = texels.triangle[texels.covered], texels.barycentric[texels.covered]
+    facing[texels.covered] = np.einsum("mk,mk->m", b, normals[model.triangles[t], 2])
+    return facing

@@ -64,6 +64,17 @@ class FaceAsset:
     photographed: np.ndarray | None = None  # (N, 3) float32: the fitted expression's offsets
     # from ``neutral`` (expression ``photo``); None unless the spec renders it
     photographed_weights: tuple[tuple[str, float], ...] = ()  # its blendshape weights
+    opacity: np.ndarray | None = None  # (H, W) float32: the albedo's opacity over the photo's
+    # own frame (texture/opacity.py); None in assets saved before it existed: opaque
+
+    def texture_over(self, background: str) -> np.ndarray:
+        """The texture to render over a ``background`` kind: over the photo as photographed
+        (``original``, meshed on the head) the albedo with its opacity as a fourth channel, so
+        that what the photo did not see of the head shows the photo's own frame; the albedo
+        alone over anything else, the whole head drawn."""
+        if background != "original" or self.opacity is None:
+            return self.albedo
+        return np.dstack([self.albedo, self.opacity]).astype(np.float32)
 
     @property
     def pose(self) -> Pose:
@@ -170,6 +181,7 @@ class FaceAsset:
                 **({} if self.original is None else {"original": self.original}),
                 **({} if self.photographed is None else {"photographed": self.photographed}),
                 **({} if self.glasses is None else self.glasses.to_arrays()),
+                **({} if self.opacity is None else {"opacity": to_uint8(self.opacity)}),
             )  # fmt: skip
         return path
 
@@ -186,6 +198,8 @@ class FaceAsset:
             arrays.pop("contour_triangles"), arrays.pop("contour_candidate"),
         )  # fmt: skip
         glasses = WornGlasses.from_arrays(arrays)
+        if "opacity" in arrays:
+            arrays["opacity"] = arrays["opacity"].astype(np.float32) / 255.0
         return cls(
             identity=meta["identity"], source=meta["source"], glasses=glasses,
             fit=int(meta.get("fit", 0)),
@@ -295,5 +309,5 @@ def build_asset(
         plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
         original=frame_of(photo8, centre, frame_size)[2], glasses=glasses, fit=fit,
-        photographed=offsets, photographed_weights=fitted_weights,
+        photographed=offsets, photographed_weights=fitted_weights, opacity=maps.opacity,
     )  # fmt: skip

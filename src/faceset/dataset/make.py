@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from ..atomic import write_text
 from ..errors import FacesetError
+from ..fitting.report import FIT_NPZ
 from ..image.io import read_image
 from ..model.morphable import MorphableModel
 from .asset import ASSET_FILE, FaceAsset, build_asset
@@ -44,6 +45,9 @@ from .writer import DatasetWriter
 
 CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
 MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
+FIT_KEYS = ("photos", "model", "fit", "restart")  # what the fit itself depends on: with the
+# rest of the key changed (framing, blendshapes, the asset format) the fit is re-textured
+ASSET_FORMAT = 2  # 2: the texture's opacity over the photo's frame (texture/opacity.py)
 
 
 @dataclass
@@ -118,51 +122,60 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
 
 def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
                    blendshapes: list[str], quiet: bool,
-                   photographed: bool = False) -> list[Path]:  # fmt: skip
+                   photographed: bool = False) -> tuple[list[Path], bool]:  # fmt: skip
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
-    reuse those fits, and return their face assets' paths. The photo (the most frontal of
+    reuse those fits, and return their face assets' paths and whether any asset was made
+    (rather than reused). The photo (the most frontal of
     several) is chosen once, and only if a fit is missing. ``photographed``: the assets keep
     the fitted expression (a spec with expression ``photo``)."""
     key = {
         "photos": input_digest(identity.photos), "model": model.name,
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
+        "asset": ASSET_FORMAT,
     }  # fmt: skip
     if photographed:  # only then: the assets of other specs keep their keys
         key["photographed"] = True
-    paths, photo_path = [], None
+    paths, photo_path, made = [], None, False
     for fit in range(spec.data["fits"]):
         fit_dir = out / "fits" / identity.name
         fit_key = dict(key)
         if fit:
             fit_dir, fit_key["restart"] = fit_dir / f"fit{fit}", fit
-        asset_path, saved_key = fit_dir / ASSET_FILE, fit_dir / MAKE_KEY
-        if not (asset_path.exists() and saved_key.exists()
-                and json.loads(saved_key.read_text()) == fit_key):  # fmt: skip
+        asset_path, saved_path = fit_dir / ASSET_FILE, fit_dir / MAKE_KEY
+        saved = json.loads(saved_path.read_text()) if saved_path.exists() else None
+        if not (asset_path.exists() and saved == fit_key):
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
+            refit = not ((fit_dir / FIT_NPZ).exists() and saved is not None
+                         and all(saved.get(k) == fit_key.get(k) for k in FIT_KEYS))  # fmt: skip
             _fit_asset(model, identity, spec, photo_path, fit, fit_dir, blendshapes, quiet,
-                       photographed)  # fmt: skip
-            write_text(saved_key, json.dumps(fit_key, indent=1))
+                       photographed, refit)  # fmt: skip
+            write_text(saved_path, json.dumps(fit_key, indent=1))
+            made = True
         paths.append(asset_path)
-    return paths
+    return paths, made
 
 
 def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, photo_path: Path,
                fit: int, fit_dir: Path, blendshapes: list[str], quiet: bool,
-               photographed: bool = False) -> None:  # fmt: skip
-    """Fit ``photo_path`` with the fit options' seed + ``fit`` and write the fit and its face
-    asset into ``fit_dir``."""
+               photographed: bool = False, refit: bool = True) -> None:  # fmt: skip
+    """Fit ``photo_path`` with the fit options' seed + ``fit`` (or, without ``refit``, read
+    the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
+    ``fit_dir``."""
     from ..fitting.pipeline import Fitter
-    from ..fitting.report import save_fit
+    from ..fitting.report import load_fit, save_fit
     from ..texture.extract import extract_texture
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
     photo = read_image(photo_path)
-    marks, markup = sidecar_landmarks(photo_path)
-    result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
-    for message in result.messages:
-        _note(f"{identity.name}: {message}", quiet)
+    if refit:
+        marks, markup = sidecar_landmarks(photo_path)
+        result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
+        for message in result.messages:
+            _note(f"{identity.name}: {message}", quiet)
+    else:
+        result = load_fit(fit_dir)
     maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,
                            result.landmark_vertices, texture_size, method)  # fmt: skip
     if maps.glasses is not None and maps.glasses.detected and not fit:
@@ -174,6 +187,10 @@ def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, pho
     asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
                         spec.data["framing"], fit, photographed)  # fmt: skip
     asset.save(fit_dir / ASSET_FILE)
+    if not refit:
+        _note(f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "
+              "again (another framing, blendshapes or asset format)", quiet)  # fmt: skip
+        return
     p = result.pose
     _note(f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
           f"NME {result.nme:.3f})", quiet)  # fmt: skip
@@ -211,7 +228,11 @@ def make_dataset(
     for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
                       len(identities) == 1, leave=False):  # fmt: skip
         try:
-            paths = prepare_assets(model, ident, spec, out, blendshapes, quiet, photographed)
+            paths, made = prepare_assets(model, ident, spec, out, blendshapes, quiet,
+                                         photographed)  # fmt: skip
+            if made and writer.forget(ident.name):
+                _note(f"{ident.name}: its face assets were made again, so its images are "
+                      "rendered again", quiet)  # fmt: skip
         except FacesetError as exc:
             if len(identities) == 1:
                 raise

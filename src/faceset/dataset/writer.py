@@ -71,6 +71,15 @@ class DatasetWriter:
     def is_done(self, identity: str, chunk: int) -> bool:
         return self._chunk_file(identity, chunk).exists()
 
+    def forget(self, identity: str) -> int:
+        """Mark an identity's finished chunks unfinished (its face assets were made again, so
+        its images are rendered again: a dataset never mixes two assets' images); returns
+        how many there were."""
+        done = sorted((self.chunks / identity).glob("*.parquet"))
+        for path in done:
+            path.unlink()
+        return len(done)
+
     def write_chunk(self, identity: str, chunk: int, result: ChunkResult) -> None:
         """The chunk's files, then its rows (the mark that it is finished)."""
         for name, data in result.files.items():

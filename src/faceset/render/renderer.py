@@ -3,8 +3,10 @@
 One fused kernel per image: rasterize (``raster.rasterize_into``), then for each covered pixel
 interpolate the normal (Phong shading: per-pixel normals), the albedo (per-vertex colour or a
 bilinear UV texture lookup) and, for the perspective camera, the view direction, and apply
-eq 3.7 (``shading.shading_terms_into``). The batched kernel runs many parameter sets over one
-topology in parallel (``prange``), for the optimizer's populations.
+eq 3.7 (``shading.shading_terms_into``). A texture with a fourth channel gives each pixel its
+opacity o: coverage o and colour o * shaded (premultiplied, like a supersampled edge). The
+batched kernel runs many parameter sets over one topology in parallel (``prange``), for the
+optimizer's populations.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ def _render_into(
     rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf,
                    bary_buf)  # fmt: skip
     height, width = tri_buf.shape
-    albedo = np.empty(3, dtype=np.float32)
+    albedo = np.empty(4, dtype=np.float32)  # RGB and, with a 4-channel texture, opacity
     diffuse = np.empty(3, dtype=np.float32)
     specular = np.empty(3, dtype=np.float32)
     n_lights = directions.shape[0] if shadow_size > 0 else 0
@@ -67,7 +69,6 @@ def _render_into(
             t = tri_buf[row, col]
             if t < 0:
                 continue
-            coverage[row, col] = 1.0
             b0 = bary_buf[row, col, 0]
             b1 = bary_buf[row, col, 1]
             b2 = bary_buf[row, col, 2]
@@ -85,6 +86,7 @@ def _render_into(
             vx = 0.0
             vy = 0.0
             vz = 1.0
+            opacity = 1.0
             if perspective:
                 vx = -(b0 * world[i0, 0] + b1 * world[i1, 0] + b2 * world[i2, 0])
                 vy = -(b0 * world[i0, 1] + b1 * world[i1, 1] + b2 * world[i2, 1])
@@ -97,6 +99,8 @@ def _render_into(
                 u = b0 * corner_uv[t, 0, 0] + b1 * corner_uv[t, 1, 0] + b2 * corner_uv[t, 2, 0]
                 v = b0 * corner_uv[t, 0, 1] + b1 * corner_uv[t, 1, 1] + b2 * corner_uv[t, 2, 1]
                 bilinear_into(texture, u, v, albedo)
+                if texture.shape[2] > 3:
+                    opacity = min(max(albedo[3], 0.0), 1.0)
             else:
                 for k in range(3):
                     albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
@@ -113,8 +117,10 @@ def _render_into(
                 nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh,
                 use_sh, lit, diffuse, specular,
             )  # fmt: skip
+            coverage[row, col] = opacity
             for k in range(3):
-                image[row, col, k] = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
+                shaded = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
+                image[row, col, k] = opacity * shaded
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -217,7 +223,7 @@ class MeshRenderer:
                 raise ValueError("this renderer has no UVs, so it cannot apply a texture")
             tex = np.asarray(texture)
             tex = tex.astype(np.float32) / 255.0 if tex.dtype == np.uint8 else tex
-            return np.ascontiguousarray(tex[:, :, :3], dtype=np.float32), None, True
+            return np.ascontiguousarray(tex[:, :, :4], dtype=np.float32), None, True
         if colours is None:
             colours = np.broadcast_to(np.float32(DEFAULT_ALBEDO), (n_vertices, 3))
         return np.zeros((1, 1, 3), np.float32), np.asarray(colours, dtype=np.float32), False
@@ -233,7 +239,8 @@ class MeshRenderer:
     ) -> Rendering:
         """Render model-space vertices (N, 3) under a scene.
 
-        Albedo comes from ``texture`` (H, W, 3, via the UVs) if given, else per-vertex
+        Albedo comes from ``texture`` (H, W, 3, via the UVs; H, W, 4: the fourth channel is
+        the opacity, module docstring) if given, else per-vertex
         ``colours`` (N, 3) in [0, 1], else a neutral grey. ``supersample`` renders on a grid
         that many times finer and box-filters it (anti-aliased edges). ``background`` (an RGB
         colour or an image) is composited under the face; without it the image is

@@ -1,5 +1,6 @@
 """The photo onto the fitted face: a UV texture (the photo's own lighting), an albedo (the
-photo divided by the fitted shading) and the visibility of each texel.
+photo divided by the fitted shading), the visibility of each texel and its opacity over the
+photo's own frame (opacity.py).
 
 ``projection`` (default): each texel samples the photo where the photo sees it (projection.py),
 de-lit by the fitted Stage II shading at its own normal, completed from the mirrored side and
@@ -29,6 +30,7 @@ from .fill import mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
+from .opacity import face_texels, texture_opacity
 from .projection import sample_photo
 from .segment import head_region
 
@@ -52,6 +54,8 @@ class FaceTexture:
     method: str
     lighting: Lighting  # the fitted light, rescaled so that albedo * shading = the photo
     glasses: Glasses | None = None  # what the photo showed of glasses (None: not looked for)
+    opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the photo's
+    # own frame (opacity.py); None: opaque everywhere
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,7 @@ class PreparedAtlas:
     scalp: np.ndarray
     cheeks: np.ndarray
     neck: np.ndarray
+    opaque: np.ndarray  # the face proper and the inner parts: never the frame's (opacity.py)
 
 
 @functools.lru_cache(maxsize=4)
@@ -78,8 +83,9 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     part, painted = _painted_parts(surfaces, texels)
     scalp, cheeks = scalp_and_cheeks(texels, surfaces, points)
     neck = neck_texels(texels, surfaces, points) & ~scalp & ~part
+    opaque = (face_texels(texels, surfaces, points) & ~neck) | part
     return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
-                         scalp & ~part, cheeks & ~part, neck)  # fmt: skip
+                         scalp & ~part, cheeks & ~part, neck, opaque)  # fmt: skip
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -156,11 +162,14 @@ def extract_texture(
     # painted colours elsewhere; the smooth fill is for skin only
     part = atlas.part
     known = seen > 0
-    known &= ~clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
+    unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
     if sample.excluded is not None:
         # a glasses frame: its mirror lies under the other half of the frame (or behind the
         # other lens), so it fills from the skin around it
-        known &= ~(sample.excluded & ~part)
+        unknown |= sample.excluded & ~part
+    known &= ~unknown
+    opacity = texture_opacity(texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror,
+                              atlas.opaque)  # fmt: skip
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
@@ -181,7 +190,7 @@ def extract_texture(
     return FaceTexture(
         texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
         visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
-        glasses=frames,
+        glasses=frames, opacity=opacity,
     )  # fmt: skip
 
 

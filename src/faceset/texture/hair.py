@@ -60,12 +60,12 @@ def scalp_and_cheeks(texels: TexelMap, model: MorphableModel,
     hull = np.concatenate([marks[36:48], marks[31:36], [(marks[a] + marks[b]) / 2
                                                         for a, b in pairs]])  # fmt: skip
     eyes = [marks[36:42], marks[42:48]]
-    inside = _inside(hull[:, :2], points[..., :2]) & ~_inside_any(eyes, points[..., :2])
+    inside = in_hull(hull[:, :2], points[..., :2]) & ~_inside_any(eyes, points[..., :2])
     cheeks = texels.covered & inside & (z > marks[[0, 16], 2].mean())
     return scalp, cheeks
 
 
-def _inside(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
+def in_hull(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Whether points xy (..., 2) lie in the convex hull of ``polygon`` (P, 2) (NaN: no)."""
     hull = cv2.convexHull(polygon.astype(np.float32))
     flat = np.nan_to_num(xy.reshape(-1, 2), nan=1e9).astype(np.float32)
@@ -77,7 +77,7 @@ def _inside(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 
 def _inside_any(polygons, xy: np.ndarray) -> np.ndarray:
-    return np.any([_inside(p[:, :2], xy) for p in polygons], axis=0)
+    return np.any([in_hull(p[:, :2], xy) for p in polygons], axis=0)
 
 
 def _lab(rgb: np.ndarray) -> np.ndarray:

@@ -52,6 +52,7 @@ class PhotoSample:
     colour: np.ndarray  # (H, W, 3) float32, 0 where unseen
     weight: np.ndarray  # (H, W) float32 in [0, 1], 0 where unseen
     normal: np.ndarray  # (H, W, 3) world-space unit normals of covered texels (0 elsewhere)
+    facing: np.ndarray  # (H, W) float32: the cosine to the camera where seen, 0 elsewhere
     excluded: np.ndarray | None = None  # (H, W) bool: visible texels on the ``exclude`` pixels
 
 
@@ -106,7 +107,9 @@ def sample_photo(
     colour[rows, cols] = sampled * (weight > 0)[:, None]
     weights[rows, cols] = weight
     normal_map[rows, cols] = n
-    return PhotoSample(colour, weights, normal_map, excluded)
+    facing_map = np.zeros(texels.shape, np.float32)
+    facing_map[rows, cols] = np.where(visible, facing, 0.0)
+    return PhotoSample(colour, weights, normal_map, facing_map, excluded)
 
 
 def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -231,7 +231,9 @@ class Service:
         # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
         # meshes it per expression, which costs an expression slider's step 26 -> 63 ms
         behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose)
-        out = renderer.render(vertices, scene, texture=asset.albedo, background=behind)
+        out = renderer.render(
+            vertices, scene, texture=asset.texture_over("original"), background=behind
+        )
         return encode_image(out.image, ".png")
 
     # -- datasets ------------------------------------------------------------------------------

@@ -1,0 +1,74 @@
+"""Where the photo's own frame shows the head better than the model: the texture's opacity.
+
+Behind a rendered head the dataset can draw the photo as photographed, meshed on the fitted
+head (``background: original``, dataset/meshing.py): the hair, ears and neck beyond the model
+turn with it. On the model itself, what the photo did not see (the sides and back of the
+scalp, the sides of the neck, what lies behind a narrow neck or a head of hair) holds only a
+fill (fill.py: the mean of the photo's hair or skin), which a turned view shows as a flat pale
+band along the head's outline, lighter than the photo's hair beside it. Where the photo saw
+the surface only edge-on, its texture is a smear of the pixels at the outline. Over the
+meshed photo those texels are better left transparent: the photo's own pixels beside the
+head show through, moved with the head.
+
+Per covered texel t:
+
+    o_t = max(F_t, s_t, s_mirror(t)),   s_t = clamp((c_t - C_0) / (C_1 - C_0), 0, 1) [seen_t]
+
+with c_t the cosine between its normal and the direction to the camera in the photo
+(projection.py), seen_t whether the photo showed it (visible, in the head's region, not a
+glasses frame nor clothing), ``C_0`` and ``C_1`` the cosines at which a texel starts to
+count and counts fully, mirror(t) its mirror texel (fill.py: a turned photo's far cheek is
+the near one's), and F_t 1 on the face itself (within the hull of the 68 landmarks seen from
+the front, on the front of the head, not the neck behind the jaw: clothing.py) and on the
+eyes, teeth and mouth: there the model is
+the face and the frame behind it another view of the same face. The map is softened by a
+normalised Gaussian over the covered texels (a texel's neighbours on its own UV chart), so
+that a depth test's hard edge does not show as a stair-stepped outline.
+
+Used only over the meshed photo: over another background the whole head is drawn
+(``FaceAsset.opacity``).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..model.morphable import MorphableModel
+from .atlas import TexelMap
+from .hair import in_hull
+
+FACING_FROM = 0.1  # cos 84 degrees: seen more edge-on than this, a texel is the frame's
+FACING_FULL = 0.3  # cos 73 degrees: seen at least this squarely, it is fully the model's
+SOFTEN_SIGMA = 1.5  # texels of a 512 px tile (scaled with the tile size)
+
+
+def face_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the covered texels of the face proper (F of the module docstring), from
+    the texels' ``points`` on the mean head: inside the hull of the landmarks seen from the
+    front and in front of the jaw's ends (landmarks 0 and 16); none without landmarks."""
+    if model.landmarks is None:
+        return np.zeros(texels.shape, bool)
+    marks = model.mean[model.landmarks].astype(np.float64)
+    inside = in_hull(marks[:, :2], points[..., :2])
+    with np.errstate(invalid="ignore"):
+        front = points[..., 2] > marks[[0, 16], 2].mean()
+    return texels.covered & inside & front
+
+
+def texture_opacity(texels: TexelMap, facing: np.ndarray, seen: np.ndarray,
+                    mirror: np.ndarray, opaque: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(H, W) float32 opacity o of the module docstring, from each texel's ``facing`` cosine
+    c (H, W), whether the photo ``seen`` it (H, W bool), its ``mirror`` texel (H, W flat
+    index, -1: none) and the texels that are always ``opaque`` (H, W bool: F)."""
+    covered = texels.covered
+    sight = np.where(seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1),
+                     0.0).astype(np.float32).ravel()  # fmt: skip
+    flat_mirror = mirror.ravel()
+    mirrored = np.where(flat_mirror >= 0, sight[np.maximum(flat_mirror, 0)], 0.0)
+    opacity = np.maximum(np.maximum(sight, mirrored).reshape(covered.shape), opaque)
+    sigma = SOFTEN_SIGMA * texels.size / 512
+    weight = covered.astype(np.float32)
+    soft = cv2.GaussianBlur(opacity * weight, (0, 0), sigma) / np.maximum(
+        cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6)  # fmt: skip
+    return np.where(covered, np.clip(soft, 0.0, 1.0), 0.0).astype(np.float32)
