@@ -146,6 +146,8 @@ def test_fit_command_with_a_landmark_file(tmp_path, capsys, synthetic):
     code, out, err = run(capsys, *argv)
     assert code == 0, err
     assert "yaw" in out and (tmp_path / "fit" / "overlay.png").is_file()
+    for name in ("texture.png", "albedo.png", "visibility.png", "opacity.png", "face.glb"):
+        assert (tmp_path / "fit" / name).is_file(), name
     import json
 
     data = json.loads((tmp_path / "fit" / "fit.json").read_text())

@@ -118,7 +118,7 @@ def _stage_json(s: StageRecord) -> dict:
 
 
 def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, photo) -> dict:
-    """texture.png, albedo.png, visibility.png and a textured OBJ (+ MTL); returns the
+    """texture.png, albedo.png, visibility.png, opacity.png and a textured OBJ (+ MTL); returns the
     re-render fidelity (PSNR, SSIM in the face mask)."""
     from ..texture.fidelity import fidelity
     from ..texture.gltf import write_glb
@@ -126,6 +126,8 @@ def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, phot
     write_image(out / "texture.png", maps.texture)
     write_image(out / "albedo.png", maps.albedo)
     write_image(out / "visibility.png", maps.visibility)
+    if maps.opacity is not None:
+        write_image(out / "opacity.png", maps.opacity)
     surfaces = model.surfaces()
     atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
     corners = np.arange(len(atlas_uv)).reshape(-1, 3)
