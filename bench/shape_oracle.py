@@ -2,7 +2,7 @@
 
     python bench/shape_oracle.py --fits RUN --out DIR
     python bench/validate.py --sets yaleb --recognisers eigenfaces --fits-from DIR --out NEW
-    python bench/shape_oracle.py --identity RUN NEW
+    python bench/identity.py --set yaleb RUN NEW
 
 ``RUN``: an earlier ``bench/validate.py`` output with Extended Yale B (its fits). The first
 command takes each subject's images lit from within 60 degrees of the camera (the ambient-only
@@ -16,8 +16,7 @@ input frame as rho (s + (1 - s) max(0, n . l)), rho = I_0 / (s + (1 - s) max(0, 
 with the fit's, the oracle's or the stereo's normals inside the face. Last it writes into
 ``DIR`` a copy of the fits whose identity is the oracle's, texture re-sampled and asset rebuilt,
 for a paired ``validate`` run (the second command). The third prints dlib's figures on the
-controlled base views of validate outputs: the share within 0.6 of the input photo and the
-pose- (here light-) matched distance ratio, per light bin.
+controlled base views of both (bench/identity.py).
 
 These are oracles: they use the subject's other photos, which one photo does not have. They
 bound what a better shape could give; docs/validation.md holds the figures.
@@ -217,38 +216,14 @@ def harness(run: Path, out: Path) -> None:
     print(f"\nthe oracle's fits: {out / FITS}")
 
 
-def dlib_figures(runs: list[Path]) -> None:
-    from faceset.validate.experiment import identity_preservation, real_faces, synthetic_faces
-    from faceset.validate.labels import bin_order, read_labels, split
-
-    data = shared_dir() / "data" / "yaleb-dev"
-    images, factor = read_labels(data / "labels.csv", data)
-    splits = split(images, factor)
-    real = real_faces(splits, factor, quiet=True, embed=True)
-    for run in runs:
-        base_views = synthetic_faces(run / "yaleb/synthetic/controlled", factor, quiet=True,
-                                     embed=True, kinds=("controlled",))  # fmt: skip
-        figures = identity_preservation(factor, splits, real, base_views)
-        within, ratio = figures["within_same_person"], figures["matched_ratio"]
-        print(f"{run}: {within['overall'][2]:.1%} within 0.6, "
-              f"matched ratio {ratio['overall'][0]:.3f}")  # fmt: skip
-        for b in sorted((b for b in within if b != "overall"), key=bin_order):
-            print(f"  {b:8s} {within[b][2]:.2f}  {ratio[b][0]:.2f}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fits", type=Path, help="an earlier bench/validate.py --out")
     parser.add_argument("--out", type=Path, help="the oracle coefficients and fits")
-    parser.add_argument("--identity", type=Path, nargs="+", metavar="RUN",
-                        help="dlib's figures on these validate outputs' base views")  # fmt: skip
     args = parser.parse_args()
-    if args.identity:
-        dlib_figures(args.identity)
-    elif args.fits and args.out:
-        harness(args.fits, args.out)
-    else:
-        parser.error("give --fits RUN --out DIR, or --identity RUN [RUN ...]")
+    if not (args.fits and args.out):
+        parser.error("give --fits RUN --out DIR")
+    harness(args.fits, args.out)
 
 
 if __name__ == "__main__":
