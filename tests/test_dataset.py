@@ -581,17 +581,19 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
 def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     """With the texture's opacity, a turned view over the photo as photographed draws the
     model only where the photo saw it (the mask is fractional where the frame shows through:
-    the unseen back and sides of the head); over a solid colour the whole head is drawn, and
-    an asset saved before the opacity existed draws it whole over the original too."""
+    the unseen back and sides of the head); over a solid colour or a relit original the whole
+    head is drawn, and an asset saved before the opacity existed draws it whole over the
+    original too."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.opacity is not None and asset.opacity.shape == asset.albedo.shape[:2]
     assert asset.texture_over("colour") is asset.albedo
     assert asset.texture_over("original").shape == asset.albedo.shape[:2] + (4,)
+    assert asset.texture_over("original", relit=True) is asset.albedo
 
-    def mask(background: str, asset: FaceAsset) -> np.ndarray:
+    def mask(background: str, asset: FaceAsset, relit: bool = False) -> np.ndarray:
         settings = RenderSettings(size=64, supersample=2, background=background,
-                                  outputs=("mask",))  # fmt: skip
+                                  background_relit=relit, outputs=("mask",))  # fmt: skip
         result = render_chunk(asset, [(0, View(yaw=60.0))], settings)
         png = result.files[result.rows[0]["mask_file"]]
         return cv2.imdecode(np.frombuffer(png, np.uint8), 0).astype(float) / 255
@@ -602,6 +604,7 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert np.all(over_photo <= whole + 1 / 255)
     assert (over_photo[head] < 0.5).mean() > 0.05  # the head's unseen side is the photo's
     assert (over_photo[head] > 0.99).mean() > 0.5  # its face the model's
+    assert np.array_equal(mask("original", asset, relit=True), whole)
     legacy = dataclasses.replace(asset, opacity=None)
     assert np.array_equal(mask("original", legacy), whole)
 

@@ -67,12 +67,16 @@ class FaceAsset:
     opacity: np.ndarray | None = None  # (H, W) float32: the albedo's opacity over the photo's
     # own frame (texture/opacity.py); None in assets saved before it existed: opaque
 
-    def texture_over(self, background: str) -> np.ndarray:
+    def texture_over(self, background: str, relit: bool = False) -> np.ndarray:
         """The texture to render over a ``background`` kind: over the photo as photographed
-        (``original``, meshed on the head) the albedo with its opacity as a fourth channel, so
-        that what the photo did not see of the head shows the photo's own frame; the albedo
-        alone over anything else, the whole head drawn."""
-        if background != "original" or self.opacity is None:
+        (``original``, meshed on the head, not ``relit``) the albedo with its opacity as a
+        fourth channel, so that what the photo did not see of the head shows the photo's own
+        frame; the albedo alone over anything else, the whole head drawn. A relit frame is a
+        poor stand-in for the head: relit through the outline's normals, without cast shadows,
+        the background the segmentation left off the head brightens beside a side-lit jaw
+        (Extended Yale B, eigenfaces (c): 563 of 630 probes drawn whole, 530 with the
+        opacity; docs/validation.md)."""
+        if background != "original" or relit or self.opacity is None:
             return self.albedo
         return np.dstack([self.albedo, self.opacity]).astype(np.float32)
 

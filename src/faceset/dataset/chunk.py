@@ -270,7 +270,7 @@ def render_chunk(
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=asset.texture_over(settings.background),
+            texture=asset.texture_over(settings.background, settings.background_relit),
             with_depth=True,
         )
         for (index, v), scene, image, alpha, depth in zip(members, scenes, images, coverage,
