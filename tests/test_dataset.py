@@ -541,7 +541,8 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     assert np.abs(image[empty] - original[empty]).max() <= 1
     assert np.abs(plate[empty] - original[empty]).max() > 40  # the head's pixels differ
     relit_settings = dataclasses.replace(settings, background_relit=True, relative_light=True)
-    own, _ = render(relit_settings, View())  # the photo's own light: the frame unchanged
+    own, mask = render(relit_settings, View())  # the photo's own light: the frame unchanged
+    empty = mask == 0  # relit, the whole head is drawn (no texture opacity)
     assert np.abs(own[empty] - original[empty]).max() <= 1
     side, _ = render(relit_settings, View(light_azimuth=90.0))  # the lamp toward image left
     ring = cv2.dilate((mask > 0).astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool) & empty

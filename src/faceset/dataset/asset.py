@@ -14,6 +14,7 @@ by dataset/meshing.py), and the frame of the glasses the photo shows, as a mesh 
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -78,6 +79,11 @@ class FaceAsset:
         opacity; docs/validation.md)."""
         if background != "original" or relit or self.opacity is None:
             return self.albedo
+        return self._albedo_and_opacity
+
+    @functools.cached_property
+    def _albedo_and_opacity(self) -> np.ndarray:
+        """(H, W, 4) float32, made once per asset (a copy costs 30 ms at ICT's atlas)."""
         return np.dstack([self.albedo, self.opacity]).astype(np.float32)
 
     @property
