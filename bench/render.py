@@ -3,9 +3,11 @@
 The ICT face region (or the synthetic head without ../shared) with Phong shading (one light,
 specular on) and a 512x512 UV texture, random poses and lights. Run:
 
-    python bench/render.py [--model ict] [--seconds 2] [--shadows]
+    python bench/render.py [--model ict] [--seconds 2] [--shadows] [--opacity]
 
 Numba threads: the serial figures use one thread; the batched ones all of NUMBA_NUM_THREADS.
+``--opacity``: batched renders with the RGB texture against the same with a fourth (opacity)
+channel, side by side (the texture's opacity over the meshed original, docs/texture.md).
 Targets (issue 2): >= 500 renders/s at 128x128 serial; batched >= 1.7x serial on 2 cores.
 """
 
@@ -44,15 +46,15 @@ def rate(fn, seconds):
     return count / (time.perf_counter() - start)
 
 
-def side_by_side(serial, batched, seconds, rounds=5):
+def side_by_side(first, second, seconds, rounds=5):
     """Median rates of the two, measured in alternating short rounds so that machine noise
     hits both alike."""
-    serial(), batched()  # warm-up: numba compiles (or loads its cache) on the first call
-    s, b = [], []
+    first(), second()  # warm-up: numba compiles (or loads its cache) on the first call
+    a, b = [], []
     for _ in range(rounds):
-        s.append(rate(serial, seconds / rounds))
-        b.append(rate(batched, seconds / rounds))
-    return float(np.median(s)), float(np.median(b))
+        a.append(rate(first, seconds / rounds))
+        b.append(rate(second, seconds / rounds))
+    return float(np.median(a)), float(np.median(b))
 
 
 def main():
@@ -61,6 +63,8 @@ def main():
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--batch", type=int, default=32)
     parser.add_argument("--shadows", action="store_true", help="cast shadows (render/shadow.py)")
+    parser.add_argument("--opacity", action="store_true",
+                        help="batched RGB against RGBA textures instead")  # fmt: skip
     args = parser.parse_args()
     try:
         model = load_model(args.model)
@@ -70,12 +74,15 @@ def main():
     face = model.restrict("face") if "face" in model.regions else model
     vertices = face.shape()
     texture = np.random.default_rng(0).random((512, 512, 3)).astype(np.float32)
+    with_opacity = np.dstack([texture, np.linspace(0, 1, 512 * 512).reshape(512, 512)])
+    with_opacity = with_opacity.astype(np.float32)
     renderer = MeshRenderer(face.triangles, face.corner_uv)
     threads = numba.config.NUMBA_NUM_THREADS
     print(f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "
           f"Phong + specular, 512^2 UV texture{', cast shadows' if args.shadows else ''}; "
           f"numba threads: {threads}")  # fmt: skip
-    print(f"{'size':>6} {'serial/s':>10} {'batched/s':>10} {'ratio':>6}")
+    columns = ("rgb/s", "rgba/s") if args.opacity else ("serial/s", "batched/s")
+    print(f"{'size':>6} {columns[0]:>10} {columns[1]:>10} {'ratio':>6}")
     for size in (128, 256, 512):
         camera, shift = frame(vertices, size, size)
         rng = np.random.default_rng(1)
@@ -87,12 +94,17 @@ def main():
                 renderer.render(vertices, s, texture=texture)
             return 8
 
-        def batched(scenes=scenes):
+        def batched(scenes=scenes, texture=texture):
             numba.set_num_threads(threads)
             renderer.render_batch(vertices, scenes, texture=texture)
             return len(scenes)
 
-        s, b = side_by_side(serial, batched, args.seconds)
+        def batched_rgba(scenes=scenes):
+            return batched(scenes, with_opacity)
+
+        first = batched if args.opacity else serial
+        second = batched_rgba if args.opacity else batched
+        s, b = side_by_side(first, second, args.seconds)
         print(f"{size:>6} {s:>10.0f} {b:>10.0f} {b / s:>6.2f}")
 
 
