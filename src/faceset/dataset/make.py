@@ -125,9 +125,9 @@ def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec,
                    photographed: bool = False) -> tuple[list[Path], bool]:  # fmt: skip
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths and whether any asset was made
-    (rather than reused). The photo (the most frontal of
-    several) is chosen once, and only if a fit is missing. ``photographed``: the assets keep
-    the fitted expression (a spec with expression ``photo``)."""
+    (rather than reused). The photo (the most frontal of several) is chosen once, and only if
+    an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
+    expression ``photo``)."""
     key = {
         "photos": input_digest(identity.photos), "model": model.name,
         "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
