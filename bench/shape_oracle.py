@@ -119,9 +119,13 @@ def relit(photo: np.ndarray, normals: np.ndarray, input_lamp, lamp) -> np.ndarra
 
 def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
     """``run``'s fits copied into ``out`` with each fit's identity replaced by the oracle's:
-    the texture re-sampled (and de-lit) on the oracle's mesh, the face asset rebuilt."""
+    the texture re-sampled (and de-lit) on the oracle's mesh, the fit, the face asset and the
+    make key written again (so that ``faceset make`` reuses them as they are: a key of an
+    older asset format would have it re-texture the saved fit)."""
     from faceset.dataset.asset import ASSET_FILE, build_asset
+    from faceset.dataset.make import ASSET_FORMAT, MAKE_KEY
     from faceset.fitting.pipeline import FitResult
+    from faceset.fitting.report import save_fit
     from faceset.image.io import read_image
     from faceset.texture.extract import extract_texture
 
@@ -132,7 +136,7 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
         first = out / FITS / name
         restarts = sorted(d for d in first.glob("fit[0-9]*") if d.is_dir())
         for fit, fit_dir in enumerate([first, *restarts]):
-            key = json.loads((fit_dir / "make.json").read_text())
+            key = json.loads((fit_dir / MAKE_KEY).read_text())
             result = FitResult.load(fit_dir)
             coefficients = dataclasses.replace(result.scene.coefficients, shape=alpha)
             scene = result.scene.replace(coefficients=coefficients)
@@ -143,7 +147,9 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
                                    key["fit"]["texture"])  # fmt: skip
             asset = build_asset(model, result, maps, photo, name, photo_path.name,
                                 key["blendshapes"], key["framing"], fit)  # fmt: skip
+            save_fit(result, model, photo, fit_dir, maps)
             asset.save(fit_dir / ASSET_FILE)
+            (fit_dir / MAKE_KEY).write_text(json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
 
 
 def harness(run: Path, out: Path) -> None:
