@@ -6,7 +6,8 @@ the overall table; docs/validation.md holds the measured figures.
     python bench/validate.py [--sets pointing04,yaleb] [--spec FILE] [--fits-from DIR]
 
 ``--fits-from`` an earlier run's output folder: its fits are copied in first, so the run renders
-the same fits with this run's spec (fits whose options the spec changes are made again). That
+the same fits with this run's spec (fits whose options the spec changes are made again; fits
+of an older face-asset format are re-textured, not fitted again: docs/dataset.md). That
 is a paired comparison: the draw of the fits, which moves Extended Yale B by up to 29 of 630
 probes, does not enter the difference (docs/validation.md).
 
