@@ -36,17 +36,24 @@ def mirror_texels(texels: TexelMap, points: np.ndarray) -> np.ndarray:
     return out.reshape(texels.shape)
 
 
+def at_mirror(values: np.ndarray, mirror: np.ndarray) -> np.ndarray:
+    """Each texel's mirror texel's value, of ``values`` (H, W) or (H, W, C); 0 where a texel
+    has no mirror (``mirror_texels``)."""
+    flat = values.reshape(mirror.size, -1)
+    m = mirror.ravel()
+    has = m >= 0
+    out = np.zeros_like(flat)
+    out[has] = flat[m[has]]
+    return out.reshape(values.shape)
+
+
 def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
     """Each texel's own and mirrored samples, weighted w_d^2 and (w_m (1 - w_d))^2.
     Returns (colour, weight): the weight is the better of the two."""
     flat_c = colour.reshape(-1, colour.shape[-1])
     flat_w = weight.ravel()
-    m = mirror.ravel()
-    has = m >= 0
-    mw = np.zeros_like(flat_w)
-    mc = np.zeros_like(flat_c)
-    mw[has] = flat_w[m[has]]
-    mc[has] = flat_c[m[has]]
+    mw = at_mirror(weight, mirror).ravel()
+    mc = at_mirror(colour, mirror).reshape(flat_c.shape)
     a, b = flat_w**2, (mw * (1.0 - flat_w)) ** 2
     total = a + b
     merged = np.where(total[:, None] > 0, (a[:, None] * flat_c + b[:, None] * mc)

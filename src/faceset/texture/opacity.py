@@ -36,6 +36,7 @@ import numpy as np
 
 from ..model.morphable import MorphableModel
 from .atlas import TexelMap
+from .fill import at_mirror
 from .hair import in_hull
 
 FACING_FROM = 0.1  # cos 84 degrees: seen more edge-on than this, a texel is the frame's
@@ -63,10 +64,8 @@ def texture_opacity(texels: TexelMap, facing: np.ndarray, seen: np.ndarray,
     index, -1: none) and the texels that are always ``opaque`` (H, W bool: F)."""
     covered = texels.covered
     sight = np.where(seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1),
-                     0.0).astype(np.float32).ravel()  # fmt: skip
-    flat_mirror = mirror.ravel()
-    mirrored = np.where(flat_mirror >= 0, sight[np.maximum(flat_mirror, 0)], 0.0)
-    opacity = np.maximum(np.maximum(sight, mirrored).reshape(covered.shape), opaque)
+                     0.0).astype(np.float32)  # fmt: skip
+    opacity = np.maximum(np.maximum(sight, at_mirror(sight, mirror)), opaque)
     sigma = SOFTEN_SIGMA * texels.size / 512
     weight = covered.astype(np.float32)
     soft = cv2.GaussianBlur(opacity * weight, (0, 0), sigma) / np.maximum(
