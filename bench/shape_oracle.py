@@ -122,8 +122,8 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
     the texture re-sampled (and de-lit) on the oracle's mesh, the fit, the face asset and the
     make key written again (so that ``faceset make`` reuses them as they are: a key of an
     older asset format would have it re-texture the saved fit)."""
-    from faceset.dataset.asset import ASSET_FILE, build_asset
-    from faceset.dataset.make import ASSET_FORMAT, MAKE_KEY
+    from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, build_asset
+    from faceset.dataset.make import MAKE_KEY
     from faceset.fitting.pipeline import FitResult
     from faceset.fitting.report import save_fit
     from faceset.image.io import read_image

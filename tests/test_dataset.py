@@ -17,7 +17,7 @@ import yaml
 
 from faceset.cli import main
 from faceset.dataset import make as make_module
-from faceset.dataset.asset import ASSET_FILE, FaceAsset
+from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
 from faceset.dataset.background import outline_normals, relit
 from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
@@ -621,7 +621,7 @@ def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
     make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
     key_file, fit_npz = out / "fits/ada/make.json", out / "fits/ada/fit.npz"
     key = json.loads(key_file.read_text())
-    assert key["asset"] == make_module.ASSET_FORMAT
+    assert key["asset"] == ASSET_FORMAT
     key_file.write_text(json.dumps({k: v for k, v in key.items() if k != "asset"}))  # before
     fitted = fit_npz.read_bytes()
 

@@ -33,6 +33,7 @@ from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
 ASSET_FILE = "face_asset.npz"
+ASSET_FORMAT = 2  # what a saved asset holds (make's key); 2: the texture's opacity
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate

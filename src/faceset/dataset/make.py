@@ -33,7 +33,7 @@ from ..errors import FacesetError
 from ..fitting.report import FIT_NPZ
 from ..image.io import read_image
 from ..model.morphable import MorphableModel
-from .asset import ASSET_FILE, FaceAsset, build_asset
+from .asset import ASSET_FILE, ASSET_FORMAT, FaceAsset, build_asset
 from .background import folder_images
 from .chunk import RenderSettings
 from .engines import Task, asset_key, run
@@ -47,7 +47,6 @@ CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count 
 MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
 FIT_KEYS = ("photos", "model", "fit", "restart")  # what the fit itself depends on: with the
 # rest of the key changed (framing, blendshapes, the asset format) the fit is re-textured
-ASSET_FORMAT = 2  # 2: the texture's opacity over the photo's frame (texture/opacity.py)
 
 
 @dataclass
