@@ -122,6 +122,7 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
     the texture re-sampled (and de-lit) on the oracle's mesh, the fit, the face asset and the
     make key written again (so that ``faceset make`` reuses them as they are: a key of an
     older asset format would have it re-texture the saved fit)."""
+    from faceset.atomic import write_text
     from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, build_asset
     from faceset.dataset.make import MAKE_KEY
     from faceset.fitting.pipeline import FitResult
@@ -149,7 +150,7 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
                                 key["blendshapes"], key["framing"], fit)  # fmt: skip
             save_fit(result, model, photo, fit_dir, maps)
             asset.save(fit_dir / ASSET_FILE)
-            (fit_dir / MAKE_KEY).write_text(json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
+            write_text(fit_dir / MAKE_KEY, json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
 
 
 def harness(run: Path, out: Path) -> None:
@@ -224,11 +225,11 @@ def harness(run: Path, out: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fits", type=Path, help="an earlier bench/validate.py --out")
-    parser.add_argument("--out", type=Path, help="the oracle coefficients and fits")
+    parser.add_argument("--fits", type=Path, required=True,
+                        help="an earlier bench/validate.py --out")  # fmt: skip
+    parser.add_argument("--out", type=Path, required=True,
+                        help="the oracle coefficients and fits")  # fmt: skip
     args = parser.parse_args()
-    if not (args.fits and args.out):
-        parser.error("give --fits RUN --out DIR")
     harness(args.fits, args.out)
 
 
