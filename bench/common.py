@@ -35,8 +35,13 @@ def add_landmarker_argument(parser, anchors: str) -> None:
     ``anchors``, named in the help, keep dlib's)."""
     from faceset.fitting.pipeline import LANDMARKERS
 
-    parser.add_argument("--landmarker", nargs="+", default=["dlib"], choices=LANDMARKERS,
-                        help=f"faceset's fast path with each ({anchors}: dlib's)")  # fmt: skip
+    parser.add_argument(
+        "--landmarker",
+        nargs="+",
+        default=["dlib"],
+        choices=LANDMARKERS,
+        help=f"faceset's fast path with each ({anchors}: dlib's)",
+    )
 
 
 def fast_path_name(landmarker: str) -> str:

@@ -44,8 +44,10 @@ def main():
         t2 = time.perf_counter()
         detect.append(t1 - t0)
         marks.append(t2 - t1)
-    print(f"{len(photos)} photos; detection {1000 * np.mean(detect):.1f} ms, "
-          f"landmarks {1000 * np.mean(marks):.1f} ms")  # fmt: skip
+    print(
+        f"{len(photos)} photos; detection {1000 * np.mean(detect):.1f} ms, "
+        f"landmarks {1000 * np.mean(marks):.1f} ms"
+    )
     for name, fitter in fitters.items():
         per_stage, evaluations, totals = defaultdict(list), defaultdict(list), []
         for rgb in photos:
@@ -60,8 +62,9 @@ def main():
         if name != "lm":
             rates = "  ".join(
                 f"{k} {np.sum(evaluations[k]) / np.sum(per_stage[k]):.0f}/s"
-                for k in per_stage if k != "rigid"
-            )  # fmt: skip
+                for k in per_stage
+                if k != "rigid"
+            )
             print(f"        DE cost evaluations per second: {rates}")
 
 

@@ -52,17 +52,22 @@ def eos_fitter():
         str(share / "expression_blendshapes_3448.bin")
     )
     model = eos.morphablemodel.MorphableModel(
-        shape.get_shape_model(), blendshapes, color_model=eos.morphablemodel.PcaModel(),
-        vertex_definitions=None, texture_coordinates=shape.get_texture_coordinates(),
-    )  # fmt: skip
+        shape.get_shape_model(),
+        blendshapes,
+        color_model=eos.morphablemodel.PcaModel(),
+        vertex_definitions=None,
+        texture_coordinates=shape.get_texture_coordinates(),
+    )
     mapper = eos.core.LandmarkMapper(str(share / "ibug_to_sfm.txt"))
     edges = eos.morphablemodel.load_edge_topology(str(share / "sfm_3448_edge_topology.json"))
     contour = eos.fitting.ContourLandmarks.load(str(share / "ibug_to_sfm.txt"))
     model_contour = eos.fitting.ModelContour.load(str(share / "sfm_model_contours.json"))
 
     def fit(landmarks, width, height):
-        points = [eos.core.Landmark(str(i + 1), [float(x), float(y)])
-                  for i, (x, y) in enumerate(landmarks)]  # fmt: skip
+        points = [
+            eos.core.Landmark(str(i + 1), [float(x), float(y)])
+            for i, (x, y) in enumerate(landmarks)
+        ]
         _, pose, _, _ = eos.fitting.fit_shape_and_pose(
             model, points, mapper, width, height, edges, contour, model_contour
         )
@@ -78,8 +83,9 @@ def pnp_fitter(model):
     def fit(landmarks, width, height):
         f = default_focal(width, height)
         K = np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1]])
-        ok, rvec, _ = cv2.solvePnP(object_points, landmarks.astype(np.float64), K, None,
-                                   flags=cv2.SOLVEPNP_ITERATIVE)  # fmt: skip
+        ok, rvec, _ = cv2.solvePnP(
+            object_points, landmarks.astype(np.float64), K, None, flags=cv2.SOLVEPNP_ITERATIVE
+        )
         R_cv, _ = cv2.Rodrigues(rvec)
         flip = np.diag([1.0, -1.0, -1.0])  # OpenCV camera (y down, z forward) -> faceset's
         yaw, pitch, _ = angles_from_matrix(flip @ R_cv @ flip)
@@ -94,8 +100,10 @@ def summarise(name, errors, pans, seconds):
     by_pan = {p: yaw[np.array(pans) == p].mean() for p in sorted(set(pans))}
     bins = "  ".join(f"{p:+.0f}:{v:4.1f}" for p, v in by_pan.items())
     ms = 1000 * np.mean(seconds)
-    print(f"{name:<18} yaw MAE {yaw.mean():5.2f} median {np.median(yaw):5.2f} | pitch MAE "
-          f"{pitch.mean():5.2f} | {ms:6.1f} ms/fit | yaw MAE by pan {bins}")  # fmt: skip
+    print(
+        f"{name:<18} yaw MAE {yaw.mean():5.2f} median {np.median(yaw):5.2f} | pitch MAE "
+        f"{pitch.mean():5.2f} | {ms:6.1f} ms/fit | yaw MAE by pan {bins}"
+    )
 
 
 def main():

@@ -43,19 +43,27 @@ from faceset.model import load_model
 
 def render_views(photo: Path, out: Path, model) -> None:
     """The fitted head of ``photo`` at yaws -50..50 (step 5), frontal light, grey background."""
-    spec = DatasetSpec.parse({
-        "size": 256, "poses": {"yaw": {"min": -50, "max": 50, "step": 5}, "pitch": 0},
-        "lights": {"azimuth": 0, "elevation": 0},
-        "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
-        "fit": {"optimizer": "lm"},
-    })  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            "size": 256,
+            "poses": {"yaw": {"min": -50, "max": 50, "step": 5}, "pitch": 0},
+            "lights": {"azimuth": 0, "elevation": 0},
+            "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
+            "fit": {"optimizer": "lm"},
+        }
+    )
     make_dataset(photo, out, spec, model, quiet=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--photos", type=Path, nargs="+", default=None,
-                        help="frontal photos (default: Pointing'04 series 2, pan 0)")  # fmt: skip
+    parser.add_argument(
+        "--photos",
+        type=Path,
+        nargs="+",
+        default=None,
+        help="frontal photos (default: Pointing'04 series 2, pan 0)",
+    )
     parser.add_argument("--work", type=Path, default=None, help="keep (and reuse) the renders")
     add_landmarker_argument(parser, "eos")
     args = parser.parse_args()

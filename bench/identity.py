@@ -29,12 +29,18 @@ def dlib_figures(name: str, runs: list[Path]) -> None:
     splits = split(images, factor)
     real = real_faces(splits, factor, quiet=True, embed=True)
     for run in runs:
-        base_views = synthetic_faces(run / name / "synthetic/controlled", factor, quiet=True,
-                                     embed=True, kinds=("controlled",))  # fmt: skip
+        base_views = synthetic_faces(
+            run / name / "synthetic/controlled",
+            factor,
+            quiet=True,
+            embed=True,
+            kinds=("controlled",),
+        )
         figures = identity_preservation(factor, splits, real, base_views)
         within, ratio = figures["within_same_person"], figures["matched_ratio"]
-        print(f"{run}: {within['overall'][2]:.1%} within 0.6, "
-              f"matched ratio {ratio['overall'][0]:.3f}")  # fmt: skip
+        print(
+            f"{run}: {within['overall'][2]:.1%} within 0.6, matched ratio {ratio['overall'][0]:.3f}"
+        )
         for b in sorted((b for b in within if b != "overall"), key=bin_order):
             print(f"  {b:8s} {within[b][2]:.2f}  {ratio[b][0]:.2f}")
 

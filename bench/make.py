@@ -45,24 +45,40 @@ print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
 """
 
 
-def spec_for(size: int, images: int, supersample: int, fmt: str = "png",
-             background: str = "photo") -> dict:  # fmt: skip
+def spec_for(
+    size: int, images: int, supersample: int, fmt: str = "png", background: str = "photo"
+) -> dict:
     # random views: as many as asked, every one a different pose and light
     kind, _, relit = background.partition("+")
-    return {"size": size, "supersample": supersample, "format": fmt,
-            "poses": {"yaw": 0, "pitch": 0}, "lights": {"azimuth": 0, "elevation": 0},
-            "random": {"count": images - 1}, "fit": {"optimizer": "lm"},
-            "background": {"type": kind, "relit": relit == "relit"}}  # fmt: skip
+    return {
+        "size": size,
+        "supersample": supersample,
+        "format": fmt,
+        "poses": {"yaw": 0, "pitch": 0},
+        "lights": {"azimuth": 0, "elevation": 0},
+        "random": {"count": images - 1},
+        "fit": {"optimizer": "lm"},
+        "background": {"type": kind, "relit": relit == "relit"},
+    }
 
 
 def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out"
         shutil.copytree(fits, out / "fits")
-        args = {"photo": str(photo), "out": str(out), "spec": spec, "engine": engine,
-                "workers": workers}  # fmt: skip
-        done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], check=True,
-                              capture_output=True, text=True)  # fmt: skip
+        args = {
+            "photo": str(photo),
+            "out": str(out),
+            "spec": spec,
+            "engine": engine,
+            "workers": workers,
+        }
+        done = subprocess.run(
+            [sys.executable, "-c", CHILD, json.dumps(args)],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -70,15 +86,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--images", type=int, default=4096)
     parser.add_argument("--engines", default="inprocess,local2,ray")
-    parser.add_argument("--settings", default="128:1:png,128:1:jpg,128:2:png,256:2:png",
-                        help="size:supersample:format, comma-separated")  # fmt: skip
+    parser.add_argument(
+        "--settings",
+        default="128:1:png,128:1:jpg,128:2:png,256:2:png",
+        help="size:supersample:format, comma-separated",
+    )
     parser.add_argument(
         "--backgrounds",
         default="photo",
         help="background types, comma-separated (photo, original, +relit)",
     )
-    parser.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True,
-                        help="also measure peak memory against run length")  # fmt: skip
+    parser.add_argument(
+        "--memory",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also measure peak memory against run length",
+    )
     args = parser.parse_args()
     import skimage.data
 
@@ -90,11 +113,17 @@ def main() -> None:
     first = run_fit(photo, work)
     engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
     chosen = [e for e in args.engines.split(",") if e]
-    print(f"{'size':>5} {'ss':>3} {'format':>6} {'background':>15} {'engine':>10} "
-          f"{'images':>7} {'img/s':>8} {'steady':>8} {'peak MB':>8} "
-          f"{'100k images':>12}")  # fmt: skip
-    runs = [(s, b, e) for s in args.settings.split(",") for b in args.backgrounds.split(",")
-            for e in chosen]  # fmt: skip
+    print(
+        f"{'size':>5} {'ss':>3} {'format':>6} {'background':>15} {'engine':>10} "
+        f"{'images':>7} {'img/s':>8} {'steady':>8} {'peak MB':>8} "
+        f"{'100k images':>12}"
+    )
+    runs = [
+        (s, b, e)
+        for s in args.settings.split(",")
+        for b in args.backgrounds.split(",")
+        for e in chosen
+    ]
     for setting, background, name in runs:
         size, supersample, fmt = setting.split(":")
         spec = spec_for(int(size), args.images, int(supersample), fmt, background)
@@ -103,9 +132,12 @@ def main() -> None:
         rate, steady = r["images"] / r["seconds"], r["steady"]
         startup = max(r["seconds"] - r["images"] / steady, 0.0)
         hundred_k = (startup + 100_000 / steady) / 60
-        print(f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
-              f"{r['images']:>7} {rate:>8.0f} {steady:>8.0f} {r['peak_mb']:>8.0f} "
-              f"{hundred_k:>9.1f} min", flush=True)  # fmt: skip
+        print(
+            f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
+            f"{r['images']:>7} {rate:>8.0f} {steady:>8.0f} {r['peak_mb']:>8.0f} "
+            f"{hundred_k:>9.1f} min",
+            flush=True,
+        )
     if not args.memory:
         shutil.rmtree(work)
         return
@@ -119,10 +151,14 @@ def main() -> None:
 def run_fit(photo: Path, work: Path) -> Path:
     """Fit the photo with one tiny run; its fits/ folder is reused by every measured run."""
     out = work / "fitted"
-    args = {"photo": str(photo), "out": str(out), "spec": spec_for(128, 1, 1),
-            "engine": "local", "workers": 1}  # fmt: skip
-    subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], check=True,
-                   capture_output=True)  # fmt: skip
+    args = {
+        "photo": str(photo),
+        "out": str(out),
+        "spec": spec_for(128, 1, 1),
+        "engine": "local",
+        "workers": 1,
+    }
+    subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], check=True, capture_output=True)
     return out / "fits"
 
 

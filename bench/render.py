@@ -63,8 +63,9 @@ def main():
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--batch", type=int, default=32)
     parser.add_argument("--shadows", action="store_true", help="cast shadows (render/shadow.py)")
-    parser.add_argument("--opacity", action="store_true",
-                        help="batched RGB against RGBA textures instead")  # fmt: skip
+    parser.add_argument(
+        "--opacity", action="store_true", help="batched RGB against RGBA textures instead"
+    )
     args = parser.parse_args()
     try:
         model = load_model(args.model)
@@ -78,9 +79,11 @@ def main():
     with_opacity = with_opacity.astype(np.float32)
     renderer = MeshRenderer(face.triangles, face.corner_uv)
     threads = numba.config.NUMBA_NUM_THREADS
-    print(f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "
-          f"Phong + specular, 512^2 UV texture{', cast shadows' if args.shadows else ''}; "
-          f"numba threads: {threads}")  # fmt: skip
+    print(
+        f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "
+        f"Phong + specular, 512^2 UV texture{', cast shadows' if args.shadows else ''}; "
+        f"numba threads: {threads}"
+    )
     columns = ("rgb/s", "rgba/s") if args.opacity else ("serial/s", "batched/s")
     print(f"{'size':>6} {columns[0]:>10} {columns[1]:>10} {'ratio':>6}")
     for size in (128, 256, 512):

@@ -38,11 +38,15 @@ def main() -> None:
     # the yaw slider (one expression: the photo's frame is meshed on that head once), then the
     # smile slider (every step a new head to mesh the frame on)
     sweeps = {
-        "yaw": [{"yaw": float(y), "expressions": {"smile": 0.5}}
-                for y in np.linspace(-45, 45, args.count)],
-        "smile": [{"yaw": 30.0, "expressions": {"smile": float(w)}}
-                  for w in np.linspace(0.0, 1.0, args.count)],
-    }  # fmt: skip
+        "yaw": [
+            {"yaw": float(y), "expressions": {"smile": 0.5}}
+            for y in np.linspace(-45, 45, args.count)
+        ],
+        "smile": [
+            {"yaw": 30.0, "expressions": {"smile": float(w)}}
+            for w in np.linspace(0.0, 1.0, args.count)
+        ],
+    }
     for slider, views in sweeps.items():
         times = []
         for view in views:

@@ -143,11 +143,27 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
             scene = result.scene.replace(coefficients=coefficients)
             vertices = model.shape(alpha, coefficients.expression)
             result = dataclasses.replace(result, scene=scene, vertices=vertices)
-            maps = extract_texture(photo, model, vertices, scene, result.landmarks,
-                                   result.landmark_vertices, key["fit"]["texture_size"],
-                                   key["fit"]["texture"])  # fmt: skip
-            asset = build_asset(model, result, maps, photo, name, photo_path.name,
-                                key["blendshapes"], key["framing"], fit)  # fmt: skip
+            maps = extract_texture(
+                photo,
+                model,
+                vertices,
+                scene,
+                result.landmarks,
+                result.landmark_vertices,
+                key["fit"]["texture_size"],
+                key["fit"]["texture"],
+            )
+            asset = build_asset(
+                model,
+                result,
+                maps,
+                photo,
+                name,
+                photo_path.name,
+                key["blendshapes"],
+                key["framing"],
+                fit,
+            )
             save_fit(result, model, photo, fit_dir, maps)
             asset.save(fit_dir / ASSET_FILE)
             write_text(fit_dir / MAKE_KEY, json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
@@ -179,8 +195,7 @@ def harness(run: Path, out: Path) -> None:
         result = FitResult.load(run / FITS / name)
         normal_maps = NormalMaps(model, result)
         if name not in alphas:
-            alphas[name] = model_oracle(normal_maps, result.scene.coefficients.shape,
-                                            stereo, valid)  # fmt: skip
+            alphas[name] = model_oracle(normal_maps, result.scene.coefficients.shape, stereo, valid)
         fitted, fit_cover = normal_maps(result.scene.coefficients.shape)
         oracle, oracle_cover = normal_maps(alphas[name])
         print(
@@ -211,8 +226,9 @@ def harness(run: Path, out: Path) -> None:
     np.savez(cache, **alphas)
     print("\neigenfaces, the Lambert harness (base views only):")
     for variant, faces in gallery.items():
-        predicted = eigenfaces(np.array([v for v, _ in faces]), [i for _, i in faces],
-                               np.array(probes))  # fmt: skip
+        predicted = eigenfaces(
+            np.array([v for v, _ in faces]), [i for _, i in faces], np.array(probes)
+        )
         cells = "  ".join(
             f"{b} {c[0]}/{c[1]}" for b, c in accuracy_by_bin(predicted, truth, bins).items()
         )
@@ -225,10 +241,10 @@ def harness(run: Path, out: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fits", type=Path, required=True,
-                        help="an earlier bench/validate.py --out")  # fmt: skip
-    parser.add_argument("--out", type=Path, required=True,
-                        help="the oracle coefficients and fits")  # fmt: skip
+    parser.add_argument(
+        "--fits", type=Path, required=True, help="an earlier bench/validate.py --out"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="the oracle coefficients and fits")
     args = parser.parse_args()
     harness(args.fits, args.out)
 

@@ -89,11 +89,15 @@ def main():
     silhouette.ROBUST_SCALE = args.robust or silhouette.ROBUST_SCALE
     if args.hold is not None:
         silhouette.HOLD_WEIGHT = args.hold
-    print(f"outline weight {silhouette.OUTLINE_WEIGHT}, robust scale {silhouette.ROBUST_SCALE}, "
-          f"hold {silhouette.HOLD_WEIGHT}")  # fmt: skip
+    print(
+        f"outline weight {silhouette.OUTLINE_WEIGHT}, robust scale {silhouette.ROBUST_SCALE}, "
+        f"hold {silhouette.HOLD_WEIGHT}"
+    )
     model = load_model("ict")
-    fitters = {on: Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=on))
-               for on in (False, True)}  # fmt: skip
+    fitters = {
+        on: Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=on))
+        for on in (False, True)
+    }
     skin = OutlineModel(model)
     rows = pointing04_rows((1,), args.max_pan)[: args.limit]
     table = []
@@ -113,12 +117,15 @@ def main():
         iou_again, d_again = agreement(masks["on"], again, off.landmarks)
         stage = next(s for s in on.stages if s.name == "silhouette")
         turn = max(abs(off.pose.yaw - on.pose.yaw), abs(off.pose.pitch - on.pose.pitch))
-        table.append((iou_off, iou_on, iou_again, d_off, d_on, d_again, off.nme, on.nme,
-                      stage.seconds, turn))  # fmt: skip
-        print(f"{row['path']:<34} pan {float(row['pan_deg']):+4.0f}  IoU {iou_off:.3f} -> "
-              f"{iou_on:.3f} (re-segmented {iou_again:.3f})  outline {d_off:.3f} -> {d_on:.3f} "
-              f"({d_again:.3f}) iod  NME {off.nme:.4f} -> {on.nme:.4f}  matched "
-              f"{stage.detail['matched']}  {stage.seconds:.2f} s")  # fmt: skip
+        table.append(
+            (iou_off, iou_on, iou_again, d_off, d_on, d_again, off.nme, on.nme, stage.seconds, turn)
+        )
+        print(
+            f"{row['path']:<34} pan {float(row['pan_deg']):+4.0f}  IoU {iou_off:.3f} -> "
+            f"{iou_on:.3f} (re-segmented {iou_again:.3f})  outline {d_off:.3f} -> {d_on:.3f} "
+            f"({d_again:.3f}) iod  NME {off.nme:.4f} -> {on.nme:.4f}  matched "
+            f"{stage.detail['matched']}  {stage.seconds:.2f} s"
+        )
         if args.save:
             args.save.mkdir(parents=True, exist_ok=True)
             image = rgb.copy()
@@ -129,15 +136,19 @@ def main():
     t = np.array(table)
     pans = np.array([abs(float(r["pan_deg"])) for r in rows])
     m = t.mean(axis=0)
-    print(f"{len(t)} photos (|pan| <= {args.max_pan}, {args.optimizer}): IoU below the eyes "
-          f"{m[0]:.3f} -> {m[1]:.3f} (re-segmented region {m[2]:.3f}); outline distance "
-          f"{m[3]:.4f} -> {m[4]:.4f} ({m[5]:.4f}) iod; landmark NME {m[6]:.4f} -> {m[7]:.4f}; "
-          f"silhouette stage {m[8]:.2f} s; largest yaw or pitch change "
-          f"{t[:, 9].max():.3f} deg")  # fmt: skip
+    print(
+        f"{len(t)} photos (|pan| <= {args.max_pan}, {args.optimizer}): IoU below the eyes "
+        f"{m[0]:.3f} -> {m[1]:.3f} (re-segmented region {m[2]:.3f}); outline distance "
+        f"{m[3]:.4f} -> {m[4]:.4f} ({m[5]:.4f}) iod; landmark NME {m[6]:.4f} -> {m[7]:.4f}; "
+        f"silhouette stage {m[8]:.2f} s; largest yaw or pitch change "
+        f"{t[:, 9].max():.3f} deg"
+    )
     for p in np.unique(pans):
         s = t[pans == p].mean(axis=0)
-        print(f"  |pan| {p:g} ({(pans == p).sum()}): IoU {s[0]:.3f} -> {s[1]:.3f} ({s[2]:.3f}), "
-              f"outline {s[3]:.4f} -> {s[4]:.4f} ({s[5]:.4f})")  # fmt: skip
+        print(
+            f"  |pan| {p:g} ({(pans == p).sum()}): IoU {s[0]:.3f} -> {s[1]:.3f} ({s[2]:.3f}), "
+            f"outline {s[3]:.4f} -> {s[4]:.4f} ({s[5]:.4f})"
+        )
 
 
 if __name__ == "__main__":

@@ -58,19 +58,26 @@ def cross_view(model, fits, maps) -> np.ndarray:
             photo = fb["rgb"].astype(np.float32) / 255.0
             # texture a's light scale on fit b's light (the albedo's scale is a's)
             scale = maps[a].lighting.ambient[0] / fa["result"].scene.lighting.ambient[0]
-            scene = fb["result"].scene.replace(lighting=_scaled(fb["result"].scene.lighting,
-                                                                scale))  # fmt: skip
-            image = MeshRenderer(surfaces.triangles, maps[a].texels.corner_uv).render(
-                fb["result"].vertices[model.surface_indices()], scene, texture=maps[a].albedo,
-                supersample=2, background=photo,
-            ).image  # fmt: skip
+            scene = fb["result"].scene.replace(lighting=_scaled(fb["result"].scene.lighting, scale))
+            image = (
+                MeshRenderer(surfaces.triangles, maps[a].texels.corner_uv)
+                .render(
+                    fb["result"].vertices[model.surface_indices()],
+                    scene,
+                    texture=maps[a].albedo,
+                    supersample=2,
+                    background=photo,
+                )
+                .image
+            )
             image8 = to_uint8(image)
             try:
                 marks = predict_landmarks(image8, find_face(image8).box)
             except NoFaceError:
                 marks = fb["result"].landmarks
-            distance = descriptor_distance(face_descriptor(fb["rgb"], fb["result"].landmarks),
-                                           face_descriptor(image8, marks))  # fmt: skip
+            distance = descriptor_distance(
+                face_descriptor(fb["rgb"], fb["result"].landmarks), face_descriptor(image8, marks)
+            )
             mask = face_mask(fb["result"].landmarks, photo.shape[:2])
             out.append((distance, psnr(image, photo, mask)))
     return np.array(out)
@@ -81,11 +88,18 @@ def main():
     parser.add_argument("--optimizer", default="lm")
     parser.add_argument("--max-pan", type=float, default=30.0)
     parser.add_argument("--method", default="projection")
-    parser.add_argument("--facing", action="append", default=None,
-                        help="MIN,FULL direct-view ramp; repeat to compare")  # fmt: skip
+    parser.add_argument(
+        "--facing",
+        action="append",
+        default=None,
+        help="MIN,FULL direct-view ramp; repeat to compare",
+    )
     parser.add_argument("--no-cross-view", action="store_true")
-    parser.add_argument("--silhouette", action="store_true",
-                        help="fit with the silhouette term (FitOptions.silhouette)")  # fmt: skip
+    parser.add_argument(
+        "--silhouette",
+        action="store_true",
+        help="fit with the silhouette term (FitOptions.silhouette)",
+    )
     args = parser.parse_args()
     ramps = [tuple(float(v) for v in f.split(",")) for f in args.facing or []]
     ramps = ramps or [(projection.MIN_FACING, projection.FULL_FACING)]
@@ -103,14 +117,27 @@ def main():
         for fit in fits:
             rgb, result = fit["rgb"], fit["result"]
             t0 = time.perf_counter()
-            kept = extract_texture(rgb, model, result.vertices, result.scene, result.landmarks,
-                                   result.landmark_vertices, method=args.method,
-                                   glasses=False)  # fmt: skip
+            kept = extract_texture(
+                rgb,
+                model,
+                result.vertices,
+                result.scene,
+                result.landmarks,
+                result.landmark_vertices,
+                method=args.method,
+                glasses=False,
+            )
             seconds = time.perf_counter() - t0
             f = fidelity(rgb, model, result.vertices, result.scene, kept, result.landmarks)
-            glasses = extract_texture(rgb, model, result.vertices, result.scene,
-                                      result.landmarks, result.landmark_vertices,
-                                      method=args.method)  # fmt: skip
+            glasses = extract_texture(
+                rgb,
+                model,
+                result.vertices,
+                result.scene,
+                result.landmarks,
+                result.landmark_vertices,
+                method=args.method,
+            )
             note = f"glasses {glasses.glasses.score:.2f}"
             if glasses.glasses.detected:
                 g = fidelity(rgb, model, result.vertices, result.scene, glasses, result.landmarks)
@@ -118,9 +145,11 @@ def main():
                 note += f" (found; identity reduced {g['identity_distance']:.3f})"
             scores.append((f["psnr"], f["ssim"], f["identity_distance"], seconds))
             maps.append(kept)
-            print(f"  {fit['row']['path']:<34} PSNR {f['psnr']:5.1f}  SSIM {f['ssim']:.3f}  "
-                  f"identity {f['identity_distance']:.3f}  texture {seconds:.2f} s  "
-                  f"{note}")  # fmt: skip
+            print(
+                f"  {fit['row']['path']:<34} PSNR {f['psnr']:5.1f}  SSIM {f['ssim']:.3f}  "
+                f"identity {f['identity_distance']:.3f}  texture {seconds:.2f} s  "
+                f"{note}"
+            )
         s = np.array(scores)
         pans = np.array([abs(float(fit["row"]["pan_deg"])) for fit in fits])
         per_pan = ", ".join(f"|pan| {p:g}: {s[pans == p, 2].mean():.3f}" for p in np.unique(pans))
@@ -131,21 +160,29 @@ def main():
     reference = summary[0][3]
     for ramp, s, per_pan, cross, reduced in summary:
         psnr_, ssim_, identity, seconds = s.mean(axis=0)
-        print(f"ramp {ramp[0]}-{ramp[1]}, {len(s)} photos ({setting}): PSNR {psnr_:.1f} dB, "
-              f"SSIM {ssim_:.3f}, identity {identity:.3f} ({per_pan}), texture extraction "
-              f"{seconds:.2f} s")  # fmt: skip
+        print(
+            f"ramp {ramp[0]}-{ramp[1]}, {len(s)} photos ({setting}): PSNR {psnr_:.1f} dB, "
+            f"SSIM {ssim_:.3f}, identity {identity:.3f} ({per_pan}), texture extraction "
+            f"{seconds:.2f} s"
+        )
         if reduced:
-            print(f"  glasses found on {len(reduced)} photos: identity with them reduced "
-                  f"{np.mean(reduced):.3f}")  # fmt: skip
+            print(
+                f"  glasses found on {len(reduced)} photos: identity with them reduced "
+                f"{np.mean(reduced):.3f}"
+            )
         if cross is not None and len(cross):
-            line = (f"  cross-view, {len(cross)} pairs: identity {cross[:, 0].mean():.4f}, "
-                    f"PSNR {cross[:, 1].mean():.2f} dB")  # fmt: skip
+            line = (
+                f"  cross-view, {len(cross)} pairs: identity {cross[:, 0].mean():.4f}, "
+                f"PSNR {cross[:, 1].mean():.2f} dB"
+            )
             if cross is not reference:
                 d = cross - reference
                 se = d.std(axis=0) / np.sqrt(len(d))
-                line += (f" (vs ramp {summary[0][0][0]}-{summary[0][0][1]}: identity "
-                         f"{d[:, 0].mean():+.4f} +- {se[0]:.4f}, PSNR {d[:, 1].mean():+.2f} "
-                         f"+- {se[1]:.2f} dB)")  # fmt: skip
+                line += (
+                    f" (vs ramp {summary[0][0][0]}-{summary[0][0][1]}: identity "
+                    f"{d[:, 0].mean():+.4f} +- {se[0]:.4f}, PSNR {d[:, 1].mean():+.2f} "
+                    f"+- {se[1]:.2f} dB)"
+                )
             print(line)
     image = np.random.default_rng(0).random((512, 512, 3)).astype(np.float32)
     p = np.random.default_rng(1).random((68, 2)) * 512

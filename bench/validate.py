@@ -32,12 +32,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default="pointing04,yaleb")
     parser.add_argument("--out", type=Path, default=REPO / "bench-out" / "validate")
-    parser.add_argument("--recognisers", metavar="LIST",
-                        help="passed to validate (default: both; eigenfaces alone skips "
-                        "dlib's descriptors, several times faster)")  # fmt: skip
+    parser.add_argument(
+        "--recognisers",
+        metavar="LIST",
+        help="passed to validate (default: both; eigenfaces alone skips "
+        "dlib's descriptors, several times faster)",
+    )
     parser.add_argument("--spec", type=Path, help="passed to validate")
-    parser.add_argument("--fits-from", type=Path, metavar="DIR",
-                        help="an earlier run's --out: its fits, this run's spec")  # fmt: skip
+    parser.add_argument(
+        "--fits-from",
+        type=Path,
+        metavar="DIR",
+        help="an earlier run's --out: its fits, this run's spec",
+    )
     args = parser.parse_args()
     data = shared_dir() / "data"
     for name in args.sets.split(","):
@@ -48,9 +55,23 @@ def main() -> None:
             copy_fits(args.fits_from / name, out)
         chosen = ["--recognisers", args.recognisers] if args.recognisers else []
         chosen += ["--spec", str(args.spec)] if args.spec else []
-        subprocess.run([sys.executable, "-m", "faceset.cli", "-q", "validate", "--real",
-                        str(root), "--labels", str(root / "labels.csv"), "-o", str(out),
-                        *chosen], check=True)  # fmt: skip
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "faceset.cli",
+                "-q",
+                "validate",
+                "--real",
+                str(root),
+                "--labels",
+                str(root / "labels.csv"),
+                "-o",
+                str(out),
+                *chosen,
+            ],
+            check=True,
+        )
         print((out / "report.md").read_text())
 
 

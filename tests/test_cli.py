@@ -17,8 +17,21 @@ def run(capsys, *argv):
 
 
 def test_sample_writes_images_and_parameters(tmp_path, capsys):
-    code, out, _ = run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path),
-                       "--count", "3", "--size", "64", "--seed", "5")  # fmt: skip
+    code, out, _ = run(
+        capsys,
+        "-q",
+        "sample",
+        "--model",
+        "synthetic",
+        "-o",
+        str(tmp_path),
+        "--count",
+        "3",
+        "--size",
+        "64",
+        "--seed",
+        "5",
+    )
     assert code == 0 and "wrote 3 renders" in out
     rows = list(csv.DictReader((tmp_path / "samples.csv").read_text().splitlines()))
     assert len(rows) == 3
@@ -33,15 +46,41 @@ def test_sample_writes_images_and_parameters(tmp_path, capsys):
 
 def test_sample_is_deterministic(tmp_path, capsys):
     for name in ("a", "b"):
-        run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path / name),
-            "--count", "2", "--size", "48", "--seed", "9")  # fmt: skip
+        run(
+            capsys,
+            "-q",
+            "sample",
+            "--model",
+            "synthetic",
+            "-o",
+            str(tmp_path / name),
+            "--count",
+            "2",
+            "--size",
+            "48",
+            "--seed",
+            "9",
+        )
     a = (tmp_path / "a" / "sample_0001.png").read_bytes()
     assert a == (tmp_path / "b" / "sample_0001.png").read_bytes()
 
 
 def test_sample_modes_side_by_side(tmp_path, capsys):
-    code, *_ = run(capsys, "-q", "sample", "--model", "synthetic", "-o", str(tmp_path),
-                   "--count", "1", "--size", "48", "--modes", "0,5,23")  # fmt: skip
+    code, *_ = run(
+        capsys,
+        "-q",
+        "sample",
+        "--model",
+        "synthetic",
+        "-o",
+        str(tmp_path),
+        "--count",
+        "1",
+        "--size",
+        "48",
+        "--modes",
+        "0,5,23",
+    )
     assert code == 0
     image = cv2.imread(str(tmp_path / "sample_0000_modes_0-5-23.png"))
     assert image.shape == (48, 3 * 48, 3)
@@ -140,9 +179,21 @@ def test_fit_command_with_a_landmark_file(tmp_path, capsys, synthetic):
     write_image(tmp_path / "face.png", photo.image)
     write_landmarks(tmp_path / "face.pts", photo.landmarks)
     model = save_npz(synthetic, tmp_path / "synthetic.npz")
-    argv = ["-q", "fit", str(tmp_path / "face.png"), "-o", str(tmp_path / "fit"),
-            "--landmarks", str(tmp_path / "face.pts"), "--model", str(model),
-            "--optimizer", "lm", "--modes", "20"]  # fmt: skip
+    argv = [
+        "-q",
+        "fit",
+        str(tmp_path / "face.png"),
+        "-o",
+        str(tmp_path / "fit"),
+        "--landmarks",
+        str(tmp_path / "face.pts"),
+        "--model",
+        str(model),
+        "--optimizer",
+        "lm",
+        "--modes",
+        "20",
+    ]
     code, out, err = run(capsys, *argv)
     assert code == 0, err
     assert "yaw" in out and (tmp_path / "fit" / "overlay.png").is_file()
@@ -184,8 +235,16 @@ def test_fit_bad_options(tmp_path, capsys, argv, message):
 
     write_image(tmp_path / "p.png", np.full((64, 64, 3), 100, np.uint8))
     try:
-        code, _, err = run(capsys, "fit", str(tmp_path / "p.png"), "-o", str(tmp_path / "o"),
-                           "--model", "synthetic", *argv)  # fmt: skip
+        code, _, err = run(
+            capsys,
+            "fit",
+            str(tmp_path / "p.png"),
+            "-o",
+            str(tmp_path / "o"),
+            "--model",
+            "synthetic",
+            *argv,
+        )
     except SystemExit as exc:  # argparse's own errors
         code, err = exc.code, capsys.readouterr().err
     assert code in (1, 2) and message in err and "Traceback" not in err
@@ -197,8 +256,16 @@ def test_fit_no_face(tmp_path, capsys):
     from faceset.image.io import write_image
 
     write_image(tmp_path / "flat.png", np.full((80, 80, 3), 120, np.uint8))
-    code, _, err = run(capsys, "-q", "fit", str(tmp_path / "flat.png"), "-o", str(tmp_path / "o"),
-                       "--model", "synthetic")  # fmt: skip
+    code, _, err = run(
+        capsys,
+        "-q",
+        "fit",
+        str(tmp_path / "flat.png"),
+        "-o",
+        str(tmp_path / "o"),
+        "--model",
+        "synthetic",
+    )
     assert code == 1 and "no face found" in err and err.count("\n") == 1
 
 
@@ -225,8 +292,16 @@ def test_fit_bad_inputs_from_the_command_line(tmp_path, capsys, ict):
     for row in csv_module.DictReader((folder / "expect.csv").read_text().splitlines()):
         if row["file"] == "no_face.png":
             continue  # covered by the detector tests (the CNN fallback takes seconds)
-        code, _, err = run(capsys, "-q", "fit", str(folder / row["file"]), "-o",
-                           str(tmp_path / row["file"]), "--optimizer", "lm")  # fmt: skip
+        code, _, err = run(
+            capsys,
+            "-q",
+            "fit",
+            str(folder / row["file"]),
+            "-o",
+            str(tmp_path / row["file"]),
+            "--optimizer",
+            "lm",
+        )
         outcome = "ok" if code == 0 else "error"
         assert row["expect"] in (outcome, "either"), f"{row['file']}: {err}"
         assert "Traceback" not in err

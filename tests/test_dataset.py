@@ -127,8 +127,7 @@ def test_counts_of_grid_random_jitter_and_expressions():
 
 def test_expressions_presets_scaled_and_custom():
     assert dict(Expression.parse("smile").weights) == {"mouthSmile_L": 0.8, "mouthSmile_R": 0.8}
-    assert dict(Expression.parse("smile:0.5").weights) == {"mouthSmile_L": 0.4,
-                                                           "mouthSmile_R": 0.4}  # fmt: skip
+    assert dict(Expression.parse("smile:0.5").weights) == {"mouthSmile_L": 0.4, "mouthSmile_R": 0.4}
     assert Expression.parse("jawOpen:0.7").weights == (("jawOpen", 0.7),)
     custom = Expression.parse({"name": "half", "weights": {"jawOpen": 0.3}})
     assert custom.name == "half" and custom.weights == (("jawOpen", 0.3),)
@@ -144,11 +143,14 @@ def test_expressions_presets_scaled_and_custom():
 
 def test_controlled_views_csv(tmp_path):
     path = tmp_path / "views.csv"
-    path.write_text("yaw,pitch,light_azimuth,light_elevation,ambient,expression\n"
-                    "15,-5,20,10,0.3,smile\n-45,0,-60,0,,\n")  # fmt: skip
+    path.write_text(
+        "yaw,pitch,light_azimuth,light_elevation,ambient,expression\n"
+        "15,-5,20,10,0.3,smile\n-45,0,-60,0,,\n"
+    )
     views = read_views_csv(path)
-    assert views[0] == View(15, -5, 0, 20, 10, ambient=0.3, expression=Expression.parse("smile"),
-                            kind="controlled")  # fmt: skip
+    assert views[0] == View(
+        15, -5, 0, 20, 10, ambient=0.3, expression=Expression.parse("smile"), kind="controlled"
+    )
     assert views[1].yaw == -45 and views[1].ambient is None
     spec = DatasetSpec.parse().with_views(views)
     assert spec.views() == views  # replaces the grid; survives the saved form
@@ -195,8 +197,18 @@ def test_layout_counts_and_labels(made):
     assert "photographed" not in json.loads((out / "fits/ada/make.json").read_text())
     rows = _metadata(out)
     assert [r["file_name"] for r in rows] == [f"images/ada/{i:06d}.png" for i in range(12)]
-    assert list(rows[0]) == ["file_name", "identity", "yaw", "pitch", "roll", "light_azimuth",
-                             "light_elevation", "expression", "source", "seed"]  # fmt: skip
+    assert list(rows[0]) == [
+        "file_name",
+        "identity",
+        "yaw",
+        "pitch",
+        "roll",
+        "light_azimuth",
+        "light_elevation",
+        "expression",
+        "source",
+        "seed",
+    ]
     assert {float(r["yaw"]) for r in rows} == {-20.0, 0.0, 20.0}
     assert {r["expression"] for r in rows} == {"neutral", "smile"}
     assert {r["identity"] for r in rows} == {"ada"} and rows[0]["source"] == "ada.png"
@@ -208,8 +220,14 @@ def test_layout_counts_and_labels(made):
     assert all(len(m["landmarks"]) == 136 and len(m["face_box"]) == 4 for m in manifest)
     for name in ("mask_file", "depth_file", "normals_file"):
         assert (out / manifest[0][name]).is_file()
-    for path in ("spec.yaml", "views.png", "contact_sheet.png", "contact_sheet.html",
-                 "fits/ada/fit.json", "fits/ada/face_asset.npz"):  # fmt: skip
+    for path in (
+        "spec.yaml",
+        "views.png",
+        "contact_sheet.png",
+        "contact_sheet.html",
+        "fits/ada/fit.json",
+        "fits/ada/face_asset.npz",
+    ):
         assert (out / path).is_file(), path
     # torchvision's ImageFolder layout: one folder per identity, images only
     assert sorted(p.name for p in (out / "images").iterdir()) == ["ada"]
@@ -230,8 +248,10 @@ def test_labels_agree_with_the_render(made, synthetic):
         assert abs(result.pose.yaw - m["yaw"]) < 3.0, (m["yaw"], result.pose.yaw)
         mask = read_image(out / m["mask_file"])[..., 0] > 127
         mask = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # outline points
-        inside = mask[np.clip(marks[:, 1].round().astype(int), 0, 47),
-                      np.clip(marks[:, 0].round().astype(int), 0, 47)]  # fmt: skip
+        inside = mask[
+            np.clip(marks[:, 1].round().astype(int), 0, 47),
+            np.clip(marks[:, 0].round().astype(int), 0, 47),
+        ]
         assert inside.mean() > 0.9
         x, y, w, h = m["face_box"]
         assert x > 0 and x + w < 48 and y > 0 and y + h < 48
@@ -253,16 +273,21 @@ def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic, mad
     rng = np.random.default_rng(5)
     jaw = np.zeros(synthetic.n_expressions, np.float32)
     jaw[synthetic.expression_names.index("jawOpen")] = 1.0
-    photo = synthetic_photo(synthetic, rng, size=128, pose=Pose(yaw=0.0, pitch=0.0),
-                            expression=jaw)  # fmt: skip
+    photo = synthetic_photo(synthetic, rng, size=128, pose=Pose(yaw=0.0, pitch=0.0), expression=jaw)
     folder = tmp_path / "photos"
     folder.mkdir()
     write_image(folder / "ada.png", photo.image)
     write_landmarks(folder / "ada.pts", photo.landmarks)
-    spec = DatasetSpec.parse({**SMALL, "size": 128, "framing": "photo",
-                              "poses": {"yaw": 0, "pitch": 0, "relative": True},
-                              "lights": {"azimuth": 0, "elevation": 0},
-                              "expressions": ["neutral", "photo"]})  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            **SMALL,
+            "size": 128,
+            "framing": "photo",
+            "poses": {"yaw": 0, "pitch": 0, "relative": True},
+            "lights": {"azimuth": 0, "elevation": 0},
+            "expressions": ["neutral", "photo"],
+        }
+    )
     out = tmp_path / "out"
     make_dataset(folder / "ada.png", out, spec, synthetic, quiet=True)
     asset = FaceAsset.load(out / "fits/ada" / ASSET_FILE)
@@ -293,14 +318,21 @@ def test_expression_changes_the_mouth(made):
     out, _ = made
     rows = pq.read_table(out / "manifest.parquet").to_pylist()
     neutral = next(r for r in rows if r["expression"] == "neutral" and r["yaw"] == 0)
-    smile = next(r for r in rows if r["expression"] == "smile" and r["yaw"] == 0
-                 and r["light_azimuth"] == neutral["light_azimuth"])  # fmt: skip
+    smile = next(
+        r
+        for r in rows
+        if r["expression"] == "smile"
+        and r["yaw"] == 0
+        and r["light_azimuth"] == neutral["light_azimuth"]
+    )
     a = read_image(out / neutral["file_name"]).astype(float)
     b = read_image(out / smile["file_name"]).astype(float)
     diff = np.abs(a - b).sum(axis=2)
     assert diff.max() > 10 and diff[:16].max() < 3  # the mouth moved, not the top of the head
-    width = [np.linalg.norm(np.subtract(*np.reshape(r["landmarks"], (68, 2))[[48, 54]]))
-             for r in (neutral, smile)]  # fmt: skip
+    width = [
+        np.linalg.norm(np.subtract(*np.reshape(r["landmarks"], (68, 2))[[48, 54]]))
+        for r in (neutral, smile)
+    ]
     assert width[1] > width[0] + 0.5  # the mouth corners move apart
 
 
@@ -406,8 +438,9 @@ def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(m
     image, row = render(relative, View(yaw=20.0, light_elevation=-5.0))
     assert row["light_azimuth"] == pytest.approx(fitted.azimuth)
     assert row["light_elevation"] == pytest.approx(fitted.elevation - 5.0)
-    same, _ = render(base, View(yaw=20.0, light_azimuth=fitted.azimuth,
-                                light_elevation=fitted.elevation - 5.0))  # fmt: skip
+    same, _ = render(
+        base, View(yaw=20.0, light_azimuth=fitted.azimuth, light_elevation=fitted.elevation - 5.0)
+    )
     assert image == same
     frontal, row = render(base, View(yaw=20.0))
     assert row["light_azimuth"] == 0.0 and frontal != image
@@ -432,8 +465,7 @@ def test_relative_pose_offsets_the_fitted_pose_and_labels_the_pose_used(made):
     assert (row["yaw"], row["pitch"], row["roll"]) == pytest.approx(
         (fitted.yaw, fitted.pitch + 5.0, fitted.roll)
     )
-    same, same_row = render(base, View(yaw=fitted.yaw, pitch=fitted.pitch + 5.0,
-                                       roll=fitted.roll))  # fmt: skip
+    same, same_row = render(base, View(yaw=fitted.yaw, pitch=fitted.pitch + 5.0, roll=fitted.roll))
     assert image == same and same_row["landmarks"] == row["landmarks"]
     frontal, row = render(base, View(pitch=5.0))
     assert row["yaw"] == 0.0 and frontal != image
@@ -522,19 +554,24 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.original is not None and asset.original.shape == asset.plate.shape
-    settings = RenderSettings(size=64, supersample=1, background="original", relative_pose=True,
-                              outputs=("mask",))  # fmt: skip
+    settings = RenderSettings(
+        size=64, supersample=1, background="original", relative_pose=True, outputs=("mask",)
+    )
 
     def render(settings, view):
         row = (result := render_chunk(asset, [(0, view)], settings)).rows[0]
-        image, mask = (cv2.cvtColor(cv2.imdecode(np.frombuffer(result.files[row[k]], np.uint8), 1),
-                                    cv2.COLOR_BGR2RGB).astype(float)
-                       for k in ("file_name", "mask_file"))  # fmt: skip
+        image, mask = (
+            cv2.cvtColor(
+                cv2.imdecode(np.frombuffer(result.files[row[k]], np.uint8), 1), cv2.COLOR_BGR2RGB
+            ).astype(float)
+            for k in ("file_name", "mask_file")
+        )
         return image, mask[..., 0]
 
     fitted = asset.lighting.lights[0]
-    image, mask = render(settings, View(light_azimuth=fitted.azimuth,
-                                        light_elevation=fitted.elevation))  # fmt: skip
+    image, mask = render(
+        settings, View(light_azimuth=fitted.azimuth, light_elevation=fitted.elevation)
+    )
     empty = mask == 0
     original, plate = asset.original_at(64) * 255, asset.plate_at(64) * 255
     assert empty.mean() > 0.3
@@ -562,9 +599,16 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
     made, photo_dir, synthetic, capsys
 ):
     out, _ = made  # its fit is reused: only the renders are new
-    spec = DatasetSpec.parse({**SMALL, "background": {"type": "original"}, "outputs": ["mask"],
-                              "expressions": ["neutral"], "lights": {"azimuth": 0, "elevation": 0},
-                              "poses": {"yaw": [0, 25], "pitch": 0, "relative": True}})  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            **SMALL,
+            "background": {"type": "original"},
+            "outputs": ["mask"],
+            "expressions": ["neutral"],
+            "lights": {"azimuth": 0, "elevation": 0},
+            "poses": {"yaw": [0, 25], "pitch": 0, "relative": True},
+        }
+    )
     target = out.parent / "original"
     shutil.copytree(out / "fits", target / "fits")
     make_dataset(photo_dir / "ada.png", target, spec, synthetic)
@@ -593,8 +637,9 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert asset.texture_over("original", relit=True) is asset.albedo
 
     def mask(background: str, asset: FaceAsset, relit: bool = False) -> np.ndarray:
-        settings = RenderSettings(size=64, supersample=2, background=background,
-                                  background_relit=relit, outputs=("mask",))  # fmt: skip
+        settings = RenderSettings(
+            size=64, supersample=2, background=background, background_relit=relit, outputs=("mask",)
+        )
         result = render_chunk(asset, [(0, View(yaw=60.0))], settings)
         png = result.files[result.rows[0]["mask_file"]]
         return cv2.imdecode(np.frombuffer(png, np.uint8), 0).astype(float) / 255
@@ -637,8 +682,10 @@ def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
     photo_framing = DatasetSpec.parse({**SMALL, "framing": "photo"})
     other = tmp_path / "photo-framing"
     shutil.copytree(out / "fits", other / "fits")
-    assert make_dataset(photo_dir / "ada.png", other, photo_framing, synthetic,
-                        quiet=True).images == 12  # fmt: skip
+    assert (
+        make_dataset(photo_dir / "ada.png", other, photo_framing, synthetic, quiet=True).images
+        == 12
+    )
     assert json.loads((other / "fits/ada/make.json").read_text())["framing"] == "photo"
 
 
@@ -652,8 +699,13 @@ def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     assert {p: p.read_bytes() for p in (out / "images").rglob("*.png")} == before
     assert (out / "manifest.parquet").read_bytes() == manifest
     with pytest.raises(FacesetError, match="another spec"):
-        make_dataset(photo_dir / "ada.png", out, DatasetSpec.parse({**SMALL, "size": 64}),
-                     synthetic, quiet=True)  # fmt: skip
+        make_dataset(
+            photo_dir / "ada.png",
+            out,
+            DatasetSpec.parse({**SMALL, "size": 64}),
+            synthetic,
+            quiet=True,
+        )
 
 
 def test_a_corrected_annotation_is_fitted_again(tmp_path, photo_dir, synthetic, made):
@@ -692,8 +744,13 @@ def test_several_fits_share_the_views(tmp_path, photo_dir, synthetic):
     """spec ``fits: 2``: the photo fitted with two Differential Evolution seeds, view i
     rendered from fit i mod 2 (the manifest's ``fit`` column), the second fit beside the
     first; a rerun fits and renders nothing again."""
-    fit = {"optimizer": "de+lm", "shape_modes": 10, "population": 12, "generations": 10,
-           "texture_size": 128}  # fmt: skip
+    fit = {
+        "optimizer": "de+lm",
+        "shape_modes": 10,
+        "population": 12,
+        "generations": 10,
+        "texture_size": 128,
+    }
     spec = DatasetSpec.parse({**SMALL, "fits": 2, "fit": fit})
     out = tmp_path / "out"
     report = make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
@@ -717,8 +774,9 @@ def test_several_fits_share_the_views(tmp_path, photo_dir, synthetic):
         DatasetSpec.parse({"fits": 0})
 
 
-def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, synthetic, made,
-                                                   monkeypatch):  # fmt: skip
+def test_interrupted_run_resumes_to_the_same_files(
+    tmp_path, photo_dir, synthetic, made, monkeypatch
+):
     reference, _ = made
     out = _with_reference_fits(tmp_path, reference)
     monkeypatch.setattr(make_module, "CHUNK_SIZE", 5)
@@ -746,16 +804,17 @@ def test_interrupted_run_resumes_to_the_same_files(tmp_path, photo_dir, syntheti
     assert _metadata(out) == _metadata(reference)
 
 
-def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, made,
-                                               monkeypatch):  # fmt: skip
+def test_worker_processes_write_the_same_files(tmp_path, photo_dir, synthetic, made, monkeypatch):
     reference, _ = made
     out = _with_reference_fits(tmp_path, reference)
     monkeypatch.setattr(make_module, "CHUNK_SIZE", 4)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
     make_dataset(photo_dir / "ada.png", out, spec, synthetic, workers=2, quiet=True)
     _assert_same_images(out, reference)
-    assert (pq.read_table(out / "manifest.parquet").to_pylist()
-            == pq.read_table(reference / "manifest.parquet").to_pylist())  # fmt: skip
+    assert (
+        pq.read_table(out / "manifest.parquet").to_pylist()
+        == pq.read_table(reference / "manifest.parquet").to_pylist()
+    )
 
 
 def test_auto_workers_use_every_cpu_only_for_long_runs(monkeypatch):
@@ -800,8 +859,7 @@ def test_ray_engine_writes_the_same_files(tmp_path, photo_dir, synthetic, made):
     reference, _ = made
     out = _with_reference_fits(tmp_path, reference)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
-    make_dataset(photo_dir / "ada.png", out, spec, synthetic, engine="ray", workers=2,
-                 quiet=True)  # fmt: skip
+    make_dataset(photo_dir / "ada.png", out, spec, synthetic, engine="ray", workers=2, quiet=True)
     _assert_same_images(out, reference)
     assert _metadata(out) == _metadata(reference)
 
@@ -810,12 +868,18 @@ def test_backgrounds_and_degradations(tmp_path, photo_dir, synthetic, made):
     reference, _ = made
     backgrounds = tmp_path / "backgrounds"
     write_image(backgrounds / "stripes.png", np.tile(np.uint8([[0], [255]]), (40, 80)))
-    for kind, extra in (("random", {}), ("folder", {"folder": str(backgrounds)}),
-                        ("colour", {"colour": [0, 0, 1]})):  # fmt: skip
+    for kind, extra in (
+        ("random", {}),
+        ("folder", {"folder": str(backgrounds)}),
+        ("colour", {"colour": [0, 0, 1]}),
+    ):
         out = tmp_path / kind
         shutil.copytree(reference / "fits", out / "fits")
-        data = {**SMALL, "background": {"type": kind, **extra},
-                "degrade": {"noise": [0.0, 0.05], "jpeg": [30, 60], "blur": [0, 1]}}  # fmt: skip
+        data = {
+            **SMALL,
+            "background": {"type": kind, **extra},
+            "degrade": {"noise": [0.0, 0.05], "jpeg": [30, 60], "blur": [0, 1]},
+        }
         make_dataset(photo_dir / "ada.png", out, DatasetSpec.parse(data), synthetic, quiet=True)
         corners = [read_image(p)[1, 1].astype(int) for p in sorted((out / "images/ada").iterdir())]
         if kind == "random":
@@ -839,8 +903,14 @@ def test_photo_framing_ends_every_view_where_the_photo_ends(tmp_path, photo_dir,
     folder = tmp_path / "crop"
     write_image(folder / "ada.png", crop)
     write_landmarks(folder / "ada.pts", marks - lo)
-    spec = DatasetSpec.parse({**SMALL, "framing": "photo", "expressions": ["neutral"],
-                              "lights": {"azimuth": 0, "elevation": 0}})  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            **SMALL,
+            "framing": "photo",
+            "expressions": ["neutral"],
+            "lights": {"azimuth": 0, "elevation": 0},
+        }
+    )
     out = tmp_path / "out"
     make_dataset(folder / "ada.png", out, spec, synthetic, quiet=True)
     h, w = crop.shape[:2]
@@ -870,8 +940,11 @@ def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
         shutil.copy(photo_dir / "ada.pts", target.with_suffix(".pts"))
     (folder / "notes.txt").write_text("not a photo")
     spec = tmp_path / "spec.yaml"
-    spec.write_text(yaml.safe_dump({**SMALL, "expressions": ["neutral"],
-                                    "lights": {"azimuth": 0, "elevation": 0}}))  # fmt: skip
+    spec.write_text(
+        yaml.safe_dump(
+            {**SMALL, "expressions": ["neutral"], "lights": {"azimuth": 0, "elevation": 0}}
+        )
+    )
     out = tmp_path / "out"
     assert main(["-q", "make", str(folder), "-o", str(out), "--spec", str(spec)]) == 0
     rows = _metadata(out)
@@ -879,8 +952,20 @@ def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
     assert "made 6 images of 2 identities" in capsys.readouterr().out
     assert main(["-q", "make", str(tmp_path / "nothing.png"), "-o", str(out)]) == 1
     assert "does not exist" in capsys.readouterr().err
-    assert main(["-q", "make", str(folder), "-o", str(tmp_path / "o2"), "--spec",
-                 str(tmp_path / "missing.yaml")]) == 1  # fmt: skip
+    assert (
+        main(
+            [
+                "-q",
+                "make",
+                str(folder),
+                "-o",
+                str(tmp_path / "o2"),
+                "--spec",
+                str(tmp_path / "missing.yaml"),
+            ]
+        )
+        == 1
+    )
     assert "cannot read spec" in capsys.readouterr().err
 
 
@@ -895,10 +980,14 @@ def test_fit_of_a_real_render_recovers_its_yaw_label(tmp_path, ict):
     photo = shared_dir() / "data/pointing04-dev/Person01/person01146+0+0.jpg"
     if not photo.is_file():
         pytest.skip("needs ../shared/data/pointing04-dev")
-    spec = DatasetSpec.parse({
-        "size": 256, "poses": {"yaw": [-20, 0, 20], "pitch": 0},
-        "lights": {"azimuth": 0, "elevation": 0}, "fit": {"optimizer": "lm"},
-    })  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            "size": 256,
+            "poses": {"yaw": [-20, 0, 20], "pitch": 0},
+            "lights": {"azimuth": 0, "elevation": 0},
+            "fit": {"optimizer": "lm"},
+        }
+    )
     out = tmp_path / "out"
     make_dataset(photo, out, spec, ict, quiet=True)
     fitter = Fitter(ict, FitOptions(optimizer="lm"))

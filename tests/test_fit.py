@@ -66,8 +66,14 @@ def test_full_fit_recovers_light_and_shape(synthetic):
         fitted = similarity_aligned_distance(fitted_shape, photo.vertices[face])
         mean = similarity_aligned_distance(synthetic.mean[face], photo.vertices[face])
         shape_ratio.append(fitted / mean)
-        assert [s.name for s in result.stages] == ["start", "rigid", "colour", "light", "shape",
-                                                   "albedo"]  # fmt: skip
+        assert [s.name for s in result.stages] == [
+            "start",
+            "rigid",
+            "colour",
+            "light",
+            "shape",
+            "albedo",
+        ]
         assert all(np.all(np.diff(s.curve) <= 1e-12) for s in result.stages if s.name != "rigid")
     assert max(light_errors) < 10.0, light_errors
     assert np.mean(shape_ratio) < 0.5, shape_ratio
@@ -77,8 +83,15 @@ def test_outputs_and_reload(tmp_path, synthetic, lm_fitter):
     photo = synthetic_photo(synthetic, np.random.default_rng(4))
     result = lm_fitter.fit(photo.image, landmarks=photo.landmarks)
     save_fit(result, synthetic, photo.image, tmp_path)
-    for name in ("fit.json", "fit.npz", "overlay.png", "learning_curve.png", "stages.png",
-                 "mesh.obj", "landmarks.json"):  # fmt: skip
+    for name in (
+        "fit.json",
+        "fit.npz",
+        "overlay.png",
+        "learning_curve.png",
+        "stages.png",
+        "mesh.obj",
+        "landmarks.json",
+    ):
         assert (tmp_path / name).is_file(), name
     data = json.loads((tmp_path / "fit.json").read_text())
     assert data["yaw"] == pytest.approx(result.pose.yaw)
@@ -101,8 +114,12 @@ def test_known_light_keeps_its_parts_and_fits_the_rest():
     from faceset.fitting.appearance import KnownLight, light_bounds
 
     v = np.array([0.2, 0.2, 0.3, 0.6, 0.6, 0.9, 20.0, -10.0, 0.1, 8.0])  # share 0.25 per channel
-    cases = [(KnownLight(), 10), (KnownLight((20.0, -10.0)), 8), (KnownLight(None, 0.25), 7),
-             (KnownLight((20.0, -10.0), 0.25), 5)]  # fmt: skip
+    cases = [
+        (KnownLight(), 10),
+        (KnownLight((20.0, -10.0)), 8),
+        (KnownLight(None, 0.25), 7),
+        (KnownLight((20.0, -10.0), 0.25), 5),
+    ]
     for known, size in cases:
         free = known.free(v)
         assert free.shape == (size,)
@@ -123,10 +140,13 @@ def test_a_known_light_is_kept_and_the_fit_prefers_the_true_one(synthetic):
         lamp = truth.lights[0]
         share = truth.ambient[0] / (truth.ambient[0] + lamp.intensity[0])  # 0.4
         costs = {}
-        for name, direction in (("true", (lamp.azimuth, lamp.elevation)),
-                                ("mirrored", (-lamp.azimuth, -lamp.elevation))):  # fmt: skip
-            options = FitOptions(optimizer="lm", shape_modes=10, light_direction=direction,
-                                 ambient_share=share)  # fmt: skip
+        for name, direction in (
+            ("true", (lamp.azimuth, lamp.elevation)),
+            ("mirrored", (-lamp.azimuth, -lamp.elevation)),
+        ):
+            options = FitOptions(
+                optimizer="lm", shape_modes=10, light_direction=direction, ambient_share=share
+            )
             result = Fitter(synthetic, options).fit(photo.image, landmarks=photo.landmarks)
             got = result.scene.lighting
             assert (got.lights[0].azimuth, got.lights[0].elevation) == pytest.approx(direction)

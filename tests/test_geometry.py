@@ -42,8 +42,10 @@ def test_roll_positive_is_counter_clockwise_in_the_image():
 
 @settings(max_examples=200, deadline=None)
 @given(
-    st.floats(-170, 170), st.floats(-85, 85), st.floats(-170, 170),
-)  # fmt: skip
+    st.floats(-170, 170),
+    st.floats(-85, 85),
+    st.floats(-170, 170),
+)
 def test_angles_round_trip(yaw, pitch, roll):
     got = angles_from_matrix(rotation_matrix(yaw, pitch, roll))
     assert got == pytest.approx((yaw, pitch, roll), abs=1e-6)

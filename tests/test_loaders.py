@@ -131,8 +131,16 @@ def octahedron_mm():
         [[10, 0, 0], [-10, 0, 0], [0, 10, 0], [0, -10, 0], [0, 0, 10], [0, 0, -10]], float
     )
     # clockwise seen from outside: the loader must flip these
-    outward = [(0, 2, 4), (2, 1, 4), (1, 3, 4), (3, 0, 4), (2, 0, 5), (1, 2, 5), (3, 1, 5),
-               (0, 3, 5)]  # fmt: skip
+    outward = [
+        (0, 2, 4),
+        (2, 1, 4),
+        (1, 3, 4),
+        (3, 0, 4),
+        (2, 0, 5),
+        (1, 2, 5),
+        (3, 1, 5),
+        (0, 3, 5),
+    ]
     clockwise = np.array([(a, c, b) for a, b, c in outward])
     return vertices, clockwise
 
@@ -145,11 +153,15 @@ def test_bfm2009(tmp_path):
     scipy.io.savemat(
         tmp_path / "01_MorphableModel.mat",
         {
-            "shapeMU": vertices.reshape(-1, 1), "shapePC": pcs, "shapeEV": ev,
-            "texMU": np.full((18, 1), 127.5), "texPC": pcs, "texEV": ev,
+            "shapeMU": vertices.reshape(-1, 1),
+            "shapePC": pcs,
+            "shapeEV": ev,
+            "texMU": np.full((18, 1), 127.5),
+            "texPC": pcs,
+            "texEV": ev,
             "tl": triangles + 1,
         },
-    )  # fmt: skip
+    )
     model = load_bfm2009(tmp_path / "01_MorphableModel.mat")
     assert np.allclose(model.mean, vertices / 10)  # mm -> cm
     assert np.allclose(model.shape_basis[1], (pcs[:, 1] * 20.0).reshape(6, 3) / 10, atol=1e-6)

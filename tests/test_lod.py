@@ -10,8 +10,7 @@ from .meshes import grid_plane
 
 
 def _render(vertices, triangles, corner_uv, texture, size=64):
-    camera = Camera(width=size, height=size, focal=100.0, distance=100.0,
-                    projection="orthographic")  # fmt: skip
+    camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
     lighting = Lighting(ambient=(1, 1, 1), lights=(), specular=0)
     out = MeshRenderer(triangles, corner_uv).render(
         vertices, Scene(camera=camera, lighting=lighting), texture=texture
@@ -27,8 +26,9 @@ def test_a_fine_plane_clusters_to_few_triangles_and_keeps_its_texture():
     v, u = np.mgrid[0:64, 0:64] / 63.0
     texture = np.stack([u, v, 0.5 + 0.5 * np.sin(6 * u)], -1).astype(np.float32)
     fine, mask = _render(vertices, triangles, corner_uv, texture)
-    coarse, coarse_mask = _render(vertices[lod.representatives], lod.triangles, lod.corner_uv,
-                                  texture)  # fmt: skip
+    coarse, coarse_mask = _render(
+        vertices[lod.representatives], lod.triangles, lod.corner_uv, texture
+    )
     inner = mask & coarse_mask
     assert inner.sum() > 0.9 * mask.sum()
     assert np.abs(fine[inner] - coarse[inner]).mean() < 0.02

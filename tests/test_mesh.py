@@ -80,12 +80,15 @@ def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
     from faceset.image.io import read_image, write_image
 
     photo = write_image(tmp_path / "astronaut.png", skimage.data.astronaut())
-    spec = DatasetSpec.parse({
-        "size": 256, "poses": {"yaw": [-30, 0, 30], "pitch": 0},
-        "lights": {"azimuth": 0, "elevation": 0},
-        "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
-        "fit": {"optimizer": "lm", "landmarker": "mediapipe"},
-    })  # fmt: skip
+    spec = DatasetSpec.parse(
+        {
+            "size": 256,
+            "poses": {"yaw": [-30, 0, 30], "pitch": 0},
+            "lights": {"azimuth": 0, "elevation": 0},
+            "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
+            "fit": {"optimizer": "lm", "landmarker": "mediapipe"},
+        }
+    )
     out = tmp_path / "set"
     make_dataset(photo, out, spec, ict, quiet=True)
     fitter = Fitter(ict, FitOptions(optimizer="lm", landmarker="mediapipe"))

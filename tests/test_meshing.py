@@ -12,14 +12,16 @@ from faceset.scene import Camera, Pose
 from .meshes import uv_sphere
 
 SIZE = 96
-CAMERA = Camera(width=SIZE, height=SIZE, focal=400.0, distance=100.0,
-                projection="weak_perspective")  # fmt: skip  # 4 px per cm
+CAMERA = Camera(
+    width=SIZE, height=SIZE, focal=400.0, distance=100.0, projection="weak_perspective"
+)  # 4 px per cm
 
 
 def _blob(frame, channel, centre, sigma=1.5):
     rows, cols = np.mgrid[0:SIZE, 0:SIZE]
-    frame[..., channel] += np.exp(-((cols - centre[0]) ** 2 + (rows - centre[1]) ** 2)
-                                  / (2 * sigma**2))  # fmt: skip
+    frame[..., channel] += np.exp(
+        -((cols - centre[0]) ** 2 + (rows - centre[1]) ** 2) / (2 * sigma**2)
+    )
 
 
 def _centroid(frame, channel):

@@ -73,10 +73,12 @@ def test_gaussian_initialisation_and_seed_members():
 
 def test_time_budget_and_tolerance_stop():
     slow = differential_evolution(
-        lambda pop: np.sum(pop**2, axis=1), np.full(3, -1.0), np.full(3, 1.0),
+        lambda pop: np.sum(pop**2, axis=1),
+        np.full(3, -1.0),
+        np.full(3, 1.0),
         DESettings(generations=10_000, tolerance=0.0, time_budget=0.2),
         rng=np.random.default_rng(0),
-    )  # fmt: skip
+    )
     assert slow.stop == "time budget" and 0 < slow.generations < 10_000
     flat = differential_evolution(
         lambda pop: np.zeros(len(pop)), np.zeros(2), np.ones(2), DESettings(generations=500)
@@ -88,9 +90,11 @@ def test_f_below_f_crit_warns_and_bad_settings_raise():
     assert f_crit(0.5, 50) == pytest.approx(np.sqrt(0.75 / 50))
     with pytest.warns(UserWarning, match="F_crit"):
         differential_evolution(
-            lambda pop: np.sum(pop**2, axis=1), -np.ones(2), np.ones(2),
+            lambda pop: np.sum(pop**2, axis=1),
+            -np.ones(2),
+            np.ones(2),
             DESettings(population=5, f=0.05, generations=2),
-        )  # fmt: skip
+        )
     with pytest.raises(ParameterError):
         DESettings(strategy="rand/9")
     with pytest.raises(ParameterError):

@@ -215,9 +215,14 @@ def test_batch_of_one_shape_equals_single_with_anisotropic_scale(synthetic):
     alpha, beta = model.sample(np.random.default_rng(4))
     vertices, colour = model.instance(alpha, None, beta)
     light = DirectionalLight(azimuth=40.0, elevation=20.0)
-    scenes = [Scene(pose=Pose(yaw=yaw, pitch=pitch, scale=(1.0, 0.8, 1.3)), camera=camera,
-                    lighting=Lighting(lights=(light,), specular=0.3))
-              for yaw, pitch in ((-35, 5), (0, -10), (30, 15))]  # fmt: skip
+    scenes = [
+        Scene(
+            pose=Pose(yaw=yaw, pitch=pitch, scale=(1.0, 0.8, 1.3)),
+            camera=camera,
+            lighting=Lighting(lights=(light,), specular=0.3),
+        )
+        for yaw, pitch in ((-35, 5), (0, -10), (30, 15))
+    ]
     images, _ = renderer.render_batch(vertices, scenes, colours=colour)
     for image, scene in zip(images, scenes, strict=True):
         single = renderer.render(vertices, scene, colours=colour)
@@ -287,8 +292,16 @@ def test_occlusion_test_proves_the_enclosed_sphere_hidden():
         vertices, triangles, occluders = _nested_spheres(hole)
         p = view(vertices, Pose(), camera)
         ras = rasterize(p.xy, p.depth, triangles[:occluders], 96, 96, cull_back=True)
-        hidden = [_run_hidden(p.xy, p.depth, triangles, first,
-                              min(first + OCCLUSION_RUN, len(triangles)), ras.depth)
-                  for first in range(occluders, len(triangles), OCCLUSION_RUN)]  # fmt: skip
+        hidden = [
+            _run_hidden(
+                p.xy,
+                p.depth,
+                triangles,
+                first,
+                min(first + OCCLUSION_RUN, len(triangles)),
+                ras.depth,
+            )
+            for first in range(occluders, len(triangles), OCCLUSION_RUN)
+        ]
         assert all(hidden) == expect_all_hidden
         assert np.mean(hidden) > 0.5  # even with the hole most of the sphere stays hidden

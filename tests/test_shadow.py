@@ -21,8 +21,7 @@ def _ball_over_plane():
 
 
 def _render(vertices, triangles, shadows: bool):
-    lighting = Lighting(ambient=(0.2, 0.2, 0.2), lights=(LIGHT,), specular=0.0,
-                        shadows=shadows)  # fmt: skip
+    lighting = Lighting(ambient=(0.2, 0.2, 0.2), lights=(LIGHT,), specular=0.0, shadows=shadows)
     return MeshRenderer(triangles).render(vertices, Scene(camera=CAMERA, lighting=lighting))
 
 
@@ -59,5 +58,7 @@ def test_lit_surfaces_do_not_shadow_themselves():
     facing = mask & (direct > 0.75 * 0.8 * 0.25)
     assert facing.sum() > 500
     assert np.abs(shadowed.image[facing] - plain.image[facing]).max() < 1e-4
-    assert np.array_equal(shadowed.image[~facing & mask] <= plain.image[~facing & mask] + 1e-6,
-                          np.ones((~facing & mask).sum(), bool)[:, None].repeat(3, 1))  # fmt: skip
+    assert np.array_equal(
+        shadowed.image[~facing & mask] <= plain.image[~facing & mask] + 1e-6,
+        np.ones((~facing & mask).sum(), bool)[:, None].repeat(3, 1),
+    )

@@ -30,18 +30,23 @@ class Case:
         self.vertices = model.shape(self.alpha)
         camera = Camera(width=256, height=256, focal=256 * 100 / field, distance=100)  # cm across
         self.scene = Scene(pose=Pose(yaw=yaw), camera=camera)
-        image = MeshRenderer(model.triangles).render(
-            self.vertices, self.scene, colours=model.colour(), supersample=2,
-            background=(0.5, 0.5, 0.5),
-        ).image  # fmt: skip
+        image = (
+            MeshRenderer(model.triangles)
+            .render(
+                self.vertices,
+                self.scene,
+                colours=model.colour(),
+                supersample=2,
+                background=(0.5, 0.5, 0.5),
+            )
+            .image
+        )
         self.photo = (image * 255).round().astype(np.uint8)
         self.face = np.sort(model.regions["face"])
         self.matcher = ContourMatcher(model.restrict("face"))
         fixed = view(self.vertices[model.landmarks], self.scene.pose, camera).xy
-        corr = self.matcher.correspondence(self.vertices[self.face], self.scene.pose, camera,
-                                           fixed)  # fmt: skip
-        self.landmarks = view(self.vertices[self.face][corr.vertices], self.scene.pose,
-                              camera).xy  # fmt: skip
+        corr = self.matcher.correspondence(self.vertices[self.face], self.scene.pose, camera, fixed)
+        self.landmarks = view(self.vertices[self.face][corr.vertices], self.scene.pose, camera).xy
         self.outline = sil.OutlineModel(model)
         self.region = self.mask(self.vertices)
         self.expressions = np.arange(model.n_expressions)
@@ -57,21 +62,37 @@ class Case:
             shape = m.shape(alpha, weights)[self.face]
             corr = self.matcher.correspondence(shape, pose, camera, self.landmarks)
             alpha, weights = fit_shape_to_landmarks(
-                m, self.face[corr.vertices], corr.weights, self.landmarks, pose, camera,
-                m.n_shape_modes, self.expressions,
-            )  # fmt: skip
+                m,
+                self.face[corr.vertices],
+                corr.weights,
+                self.landmarks,
+                pose,
+                camera,
+                m.n_shape_modes,
+                self.expressions,
+            )
         return alpha, weights
 
     def silhouette_fit(self, alpha, weights, region):
         return sil.fit_silhouette(
-            self.model, self.outline, self.matcher, self.face, self.landmarks,
-            self.scene.pose, self.scene.camera, alpha, weights, region, self.photo,
-        )  # fmt: skip
+            self.model,
+            self.outline,
+            self.matcher,
+            self.face,
+            self.landmarks,
+            self.scene.pose,
+            self.scene.camera,
+            alpha,
+            weights,
+            region,
+            self.photo,
+        )
 
     def offsets(self, alpha, weights, region):
         """Signed distances (px, + outside) of the outline's points from ``region``'s edge."""
-        _, points, _, _ = self.outline.outline(self.model.shape(alpha, weights),
-                                               self.scene.pose, self.scene.camera)  # fmt: skip
+        _, points, _, _ = self.outline.outline(
+            self.model.shape(alpha, weights), self.scene.pose, self.scene.camera
+        )
         return sil._sample(sil.signed_distance(region), points)
 
 
@@ -128,16 +149,26 @@ def test_line_targets_act_along_their_normal_only(synthetic):
     case = Case(synthetic, TRUTHS[0], 10.0)
     m, pose, camera = synthetic, case.scene.pose, case.scene.camera
     corr = case.matcher.correspondence(m.shape()[case.face], pose, camera, case.landmarks)
-    args = (m, case.face[corr.vertices], corr.weights, case.landmarks, pose, camera,
-            m.n_shape_modes, case.expressions)  # fmt: skip
+    args = (
+        m,
+        case.face[corr.vertices],
+        corr.weights,
+        case.landmarks,
+        pose,
+        camera,
+        m.n_shape_modes,
+        case.expressions,
+    )
     base = fit_shape_to_landmarks(*args)
     vertex, points, normals, _ = case.outline.outline(m.shape(*base), pose, camera)
     tangent = np.stack([-normals[:, 1], normals[:, 0]], 1)
     weights = np.full(len(vertex), 1.0)
-    slid = fit_shape_to_landmarks(*args, LineTargets(vertex, points + 5 * tangent, normals,
-                                                     weights))  # fmt: skip
-    pushed = fit_shape_to_landmarks(*args, LineTargets(vertex, points + 2 * normals, normals,
-                                                       weights))  # fmt: skip
+    slid = fit_shape_to_landmarks(
+        *args, LineTargets(vertex, points + 5 * tangent, normals, weights)
+    )
+    pushed = fit_shape_to_landmarks(
+        *args, LineTargets(vertex, points + 2 * normals, normals, weights)
+    )
     # targets slid along the outline ask nothing of it; outward targets widen the head
     assert np.abs(slid[0] - base[0]).max() < 0.02
     assert np.abs(pushed[0] - base[0]).max() > 0.2
@@ -162,9 +193,11 @@ def test_the_fit_runs_it_when_switched_on(synthetic):
     # fit hands on are those of the final coefficients
     assert np.allclose(off.scene.coefficients.shape, rigid_alpha)
     assert np.abs(np.asarray(on.scene.coefficients.shape) - rigid_alpha).max() > 0.05
-    assert np.allclose(on.vertices, synthetic.shape(on.scene.coefficients.shape,
-                                                    on.scene.coefficients.expression),
-                       atol=1e-4)  # fmt: skip
+    assert np.allclose(
+        on.vertices,
+        synthetic.shape(on.scene.coefficients.shape, on.scene.coefficients.expression),
+        atol=1e-4,
+    )
     assert on.pose == off.pose
 
 
@@ -177,9 +210,19 @@ def test_the_inner_face_is_held(synthetic):
 
     def moved(hold):
         fitted = sil.fit_silhouette(
-            synthetic, case.outline, case.matcher, case.face, case.landmarks, case.scene.pose,
-            case.scene.camera, alpha0, weights0, narrow, case.photo, hold=hold,
-        )  # fmt: skip
+            synthetic,
+            case.outline,
+            case.matcher,
+            case.face,
+            case.landmarks,
+            case.scene.pose,
+            case.scene.camera,
+            alpha0,
+            weights0,
+            narrow,
+            case.photo,
+            hold=hold,
+        )
         inner = synthetic.shape(fitted.alpha, fitted.weights)[case.outline.interior]
         return np.linalg.norm(inner - start, axis=1).mean()
 

@@ -136,11 +136,11 @@ def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
     texels = texel_map(synthetic, SIZE)
     photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
         synthetic.mean, scene, texture=detail, background=(0.2, 0.2, 0.2)
-    )  # fmt: skip
+    )
     maps = extract_texture(photo.image, synthetic, synthetic.mean, scene, size=SIZE)
     again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
         synthetic.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo, supersample=2
-    )  # fmt: skip
+    )
     inside = photo.raster.mask & (again.alpha > 0.99)
     assert psnr(again.image, photo.image, inside) >= 24.0
 
@@ -159,12 +159,12 @@ def test_a_small_highlight_is_not_clipped(synthetic):
     scene = Scene(camera=camera, lighting=Lighting(ambient=(0.9,) * 3, lights=(), specular=0.0))
     photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
         synthetic.mean, scene, texture=texture, background=(0.2, 0.2, 0.2)
-    )  # fmt: skip
+    )
     fitted = scene.replace(lighting=Lighting(ambient=(0.6,) * 3, lights=(), specular=0.0))
     maps = extract_texture(photo.image, synthetic, synthetic.mean, fitted, size=SIZE)
     again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
         synthetic.mean, fitted.replace(lighting=maps.lighting), texture=maps.albedo
-    )  # fmt: skip
+    )
     bright = photo.raster.mask & (photo.image[..., 0] > 0.8)
     assert bright.sum() > 20
     assert np.abs(again.image[bright] - photo.image[bright]).mean() < 0.03
@@ -179,16 +179,17 @@ def test_creases_the_light_barely_reached_take_their_surroundings_albedo(synthet
     texels = texel_map(synthetic, SIZE)
     texture = np.full((SIZE, SIZE, 3), 0.45, np.float32)
     camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
-    soft = Lighting(ambient=(0.45,) * 3, lights=(DirectionalLight(0, 0, (0.5,) * 3),),
-                    specular=0.0)  # fmt: skip
+    soft = Lighting(ambient=(0.45,) * 3, lights=(DirectionalLight(0, 0, (0.5,) * 3),), specular=0.0)
     photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
-        synthetic.mean, Scene(camera=camera, lighting=soft), texture=texture,
+        synthetic.mean,
+        Scene(camera=camera, lighting=soft),
+        texture=texture,
         background=(0.2, 0.2, 0.2),
-    )  # fmt: skip
-    hard = Lighting(ambient=(0.05,) * 3, lights=(DirectionalLight(0, 0, (0.9,) * 3),),
-                    specular=0.0)  # fmt: skip
-    maps = extract_texture(photo.image, synthetic, synthetic.mean,
-                           Scene(camera=camera, lighting=hard), size=SIZE)  # fmt: skip
+    )
+    hard = Lighting(ambient=(0.05,) * 3, lights=(DirectionalLight(0, 0, (0.9,) * 3),), specular=0.0)
+    maps = extract_texture(
+        photo.image, synthetic, synthetic.mean, Scene(camera=camera, lighting=hard), size=SIZE
+    )
     albedo = maps.albedo[maps.visibility > 0].mean(axis=1)
     assert np.mean(albedo > 1.5 * np.median(albedo)) < 0.02
 
@@ -200,8 +201,9 @@ def test_a_hard_light_fitted_right_keeps_the_albedo(synthetic, texture):
     lighting = Lighting(ambient=(0.05,) * 3, lights=(light,), specular=0.0)
     image, scene = render(synthetic, texture, Pose(), lighting)  # model space = camera space
     maps = extract_texture(image, synthetic, synthetic.mean, scene, size=SIZE)
-    normals = maps.texels.surface_points(vertex_normals(synthetic.mean, synthetic.triangles),
-                                         synthetic.triangles)  # fmt: skip
+    normals = maps.texels.surface_points(
+        vertex_normals(synthetic.mean, synthetic.triangles), synthetic.triangles
+    )
     with np.errstate(invalid="ignore"):
         facing = (normals @ light_vector(30, 10)) / np.linalg.norm(normals, axis=-1)
     lit = (maps.visibility > 0.5) & (facing > 0.7)
@@ -226,9 +228,15 @@ def test_mls_mapping_gives_a_texture(synthetic, texture):
     image, scene = render(synthetic, texture, Pose(), lighting)
     landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, scene.camera).xy
     maps = extract_texture(
-        image, synthetic, synthetic.mean, scene, landmarks=landmarks,
-        landmark_vertices=synthetic.landmarks, size=SIZE, method="mls",
-    )  # fmt: skip
+        image,
+        synthetic,
+        synthetic.mean,
+        scene,
+        landmarks=landmarks,
+        landmark_vertices=synthetic.landmarks,
+        size=SIZE,
+        method="mls",
+    )
     inside = maps.visibility > 0
     assert inside.sum() > 1000
     assert psnr(maps.texture, texture, inside) >= 20.0
@@ -260,15 +268,21 @@ def test_glb_export_round_trip(tmp_path, synthetic, texture):
     from faceset.texture.gltf import read_glb, write_glb
 
     texels = texel_map(synthetic, 64)
-    path = write_glb(tmp_path / "face.glb", synthetic.mean, synthetic.triangles,
-                     texels.corner_uv, texture[:64, :64])  # fmt: skip
+    path = write_glb(
+        tmp_path / "face.glb",
+        synthetic.mean,
+        synthetic.triangles,
+        texels.corner_uv,
+        texture[:64, :64],
+    )
     gltf, binary = read_glb(path)
     positions = gltf["accessors"][0]
     assert positions["count"] >= synthetic.n_vertices  # seams split vertices
     assert gltf["accessors"][3]["count"] == 3 * len(synthetic.triangles)
     view = gltf["bufferViews"][0]
-    xyz = np.frombuffer(binary[view["byteOffset"]: view["byteOffset"] + view["byteLength"]],
-                        np.float32).reshape(-1, 3)  # fmt: skip
+    xyz = np.frombuffer(
+        binary[view["byteOffset"] : view["byteOffset"] + view["byteLength"]], np.float32
+    ).reshape(-1, 3)
     assert np.allclose(xyz.max(axis=0), synthetic.mean.max(axis=0) * 0.01, atol=1e-5)
     png = gltf["bufferViews"][4]
     assert binary[png["byteOffset"] : png["byteOffset"] + 4] == b"\x89PNG"
@@ -282,14 +296,18 @@ def two_heads(model, offset=11.0):
     n = model.n_vertices
     mean = np.concatenate([model.mean - [0, offset, 0], model.mean + [0, offset, 0]])
     return replace(
-        model, name="two-heads", mean=mean,
+        model,
+        name="two-heads",
+        mean=mean,
         shape_basis=np.concatenate([model.shape_basis] * 2, axis=1),
         expression_basis=np.concatenate([model.expression_basis] * 2, axis=1),
         colour_mean=np.concatenate([model.colour_mean, 1.0 - model.colour_mean[:, ::-1]]),
         colour_basis=np.concatenate([model.colour_basis] * 2, axis=1),
         triangles=np.concatenate([model.triangles, model.triangles + n]),
-        triangle_uv=np.concatenate([model.triangle_uv] * 2), landmarks=None, regions={},
-    )  # fmt: skip
+        triangle_uv=np.concatenate([model.triangle_uv] * 2),
+        landmarks=None,
+        regions={},
+    )
 
 
 def test_atlas_packs_overlapping_charts_into_their_own_tiles(synthetic):
@@ -312,12 +330,13 @@ def test_round_trip_of_overlapping_charts(synthetic):
     camera = Camera(width=400, height=400, focal=400 * 100 / 48, distance=100)
     lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
     scene = Scene(camera=camera, lighting=lighting)
-    photo = MeshRenderer(heads.triangles).render(heads.mean, scene, colours=heads.colour_mean,
-                                                 background=(0.2, 0.2, 0.2))  # fmt: skip
+    photo = MeshRenderer(heads.triangles).render(
+        heads.mean, scene, colours=heads.colour_mean, background=(0.2, 0.2, 0.2)
+    )
     maps = extract_texture(photo.image, heads, heads.mean, scene, size=SIZE)
     again = MeshRenderer(heads.triangles, maps.texels.corner_uv).render(
         heads.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo
-    )  # fmt: skip
+    )
     inside = photo.alpha > 0.99
     assert psnr(again.image, photo.image, inside) >= 30.0
 
@@ -330,12 +349,21 @@ def _extracted_from_a_photo(model, texels, texture, pose: Pose):
     lighting = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
     camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
     scene = Scene(pose=pose, camera=camera, lighting=lighting)
-    image = MeshRenderer(model.triangles, texels.corner_uv).render(
-        model.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9)
-    ).image  # fmt: skip
+    image = (
+        MeshRenderer(model.triangles, texels.corner_uv)
+        .render(model.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9))
+        .image
+    )
     landmarks = view(model.mean[model.landmarks], scene.pose, camera).xy
-    return extract_texture(image, model, model.mean, scene, landmarks=landmarks,
-                           landmark_vertices=model.landmarks, size=SIZE)  # fmt: skip
+    return extract_texture(
+        image,
+        model,
+        model.mean,
+        scene,
+        landmarks=landmarks,
+        landmark_vertices=model.landmarks,
+        size=SIZE,
+    )
 
 
 def test_hair_continues_over_the_unseen_scalp(synthetic):

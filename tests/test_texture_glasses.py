@@ -27,10 +27,17 @@ def photos(synthetic):
     light = DirectionalLight(azimuth=20, elevation=20, intensity=(0.5,) * 3)
     lighting = Lighting(ambient=(0.5,) * 3, lights=(light,), specular=0.0)
     scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=lighting)
-    clean = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
-        synthetic.mean, scene, texture=symmetric_texture(), supersample=2,
-        background=(0.9, 0.9, 0.9),
-    ).image  # fmt: skip
+    clean = (
+        MeshRenderer(synthetic.triangles, texels.corner_uv)
+        .render(
+            synthetic.mean,
+            scene,
+            texture=symmetric_texture(),
+            supersample=2,
+            background=(0.9, 0.9, 0.9),
+        )
+        .image
+    )
     clean = (clean * 255).round().astype(np.uint8)
     landmarks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
     frame = np.zeros(clean.shape[:2], np.uint8)
@@ -40,8 +47,9 @@ def photos(synthetic):
     for centre, outward in ((left, -1), (right, 1)):
         c = tuple(int(v) for v in np.round(centre))
         cv2.ellipse(frame, c, axes, 0, 0, 360, 1, 2)
-        cv2.line(frame, (c[0] + outward * axes[0], c[1]), (c[0] + outward * int(0.75 * d), c[1]),
-                 1, 2)  # fmt: skip
+        cv2.line(
+            frame, (c[0] + outward * axes[0], c[1]), (c[0] + outward * int(0.75 * d), c[1]), 1, 2
+        )
     y = int(round((left[1] + right[1]) / 2))
     cv2.line(frame, (int(left[0]) + axes[0], y), (int(right[0]) - axes[0], y), 1, 2)
     painted = clean.copy()
@@ -87,9 +95,16 @@ def test_texture_under_the_frame_is_the_clean_skin(photos):
     model, scene, landmarks, clean, painted, _ = photos
 
     def albedo(photo, glasses):
-        maps = extract_texture(photo, model, model.mean, scene, landmarks=landmarks,
-                               landmark_vertices=model.landmarks, size=SIZE,
-                               glasses=glasses)  # fmt: skip
+        maps = extract_texture(
+            photo,
+            model,
+            model.mean,
+            scene,
+            landmarks=landmarks,
+            landmark_vertices=model.landmarks,
+            size=SIZE,
+            glasses=glasses,
+        )
         return maps.albedo, maps
 
     reference, _ = albedo(clean, False)
@@ -124,8 +139,15 @@ def test_fidelity_leaves_the_removed_frame_out_and_records_it(photos):
     from faceset.texture.fidelity import fidelity
 
     model, scene, landmarks, _, painted, frame = photos
-    maps = extract_texture(painted, model, model.mean, scene, landmarks=landmarks,
-                           landmark_vertices=model.landmarks, size=SIZE)  # fmt: skip
+    maps = extract_texture(
+        painted,
+        model,
+        model.mean,
+        scene,
+        landmarks=landmarks,
+        landmark_vertices=model.landmarks,
+        size=SIZE,
+    )
     measured = fidelity(painted, model, model.mean, scene, maps, landmarks)
     glasses = measured["glasses"]
     assert glasses["detected"] and glasses["frame_pixels"] == int(maps.glasses.mask.sum()) > 0

@@ -62,8 +62,10 @@ def test_leave_one_out_never_matches_the_probe_itself():
 
 
 def test_split_takes_the_most_frontal_input_and_never_tests_it():
-    images = [RealImage(f"p{i}", "x", yaw=y, pitch=p) for i, (y, p) in
-              enumerate([(30, 0), (0, 15), (0, 0), (60, 0), (-15, 0)])]  # fmt: skip
+    images = [
+        RealImage(f"p{i}", "x", yaw=y, pitch=p)
+        for i, (y, p) in enumerate([(30, 0), (0, 15), (0, 0), (60, 0), (-15, 0)])
+    ]
     frontal, tests = split(images, "pose", max_yaw=45)["x"]
     assert frontal.path == "p2"
     assert [t.path for t in tests] == ["p0", "p1", "p4"]  # yaw 60 is beyond max_yaw
@@ -100,8 +102,7 @@ def _labelled_set(root: Path, synthetic, size: int, columns: list[str], photos) 
     for person, seed in (("ann", 1), ("bea", 2)):
         for k, (values, pose, light) in enumerate(photos):
             rng = np.random.default_rng(seed)  # the same identity in every photo
-            photo = synthetic_photo(synthetic, rng, size=size, pose=pose, noise=0.0,
-                                    light=light)  # fmt: skip
+            photo = synthetic_photo(synthetic, rng, size=size, pose=pose, noise=0.0, light=light)
             name = f"{person}/{person}_{k}.png"
             write_image(root / name, photo.image)
             if k == 0:
@@ -111,8 +112,17 @@ def _labelled_set(root: Path, synthetic, size: int, columns: list[str], photos) 
             rows.append([name, person, *values, cx, cy, w, h])
     with open(root / "labels.csv", "w", newline="") as fh:
         out = csv.writer(fh)
-        out.writerow(["path", "subject", *columns, "face_center_x", "face_center_y",
-                      "face_width", "face_height"])  # fmt: skip
+        out.writerow(
+            [
+                "path",
+                "subject",
+                *columns,
+                "face_center_x",
+                "face_center_y",
+                "face_width",
+                "face_height",
+            ]
+        )
         out.writerows(rows)
     return root
 
@@ -122,18 +132,24 @@ def synthetic_set(tmp_path_factory, synthetic):
     """Two synthetic identities, each photographed at yaw 0 (with landmarks beside it, the
     input) and at yaw -20, 20 and 40 (the test images), with face boxes in the labels."""
     photos = [((yaw, 0), Pose(yaw=yaw), None) for yaw in (0, -20, 20, 40)]
-    return _labelled_set(tmp_path_factory.mktemp("real"), synthetic, 192,
-                         ["pan_deg", "tilt_deg"], photos)  # fmt: skip
+    return _labelled_set(
+        tmp_path_factory.mktemp("real"), synthetic, 192, ["pan_deg", "tilt_deg"], photos
+    )
 
 
 def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     from faceset.validate.experiment import JITTER, run_validation
 
     # the spec's view-making keys are the protocol's (ignored); its light options stay
-    spec = {"size": 64, "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
-            "poses": {"yaw": [60]}, "lights": {"azimuth": [30], "shadows": True}}  # fmt: skip
-    results = run_validation(synthetic_set, synthetic_set / "labels.csv", tmp_path / "out",
-                             synthetic, spec, quiet=True)  # fmt: skip
+    spec = {
+        "size": 64,
+        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+        "poses": {"yaw": [60]},
+        "lights": {"azimuth": [30], "shadows": True},
+    }
+    results = run_validation(
+        synthetic_set, synthetic_set / "labels.csv", tmp_path / "out", synthetic, spec, quiet=True
+    )
     assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
     assert results["spec"]["lights"] == {"relative": True, "shadows": True}
     assert "framing" not in results["spec"]  # the photos show the whole head: not tight crops
@@ -184,15 +200,31 @@ def test_a_light_experiment_end_to_end(tmp_path, synthetic):
     from faceset.validate.experiment import INPUT_LANDMARKS, run_validation
 
     lamps = ((0, 0, 0.6), (-50, 0, 0.6), (50, 0, 0.6), (100, 10, 0.6), (0, 0, 0.0))
-    photos = [((azimuth, elevation, int(strength == 0)), Pose(yaw=0.0),
-               DirectionalLight(azimuth=azimuth, elevation=elevation, intensity=(strength,) * 3))
-              for azimuth, elevation, strength in lamps]  # fmt: skip
-    _labelled_set(tmp_path, synthetic, 160,
-                  ["light_azimuth_deg", "light_elevation_deg", "is_ambient"], photos)  # fmt: skip
-    spec = {"size": 64, "fits": 1,
-            "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}  # fmt: skip
-    results = run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic,
-                             spec, quiet=True, recognisers=("eigenfaces",))  # fmt: skip
+    photos = [
+        (
+            (azimuth, elevation, int(strength == 0)),
+            Pose(yaw=0.0),
+            DirectionalLight(azimuth=azimuth, elevation=elevation, intensity=(strength,) * 3),
+        )
+        for azimuth, elevation, strength in lamps
+    ]
+    _labelled_set(
+        tmp_path, synthetic, 160, ["light_azimuth_deg", "light_elevation_deg", "is_ambient"], photos
+    )
+    spec = {
+        "size": 64,
+        "fits": 1,
+        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+    }
+    results = run_validation(
+        tmp_path,
+        tmp_path / "labels.csv",
+        tmp_path / "out",
+        synthetic,
+        spec,
+        quiet=True,
+        recognisers=("eigenfaces",),
+    )
     assert results["factor"] == "light"
     assert results["real_faces_found_by"] == {INPUT_LANDMARKS: 6, "labelled": 2}
     table = results["recognition"]["eigenfaces"]
@@ -210,8 +242,7 @@ def test_a_light_experiment_end_to_end(tmp_path, synthetic):
     assert lit == {-50, 50, 100}
 
 
-def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synthetic,
-                                                 monkeypatch):  # fmt: skip
+def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synthetic, monkeypatch):
     """``recognisers=("eigenfaces",)``: the same protocol and counts, no dlib descriptor
     computed (the quick run to try a change), and a report that says what was not measured."""
     from faceset.validate import faces
@@ -221,10 +252,20 @@ def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synth
         raise AssertionError("a descriptor was computed")
 
     monkeypatch.setattr(faces, "face_descriptor", no_descriptor)
-    spec = {"size": 64, "fits": 1, "fit": {"optimizer": "lm", "shape_modes": 10,
-                                          "texture_size": 128}}  # fmt: skip
-    results = run_validation(synthetic_set, synthetic_set / "labels.csv", tmp_path / "out",
-                             synthetic, spec, quiet=True, recognisers=("eigenfaces",))  # fmt: skip
+    spec = {
+        "size": 64,
+        "fits": 1,
+        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+    }
+    results = run_validation(
+        synthetic_set,
+        synthetic_set / "labels.csv",
+        tmp_path / "out",
+        synthetic,
+        spec,
+        quiet=True,
+        recognisers=("eigenfaces",),
+    )
     assert list(results["recognition"]) == ["eigenfaces"] and "identity" not in results
     table = results["recognition"]["eigenfaces"]
     assert table["controlled"]["overall"][1] == 6 and table["real"]["30-45"][1] == 2
@@ -258,8 +299,7 @@ def test_the_ambient_share_comes_from_the_ambient_only_images(tmp_path):
         write_image(tmp_path / f"{identity}_ambient.png", dim)
         frontal = RealImage(tmp_path / f"{identity}.png", identity)
         splits[identity] = (frontal, [])
-        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity,
-                                 ambient_only=True))  # fmt: skip
+        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity, ambient_only=True))
         real[frontal.path] = Face(np.zeros(1), np.zeros(128), marks)
     measured = ambient_share(splits, ambient, real)
     assert measured["method"] == "ambient-only images"
@@ -286,11 +326,11 @@ def test_the_ambient_share_is_what_the_unlit_cheek_gets(tmp_path):
             side[:, : 50 if azimuth > 0 else 100] = round(200 * share)  # the unlit cheek
             side[:, 50 if azimuth > 0 else 100 :] = 255  # the lit one
             write_image(tmp_path / f"{identity}_{k}.png", side)
-            tests.append(RealImage(tmp_path / f"{identity}_{k}.png", identity,
-                                   light_azimuth=azimuth))  # fmt: skip
+            tests.append(
+                RealImage(tmp_path / f"{identity}_{k}.png", identity, light_azimuth=azimuth)
+            )
         write_image(tmp_path / f"{identity}_ambient.png", np.full_like(photo, 2))
-        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity,
-                                 ambient_only=True))  # fmt: skip
+        ambient.append(RealImage(tmp_path / f"{identity}_ambient.png", identity, ambient_only=True))
         frontal = RealImage(tmp_path / f"{identity}.png", identity)
         splits[identity] = (frontal, tests)
         real[frontal.path] = Face(np.zeros(1), np.zeros(128), marks)
@@ -312,8 +352,9 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     image its own, and an image of another size than its input photo is refused."""
     from faceset.validate.experiment import INPUT_LANDMARKS, ambient_share, real_faces
 
-    photo = synthetic_photo(synthetic, np.random.default_rng(3), size=160, noise=0.0,
-                            pose=Pose(yaw=0.0)).image  # fmt: skip
+    photo = synthetic_photo(
+        synthetic, np.random.default_rng(3), size=160, noise=0.0, pose=Pose(yaw=0.0)
+    ).image
     write_image(tmp_path / "input.png", photo)
     write_image(tmp_path / "shifted.png", np.roll(photo, 12, axis=1))
     write_image(tmp_path / "smaller.png", photo[:150])
@@ -363,8 +404,11 @@ def test_tight_crops_are_told_from_photos_that_show_the_head(tmp_path):
 def test_the_light_options_reach_both_synthetic_sets():
     from faceset.validate.experiment import synthetic_specs
 
-    base = {"size": 64, "lights": {"shadows": True, "ambient_share": 0.01, "specular": "fitted"},
-            "poses": {"relative": True}}  # fmt: skip
+    base = {
+        "size": 64,
+        "lights": {"shadows": True, "ambient_share": 0.01, "specular": "fitted"},
+        "poses": {"relative": True},
+    }
     specs = synthetic_specs("light", [(0.0, 0.0), (30.0, 10.0)], base)
     for spec in specs.values():
         assert spec.data["poses"]["relative"] is True  # the input photo's pose
@@ -389,8 +433,11 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
     assert light["fit"]["ambient_share"] == 0.07 and light["fit"]["optimizer"] == "de+lm"
     options = DatasetSpec.parse(light).fit_options()[0]  # a valid spec
     assert options.light_direction == (0.0, 0.0) and options.ambient_share == 0.07
-    given = {"background": {"type": "colour"}, "lights": {"ambient_share": 0.2},
-             "fit": {"optimizer": "lm", "light_direction": [10, 0]}}  # fmt: skip
+    given = {
+        "background": {"type": "colour"},
+        "lights": {"ambient_share": 0.2},
+        "fit": {"optimizer": "lm", "light_direction": [10, 0]},
+    }
     own = experiment_rendering("light", given, {"share": 0.07}, (0, 0))
     assert own["background"] == {"type": "colour"} and own["lights"]["ambient_share"] == 0.2
     assert own["fit"] == {"optimizer": "lm", "light_direction": [10, 0], "ambient_share": 0.2}
@@ -420,8 +467,9 @@ def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, sy
     )
     spec = {"lights": {"relative": True, "azimuth": [0, 30]}, "poses": {"yaw": 10}}
     with pytest.raises(ParameterError, match="lights.relative is for pose experiments"):
-        run_validation(tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic, spec,
-                       quiet=True)  # fmt: skip
+        run_validation(
+            tmp_path, tmp_path / "labels.csv", tmp_path / "out", synthetic, spec, quiet=True
+        )
     assert not (tmp_path / "out").exists()
 
 
@@ -441,13 +489,20 @@ def test_identity_preservation_counts_synthetic_and_real_views_by_hand():
 
     a0, a30, a70 = image("a0", "a", 0), image("a30", "a", 30), image("a70", "a", 70)
     b0, b30 = image("b0", "b", 0), image("b30", "b", 30)
-    real = {Path("a0"): face(0.0), Path("a30"): face(0.5), Path("a70"): face(0.8),
-            Path("b0"): face(10.0), Path("b30"): face(10.3)}  # fmt: skip
+    real = {
+        Path("a0"): face(0.0),
+        Path("a30"): face(0.5),
+        Path("a70"): face(0.8),
+        Path("b0"): face(10.0),
+        Path("b30"): face(10.3),
+    }
     splits = {"a": (a0, [a30, a70]), "b": (b0, [b30])}
-    synthetic = [SyntheticFace("a", "controlled", (30.0, 0.0), face(0.7)),   # 0.7: out
-                 SyntheticFace("a", "jitter", (31.0, 0.0), face(0.2)),       # 0.2: in
-                 SyntheticFace("a", "controlled", (70.0, 0.0), face(0.4)),   # 0.4: in
-                 SyntheticFace("b", "controlled", (30.0, 0.0), face(10.1))]  # 0.1: in  # fmt: skip
+    synthetic = [
+        SyntheticFace("a", "controlled", (30.0, 0.0), face(0.7)),  # 0.7: out
+        SyntheticFace("a", "jitter", (31.0, 0.0), face(0.2)),  # 0.2: in
+        SyntheticFace("a", "controlled", (70.0, 0.0), face(0.4)),  # 0.4: in
+        SyntheticFace("b", "controlled", (30.0, 0.0), face(10.1)),
+    ]  # 0.1: in
     got = identity_preservation("light", splits, real, synthetic)
     within, real_within = got["within_same_person"], got["real_within_same_person"]
     assert within["overall"][:2] == [3, 4]

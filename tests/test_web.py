@@ -25,15 +25,19 @@ from faceset.web.app import create_app  # noqa: E402
 
 from .synthetic_faces import synthetic_photo  # noqa: E402
 
-SMALL_SPEC = {"size": 48, "poses": {"yaw": [-20, 0, 20], "pitch": 0},
-              "lights": {"azimuth": [0, 30], "elevation": 0},
-              "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}  # fmt: skip
+SMALL_SPEC = {
+    "size": 48,
+    "poses": {"yaw": [-20, 0, 20], "pitch": 0},
+    "lights": {"azimuth": [0, 30], "elevation": 0},
+    "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+}
 
 
 @pytest.fixture(scope="module")
 def photo(synthetic):
-    return synthetic_photo(synthetic, np.random.default_rng(5), size=256,
-                           pose=Pose(yaw=5.0), noise=0.0)  # fmt: skip
+    return synthetic_photo(
+        synthetic, np.random.default_rng(5), size=256, pose=Pose(yaw=5.0), noise=0.0
+    )
 
 
 @pytest.fixture()
@@ -57,8 +61,9 @@ def upload(client, photo, tmp_path):
     record = r.json()
     pts = tmp_path / "face.pts"
     write_landmarks(pts, photo.landmarks)
-    r = client.post(f"/api/photos/{record['id']}/landmarks",
-                    files={"file": ("face.pts", pts.read_bytes())})  # fmt: skip
+    r = client.post(
+        f"/api/photos/{record['id']}/landmarks", files={"file": ("face.pts", pts.read_bytes())}
+    )
     assert r.status_code == 200
     return r.json()
 
@@ -108,8 +113,10 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     side = {"yaw": 20, "light_azimuth": 75}
     shadowed, plain = preview(**side, shadows=True), preview(**side)
     assert (shadowed <= plain + 1).all() and (shadowed < plain - 10).any()
-    assert client.post(f"/api/photos/{pid}/preview",
-                       json={"expressions": {"sneer": 1}}).status_code == 400  # fmt: skip
+    assert (
+        client.post(f"/api/photos/{pid}/preview", json={"expressions": {"sneer": 1}}).status_code
+        == 400
+    )
     # a dataset in the background, then its gallery and its zip
     spec = {**SMALL_SPEC, "expressions": ["photo"]}  # the face as photographed (the form's box)
     job = client.post(f"/api/photos/{pid}/datasets", json={"spec": spec}).json()
@@ -148,11 +155,16 @@ def test_bad_uploads_give_readable_errors(client, monkeypatch):
 def test_no_route_serves_a_path_from_the_request(client, tmp_path):
     secret = tmp_path / "data" / "secret.txt"
     secret.write_text("secret")
-    for url in ("/api/photos/..%2Fsecret.txt/image", "/api/photos/../secret.txt",
-                "/api/photos/%2E%2E/image", "/api/jobs/..%2F..%2Fsecret.txt",
-                "/api/jobs/0123/images/1.png", "/static/../data/secret.txt",
-                "/api/photos/" + "a" * 32 + "/fit/..%2F..%2Fsecret.txt",
-                "/api/photos/" + "a" * 32 + "/landmarks.exe"):  # fmt: skip
+    for url in (
+        "/api/photos/..%2Fsecret.txt/image",
+        "/api/photos/../secret.txt",
+        "/api/photos/%2E%2E/image",
+        "/api/jobs/..%2F..%2Fsecret.txt",
+        "/api/jobs/0123/images/1.png",
+        "/static/../data/secret.txt",
+        "/api/photos/" + "a" * 32 + "/fit/..%2F..%2Fsecret.txt",
+        "/api/photos/" + "a" * 32 + "/landmarks.exe",
+    ):
         r = client.get(url)
         assert r.status_code in (404, 405), url
         assert "secret" not in r.text, url
@@ -165,9 +177,19 @@ def test_a_restart_keeps_finished_work_and_marks_running_jobs(tmp_path, syntheti
     store = first.app.state.service.store
     from faceset.dataset.spec import DatasetSpec
 
-    store.save_job({"id": "f" * 32, "kind": "dataset", "photo": record["id"],
-                    "status": "running", "created": 0, "progress": {}, "error": None,
-                    "result": None, "spec": DatasetSpec.parse(SMALL_SPEC).data})  # fmt: skip
+    store.save_job(
+        {
+            "id": "f" * 32,
+            "kind": "dataset",
+            "photo": record["id"],
+            "status": "running",
+            "created": 0,
+            "progress": {},
+            "error": None,
+            "result": None,
+            "spec": DatasetSpec.parse(SMALL_SPEC).data,
+        }
+    )
     second = TestClient(create_app(data, synthetic))
     assert second.get(f"/api/photos/{record['id']}").json()["landmarks"] is not None
     job = second.get("/api/jobs/" + "f" * 32).json()
@@ -183,8 +205,14 @@ def test_a_restart_keeps_finished_work_and_marks_running_jobs(tmp_path, syntheti
 # -- the page in a real browser ---------------------------------------------------------------
 
 CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--no-first-run"]  # fmt: skip
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+]
 
 
 def _free_port() -> int:
@@ -246,8 +274,14 @@ def test_the_page_end_to_end_in_chromium(tmp_path, synthetic):
             page.wait_for_function(f"document.querySelector('#preview').src !== '{first}'")
             assert page.get_attribute("#preview", "data-yaw") == "35"
             page.screenshot(path=shots / "3-preview-yaw35.png")
-            for name, value in (("yaw_min", "-20"), ("yaw_max", "20"), ("yaw_step", "20"),
-                                ("az_min", "0"), ("az_max", "0"), ("size", "64")):  # fmt: skip
+            for name, value in (
+                ("yaw_min", "-20"),
+                ("yaw_max", "20"),
+                ("yaw_step", "20"),
+                ("az_min", "0"),
+                ("az_max", "0"),
+                ("size", "64"),
+            ):
                 page.fill(f"#dataset-form [name={name}]", value)
             page.click("#make")
             page.wait_for_selector("#gallery figure", timeout=180_000)

@@ -25,8 +25,9 @@ from .test_texture_glasses import photos  # noqa: F401  (the fixture)
 def worn(photos):  # noqa: F811
     model, scene, landmarks, _, painted, frame = photos
     glasses = find_glasses(painted, landmarks)
-    wearing = WornGlasses.of(glasses, painted, model.mean, model.landmarks, scene.pose,
-                             scene.camera)  # fmt: skip
+    wearing = WornGlasses.of(
+        glasses, painted, model.mean, model.landmarks, scene.pose, scene.camera
+    )
     return glasses, wearing
 
 
@@ -92,7 +93,8 @@ def test_a_turned_head_moves_the_frame_as_points_on_the_bridge_plane(photos, wor
     sides = np.zeros(len(rows), bool)
     for centre, outward in ((left, -1), (right, 1)):
         sides |= (np.abs(cols - (centre[0] + outward * half_width)) <= 2) & (
-            np.abs(rows - centre[1]) >= 3)  # fmt: skip
+            np.abs(rows - centre[1]) >= 3
+        )
     rows, cols = rows[sides], cols[sides]
     assert len(rows) > 10
     z = float(model.mean[model.landmarks[27], 2])
@@ -130,15 +132,23 @@ def test_the_temples_take_the_rims_colour_or_a_rimless_frames_bridge(rim_strengt
     skin, rim, metal = (200, 160, 140), (40, 30, 30), (150, 150, 160)
     photo = np.full((100, 160, 3), skin, np.uint8)
     circle = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    lenses = tuple(np.column_stack([cx + 20 * np.cos(circle), 50 + 15 * np.sin(circle)])
-                   for cx in (50, 110))  # fmt: skip
+    lenses = tuple(
+        np.column_stack([cx + 20 * np.cos(circle), 50 + 15 * np.sin(circle)]) for cx in (50, 110)
+    )
     if rim_strength > 0.5:
         for lens in lenses:
             cv2.polylines(photo, [np.round(lens).astype(np.int32)], True, rim, 3)
     cv2.line(photo, (70, 48), (90, 48), metal, 3)
     strength = (np.full(24, rim_strength), np.full(24, rim_strength))
-    glasses = Glasses(1.0, 1.0, True, np.zeros(photo.shape[:2], bool), lenses, strength,
-                      np.array([[70.0, 48.0], [90.0, 48.0]]))  # fmt: skip
+    glasses = Glasses(
+        1.0,
+        1.0,
+        True,
+        np.zeros(photo.shape[:2], bool),
+        lenses,
+        strength,
+        np.array([[70.0, 48.0], [90.0, 48.0]]),
+    )
     point = _frame_colour_point(glasses, photo, lambda xy: np.asarray(xy, float), 1.5)
     assert point[2] == 1.5
     x, y = np.round(point[:2]).astype(int)
@@ -148,8 +158,10 @@ def test_the_temples_take_the_rims_colour_or_a_rimless_frames_bridge(rim_strengt
 def test_no_frame_without_glasses(photos):  # noqa: F811
     model, scene, landmarks, clean, _, _ = photos
     glasses = find_glasses(clean, landmarks)
-    assert WornGlasses.of(glasses, clean, model.mean, model.landmarks, scene.pose,
-                          scene.camera) is None  # fmt: skip
+    assert (
+        WornGlasses.of(glasses, clean, model.mean, model.landmarks, scene.pose, scene.camera)
+        is None
+    )
 
 
 def test_the_spec_knows_glasses():
@@ -166,19 +178,24 @@ def test_a_dataset_wears_the_photos_glasses(tmp_path, photos, synthetic, capsys)
     _, _, landmarks, _, painted, frame = photos
     write_image(tmp_path / "ann.png", painted)
     write_landmarks(tmp_path / "ann.pts", landmarks)
-    base = {"size": 64, "poses": {"yaw": [0, 30], "pitch": 0, "relative": True},
-            "lights": {"azimuth": 0, "elevation": 0, "relative": True},
-            "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}}  # fmt: skip
+    base = {
+        "size": 64,
+        "poses": {"yaw": [0, 30], "pitch": 0, "relative": True},
+        "lights": {"azimuth": 0, "elevation": 0, "relative": True},
+        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+    }
     images = {}
     for glasses in ("removed", "worn"):
         out = tmp_path / glasses
-        make_dataset(tmp_path / "ann.png", out, DatasetSpec.parse({**base, "glasses": glasses}),
-                     synthetic)  # fmt: skip
+        make_dataset(
+            tmp_path / "ann.png", out, DatasetSpec.parse({**base, "glasses": glasses}), synthetic
+        )
         said = capsys.readouterr().err
         assert "ann: glasses found in ann.png" in said
         assert ("views wear them" in said) == (glasses == "worn")
-        images[glasses] = [read_image(out / f"images/ann/{i:06d}.png").astype(float)
-                           for i in (0, 1)]  # fmt: skip
+        images[glasses] = [
+            read_image(out / f"images/ann/{i:06d}.png").astype(float) for i in (0, 1)
+        ]
     asset = FaceAsset.load(tmp_path / "worn/fits/ann" / ASSET_FILE)
     assert asset.glasses is not None and len(asset.glasses.triangles) > 100
     # the painted frame's pixels in the output frame of the photo's own pose

@@ -18,8 +18,7 @@ def _permissions() -> int:
 def _temporary(path: Path) -> tuple[int, str]:
     """An open descriptor and the name of a new hidden file beside ``path`` (its folder made)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix,
-                            dir=path.parent)  # fmt: skip
+    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
 
 
 @contextlib.contextmanager

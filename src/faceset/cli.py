@@ -66,8 +66,10 @@ def _cmd_models_info(args) -> int:
         print(json.dumps(info, indent=2))
         return 0
     print(f"model       {info['name']}  ({info['source']}: {info['location']})")
-    print(f"mesh        {info['vertices']:,} vertices, {info['triangles']:,} triangles, "
-          f"extent {' x '.join(map(str, info['extent_cm']))} cm")  # fmt: skip
+    print(
+        f"mesh        {info['vertices']:,} vertices, {info['triangles']:,} triangles, "
+        f"extent {' x '.join(map(str, info['extent_cm']))} cm"
+    )
     print(f"shape       {info['shape_modes']} modes (coefficients ~ N(0, 1))")
     colour = (
         f"{info['colour_modes']} modes" if info["has_colour_model"] else "none (from the photo)"
@@ -98,9 +100,14 @@ def _cmd_sample(args) -> int:
     modes = parse_modes(args.modes) if args.modes else None
     model = load_model(args.model)
     rows = render_samples(
-        model, args.output, args.count, size=args.size, seed=args.seed, modes=modes,
+        model,
+        args.output,
+        args.count,
+        size=args.size,
+        seed=args.seed,
+        modes=modes,
         progress=not args.quiet,
-    )  # fmt: skip
+    )
     print(f"wrote {len(rows)} renders of model {model.name} to {args.output}")
     return 0
 
@@ -155,16 +162,24 @@ def _cmd_fit(args) -> int:
         from .texture.extract import extract_texture
 
         maps = extract_texture(
-            photo, model, result.vertices, result.scene, result.landmarks,
-            result.landmark_vertices, args.texture_size, args.texture,
-        )  # fmt: skip
+            photo,
+            model,
+            result.vertices,
+            result.scene,
+            result.landmarks,
+            result.landmark_vertices,
+            args.texture_size,
+            args.texture,
+        )
     save_fit(result, model, photo, args.output, maps)
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
-    print(f"fitted {args.photo} with {model.name}: yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
-          f"roll {p.roll:+.1f} degrees, landmark NME {result.nme:.3f}, "
-          f"{result.seconds:.2f} s -> {args.output}")  # fmt: skip
+    print(
+        f"fitted {args.photo} with {model.name}: yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
+        f"roll {p.roll:+.1f} degrees, landmark NME {result.nme:.3f}, "
+        f"{result.seconds:.2f} s -> {args.output}"
+    )
     return 0
 
 
@@ -198,16 +213,26 @@ def _cmd_make(args) -> int:
     spec = _make_spec(args)
     find_identities(args.input, args.identity)  # a bad input fails before the model loads
     model = load_model(spec.data["model"])
-    report = make_dataset(args.input, args.output, spec, model, identity=args.identity,
-                          engine=args.engine, workers=args.workers, address=args.address,
-                          quiet=args.quiet)  # fmt: skip
+    report = make_dataset(
+        args.input,
+        args.output,
+        spec,
+        model,
+        identity=args.identity,
+        engine=args.engine,
+        workers=args.workers,
+        address=args.address,
+        quiet=args.quiet,
+    )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
     rate = report.rendered / report.seconds if report.seconds else 0.0
-    print(f"made {report.images} images of {len(report.identities)} identit"
-          f"{'y' if len(report.identities) == 1 else 'ies'} in {args.output} "
-          f"({report.rendered} rendered now, {report.seconds:.1f} s, {rate:.0f} images/s "
-          f"overall); labels in metadata.csv and manifest.parquet")  # fmt: skip
+    print(
+        f"made {report.images} images of {len(report.identities)} identit"
+        f"{'y' if len(report.identities) == 1 else 'ies'} in {args.output} "
+        f"({report.rendered} rendered now, {report.seconds:.1f} s, {rate:.0f} images/s "
+        f"overall); labels in metadata.csv and manifest.parquet"
+    )
     return 0 if not report.skipped else 3
 
 
@@ -226,17 +251,30 @@ def _cmd_validate(args) -> int:
     chosen = {}  # run_validation's default: every recogniser
     if args.recognisers is not None:
         chosen["recognisers"] = tuple(dict.fromkeys(args.recognisers.split(",")))  # each once
-    results = run_validation(args.real, args.labels, args.output, model, spec,
-                             max_yaw=args.max_yaw, quiet=args.quiet, **chosen)  # fmt: skip
+    results = run_validation(
+        args.real,
+        args.labels,
+        args.output,
+        model,
+        spec,
+        max_yaw=args.max_yaw,
+        quiet=args.quiet,
+        **chosen,
+    )
     report = write_report(results, Path(args.output))
     unfound = results["real_faces_found_by"].get("full image", 0)
     if unfound:
-        print(f"faceset: no detector found a face in {unfound} real image(s): their landmarks "
-              f"were predicted in the whole image (see the report)", file=sys.stderr)  # fmt: skip
+        print(
+            f"faceset: no detector found a face in {unfound} real image(s): their landmarks "
+            f"were predicted in the whole image (see the report)",
+            file=sys.stderr,
+        )
     for rec, table in results["recognition"].items():
         a, c, d = (table[s]["overall"] for s in ("frontal", "controlled", "real"))
-        print(f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "
-              f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.1f}%)")  # fmt: skip
+        print(
+            f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "
+            f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.1f}%)"
+        )
     print(f"report: {report}")
     return 0
 
@@ -253,8 +291,9 @@ def _cmd_serve(args) -> int:
     from .model.store import load_model
 
     if args.host not in ("127.0.0.1", "localhost", "::1"):
-        print(f"faceset: note: serving on {args.host}: reachable from other machines",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"faceset: note: serving on {args.host}: reachable from other machines", file=sys.stderr
+        )
     app = create_app(args.data, load_model(args.model))
     print(f"faceset: open http://{args.host}:{args.port}/ (data in {args.data})")
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
@@ -318,8 +357,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_models_info)
     p = models_sub.add_parser("install", help="download (or take from a file) and convert a model")
     p.add_argument("name", choices=["ict"])
-    p.add_argument("--from", dest="source", metavar="PATH|URL",
-                   help="a FaceXModel folder, a repository archive or a URL")  # fmt: skip
+    p.add_argument(
+        "--from",
+        dest="source",
+        metavar="PATH|URL",
+        help="a FaceXModel folder, a repository archive or a URL",
+    )
     p.set_defaults(func=_cmd_models_install)
 
     p = sub.add_parser("sample", help="render random faces of the model (Fig 5.7b, Fig 3.5)")
@@ -327,8 +370,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=_positive_int, default=8, metavar="N")
     p.add_argument("--size", type=_positive_int, default=256, metavar="PIXELS")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--modes", metavar="K|K1,K2,...",
-                   help="shape modes; a list renders one face with each count")  # fmt: skip
+    p.add_argument(
+        "--modes",
+        metavar="K|K1,K2,...",
+        help="shape modes; a list renders one face with each count",
+    )
     _model_option(p)
     p.set_defaults(func=_cmd_sample)
 
@@ -336,42 +382,91 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("photo", type=Path, metavar="PHOTO")
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
     p.add_argument("--detector", choices=["hog", "viola-jones", "cnn"], default="hog")
-    p.add_argument("--face", type=int, default=None, metavar="INDEX",
-                   help="which face when there are several (0 = largest)")  # fmt: skip
+    p.add_argument(
+        "--face",
+        type=int,
+        default=None,
+        metavar="INDEX",
+        help="which face when there are several (0 = largest)",
+    )
     p.add_argument("--face-box", metavar="x,y,w,h|full", help="skip detection: this box")
-    p.add_argument("--landmarks", type=Path, metavar="FILE",
-                   help="68 landmarks (.json, .csv, .pts) instead of dlib's")  # fmt: skip
-    p.add_argument("--landmarker", choices=["dlib", "mediapipe"], default="dlib",
-                   help="who marks the 68 points: dlib's shape predictor or MediaPipe's face "
-                        "mesh (steadier on turned faces; needs: pip install --no-deps "
-                        "mediapipe==0.10.14 absl-py flatbuffers)")  # fmt: skip
-    p.add_argument("--diffusion", type=int, default=20, metavar="N",
-                   help="anisotropic diffusion iterations (0: off)")  # fmt: skip
+    p.add_argument(
+        "--landmarks",
+        type=Path,
+        metavar="FILE",
+        help="68 landmarks (.json, .csv, .pts) instead of dlib's",
+    )
+    p.add_argument(
+        "--landmarker",
+        choices=["dlib", "mediapipe"],
+        default="dlib",
+        help="who marks the 68 points: dlib's shape predictor or MediaPipe's face "
+        "mesh (steadier on turned faces; needs: pip install --no-deps "
+        "mediapipe==0.10.14 absl-py flatbuffers)",
+    )
+    p.add_argument(
+        "--diffusion",
+        type=int,
+        default=20,
+        metavar="N",
+        help="anisotropic diffusion iterations (0: off)",
+    )
     p.add_argument("--optimizer", choices=["lm", "de", "de+lm"], default="de+lm")
-    p.add_argument("--projection", choices=["weak_perspective", "perspective", "orthographic"],
-                   default="weak_perspective")  # fmt: skip
-    p.add_argument("--focal", type=float, default=None, metavar="PIXELS",
-                   help="focal length (default: the image diagonal)")  # fmt: skip
+    p.add_argument(
+        "--projection",
+        choices=["weak_perspective", "perspective", "orthographic"],
+        default="weak_perspective",
+    )
+    p.add_argument(
+        "--focal",
+        type=float,
+        default=None,
+        metavar="PIXELS",
+        help="focal length (default: the image diagonal)",
+    )
     p.add_argument("--modes", type=int, default=70, metavar="K", help="shape modes to fit")
     p.add_argument("--population", type=int, default=50, metavar="NP")
-    p.add_argument("--generations", type=int, default=40, metavar="G",
-                   help="DE generations per stage")  # fmt: skip
+    p.add_argument(
+        "--generations", type=int, default=40, metavar="G", help="DE generations per stage"
+    )
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS")
-    p.add_argument("--silhouette", action="store_true",
-                   help="fit the outline below the eyes (cheeks, jaw, sides of the neck) to "
-                        "the photo's head region (GrabCut) after the landmarks; off by "
-                        "default: see docs/texture.md")  # fmt: skip
-    p.add_argument("--light-direction", type=_light_direction, default=None, metavar="AZ,EL",
-                   help="the photo's lamp where it is known (degrees, the labels' convention: "
-                        "azimuth positive on the subject's right, elevation up); the fit keeps "
-                        "it")  # fmt: skip
-    p.add_argument("--ambient-share", type=float, default=None, metavar="S",
-                   help="the share of the photo's light that is ambient, where it is known "
-                        "(0: one flash in a dark room); the fit keeps it")  # fmt: skip
-    p.add_argument("--texture", choices=["projection", "mls", "none"], default="projection",
-                   help="how the photo is mapped onto the face (chapter 6)")  # fmt: skip
-    p.add_argument("--texture-size", type=_positive_int, default=512, metavar="PIXELS",
-                   help="side of each UV tile of the texture atlas")  # fmt: skip
+    p.add_argument(
+        "--silhouette",
+        action="store_true",
+        help="fit the outline below the eyes (cheeks, jaw, sides of the neck) to "
+        "the photo's head region (GrabCut) after the landmarks; off by "
+        "default: see docs/texture.md",
+    )
+    p.add_argument(
+        "--light-direction",
+        type=_light_direction,
+        default=None,
+        metavar="AZ,EL",
+        help="the photo's lamp where it is known (degrees, the labels' convention: "
+        "azimuth positive on the subject's right, elevation up); the fit keeps "
+        "it",
+    )
+    p.add_argument(
+        "--ambient-share",
+        type=float,
+        default=None,
+        metavar="S",
+        help="the share of the photo's light that is ambient, where it is known "
+        "(0: one flash in a dark room); the fit keeps it",
+    )
+    p.add_argument(
+        "--texture",
+        choices=["projection", "mls", "none"],
+        default="projection",
+        help="how the photo is mapped onto the face (chapter 6)",
+    )
+    p.add_argument(
+        "--texture-size",
+        type=_positive_int,
+        default=512,
+        metavar="PIXELS",
+        help="side of each UV tile of the texture atlas",
+    )
     p.add_argument("--seed", type=int, default=0)
     _model_option(p)
     p.set_defaults(func=_cmd_fit)
@@ -380,31 +475,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", type=Path, metavar="INPUT", help="a photo, or a folder of photos")
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
     p.add_argument("--spec", type=Path, metavar="FILE", help="a YAML or JSON dataset spec")
-    p.add_argument("--views", type=Path, metavar="FILE.csv",
-                   help="controlled views (yaw, pitch, roll, light_azimuth, light_elevation, "
-                   "...): replace the spec's views")  # fmt: skip
+    p.add_argument(
+        "--views",
+        type=Path,
+        metavar="FILE.csv",
+        help="controlled views (yaw, pitch, roll, light_azimuth, light_elevation, "
+        "...): replace the spec's views",
+    )
     p.add_argument("--identity", metavar="NAME", help="the person's name (a single photo)")
     p.add_argument("--size", type=_positive_int, default=None, metavar="PIXELS")
     p.add_argument("--format", choices=["png", "jpg"], default=None)
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--engine", choices=["local", "ray"], default="local")
-    p.add_argument("--workers", type=_workers, default=None, metavar="N|auto",
-                   help="worker processes (local; 1: this process) or CPUs of a local Ray; "
-                   "auto (default): every CPU for runs of 512 images or more")  # fmt: skip
+    p.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        metavar="N|auto",
+        help="worker processes (local; 1: this process) or CPUs of a local Ray; "
+        "auto (default): every CPU for runs of 512 images or more",
+    )
     p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
     _model_option(p)
     p.set_defaults(func=_cmd_make)
 
     p = sub.add_parser("validate", help="the recognition experiment on labelled real photos")
     p.add_argument("--real", required=True, type=Path, metavar="DIR", help="the photos")
-    p.add_argument("--labels", required=True, type=Path, metavar="CSV",
-                   help="path, identity and pose (yaw, pitch) or light columns")  # fmt: skip
+    p.add_argument(
+        "--labels",
+        required=True,
+        type=Path,
+        metavar="CSV",
+        help="path, identity and pose (yaw, pitch) or light columns",
+    )
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
-    p.add_argument("--spec", type=Path, metavar="FILE",
-                   help="dataset spec for the synthetic images (size, fit, ...; the views "
-                   "are the protocol's)")  # fmt: skip
-    p.add_argument("--max-yaw", type=float, default=45.0, metavar="DEGREES",
-                   help="test poses up to this |yaw|")  # fmt: skip
+    p.add_argument(
+        "--spec",
+        type=Path,
+        metavar="FILE",
+        help="dataset spec for the synthetic images (size, fit, ...; the views are the protocol's)",
+    )
+    p.add_argument(
+        "--max-yaw", type=float, default=45.0, metavar="DEGREES", help="test poses up to this |yaw|"
+    )
     p.add_argument(
         "--recognisers",
         metavar="LIST",
@@ -417,8 +530,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("serve", help="the web page: landmarks, fit, live preview, datasets")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default: this machine)")
     p.add_argument("--port", type=_positive_int, default=8000)
-    p.add_argument("--data", type=Path, default=Path("faceset-data"), metavar="DIR",
-                   help="where uploads, fits and datasets are kept")  # fmt: skip
+    p.add_argument(
+        "--data",
+        type=Path,
+        default=Path("faceset-data"),
+        metavar="DIR",
+        help="where uploads, fits and datasets are kept",
+    )
     _model_option(p)
     p.set_defaults(func=_cmd_serve)
 

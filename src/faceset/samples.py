@@ -26,9 +26,20 @@ from .scene import Coefficients, DirectionalLight, Lighting, Pose, Scene
 LIGHT_SKIN = np.array([0.90, 0.74, 0.64])
 DARK_SKIN = np.array([0.42, 0.28, 0.20])
 CSV_COLUMNS = (
-    "file", "index", "yaw", "pitch", "roll", "light_azimuth", "light_elevation", "ambient",
-    "light_intensity", "shape_modes", "skin_r", "skin_g", "skin_b",
-)  # fmt: skip
+    "file",
+    "index",
+    "yaw",
+    "pitch",
+    "roll",
+    "light_azimuth",
+    "light_elevation",
+    "ambient",
+    "light_intensity",
+    "shape_modes",
+    "skin_r",
+    "skin_g",
+    "skin_b",
+)
 
 
 @dataclass(frozen=True)
@@ -81,8 +92,9 @@ class SampleRenderer:
             lighting=lighting,
             coefficients=Coefficients(shape=alpha, colour=beta),
         )
-        out = self.renderer.render(vertices, scene, colours=colours, supersample=2,
-                                   background=(0.5, 0.5, 0.5))  # fmt: skip
+        out = self.renderer.render(
+            vertices, scene, colours=colours, supersample=2, background=(0.5, 0.5, 0.5)
+        )
         return out.image
 
 
@@ -120,8 +132,9 @@ def render_samples(
         raise ParameterError(f"count must be at least 1, got {count}")
     modes = list(modes) if modes else [model.n_shape_modes]
     if max(modes) > model.n_shape_modes:
-        raise ParameterError(f"model {model.name} has {model.n_shape_modes} shape modes, "
-                             f"{max(modes)} asked")  # fmt: skip
+        raise ParameterError(
+            f"model {model.name} has {model.n_shape_modes} shape modes, {max(modes)} asked"
+        )
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     sampler = SampleRenderer(model, size)
@@ -156,16 +169,23 @@ def render_samples(
         images.append(image)
         alphas.append(alpha)
         betas.append(beta)
-        rows.append({
-            "file": name, "index": index, "yaw": round(pose.yaw, 3),
-            "pitch": round(pose.pitch, 3), "roll": round(pose.roll, 3),
-            "light_azimuth": round(light.azimuth, 3), "light_elevation": round(light.elevation, 3),
-            "ambient": round(lighting.ambient[0], 4),
-            "light_intensity": round(light.intensity[0], 4),
-            "shape_modes": ",".join(map(str, modes)),
-            "skin_r": round(skin[0], 4), "skin_g": round(skin[1], 4),
-            "skin_b": round(skin[2], 4),
-        })  # fmt: skip
+        rows.append(
+            {
+                "file": name,
+                "index": index,
+                "yaw": round(pose.yaw, 3),
+                "pitch": round(pose.pitch, 3),
+                "roll": round(pose.roll, 3),
+                "light_azimuth": round(light.azimuth, 3),
+                "light_elevation": round(light.elevation, 3),
+                "ambient": round(lighting.ambient[0], 4),
+                "light_intensity": round(light.intensity[0], 4),
+                "shape_modes": ",".join(map(str, modes)),
+                "skin_r": round(skin[0], 4),
+                "skin_g": round(skin[1], 4),
+                "skin_b": round(skin[2], 4),
+            }
+        )
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=CSV_COLUMNS)
     writer.writeheader()

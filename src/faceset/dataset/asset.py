@@ -95,16 +95,19 @@ class FaceAsset:
     def lighting(self) -> Lighting:
         return self.scene.lighting
 
-    def vertices(self, weights: dict[str, float] | tuple = (),
-                 photographed: bool = False) -> np.ndarray:  # fmt: skip
+    def vertices(
+        self, weights: dict[str, float] | tuple = (), photographed: bool = False
+    ) -> np.ndarray:
         """(N, 3) vertices under blendshape ``weights`` (name -> weight), from the neutral
         face or, with ``photographed``, from the face as photographed (expression ``photo``)."""
         weights = dict(weights)
         base = self.neutral
         if photographed:
             if self.photographed is None:
-                raise FacesetError(f"face asset {self.identity} has no photographed "
-                                   "expression (made for a spec without 'photo')")  # fmt: skip
+                raise FacesetError(
+                    f"face asset {self.identity} has no photographed "
+                    "expression (made for a spec without 'photo')"
+                )
             base = self.neutral + self.photographed
         if not weights:
             return base
@@ -121,8 +124,9 @@ class FaceAsset:
         s = size / max(w, h)
         return max(1, round(h * s)), max(1, round(w * s))
 
-    def camera(self, size: int, projection: str | None = None,
-               distance: float | None = None) -> Camera:  # fmt: skip
+    def camera(
+        self, size: int, projection: str | None = None, distance: float | None = None
+    ) -> Camera:
         """The fitted camera cropped to the frame and scaled so that its longer side is
         ``size`` pixels, optionally with another projection or head distance (cm; the focal
         length follows, so that the face keeps its size in the frame)."""
@@ -133,10 +137,13 @@ class FaceAsset:
         y0 = self.frame_center[1] - self.frame_size[1] / 2
         cx, cy = fitted.center
         camera = Camera(
-            width=width, height=height, focal=fitted.focal * s, distance=fitted.distance,
+            width=width,
+            height=height,
+            focal=fitted.focal * s,
+            distance=fitted.distance,
             projection=projection or fitted.projection,
             principal_point=((cx + 0.5 - x0) * s - 0.5, (cy + 0.5 - y0) * s - 0.5),
-        )  # fmt: skip
+        )
         if distance is not None:
             tz = self.pose.translation[2]
             z_avg = fitted.distance - tz
@@ -158,8 +165,10 @@ class FaceAsset:
 
     def _original(self) -> np.ndarray:
         if self.original is None:
-            raise FacesetError(f"the face asset of {self.identity} predates background "
-                               "'original'; delete its fits/ folder to fit it again")  # fmt: skip
+            raise FacesetError(
+                f"the face asset of {self.identity} predates background "
+                "'original'; delete its fits/ folder to fit it again"
+            )
         return self.original
 
     def _at(self, frame: np.ndarray, size: int) -> np.ndarray:
@@ -168,32 +177,46 @@ class FaceAsset:
     @staticmethod
     def _resized(frame: np.ndarray, height: int, width: int) -> np.ndarray:
         interpolation = cv2.INTER_AREA if height < len(frame) else cv2.INTER_LINEAR
-        return cv2.resize(frame, (width, height), interpolation=interpolation).astype(
-            np.float32) / 255.0  # fmt: skip
+        return (
+            cv2.resize(frame, (width, height), interpolation=interpolation).astype(np.float32)
+            / 255.0
+        )
 
     def save(self, path: str | Path) -> Path:
         """Write the asset as one .npz (atomically)."""
         path = Path(path)
         meta = {
-            "identity": self.identity, "source": self.source,
-            "blendshapes": list(self.blendshapes), "scene": scene_to_dict(self.scene),
-            "frame_center": list(self.frame_center), "frame_size": list(self.frame_size),
-            "fit": self.fit, "photographed_weights": dict(self.photographed_weights),
-        }  # fmt: skip
+            "identity": self.identity,
+            "source": self.source,
+            "blendshapes": list(self.blendshapes),
+            "scene": scene_to_dict(self.scene),
+            "frame_center": list(self.frame_center),
+            "frame_size": list(self.frame_size),
+            "fit": self.fit,
+            "photographed_weights": dict(self.photographed_weights),
+        }
         c = self.contour
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(
-                fh, meta=np.array(json.dumps(meta)), neutral=self.neutral, deltas=self.deltas,
-                keep=self.keep, triangles=self.triangles, corner_uv=self.corner_uv,
-                albedo=to_uint8(self.albedo), plate=self.plate, contour_fixed=c.fixed,
-                contour_vertices=c.vertices, contour_triangles=c.triangles,
+                fh,
+                meta=np.array(json.dumps(meta)),
+                neutral=self.neutral,
+                deltas=self.deltas,
+                keep=self.keep,
+                triangles=self.triangles,
+                corner_uv=self.corner_uv,
+                albedo=to_uint8(self.albedo),
+                plate=self.plate,
+                contour_fixed=c.fixed,
+                contour_vertices=c.vertices,
+                contour_triangles=c.triangles,
                 contour_candidate=c.candidate,
                 **({} if self.inner is None else {"inner": self.inner}),
                 **({} if self.original is None else {"original": self.original}),
                 **({} if self.photographed is None else {"photographed": self.photographed}),
                 **({} if self.glasses is None else self.glasses.to_arrays()),
                 **({} if self.opacity is None else {"opacity": to_uint8(self.opacity)}),
-            )  # fmt: skip
+            )
         return path
 
     @classmethod
@@ -205,21 +228,28 @@ class FaceAsset:
         except (OSError, ValueError, KeyError) as exc:
             raise FacesetError(f"{path} is not a face asset: {exc}") from None
         contour = ContourMatcher.from_arrays(
-            arrays.pop("contour_fixed"), arrays.pop("contour_vertices"),
-            arrays.pop("contour_triangles"), arrays.pop("contour_candidate"),
-        )  # fmt: skip
+            arrays.pop("contour_fixed"),
+            arrays.pop("contour_vertices"),
+            arrays.pop("contour_triangles"),
+            arrays.pop("contour_candidate"),
+        )
         glasses = WornGlasses.from_arrays(arrays)
         if "opacity" in arrays:
             arrays["opacity"] = arrays["opacity"].astype(np.float32) / 255.0
         return cls(
-            identity=meta["identity"], source=meta["source"], glasses=glasses,
+            identity=meta["identity"],
+            source=meta["source"],
+            glasses=glasses,
             fit=int(meta.get("fit", 0)),
             photographed_weights=tuple(meta.get("photographed_weights", {}).items()),
-            blendshapes=tuple(meta["blendshapes"]), scene=scene_from_dict(meta["scene"]),
-            frame_center=tuple(meta["frame_center"]), frame_size=_frame_size(meta),
-            albedo=arrays.pop("albedo").astype(np.float32) / 255.0, contour=contour,
+            blendshapes=tuple(meta["blendshapes"]),
+            scene=scene_from_dict(meta["scene"]),
+            frame_center=tuple(meta["frame_center"]),
+            frame_size=_frame_size(meta),
+            albedo=arrays.pop("albedo").astype(np.float32) / 255.0,
+            contour=contour,
             **arrays,
-        )  # fmt: skip
+        )
 
 
 def _frame_size(meta: dict) -> tuple[float, float]:
@@ -255,23 +285,29 @@ def frame_of(photo: np.ndarray, centre, frame_size: tuple[float, float]):
     size = (max(1, round(fw * s)), max(1, round(fh * s)))  # (width, height)
     x0, y0 = centre[0] - fw / 2, centre[1] - fh / 2
     M = np.array([[s, 0, (0.5 - x0) * s - 0.5], [0, s, (0.5 - y0) * s - 0.5]])
-    crop = cv2.warpAffine(photo, M, size, flags=cv2.INTER_AREA,
-                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    crop = cv2.warpAffine(photo, M, size, flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE)
     return M, size, crop
 
 
-def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
-                       frame_size: tuple[float, float]) -> np.ndarray:  # fmt: skip
+def head_removed_plate(
+    photo: np.ndarray, head: np.ndarray, centre, frame_size: tuple[float, float]
+) -> np.ndarray:
     """The frame of ``photo`` (uint8 RGB) with the ``head`` mask (H, W) removed and filled
     by inpainting (Telea 2004), at most ``PLATE_SIZE`` pixels on its longer side. Where the
     frame reaches beyond the photo (tight crops) that part is filled too (mirroring the photo
     there put mirrored faces beside the head); with almost nothing of the background seen, the
     plate is the median colour of the photo's border."""
     M, size, crop = frame_of(photo, centre, frame_size)
-    hole = cv2.warpAffine(head.astype(np.uint8) * 255, M, size,
-                          flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
-    inside = cv2.warpAffine(np.full(photo.shape[:2], 255, np.uint8), M, size,
-                            flags=cv2.INTER_NEAREST, borderValue=0)  # fmt: skip
+    hole = cv2.warpAffine(
+        head.astype(np.uint8) * 255,
+        M,
+        size,
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    inside = cv2.warpAffine(
+        np.full(photo.shape[:2], 255, np.uint8), M, size, flags=cv2.INTER_NEAREST, borderValue=0
+    )
     grow = max(3, int(PLATE_MARGIN * max(size))) | 1
     hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
     hole[inside == 0] = 1
@@ -282,9 +318,17 @@ def head_removed_plate(photo: np.ndarray, head: np.ndarray, centre,
 
 
 def build_asset(
-    model: MorphableModel, result, maps, photo: np.ndarray, identity: str, source: str,
-    blendshapes: list[str], framing: float | str, fit: int = 0, photographed: bool = False,
-) -> FaceAsset:  # fmt: skip
+    model: MorphableModel,
+    result,
+    maps,
+    photo: np.ndarray,
+    identity: str,
+    source: str,
+    blendshapes: list[str],
+    framing: float | str,
+    fit: int = 0,
+    photographed: bool = False,
+) -> FaceAsset:
     """The face asset of one fit (``result``, the identity's ``fit``-th) and its texture
     ``maps`` on ``photo``; with ``photographed`` it keeps the fitted expression too
     (expression ``photo``)."""
@@ -294,31 +338,48 @@ def build_asset(
     index = [model.expression_names.index(b) for b in blendshapes]
     alpha = np.asarray(result.scene.coefficients.shape)
     neutral = model.shape(alpha).astype(np.float32)
-    deltas = np.stack([model.expression_basis[i] for i in index]) if index else np.zeros(
-        (0,) + neutral.shape, np.float32)  # fmt: skip
+    deltas = (
+        np.stack([model.expression_basis[i] for i in index])
+        if index
+        else np.zeros((0,) + neutral.shape, np.float32)
+    )
     offsets, fitted_weights = None, ()
     if photographed:
         offsets = (np.asarray(result.vertices, np.float32) - neutral).astype(np.float32)
         fitted = result.scene.coefficients.expression
-        fitted_weights = tuple((model.expression_names[i], round(float(w), 4))
-                               for i, w in enumerate(fitted) if w != 0)  # fmt: skip
+        fitted_weights = tuple(
+            (model.expression_names[i], round(float(w), 4)) for i, w in enumerate(fitted) if w != 0
+        )
     scene = result.scene.replace(lighting=maps.lighting)
     photo8 = to_uint8(photo)
     glasses = None
     if model.landmarks is not None:
-        glasses = WornGlasses.of(maps.glasses, photo8, neutral, model.landmarks, scene.pose,
-                                 scene.camera)  # fmt: skip
+        glasses = WornGlasses.of(
+            maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
+        )
     silhouette = MeshRenderer(model.triangles).render(result.vertices, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(
-        identity=identity, source=source, neutral=neutral, blendshapes=tuple(blendshapes),
-        deltas=deltas.astype(np.float32), keep=model.surface_indices(),
+        identity=identity,
+        source=source,
+        neutral=neutral,
+        blendshapes=tuple(blendshapes),
+        deltas=deltas.astype(np.float32),
+        keep=model.surface_indices(),
         triangles=model.surfaces().triangles.astype(np.int32),
-        corner_uv=maps.texels.corner_uv.astype(np.float32), albedo=maps.albedo, scene=scene,
-        frame_center=centre, frame_size=frame_size,
-        plate=head_removed_plate(photo8, head, centre, frame_size), contour=ContourMatcher(model),
+        corner_uv=maps.texels.corner_uv.astype(np.float32),
+        albedo=maps.albedo,
+        scene=scene,
+        frame_center=centre,
+        frame_size=frame_size,
+        plate=head_removed_plate(photo8, head, centre, frame_size),
+        contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
-        original=frame_of(photo8, centre, frame_size)[2], glasses=glasses, fit=fit,
-        photographed=offsets, photographed_weights=fitted_weights, opacity=maps.opacity,
-    )  # fmt: skip
+        original=frame_of(photo8, centre, frame_size)[2],
+        glasses=glasses,
+        fit=fit,
+        photographed=offsets,
+        photographed_weights=fitted_weights,
+        opacity=maps.opacity,
+    )

@@ -37,13 +37,21 @@ def _folder_image(path: str, shape: tuple[int, int]) -> np.ndarray:
     image = read_image(path).astype(np.float32) / 255.0
     h, w = image.shape[:2]
     s = max(shape[0] / h, shape[1] / w)
-    return cv2.resize(image, (max(shape[1], round(w * s)), max(shape[0], round(h * s))),
-                      interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)  # fmt: skip
+    return cv2.resize(
+        image,
+        (max(shape[1], round(w * s)), max(shape[0], round(h * s))),
+        interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR,
+    )
 
 
-def background(kind: str, shape: tuple[int, int], rng: np.random.Generator | None,
-               plate: np.ndarray | None, colour=(0.5, 0.5, 0.5),
-               images: tuple[str, ...] = ()) -> np.ndarray:  # fmt: skip
+def background(
+    kind: str,
+    shape: tuple[int, int],
+    rng: np.random.Generator | None,
+    plate: np.ndarray | None,
+    colour=(0.5, 0.5, 0.5),
+    images: tuple[str, ...] = (),
+) -> np.ndarray:
     """A (height, width, 3) float32 background of one image of ``shape`` (height, width)."""
     if kind in ("photo", "original"):
         return plate
@@ -64,7 +72,8 @@ def nearest_covered(covered: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     that pixel's row and column (a covered pixel is its own nearest). ``covered`` must hold
     at least one pixel."""
     distance, label = cv2.distanceTransformWithLabels(
-        (~covered).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)  # fmt: skip
+        (~covered).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL
+    )
     ys, xs = np.nonzero(covered)  # the labels number the covered pixels in scan order
     return distance, ys[label - 1], xs[label - 1]
 
@@ -88,11 +97,16 @@ def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
     weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))[..., None]
     field = weight * nearest + (1.0 - weight) * field
     return (field / np.maximum(np.linalg.norm(field, axis=2, keepdims=True), 1e-9)).astype(
-        np.float32)  # fmt: skip
+        np.float32
+    )
 
 
-def relit(plate: np.ndarray, lighting: Lighting, photo_direction: tuple[float, float],
-          normals: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+def relit(
+    plate: np.ndarray,
+    lighting: Lighting,
+    photo_direction: tuple[float, float],
+    normals: np.ndarray | None = None,
+) -> np.ndarray:
     """The photo's frame (``plate``: head removed or not) relit by a view's ``lighting``: per
     pixel and channel, times the diffuse factor of eq 3.7 at its normal N under the view's
     lamp over the same under that lamp at the photo's own light direction,
@@ -107,8 +121,9 @@ def relit(plate: np.ndarray, lighting: Lighting, photo_direction: tuple[float, f
     what faces it. Clipped to [0, 1]."""
     lamp, *others = lighting.lights
     azimuth, elevation = photo_direction
-    at_photo = lighting.replace(lights=(lamp.replace(azimuth=azimuth, elevation=elevation),
-                                        *others))  # fmt: skip
+    at_photo = lighting.replace(
+        lights=(lamp.replace(azimuth=azimuth, elevation=elevation), *others)
+    )
     n = CAMERA_FACING[None] if normals is None else normals.reshape(-1, 3)
     view, _ = shading_terms(n, lighting)
     photo, _ = shading_terms(n, at_photo)

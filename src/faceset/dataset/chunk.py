@@ -70,17 +70,26 @@ class RenderSettings:
     def of(cls, spec: DatasetSpec, background_images: tuple[str, ...] = ()) -> RenderSettings:
         d = spec.data
         return cls(
-            size=d["size"], format=d["format"], jpeg_quality=d["jpeg_quality"],
-            supersample=d["supersample"], projection=d["camera"]["projection"],
-            distance=d["camera"]["distance"], background=d["background"]["type"],
-            colour=tuple(d["background"]["colour"]), background_images=background_images,
+            size=d["size"],
+            format=d["format"],
+            jpeg_quality=d["jpeg_quality"],
+            supersample=d["supersample"],
+            projection=d["camera"]["projection"],
+            distance=d["camera"]["distance"],
+            background=d["background"]["type"],
+            colour=tuple(d["background"]["colour"]),
+            background_images=background_images,
             background_relit=d["background"]["relit"],
-            degradation=spec.degradation, outputs=tuple(d["outputs"]), seed=d["seed"],
-            shadows=d["lights"]["shadows"], ambient_share=d["lights"]["ambient_share"],
+            degradation=spec.degradation,
+            outputs=tuple(d["outputs"]),
+            seed=d["seed"],
+            shadows=d["lights"]["shadows"],
+            ambient_share=d["lights"]["ambient_share"],
             specular=None if d["lights"]["specular"] == "fitted" else d["lights"]["specular"],
-            relative_light=d["lights"]["relative"], relative_pose=d["poses"]["relative"],
+            relative_light=d["lights"]["relative"],
+            relative_pose=d["poses"]["relative"],
             glasses_worn=d["glasses"] == "worn",
-        )  # fmt: skip
+        )
 
 
 @dataclass
@@ -102,20 +111,27 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     deltas = asset.deltas[:, asset.keep]
     if asset.photographed is not None:  # expression "photo": its offsets are one more
         deltas = np.concatenate([deltas, asset.photographed[None, asset.keep]])
-    lod = cluster(vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel,
-                  deltas=deltas)  # fmt: skip
+    lod = cluster(
+        vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel, deltas=deltas
+    )
     if asset.inner is None:
         return lod, len(lod.triangles)
-    order, occluders = occlusion_order(vertices[lod.representatives], lod.triangles,
-                                       asset.inner[lod.source])  # fmt: skip
-    lod = LevelOfDetail(representatives=lod.representatives, triangles=lod.triangles[order],
-                        corner_uv=lod.corner_uv[order], source=lod.source[order])  # fmt: skip
+    order, occluders = occlusion_order(
+        vertices[lod.representatives], lod.triangles, asset.inner[lod.source]
+    )
+    lod = LevelOfDetail(
+        representatives=lod.representatives,
+        triangles=lod.triangles[order],
+        corner_uv=lod.corner_uv[order],
+        source=lod.source[order],
+    )
     return lod, occluders
 
 
 @functools.lru_cache(maxsize=8)
-def meshed_photo(asset: FaceAsset, camera, fine, weights: tuple,
-                 photographed: bool = False) -> ImageMesh:  # fmt: skip
+def meshed_photo(
+    asset: FaceAsset, camera, fine, weights: tuple, photographed: bool = False
+) -> ImageMesh:
     """The photo's frame meshed on the asset's head with these expression ``weights`` (from
     the face as photographed with ``photographed``), seen
     by the output ``camera`` (dataset/meshing.py), on the coarse mesh of the ``fine`` grid
@@ -134,9 +150,16 @@ def image_rng(seed: int, identity: str, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(identity.encode()), index])
 
 
-def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
-               ambient_share: float | None = None, relative_light: bool = False,
-               relative_pose: bool = False, specular: float | None = 0.0) -> Scene:  # fmt: skip
+def view_scene(
+    asset: FaceAsset,
+    view: View,
+    camera,
+    shadows: bool = False,
+    ambient_share: float | None = None,
+    relative_light: bool = False,
+    relative_pose: bool = False,
+    specular: float | None = 0.0,
+) -> Scene:
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
     shadows with ``shadows``).
 
@@ -175,16 +198,19 @@ def view_scene(asset: FaceAsset, view: View, camera, shadows: bool = False,
         azimuth = (light.azimuth + azimuth + 180.0) % 360.0 - 180.0
         elevation = float(np.clip(light.elevation + elevation, -90.0, 90.0))
     lighting = fitted.replace(
-        ambient=ambient, spherical_harmonics=None, shadows=shadows,
+        ambient=ambient,
+        spherical_harmonics=None,
+        shadows=shadows,
         lights=(DirectionalLight(azimuth, elevation, intensity),),
         specular=fitted.specular if specular is None else float(specular),
-    )  # fmt: skip
+    )
     yaw, pitch, roll = view.yaw, view.pitch, view.roll
     if relative_pose:
         fitted_pose = asset.pose
         yaw, pitch, roll = yaw + fitted_pose.yaw, pitch + fitted_pose.pitch, roll + fitted_pose.roll
-    pose = Pose(yaw=yaw, pitch=pitch, roll=roll,
-                translation=asset.pose.translation, scale=asset.pose.scale)  # fmt: skip
+    pose = Pose(
+        yaw=yaw, pitch=pitch, roll=roll, translation=asset.pose.translation, scale=asset.pose.scale
+    )
     return asset.scene.replace(pose=pose, camera=camera, lighting=lighting)
 
 
@@ -261,7 +287,7 @@ def render_chunk(
                 settings.relative_light,
                 settings.relative_pose,
                 settings.specular,
-            )  # fmt: skip
+            )
             for _, v in members
         ]
         meshed = None  # the photo's frame turned with the head (background original)
@@ -273,14 +299,16 @@ def render_chunk(
             texture=asset.texture_over(settings.background, settings.background_relit),
             with_depth=True,
         )
-        for (index, v), scene, image, alpha, depth in zip(members, scenes, images, coverage,
-                                                           depths, strict=True):  # fmt: skip
+        for (index, v), scene, image, alpha, depth in zip(
+            members, scenes, images, coverage, depths, strict=True
+        ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
             if glasses is not None:
                 key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
                 if key not in glasses_of_pose:  # the grid repeats each pose per light
-                    glasses_of_pose[key] = glasses.layer(photo_fine, depth, asset.pose,
-                                                         scene.pose, fine)  # fmt: skip
+                    glasses_of_pose[key] = glasses.layer(
+                        photo_fine, depth, asset.pose, scene.pose, fine
+                    )
                 if glasses_of_pose[key] is not None:
                     glasses_of_pose[key].over(image, alpha)
             image, alpha = downsample(image, ss), downsample(alpha, ss)
@@ -288,9 +316,14 @@ def render_chunk(
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]
                 alpha = soft
-            back = background(settings.background, (camera.height, camera.width), rng, plate,
-                              settings.colour,
-                              settings.background_images)  # fmt: skip
+            back = background(
+                settings.background,
+                (camera.height, camera.width),
+                rng,
+                plate,
+                settings.colour,
+                settings.background_images,
+            )
             pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if meshed is not None:  # the grid repeats each pose per light
                 if pose_key not in meshed_of_pose:
@@ -342,24 +375,46 @@ def expression_weights(asset: FaceAsset, view: View) -> dict[str, float]:
     return weights
 
 
-def label_row(name: str, asset: FaceAsset, index: int, v: View, scene: Scene,
-              marks: np.ndarray, applied: Applied, seed: int) -> dict:  # fmt: skip
+def label_row(
+    name: str,
+    asset: FaceAsset,
+    index: int,
+    v: View,
+    scene: Scene,
+    marks: np.ndarray,
+    applied: Applied,
+    seed: int,
+) -> dict:
     """The labels of one image (metadata.csv columns first, then the manifest's)."""
     lighting = scene.lighting
     lo, hi = marks.min(axis=0), marks.max(axis=0)
     return {
-        "file_name": name, "identity": asset.identity, "yaw": scene.pose.yaw,
-        "pitch": scene.pose.pitch, "roll": scene.pose.roll,
+        "file_name": name,
+        "identity": asset.identity,
+        "yaw": scene.pose.yaw,
+        "pitch": scene.pose.pitch,
+        "roll": scene.pose.roll,
         "light_azimuth": lighting.lights[0].azimuth,
         "light_elevation": lighting.lights[0].elevation,
-        "expression": v.expression.name, "source": asset.source, "seed": seed,
-        "index": index, "kind": v.kind, "group": v.group, "fit": asset.fit,
+        "expression": v.expression.name,
+        "source": asset.source,
+        "seed": seed,
+        "index": index,
+        "kind": v.kind,
+        "group": v.group,
+        "fit": asset.fit,
         "ambient": float(np.mean(lighting.ambient)),
         "intensity": float(np.mean(lighting.lights[0].intensity)),
         "expression_weights": json.dumps(expression_weights(asset, v)),
         "landmarks": np.round(marks, 3).ravel().tolist(),
-        "face_box": [round(float(lo[0]), 3), round(float(lo[1]), 3),
-                     round(float(hi[0] - lo[0]), 3), round(float(hi[1] - lo[1]), 3)],
-        "blur": applied.blur, "noise": applied.noise,
-        "jpeg": -1 if applied.jpeg is None else applied.jpeg, "downscale": applied.downscale,
-    }  # fmt: skip
+        "face_box": [
+            round(float(lo[0]), 3),
+            round(float(lo[1]), 3),
+            round(float(hi[0] - lo[0]), 3),
+            round(float(hi[1] - lo[1]), 3),
+        ],
+        "blur": applied.blur,
+        "noise": applied.noise,
+        "jpeg": -1 if applied.jpeg is None else applied.jpeg,
+        "downscale": applied.downscale,
+    }

@@ -42,8 +42,11 @@ def degrade(image: np.ndarray, applied: Applied, rng: np.random.Generator) -> np
         out = cv2.GaussianBlur(out, (0, 0), applied.blur)
     if applied.downscale > 1:
         small = (max(1, round(w / applied.downscale)), max(1, round(h / applied.downscale)))
-        out = cv2.resize(cv2.resize(out, small, interpolation=cv2.INTER_AREA), (w, h),
-                         interpolation=cv2.INTER_LINEAR)  # fmt: skip
+        out = cv2.resize(
+            cv2.resize(out, small, interpolation=cv2.INTER_AREA),
+            (w, h),
+            interpolation=cv2.INTER_LINEAR,
+        )
     if applied.noise > 0:
         out = out + rng.normal(0.0, applied.noise, out.shape).astype(np.float32)
     out = np.clip(out, 0.0, 1.0)

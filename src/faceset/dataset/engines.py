@@ -72,8 +72,9 @@ def in_process(tasks, assets: dict[str, Path], settings) -> Iterator[tuple[Task,
 def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
     """``workers`` spawned processes (spawn, not fork: numba's thread pool is not fork-safe)."""
     tasks = list(tasks)
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                             initializer=_one_thread) as pool:  # fmt: skip
+    with ProcessPoolExecutor(
+        workers, mp_context=get_context("spawn"), initializer=_one_thread
+    ) as pool:
         pending = {}
         queue = iter(tasks)
         try:
@@ -88,8 +89,9 @@ def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
                     yield task, future.result()
                     nxt = next(queue, None)
                     if nxt is not None:
-                        pending[pool.submit(_render_task, str(assets[nxt.asset]), nxt,
-                                            settings)] = nxt  # fmt: skip
+                        pending[
+                            pool.submit(_render_task, str(assets[nxt.asset]), nxt, settings)
+                        ] = nxt
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
             raise
@@ -108,16 +110,16 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
         try:
             ray.init(include_dashboard=False, log_to_driver=False, **options)
         except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise FacesetError(f"cannot start or reach Ray at {address or 'local'}: "
-                               f"{str(exc).splitlines()[0]}") from None  # fmt: skip
+            raise FacesetError(
+                f"cannot start or reach Ray at {address or 'local'}: {str(exc).splitlines()[0]}"
+            ) from None
     try:
         remote = ray.remote(num_cpus=1)(_render_remote)
         refs = {key: ray.put(FaceAsset.load(path)) for key, path in assets.items()}
         limit = 2 * max(1, int(ray.cluster_resources().get("CPU", workers)))
         pending, queue = {}, iter(list(tasks))
         for task in queue:
-            pending[remote.remote(refs[task.asset], str(assets[task.asset]), task,
-                                  settings)] = task  # fmt: skip
+            pending[remote.remote(refs[task.asset], str(assets[task.asset]), task, settings)] = task
             if len(pending) >= limit:
                 break
         while pending:
@@ -126,8 +128,7 @@ def ray_tasks(tasks, assets: dict[str, Path], settings, address: str | None, wor
             yield task, ray.get(done[0])
             nxt = next(queue, None)
             if nxt is not None:
-                pending[remote.remote(refs[nxt.asset], str(assets[nxt.asset]), nxt,
-                                      settings)] = nxt  # fmt: skip
+                pending[remote.remote(refs[nxt.asset], str(assets[nxt.asset]), nxt, settings)] = nxt
     finally:
         if started:
             ray.shutdown()
@@ -137,8 +138,7 @@ _REMOTE_ASSETS: OrderedDict[str, FaceAsset] = OrderedDict()  # per Ray worker: p
 REMOTE_ASSETS_KEPT = 8  # as many as chunk.coarse_mesh caches
 
 
-def _render_remote(asset: FaceAsset, key: str, task: Task,
-                   settings: RenderSettings) -> ChunkResult:  # fmt: skip
+def _render_remote(asset: FaceAsset, key: str, task: Task, settings: RenderSettings) -> ChunkResult:
     """A chunk on a Ray worker. Every task receives a fresh copy of the asset from the object
     store; the worker keeps the first one it saw under ``key`` (the last few used) and renders
     with that, so that what is cached per asset (the coarse mesh, chunk.coarse_mesh) is built
@@ -161,8 +161,14 @@ def auto_workers(engine: str, chunks: int) -> int:
     return min(cpus, chunks) if chunks >= AUTO_PROCESS_CHUNKS else 1
 
 
-def run(tasks, assets: dict[str, Path], settings: RenderSettings, engine: str = "local",
-        workers: int | None = None, address: str | None = None):  # fmt: skip
+def run(
+    tasks,
+    assets: dict[str, Path],
+    settings: RenderSettings,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+):
     """Results (task, ChunkResult) in the order they finish; ``workers`` None: see
     :func:`auto_workers`."""
     if engine not in ENGINES:

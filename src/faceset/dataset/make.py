@@ -114,24 +114,32 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
     if not scores:
         raise FacesetError(f"no usable photo of {identity.name}")
     best = min(scores, key=scores.get)
-    _note(f"{identity.name}: using {best.name}, the most frontal of {len(identity.photos)}",
-          quiet)  # fmt: skip
+    _note(f"{identity.name}: using {best.name}, the most frontal of {len(identity.photos)}", quiet)
     return best
 
 
-def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec, out: Path,
-                   blendshapes: list[str], quiet: bool,
-                   photographed: bool = False) -> tuple[list[Path], bool]:  # fmt: skip
+def prepare_assets(
+    model: MorphableModel,
+    identity: Identity,
+    spec: DatasetSpec,
+    out: Path,
+    blendshapes: list[str],
+    quiet: bool,
+    photographed: bool = False,
+) -> tuple[list[Path], bool]:
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths and whether any asset was made
     (rather than reused). The photo (the most frontal of several) is chosen once, and only if
     an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
     expression ``photo``)."""
     key = {
-        "photos": input_digest(identity.photos), "model": model.name,
-        "fit": spec.data["fit"], "framing": spec.data["framing"], "blendshapes": blendshapes,
+        "photos": input_digest(identity.photos),
+        "model": model.name,
+        "fit": spec.data["fit"],
+        "framing": spec.data["framing"],
+        "blendshapes": blendshapes,
         "asset": ASSET_FORMAT,
-    }  # fmt: skip
+    }
     if photographed:  # only then: the assets of other specs keep their keys
         key["photographed"] = True
     paths, photo_path, made = [], None, False
@@ -145,19 +153,41 @@ def prepare_assets(model: MorphableModel, identity: Identity, spec: DatasetSpec,
         if not (asset_path.exists() and saved == fit_key):
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            refit = not ((fit_dir / FIT_NPZ).exists() and saved is not None
-                         and all(saved.get(k) == fit_key.get(k) for k in FIT_KEYS))  # fmt: skip
-            _fit_asset(model, identity, spec, photo_path, fit, fit_dir, blendshapes, quiet,
-                       photographed, refit)  # fmt: skip
+            refit = not (
+                (fit_dir / FIT_NPZ).exists()
+                and saved is not None
+                and all(saved.get(k) == fit_key.get(k) for k in FIT_KEYS)
+            )
+            _fit_asset(
+                model,
+                identity,
+                spec,
+                photo_path,
+                fit,
+                fit_dir,
+                blendshapes,
+                quiet,
+                photographed,
+                refit,
+            )
             write_text(saved_path, json.dumps(fit_key, indent=1))
             made = True
         paths.append(asset_path)
     return paths, made
 
 
-def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, photo_path: Path,
-               fit: int, fit_dir: Path, blendshapes: list[str], quiet: bool,
-               photographed: bool = False, refit: bool = True) -> None:  # fmt: skip
+def _fit_asset(
+    model: MorphableModel,
+    identity: Identity,
+    spec: DatasetSpec,
+    photo_path: Path,
+    fit: int,
+    fit_dir: Path,
+    blendshapes: list[str],
+    quiet: bool,
+    photographed: bool = False,
+    refit: bool = True,
+) -> None:
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or, without ``refit``, read
     the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
     ``fit_dir``."""
@@ -175,24 +205,54 @@ def _fit_asset(model: MorphableModel, identity: Identity, spec: DatasetSpec, pho
             _note(f"{identity.name}: {message}", quiet)
     else:
         result = load_fit(fit_dir)
-    maps = extract_texture(photo, model, result.vertices, result.scene, result.landmarks,
-                           result.landmark_vertices, texture_size, method)  # fmt: skip
+    maps = extract_texture(
+        photo,
+        model,
+        result.vertices,
+        result.scene,
+        result.landmarks,
+        result.landmark_vertices,
+        texture_size,
+        method,
+    )
     if maps.glasses is not None and maps.glasses.detected and not fit:
         worn = spec.data["glasses"] == "worn"
-        _note(f"{identity.name}: glasses found in {photo_path.name}: kept off the skin; the "
-              + ("views wear them" if worn else "views show the face without them (spec "
-                 "glasses: worn draws them)"), quiet)  # fmt: skip
+        _note(
+            f"{identity.name}: glasses found in {photo_path.name}: kept off the skin; the "
+            + (
+                "views wear them"
+                if worn
+                else "views show the face without them (spec glasses: worn draws them)"
+            ),
+            quiet,
+        )
     save_fit(result, model, photo, fit_dir, maps)
-    asset = build_asset(model, result, maps, photo, identity.name, photo_path.name, blendshapes,
-                        spec.data["framing"], fit, photographed)  # fmt: skip
+    asset = build_asset(
+        model,
+        result,
+        maps,
+        photo,
+        identity.name,
+        photo_path.name,
+        blendshapes,
+        spec.data["framing"],
+        fit,
+        photographed,
+    )
     asset.save(fit_dir / ASSET_FILE)
     if not refit:
-        _note(f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "
-              "again (another framing, blendshapes or asset format)", quiet)  # fmt: skip
+        _note(
+            f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "
+            "again (another framing, blendshapes or asset format)",
+            quiet,
+        )
         return
     p = result.pose
-    _note(f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
-          f"NME {result.nme:.3f})", quiet)  # fmt: skip
+    _note(
+        f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
+        f"NME {result.nme:.3f})",
+        quiet,
+    )
 
 
 def chunks_of(identity: str, views: list[View], fits: int = 1) -> list[Task]:
@@ -200,16 +260,25 @@ def chunks_of(identity: str, views: list[View], fits: int = 1) -> list[Task]:
     tasks = []
     for fit in range(fits):
         indexed = list(enumerate(views))[fit::fits]
-        tasks += [Task(identity, len(tasks) + c, tuple(indexed[s : s + CHUNK_SIZE]), fit)
-                  for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))]  # fmt: skip
+        tasks += [
+            Task(identity, len(tasks) + c, tuple(indexed[s : s + CHUNK_SIZE]), fit)
+            for c, s in enumerate(range(0, len(indexed), CHUNK_SIZE))
+        ]
     return tasks
 
 
 def make_dataset(
-    source: str | Path, out: str | Path, spec: DatasetSpec, model: MorphableModel,
-    identity: str | None = None, engine: str = "local", workers: int | None = None,
-    address: str | None = None, quiet: bool = False, progress=None,
-) -> MakeReport:  # fmt: skip
+    source: str | Path,
+    out: str | Path,
+    spec: DatasetSpec,
+    model: MorphableModel,
+    identity: str | None = None,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    quiet: bool = False,
+    progress=None,
+) -> MakeReport:
     """Make (or resume) the dataset of ``source`` in ``out``; ``progress(done, total)`` is
     called as chunks finish (for a caller's own progress display)."""
     start = time.perf_counter()
@@ -224,14 +293,17 @@ def make_dataset(
     report = MakeReport(out)
     fits = spec.data["fits"]
     assets: dict[str, Path] = {}  # engines.asset_key(identity, fit) -> face asset
-    for ident in tqdm(identities, desc="fitting", unit="photo", disable=quiet or
-                      len(identities) == 1, leave=False):  # fmt: skip
+    for ident in tqdm(
+        identities, desc="fitting", unit="photo", disable=quiet or len(identities) == 1, leave=False
+    ):
         try:
-            paths, made = prepare_assets(model, ident, spec, out, blendshapes, quiet,
-                                         photographed)  # fmt: skip
+            paths, made = prepare_assets(model, ident, spec, out, blendshapes, quiet, photographed)
             if made and writer.forget(ident.name):
-                _note(f"{ident.name}: its face assets were made again, so its images are "
-                      "rendered again", quiet)  # fmt: skip
+                _note(
+                    f"{ident.name}: its face assets were made again, so its images are "
+                    "rendered again",
+                    quiet,
+                )
         except FacesetError as exc:
             if len(identities) == 1:
                 raise
@@ -249,8 +321,9 @@ def make_dataset(
     images = folder_images(background["folder"]) if background["type"] == "folder" else ()
     settings = RenderSettings.of(spec, images)
     if len(todo) < len(all_tasks):
-        _note(f"resuming: {len(all_tasks) - len(todo)} of {len(all_tasks)} chunks already done",
-              quiet)  # fmt: skip
+        _note(
+            f"resuming: {len(all_tasks) - len(todo)} of {len(all_tasks)} chunks already done", quiet
+        )
     bar = tqdm(total=images_todo, desc="rendering", unit="img", disable=quiet, smoothing=0.1)
     render_start = time.perf_counter()
     try:
@@ -266,8 +339,15 @@ def make_dataset(
         report.render_seconds = time.perf_counter() - render_start
     first = FaceAsset.load(next(iter(assets.values())))
     plot_views(out / "views.png", views, first.neutral[first.keep])
-    columns = ["file_name", "identity", "yaw", "pitch", "light_azimuth", "light_elevation",
-               "expression"]  # fmt: skip
+    columns = [
+        "file_name",
+        "identity",
+        "yaw",
+        "pitch",
+        "light_azimuth",
+        "light_elevation",
+        "expression",
+    ]
     rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
     write_contact_sheets(out, rows)
     report.seconds = time.perf_counter() - start

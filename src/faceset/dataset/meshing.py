@@ -55,8 +55,9 @@ def _anchor_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     gx, gy = np.meshgrid(xs, ys)
     nx = len(xs)
     i = (np.arange(len(ys) - 1)[:, None] * nx + np.arange(nx - 1)[None, :]).ravel()
-    triangles = np.concatenate([np.stack([i, i + 1, i + nx], 1),
-                                np.stack([i + 1, i + nx + 1, i + nx], 1)])  # fmt: skip
+    triangles = np.concatenate(
+        [np.stack([i, i + 1, i + nx], 1), np.stack([i + 1, i + nx + 1, i + nx], 1)]
+    )
     return np.stack([gx.ravel(), gy.ravel()], 1).astype(np.float32), triangles.astype(np.int32)
 
 
@@ -73,28 +74,43 @@ class ImageMesh:
     at_fitted: tuple[np.ndarray, np.ndarray]  # P_fitted(M): (A, 2) pixels and (A,) depths
 
     @classmethod
-    def of(cls, vertices: np.ndarray, triangles: np.ndarray, fitted: Pose,
-           camera: Camera) -> ImageMesh:  # fmt: skip
+    def of(
+        cls, vertices: np.ndarray, triangles: np.ndarray, fitted: Pose, camera: Camera
+    ) -> ImageMesh:
         """The image mesh of a head (model-space ``vertices``, outward ``triangles``) seen at
         its ``fitted`` pose by ``camera`` (the output frame)."""
         projected = view(vertices, fitted, camera)
-        raster = rasterize(projected.xy, projected.depth, triangles, camera.height,
-                           camera.width, camera.projection == "perspective",
-                           cull_back=True)  # fmt: skip
+        raster = rasterize(
+            projected.xy,
+            projected.depth,
+            triangles,
+            camera.height,
+            camera.width,
+            camera.projection == "perspective",
+            cull_back=True,
+        )
         source, grid_triangles = _anchor_grid(camera.height, camera.width)
         covered = raster.mask
         if not covered.any():  # the head outside the frame: nothing turns with it
             still = np.zeros(len(source), np.float32)
-            return cls(source, np.zeros((len(source), 3), np.float32), still, grid_triangles,
-                       fitted, camera, (source, still))  # fmt: skip
+            return cls(
+                source,
+                np.zeros((len(source), 3), np.float32),
+                still,
+                grid_triangles,
+                fitted,
+                camera,
+                (source, still),
+            )
         distance = nearest_covered(covered)[0]
         col, row = np.rint(source).astype(int).T
         outside = ~covered[row, col]
         q = np.zeros((len(source), 3))
         inside = ~outside  # the surface point the pixel shows
         tri = raster.triangle[row[inside], col[inside]]
-        q[inside] = np.einsum("ak,akc->ac", raster.barycentric[row[inside], col[inside]],
-                              vertices[triangles[tri]])  # fmt: skip
+        q[inside] = np.einsum(
+            "ak,akc->ac", raster.barycentric[row[inside], col[inside]], vertices[triangles[tri]]
+        )
         # beyond the outline: the nearest outline vertex (on the occluding contour, or the
         # mesh's open border), moved in the plane through it parallel to the image
         contour = silhouette_vertices(projected.world, triangles, camera, include_border=True)
@@ -113,8 +129,15 @@ class ImageMesh:
         weight[edge] = 0.0  # the frame's edges stay: no strip of it is left unfilled
         points = points.astype(np.float32)
         at_fitted = view(points, fitted, camera)
-        return cls(source, points, weight.astype(np.float32), grid_triangles, fitted, camera,
-                   (at_fitted.xy, at_fitted.depth))  # fmt: skip
+        return cls(
+            source,
+            points,
+            weight.astype(np.float32),
+            grid_triangles,
+            fitted,
+            camera,
+            (at_fitted.xy, at_fitted.depth),
+        )
 
     def warp(self, frame: np.ndarray, pose: Pose) -> np.ndarray:
         """The photo's ``frame`` (H, W, 3 float32, the output frame) with the head at
@@ -130,8 +153,7 @@ class ImageMesh:
         h, w = frame.shape[:2]
         raster = rasterize(moved, moved_depth, self.triangles, h, w)
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
-        source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x,
-                     map_y)  # fmt: skip
+        source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x, map_y)
         return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 

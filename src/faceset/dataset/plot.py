@@ -48,8 +48,9 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
     poses = sorted({(v.yaw, v.pitch, v.roll) for v in views})
     lights = sorted({(v.light_azimuth, v.light_elevation) for v in views})
     fig = plt.figure(figsize=(11, 5.5))
-    for i, (title, what) in enumerate((("camera positions", "cameras"),
-                                       ("light directions", "lights"))):  # fmt: skip
+    for i, (title, what) in enumerate(
+        (("camera positions", "cameras"), ("light directions", "lights"))
+    ):
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
         p = points - centre
         # x right, z toward the frontal camera (drawn as depth), y up
@@ -62,12 +63,26 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
         else:
             shown = _spread(lights, MAX_MARKERS)
             d = np.array([light_vector(az, el) for az, el in shown]) * 2.0 * radius
-            ax.quiver(d[:, 0], d[:, 2], d[:, 1], -0.5 * d[:, 0], -0.5 * d[:, 2], -0.5 * d[:, 1],
-                      color="tab:orange", arrow_length_ratio=0.15)  # fmt: skip
+            ax.quiver(
+                d[:, 0],
+                d[:, 2],
+                d[:, 1],
+                -0.5 * d[:, 0],
+                -0.5 * d[:, 2],
+                -0.5 * d[:, 1],
+                color="tab:orange",
+                arrow_length_ratio=0.15,
+            )
             ax.set_title(f"{title} ({len(lights)} lights" + _shown(shown, lights) + ")")
         lim = 2.4 * radius
-        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(-lim, lim), xlabel="x (right)",
-               ylabel="z (to the frontal camera)", zlabel="y (up)")  # fmt: skip
+        ax.set(
+            xlim=(-lim, lim),
+            ylim=(-lim, lim),
+            zlim=(-lim, lim),
+            xlabel="x (right)",
+            ylabel="z (to the frontal camera)",
+            zlabel="y (up)",
+        )
         ax.view_init(elev=20, azim=-60)
     save_figure(fig, path)
 
@@ -80,9 +95,11 @@ def sample_rows(rows: list[dict], count: int) -> list[dict]:
 
 
 def caption(row: dict) -> str:
-    return (f"{row['identity']} yaw {row['yaw']:+.0f} pitch {row['pitch']:+.0f} "
-            f"light {row['light_azimuth']:+.0f}/{row['light_elevation']:+.0f} "
-            f"{row['expression']}")  # fmt: skip
+    return (
+        f"{row['identity']} yaw {row['yaw']:+.0f} pitch {row['pitch']:+.0f} "
+        f"light {row['light_azimuth']:+.0f}/{row['light_elevation']:+.0f} "
+        f"{row['expression']}"
+    )
 
 
 def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:

@@ -57,7 +57,7 @@ DEFAULTS: dict = {
         "pitch": {"min": -10, "max": 10, "step": 10},
         "roll": 0,
         "relative": False,  # true: yaw, pitch and roll are offsets from the fitted pose
-    },  # fmt: skip
+    },
     "lights": {
         "azimuth": {"min": -60, "max": 60, "step": 30},
         "elevation": {"min": -30, "max": 30, "step": 30},
@@ -65,7 +65,7 @@ DEFAULTS: dict = {
         "ambient_share": None,  # None: the fitted split of ambient and directional light
         "specular": 0.0,  # K_s of the views (eq 3.7); "fitted": the fit's K_s (chunk.view_scene)
         "relative": False,  # true: azimuth and elevation are offsets from the fitted light
-    },  # fmt: skip
+    },
     "random": {
         "count": 0,
         "yaw": [-30, 30],
@@ -73,7 +73,7 @@ DEFAULTS: dict = {
         "roll": [0, 0],
         "azimuth": [-60, 60],
         "elevation": [-30, 30],
-    },  # fmt: skip
+    },
     "views": None,  # controlled views (rows): replace the grid and the random views
     "jitter": {"count": 0, "degrees": 3.0},
     "expressions": ["neutral"],
@@ -107,8 +107,10 @@ def _check_keys(data, defaults: dict, where: str) -> dict:
         raise ParameterError(f"spec: {where or 'the spec'} must be a mapping")
     unknown = sorted(set(data) - set(defaults))
     if unknown:
-        raise ParameterError(f"spec: unknown key {(where + '.' if where else '') + unknown[0]!r}"
-                             f" (expected one of {', '.join(defaults)})")  # fmt: skip
+        raise ParameterError(
+            f"spec: unknown key {(where + '.' if where else '') + unknown[0]!r}"
+            f" (expected one of {', '.join(defaults)})"
+        )
     return data
 
 
@@ -143,8 +145,9 @@ def _number_or(value, what: str, lo: float, hi: float, keyword: str | None) -> N
         return
     if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
         other = "null" if keyword is None else repr(keyword)
-        raise ParameterError(f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, "
-                             f"got {value!r}")  # fmt: skip
+        raise ParameterError(
+            f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, got {value!r}"
+        )
 
 
 def _choice(value, what: str, choices) -> str:
@@ -179,8 +182,12 @@ class Degradation:
 
     @property
     def active(self) -> bool:
-        return (max(self.blur) > 0 or max(self.noise) > 0 or self.jpeg is not None
-                or max(self.downscale) > 1)  # fmt: skip
+        return (
+            max(self.blur) > 0
+            or max(self.noise) > 0
+            or self.jpeg is not None
+            or max(self.downscale) > 1
+        )
 
 
 @dataclass(frozen=True)
@@ -204,14 +211,17 @@ class DatasetSpec:
         _int(merged["seed"], "seed", 0, 2**32 - 1)
         _int(merged["fits"], "fits", 1, MAX_FITS)
         if not isinstance(merged["lights"]["shadows"], bool):
-            raise ParameterError(f"spec: lights.shadows must be true or false, "
-                                 f"got {merged['lights']['shadows']!r}")  # fmt: skip
+            raise ParameterError(
+                f"spec: lights.shadows must be true or false, got {merged['lights']['shadows']!r}"
+            )
         if not isinstance(merged["poses"]["relative"], bool):
-            raise ParameterError(f"spec: poses.relative must be true or false, "
-                                 f"got {merged['poses']['relative']!r}")  # fmt: skip
+            raise ParameterError(
+                f"spec: poses.relative must be true or false, got {merged['poses']['relative']!r}"
+            )
         if not isinstance(merged["lights"]["relative"], bool):
-            raise ParameterError(f"spec: lights.relative must be true or false, "
-                                 f"got {merged['lights']['relative']!r}")  # fmt: skip
+            raise ParameterError(
+                f"spec: lights.relative must be true or false, got {merged['lights']['relative']!r}"
+            )
         _number_or(merged["lights"]["ambient_share"], "lights.ambient_share", 0, 1, None)
         _number_or(merged["lights"]["specular"], "lights.specular", 0, 1, "fitted")
         _number_or(merged["framing"], "framing", 1, 10, "photo")
@@ -224,16 +234,22 @@ class DatasetSpec:
         background = merged["background"]
         _choice(background["type"], "background.type", BACKGROUNDS)
         colour = background["colour"]
-        if not (isinstance(colour, list | tuple) and len(colour) == 3
-                and all(isinstance(c, int | float) and 0 <= c <= 1 for c in colour)):  # fmt: skip
+        if not (
+            isinstance(colour, list | tuple)
+            and len(colour) == 3
+            and all(isinstance(c, int | float) and 0 <= c <= 1 for c in colour)
+        ):
             raise ParameterError("spec: background.colour must be [r, g, b] within [0, 1]")
         if not isinstance(background["relit"], bool):
-            raise ParameterError(f"spec: background.relit must be true or false, "
-                                 f"got {background['relit']!r}")  # fmt: skip
+            raise ParameterError(
+                f"spec: background.relit must be true or false, got {background['relit']!r}"
+            )
         if background["relit"] and background["type"] not in ("photo", "original"):
-            raise ParameterError("spec: background.relit relights the photo's frame; it needs "
-                                 "background.type photo or original, not "
-                                 f"{background['type']}")  # fmt: skip
+            raise ParameterError(
+                "spec: background.relit relights the photo's frame; it needs "
+                "background.type photo or original, not "
+                f"{background['type']}"
+            )
         if background["type"] == "folder":
             folder = background["folder"]
             if not folder or not Path(folder).is_dir():
@@ -282,22 +298,27 @@ class DatasetSpec:
         if d["views"] is not None:
             if not isinstance(d["views"], list) or not d["views"]:
                 raise ParameterError("spec: views must be a non-empty list of rows")
-            return [view_from_row(dict(row) if isinstance(row, dict) else {}, f"spec views[{i}]")
-                    for i, row in enumerate(d["views"])]  # fmt: skip
+            return [
+                view_from_row(dict(row) if isinstance(row, dict) else {}, f"spec views[{i}]")
+                for i, row in enumerate(d["views"])
+            ]
         poses, lights, rnd = d["poses"], d["lights"], d["random"]
         views = grid_views(
-            values(poses["yaw"], "poses.yaw"), values(poses["pitch"], "poses.pitch"),
-            values(poses["roll"], "poses.roll"), values(lights["azimuth"], "lights.azimuth"),
+            values(poses["yaw"], "poses.yaw"),
+            values(poses["pitch"], "poses.pitch"),
+            values(poses["roll"], "poses.roll"),
+            values(lights["azimuth"], "lights.azimuth"),
             values(lights["elevation"], "lights.elevation"),
-        )  # fmt: skip
+        )
         count = _int(rnd["count"], "random.count", 0, 10_000_000)
         if count:
             ranges = {
-                "yaw": span(rnd["yaw"], "random.yaw"), "pitch": span(rnd["pitch"], "random.pitch"),
+                "yaw": span(rnd["yaw"], "random.yaw"),
+                "pitch": span(rnd["pitch"], "random.pitch"),
                 "roll": span(rnd["roll"], "random.roll"),
                 "light_azimuth": span(rnd["azimuth"], "random.azimuth"),
                 "light_elevation": span(rnd["elevation"], "random.elevation"),
-            }  # fmt: skip
+            }
             views += random_views(count, ranges, d["seed"])
         return views
 

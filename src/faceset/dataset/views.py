@@ -45,7 +45,7 @@ PRESETS: dict[str, dict[str, float]] = {
         "browInnerUp_R": 0.8,
         "eyeWide_L": 0.6,
         "eyeWide_R": 0.6,
-    },  # fmt: skip
+    },
     "pucker": {"mouthPucker": 0.8},
 }
 # The expression fitted to the photo (each identity its own weights): the face as photographed.
@@ -78,14 +78,17 @@ class Expression:
         if isinstance(item, dict):
             unknown = set(item) - {"name", "weights"}
             if unknown:
-                raise ParameterError(f"expression: unknown key {sorted(unknown)[0]!r} "
-                                     "(expected name, weights)")  # fmt: skip
+                raise ParameterError(
+                    f"expression: unknown key {sorted(unknown)[0]!r} (expected name, weights)"
+                )
             name = str(item.get("name", "custom"))
             weights = item.get("weights", PRESETS.get(name))
             if not isinstance(weights, dict):
                 raise ParameterError(f"expression {name!r} needs weights {{blendshape: w}}")
-            return cls(name, tuple((str(k), _number(v, f"weight of {k}")) for k, v in
-                                   sorted(weights.items())))  # fmt: skip
+            return cls(
+                name,
+                tuple((str(k), _number(v, f"weight of {k}")) for k, v in sorted(weights.items())),
+            )
         text = str(item).strip()
         if text == PHOTOGRAPHED:
             return cls(PHOTOGRAPHED, (), photographed=True)
@@ -99,15 +102,19 @@ class Expression:
         if scale_text:
             return cls(text, ((name, scale),))
         presets = ", ".join([*PRESETS, PHOTOGRAPHED])
-        raise ParameterError(f"unknown expression {name!r}: use a preset ({presets}), "
-                             "'blendshape:weight' or a mapping")  # fmt: skip
+        raise ParameterError(
+            f"unknown expression {name!r}: use a preset ({presets}), "
+            "'blendshape:weight' or a mapping"
+        )
 
     def check(self, blendshapes: Sequence[str]) -> None:
         """Raise if the model lacks a blendshape this expression needs."""
         missing = [k for k, _ in self.weights if k not in blendshapes]
         if missing:
-            raise ParameterError(f"expression {self.name!r} needs blendshape(s) "
-                                 f"{', '.join(missing)}, which this model lacks")  # fmt: skip
+            raise ParameterError(
+                f"expression {self.name!r} needs blendshape(s) "
+                f"{', '.join(missing)}, which this model lacks"
+            )
 
 
 @dataclass(frozen=True)
@@ -133,11 +140,14 @@ class View:
             if not math.isfinite(getattr(self, name)):
                 raise ParameterError(f"view {name} must be a finite number")
         if abs(self.yaw) > 90 or abs(self.pitch) > 90:
-            raise ParameterError(f"view yaw and pitch must be within +-90 degrees, got "
-                                 f"yaw {self.yaw:g}, pitch {self.pitch:g}")  # fmt: skip
+            raise ParameterError(
+                f"view yaw and pitch must be within +-90 degrees, got "
+                f"yaw {self.yaw:g}, pitch {self.pitch:g}"
+            )
         if abs(self.light_elevation) > 90:
-            raise ParameterError(f"light elevation must be within +-90, got "
-                                 f"{self.light_elevation:g}")  # fmt: skip
+            raise ParameterError(
+                f"light elevation must be within +-90, got {self.light_elevation:g}"
+            )
         for name in OPTIONAL_COLUMNS:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0):
@@ -191,13 +201,22 @@ def span(item, what: str) -> tuple[float, float]:
     return value, value
 
 
-def grid_views(yaw: Iterable[float], pitch: Iterable[float], roll: Iterable[float],
-               azimuth: Iterable[float], elevation: Iterable[float]) -> list[View]:  # fmt: skip
+def grid_views(
+    yaw: Iterable[float],
+    pitch: Iterable[float],
+    roll: Iterable[float],
+    azimuth: Iterable[float],
+    elevation: Iterable[float],
+) -> list[View]:
     """Every pose of yaw x pitch x roll under every light of azimuth x elevation."""
     return [
         View(y, p, r, a, e, kind="grid")
-        for y in yaw for p in pitch for r in roll for a in azimuth for e in elevation
-    ]  # fmt: skip
+        for y in yaw
+        for p in pitch
+        for r in roll
+        for a in azimuth
+        for e in elevation
+    ]
 
 
 def random_views(count: int, ranges: dict[str, tuple[float, float]], seed: int) -> list[View]:
@@ -206,8 +225,10 @@ def random_views(count: int, ranges: dict[str, tuple[float, float]], seed: int) 
     rng = np.random.default_rng([seed, 0x5EED])
     columns = POSE_COLUMNS + LIGHT_COLUMNS
     draws = {c: rng.uniform(*ranges.get(c, (0.0, 0.0)), size=count) for c in columns}
-    return [View(**{c: round(float(draws[c][i]), 3) for c in columns}, kind="random")
-            for i in range(count)]  # fmt: skip
+    return [
+        View(**{c: round(float(draws[c][i]), 3) for c in columns}, kind="random")
+        for i in range(count)
+    ]
 
 
 def jittered(views: Sequence[View], count: int, degrees: float, seed: int) -> list[View]:
@@ -221,11 +242,16 @@ def jittered(views: Sequence[View], count: int, degrees: float, seed: int) -> li
         out.append(base)
         offsets = rng.uniform(-degrees, degrees, size=(count, 3))
         for dy, dp, dr in offsets:
-            out.append(replace(
-                base, yaw=float(np.clip(round(base.yaw + dy, 3), -90, 90)),
-                pitch=float(np.clip(round(base.pitch + dp, 3), -90, 90)),
-                roll=round(base.roll + dr, 3), kind="jitter", group=index,
-            ))  # fmt: skip
+            out.append(
+                replace(
+                    base,
+                    yaw=float(np.clip(round(base.yaw + dy, 3), -90, 90)),
+                    pitch=float(np.clip(round(base.pitch + dp, 3), -90, 90)),
+                    roll=round(base.roll + dr, 3),
+                    kind="jitter",
+                    group=index,
+                )
+            )
     return out
 
 
@@ -286,6 +312,5 @@ def view_to_row(view: View) -> dict:
     if view.expression.photographed:
         row["expression"] = PHOTOGRAPHED
     elif view.expression.weights:
-        row["expression"] = {"name": view.expression.name,
-                             "weights": dict(view.expression.weights)}  # fmt: skip
+        row["expression"] = {"name": view.expression.name, "weights": dict(view.expression.weights)}
     return row

@@ -61,20 +61,35 @@ class WornGlasses:
     opacity: np.ndarray  # (G,) float32
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        return {"glasses_vertices": self.vertices, "glasses_triangles": self.triangles,
-                "glasses_sources": self.sources, "glasses_opacity": self.opacity}  # fmt: skip
+        return {
+            "glasses_vertices": self.vertices,
+            "glasses_triangles": self.triangles,
+            "glasses_sources": self.sources,
+            "glasses_opacity": self.opacity,
+        }
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> WornGlasses | None:
         """The frame of an asset's arrays (popped), or None where it has none."""
         if "glasses_vertices" not in arrays:
             return None
-        return cls(arrays.pop("glasses_vertices"), arrays.pop("glasses_triangles"),
-                   arrays.pop("glasses_sources"), arrays.pop("glasses_opacity"))  # fmt: skip
+        return cls(
+            arrays.pop("glasses_vertices"),
+            arrays.pop("glasses_triangles"),
+            arrays.pop("glasses_sources"),
+            arrays.pop("glasses_opacity"),
+        )
 
     @classmethod
-    def of(cls, glasses, photo: np.ndarray, neutral: np.ndarray, landmark_vertices: np.ndarray,
-           pose: Pose, camera: Camera) -> WornGlasses | None:  # fmt: skip
+    def of(
+        cls,
+        glasses,
+        photo: np.ndarray,
+        neutral: np.ndarray,
+        landmark_vertices: np.ndarray,
+        pose: Pose,
+        camera: Camera,
+    ) -> WornGlasses | None:
         """The frame of a detection ``glasses`` (texture/glasses.py) in ``photo`` (RGB, the
         fit's frame) of the head ``neutral`` (model frame) fitted at ``pose`` by ``camera``;
         None where no frame was traced."""
@@ -103,13 +118,16 @@ class WornGlasses:
             sources.append(src)
             opacity.append(o)
             offset += len(v)
-        return cls(np.concatenate(vertices).astype(np.float32),
-                   np.concatenate(triangles).astype(np.int32),
-                   np.concatenate(sources).astype(np.float32),
-                   np.concatenate(opacity).astype(np.float32))  # fmt: skip
+        return cls(
+            np.concatenate(vertices).astype(np.float32),
+            np.concatenate(triangles).astype(np.int32),
+            np.concatenate(sources).astype(np.float32),
+            np.concatenate(opacity).astype(np.float32),
+        )
 
-    def layer(self, photo: np.ndarray, face_depth: np.ndarray, fitted: Pose, pose: Pose,
-              camera: Camera) -> Layer | None:  # fmt: skip
+    def layer(
+        self, photo: np.ndarray, face_depth: np.ndarray, fitted: Pose, pose: Pose, camera: Camera
+    ) -> Layer | None:
         """The frame at ``pose`` in front of the rendered face, whose z-buffer by ``camera``
         is ``face_depth`` (H, W; +inf where empty; MeshRenderer.render_batch's), or None
         where none of it shows; ``photo`` is the fit's photo at ``camera``'s grid (the output
@@ -117,8 +135,7 @@ class WornGlasses:
         light: made once per pose."""
         h, w = camera.height, camera.width
         at = view(self.vertices, pose, camera)
-        frame = rasterize(at.xy, at.depth, self.triangles, h, w,
-                          camera.projection == "perspective")  # fmt: skip
+        frame = rasterize(at.xy, at.depth, self.triangles, h, w, camera.projection == "perspective")
         if not frame.mask.any():
             return None
         shown = frame.mask & (frame.depth < face_depth - NEARER)
@@ -166,10 +183,14 @@ def _ribbon(points: np.ndarray, plane_z: float, half: float, closed: bool):
     """A ribbon 2 ``half`` wide in the plane about a polyline (K, 2) on it: vertices (2K, 3),
     triangles, and the vertices as their own sources."""
     k = len(points)
-    ahead = np.roll(points, -1, 0) if closed else np.vstack([points[1:], 2 * points[-1:] -
-                                                              points[-2:-1]])  # fmt: skip
-    behind = np.roll(points, 1, 0) if closed else np.vstack([2 * points[:1] - points[1:2],
-                                                              points[:-1]])  # fmt: skip
+    ahead = (
+        np.roll(points, -1, 0)
+        if closed
+        else np.vstack([points[1:], 2 * points[-1:] - points[-2:-1]])
+    )
+    behind = (
+        np.roll(points, 1, 0) if closed else np.vstack([2 * points[:1] - points[1:2], points[:-1]])
+    )
     tangent = ahead - behind
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
@@ -195,8 +216,13 @@ def _frame_colour_point(glasses, photo: np.ndarray, to_plane, plane_z: float) ->
         along = np.linspace(0.0, 1.0, 9)
         outline = np.column_stack([x0 + along * (x1 - x0), y0 + along * (y1 - y0)])
     xs, ys = outline[:, 0].astype(np.float32), outline[:, 1].astype(np.float32)
-    colours = cv2.remap(np.ascontiguousarray(photo, np.float32), xs[None], ys[None],
-                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]  # fmt: skip
+    colours = cv2.remap(
+        np.ascontiguousarray(photo, np.float32),
+        xs[None],
+        ys[None],
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )[0]
     median = np.median(colours, axis=0)
     pick = outline[int(np.argmin(np.abs(colours - median).sum(axis=1)))]
     return np.append(to_plane(pick[None])[0], plane_z)

@@ -33,9 +33,17 @@ from .chunk import ChunkResult
 from .spec import DatasetSpec
 
 METADATA_COLUMNS = (
-    "file_name", "identity", "yaw", "pitch", "roll", "light_azimuth", "light_elevation",
-    "expression", "source", "seed",
-)  # fmt: skip
+    "file_name",
+    "identity",
+    "yaw",
+    "pitch",
+    "roll",
+    "light_azimuth",
+    "light_elevation",
+    "expression",
+    "source",
+    "seed",
+)
 STATE = ".faceset"
 
 
@@ -96,9 +104,11 @@ class DatasetWriter:
         chunk) in that order; returns the number of rows."""
         count = 0
         writer = None
-        with (atomic_path(self.out / "manifest.parquet") as tmp,
-              atomic_path(self.out / "metadata.csv") as tmp_csv,
-              open(tmp_csv, "w", newline="") as fh):  # fmt: skip
+        with (
+            atomic_path(self.out / "manifest.parquet") as tmp,
+            atomic_path(self.out / "metadata.csv") as tmp_csv,
+            open(tmp_csv, "w", newline="") as fh,
+        ):
             table_csv = csv.writer(fh, lineterminator="\n")
             table_csv.writerow(METADATA_COLUMNS)
             try:
@@ -117,6 +127,7 @@ class DatasetWriter:
                 if writer is not None:
                     writer.close()
             if writer is None:
-                pq.write_table(pa.table({c: pa.array([], pa.string()) for c in METADATA_COLUMNS}),
-                               tmp)  # fmt: skip
+                pq.write_table(
+                    pa.table({c: pa.array([], pa.string()) for c in METADATA_COLUMNS}), tmp
+                )
         return count

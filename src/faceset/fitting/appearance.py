@@ -85,8 +85,9 @@ def working_view(
     y0 = box.y + box.height / 2 - side / 2
     r = size / side
     affine = np.array([[r, 0, (0.5 - x0) * r - 0.5], [0, r, (0.5 - y0) * r - 0.5]])
-    work = cv2.warpAffine(photo, affine, (size, size), flags=cv2.INTER_AREA,
-                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    work = cv2.warpAffine(
+        photo, affine, (size, size), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+    )
     work = anisotropic_diffusion(work, diffusion)
     cx, cy = camera.center
     work_camera = camera.replace(
@@ -144,8 +145,14 @@ class GBuffer:
         keep = slice(None, None, step)
         covered = len(self.pixels[keep])
         n_mask = max(1, round(self.n_mask * covered / max(len(self.pixels), 1)))
-        return GBuffer(self.pixels[keep], self.corners[keep], self.weights[keep],
-                       self.normals[keep], self.target[keep], n_mask)  # fmt: skip
+        return GBuffer(
+            self.pixels[keep],
+            self.corners[keep],
+            self.weights[keep],
+            self.normals[keep],
+            self.target[keep],
+            n_mask,
+        )
 
 
 def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, view_: WorkingView):
@@ -158,8 +165,14 @@ def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, view_: Wo
     vn = vertex_normals(out.projected.world, model.triangles)
     n = np.einsum("mk,mkc->mc", weights, vn[corners])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
-    return GBuffer(pixels, corners, weights, n.astype(np.float32),
-                   view_.image.reshape(-1, 3)[pixels], max(int(view_.mask.sum()), 1))  # fmt: skip
+    return GBuffer(
+        pixels,
+        corners,
+        weights,
+        n.astype(np.float32),
+        view_.image.reshape(-1, 3)[pixels],
+        max(int(view_.mask.sum()), 1),
+    )
 
 
 def shaded_error(g: GBuffer, colours: np.ndarray, lighting: Lighting) -> float:
@@ -222,14 +235,23 @@ class ColourCost:
 def lighting_from_vector(v: np.ndarray) -> Lighting:
     """Phong parameters (ambient RGB, directional RGB, azimuth, elevation, K_s, n)."""
     light = DirectionalLight(azimuth=float(v[6]), elevation=float(v[7]), intensity=tuple(v[3:6]))
-    return Lighting(ambient=tuple(v[:3]), lights=(light,), specular=float(v[8]),
-                    shininess=float(v[9]))  # fmt: skip
+    return Lighting(
+        ambient=tuple(v[:3]), lights=(light,), specular=float(v[8]), shininess=float(v[9])
+    )
 
 
 def lighting_to_vector(lighting: Lighting) -> np.ndarray:
     light = lighting.lights[0] if lighting.lights else DirectionalLight(intensity=(0, 0, 0))
-    return np.array([*lighting.ambient, *light.intensity, light.azimuth, light.elevation,
-                     lighting.specular, lighting.shininess])  # fmt: skip
+    return np.array(
+        [
+            *lighting.ambient,
+            *light.intensity,
+            light.azimuth,
+            light.elevation,
+            lighting.specular,
+            lighting.shininess,
+        ]
+    )
 
 
 def light_bounds() -> tuple[np.ndarray, np.ndarray]:
@@ -332,12 +354,16 @@ def linear_light(g: GBuffer, colours: np.ndarray, known: KnownLight | None = Non
             ambient, per_channel = s * total, (1.0 - s) * total
     return Lighting(
         ambient=tuple(ambient),
-        lights=(DirectionalLight(azimuth=float(np.clip(azimuth, -90, 90)),
-                                 elevation=float(np.clip(elevation, -80, 80)),
-                                 intensity=tuple(per_channel)),),
+        lights=(
+            DirectionalLight(
+                azimuth=float(np.clip(azimuth, -90, 90)),
+                elevation=float(np.clip(elevation, -80, 80)),
+                intensity=tuple(per_channel),
+            ),
+        ),
         specular=0.02,
         shininess=10.0,
-    )  # fmt: skip
+    )
 
 
 class BatchAppearance:
@@ -347,6 +373,7 @@ class BatchAppearance:
         self.renderer = MeshRenderer(model.triangles)
 
     def __call__(self, vertices, colours, scene: Scene, view_: WorkingView) -> np.ndarray:
-        images, coverage = self.renderer.render_batch(vertices, [scene] * len(vertices),
-                                                      colours=colours)  # fmt: skip
+        images, coverage = self.renderer.render_batch(
+            vertices, [scene] * len(vertices), colours=colours
+        )
         return robust_error(images, coverage, view_.image, view_.mask)

@@ -46,14 +46,82 @@ INNER_SHRINK = 1.1
 # meet at one vertex and its eyelid points fall on the eyeball, which would leave the mouth
 # and blink expressions unmeasured). A model without a table uses its iBUG vertices.
 MESH_VERTICES = {
-    "ict": (26719, np.array([
-        1640, 254, 1892, 380, 748, 765, 2199, 1497, 966, 3042, 4390, 3006, 3925, 4096, 4092,
-        3415, 3848, 432, 434, 480, 1418, 2002, 4198, 3632, 2722, 3228, 3215, 1358, 4527, 4839,
-        4857, 4561, 2088, 4556, 4282, 5328, 1507, 1542, 1537, 1528, 1518, 1511, 3742, 3751,
-        3756, 3721, 3725, 3732, 5651, 5720, 2081, 0, 4275, 6225, 6156, 6375, 6480, 5518, 5976,
-        5870, 5702, 5711, 5533, 6216, 6207, 6470, 5517, 5966,
-    ])),
-}  # fmt: skip
+    "ict": (
+        26719,
+        np.array(
+            [
+                1640,
+                254,
+                1892,
+                380,
+                748,
+                765,
+                2199,
+                1497,
+                966,
+                3042,
+                4390,
+                3006,
+                3925,
+                4096,
+                4092,
+                3415,
+                3848,
+                432,
+                434,
+                480,
+                1418,
+                2002,
+                4198,
+                3632,
+                2722,
+                3228,
+                3215,
+                1358,
+                4527,
+                4839,
+                4857,
+                4561,
+                2088,
+                4556,
+                4282,
+                5328,
+                1507,
+                1542,
+                1537,
+                1528,
+                1518,
+                1511,
+                3742,
+                3751,
+                3756,
+                3721,
+                3725,
+                3732,
+                5651,
+                5720,
+                2081,
+                0,
+                4275,
+                6225,
+                6156,
+                6375,
+                6480,
+                5518,
+                5976,
+                5870,
+                5702,
+                5711,
+                5533,
+                6216,
+                6207,
+                6470,
+                5517,
+                5966,
+            ]
+        ),
+    ),
+}
 
 
 def mesh_vertices(model: MorphableModel) -> np.ndarray | None:
@@ -91,8 +159,9 @@ class ContourMatcher:
         inner = lm[17:]
         centre = inner[:, :2].mean(axis=0)
         hull = cv2.convexHull(((inner[:, :2] - centre) * INNER_SHRINK + centre).astype(np.float32))
-        inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
-                           for x, y in mean[:, :2]])  # fmt: skip
+        inside = np.array(
+            [cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0 for x, y in mean[:, :2]]
+        )
         candidate &= ~inside
         # the silhouette is only needed near candidates: the triangles that touch one (every
         # edge with a candidate end has both its triangles among them), re-indexed

@@ -84,8 +84,9 @@ def fit_shape_to_landmarks(
         rows_.append(rows[0])
         rhs.append(rows[1])
     names = [model.expression_names[i] for i in expressions]
-    spread = np.array([EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE
-                       for n in names])  # fmt: skip
+    spread = np.array(
+        [EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE for n in names]
+    )
     prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / spread])
     solution = _bounded_ridge(np.concatenate(rows_), np.concatenate(rhs), prior**2, k_modes)
     weights_full = np.zeros(model.n_expressions)
@@ -93,8 +94,13 @@ def fit_shape_to_landmarks(
     return solution[:k_modes].astype(np.float32), weights_full.astype(np.float32)
 
 
-def _image_motion(model: MorphableModel, index: np.ndarray, pose: Pose, camera: Camera,
-                  modes: tuple[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _image_motion(
+    model: MorphableModel,
+    index: np.ndarray,
+    pose: Pose,
+    camera: Camera,
+    modes: tuple[int, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
     """The image motion (J, n, 2) of the mean's vertices ``index`` per unit coefficient (the
     first K shape modes, then the listed expressions) and their projections (n, 2) at
     ``pose``: x = base + A c, linear at fixed depths (module docstring)."""

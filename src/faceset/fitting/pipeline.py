@@ -58,8 +58,16 @@ from .silhouette import OutlineModel, fit_silhouette
 OPTIMIZERS = ("lm", "de", "de+lm")
 LANDMARKERS = ("dlib", "mediapipe")
 # Expressions fitted (by name prefix): movements of the face's shape, not of the gaze.
-FIT_EXPRESSION_PREFIXES = ("jaw", "mouth", "brow", "eyeBlink", "eyeSquint", "eyeWide", "cheek",
-                           "nose")  # fmt: skip
+FIT_EXPRESSION_PREFIXES = (
+    "jaw",
+    "mouth",
+    "brow",
+    "eyeBlink",
+    "eyeSquint",
+    "eyeWide",
+    "cheek",
+    "nose",
+)
 LANDMARK_WEIGHT = 0.05  # weight of the landmark term (in units of its noise) beside E_I
 PRIOR_WEIGHT = 0.01  # weight of |alpha|^2 / K beside E_I
 POOR_FIT_NME = 0.12  # above this landmark NME the fit is flagged as poor
@@ -140,7 +148,7 @@ class FitOptions:
             cr=self.cr,
             strategy=self.strategy,
             generations=self.generations,
-        )  # fmt: skip  (validates the DE settings)
+        )  # (validates the DE settings)
 
     @property
     def uses_de(self) -> bool:
@@ -232,10 +240,13 @@ class _Clock:
 
     def settings(self, options: FitOptions, stage: str) -> DESettings:
         return DESettings(
-            population=options.population, f=options.f, cr=options.cr,
-            strategy=options.strategy, generations=options.generations,
+            population=options.population,
+            f=options.f,
+            cr=options.cr,
+            strategy=options.strategy,
+            generations=options.generations,
             time_budget=None if self.budget is None else self.budget * self.SHARES[stage],
-        )  # fmt: skip
+        )
 
 
 def _reporter(progress: Progress | None, name: str):
@@ -280,8 +291,13 @@ class Fitter:
         self.batch = None
 
     # --- the whole fit ---------------------------------------------------------------
-    def fit(self, image, landmarks: np.ndarray | None = None, progress: Progress | None = None,
-            landmarks_source: str = "file"):  # fmt: skip
+    def fit(
+        self,
+        image,
+        landmarks: np.ndarray | None = None,
+        progress: Progress | None = None,
+        landmarks_source: str = "file",
+    ):
         """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection
         (``landmarks_source="mediapipe"``: they are MediaPipe's, fitted as its markup)."""
         started = time.perf_counter()
@@ -307,8 +323,9 @@ class Fitter:
             if options.landmarker == "mediapipe":
                 landmarks, source = mesh_landmarks(rgb, box), "mediapipe"
                 if landmarks is None:
-                    messages.append("MediaPipe's face mesh found no face in the box: dlib's "
-                                    "landmarks instead")  # fmt: skip
+                    messages.append(
+                        "MediaPipe's face mesh found no face in the box: dlib's landmarks instead"
+                    )
                     source = "dlib"
             if landmarks is None:
                 landmarks = predict_landmarks(rgb, box)
@@ -317,10 +334,12 @@ class Fitter:
 
         focal = options.focal or default_focal(width, height)
         camera = Camera(
-            width=width, height=height, focal=focal,
+            width=width,
+            height=height,
+            focal=focal,
             distance=focal * self.model_iod / max(inter_ocular(landmarks), 1.0),
             projection=options.projection,
-        )  # fmt: skip
+        )
         state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress, matcher)
         rigid.detail["detection_seconds"] = detect_seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
@@ -344,8 +363,9 @@ class Fitter:
             # the known light a model without an albedo basis explains the skin's own
             # brightness (brows, beard, a darker jaw) by its shape (KnownLight)
             g = ap.gbuffer(self.fit_model, state.vertices, state.scene(work.camera), work)
-            stages.append(self._light(state, g, rng, clock, progress, options.known_light,
-                                      "known light"))  # fmt: skip
+            stages.append(
+                self._light(state, g, rng, clock, progress, options.known_light, "known light")
+            )
 
         corr = matcher.correspondence(state.vertices, state.pose, camera, landmarks)
         reprojected = view(state.vertices[corr.vertices], state.pose, camera).xy.astype(float)
@@ -390,16 +410,29 @@ class Fitter:
             before = np.array([pose.yaw, pose.pitch, pose.roll])
             method = options.optimizer if iteration == 0 else "lm"
             pose, result = refine_pose(
-                vertices[corr.vertices], landmarks, corr.weights, pose, camera, method,
-                clock.settings(options, "rigid"), rng, self.model_iod * 3,
-            )  # fmt: skip
+                vertices[corr.vertices],
+                landmarks,
+                corr.weights,
+                pose,
+                camera,
+                method,
+                clock.settings(options, "rigid"),
+                rng,
+                self.model_iod * 3,
+            )
             curve += result.curve
             evaluations += result.evaluations
             cost = result.cost
             alpha, weights = fit_shape_to_landmarks(
-                m, corr.vertices, corr.weights, landmarks, pose, camera, self.k_modes,
+                m,
+                corr.vertices,
+                corr.weights,
+                landmarks,
+                pose,
+                camera,
+                self.k_modes,
                 self.expressions,
-            )  # fmt: skip
+            )
             vertices = m.shape(alpha, weights)
             if progress:
                 progress("rigid", iteration + 1, cost)
@@ -409,10 +442,12 @@ class Fitter:
             ):
                 break  # pose, shape and sliding jaw points have settled
         corr = matcher.correspondence(vertices, pose, camera, landmarks)
-        state = _State(camera=camera, pose=pose, alpha=alpha, weights=weights, vertices=vertices,
-                       corr=corr)  # fmt: skip
-        record = StageRecord("rigid", cost, time.perf_counter() - t0, evaluations, curve,
-                             state.scene())  # fmt: skip
+        state = _State(
+            camera=camera, pose=pose, alpha=alpha, weights=weights, vertices=vertices, corr=corr
+        )
+        record = StageRecord(
+            "rigid", cost, time.perf_counter() - t0, evaluations, curve, state.scene()
+        )
         return state, start_scene, record
 
     # --- stage I, after the pose: the outline fitted to the photo's head region ----------
@@ -430,21 +465,36 @@ class Fitter:
         _, _, _, mask = outline.outline(vertices, state.pose, state.camera)
         region = head_region(rgb, landmarks, mask)
         result = fit_silhouette(
-            full, outline, matcher, self.face_indices, landmarks, state.pose,
-            state.camera, state.alpha, state.weights, region, rgb,
-        )  # fmt: skip
+            full,
+            outline,
+            matcher,
+            self.face_indices,
+            landmarks,
+            state.pose,
+            state.camera,
+            state.alpha,
+            state.weights,
+            region,
+            rgb,
+        )
         state.alpha, state.weights = result.alpha, result.weights
         state.vertices = self.fit_model.shape(state.alpha, state.weights)
         state.corr = matcher.correspondence(state.vertices, state.pose, state.camera, landmarks)
         # the outline's mean distance from the region's edge (inter-ocular distances; None
         # where no point matched)
-        before, after = (None if np.isnan(d) else d
-                         for d in (result.distance_before, result.distance_after))  # fmt: skip
-        detail = {"rounds": result.rounds, "matched": result.matched,
-                  "outline_distance_before": before, "outline_distance_after": after}  # fmt: skip
+        before, after = (
+            None if np.isnan(d) else d for d in (result.distance_before, result.distance_after)
+        )
+        detail = {
+            "rounds": result.rounds,
+            "matched": result.matched,
+            "outline_distance_before": before,
+            "outline_distance_after": after,
+        }
         cost = float("nan") if after is None else after
-        return StageRecord("silhouette", cost, time.perf_counter() - t0, result.rounds, [],
-                           state.scene(), detail)  # fmt: skip
+        return StageRecord(
+            "silhouette", cost, time.perf_counter() - t0, result.rounds, [], state.scene(), detail
+        )
 
     # --- stage I, second half: the HSI colour transform -------------------------------
     def _colour(self, state: _State, g: ap.GBuffer, rng, clock, progress) -> StageRecord:
@@ -455,18 +505,38 @@ class Fitter:
         if self.options.uses_de:
             lower, upper = ap.colour_bounds()
             result = differential_evolution(
-                cost, lower, upper, clock.settings(self.options, "colour"), rng=rng, centre=x0,
-                spread=np.array([10.0, 0.1, 0.1, 0.2, 0.1, 0.2]), seed_members=x0[None],
+                cost,
+                lower,
+                upper,
+                clock.settings(self.options, "colour"),
+                rng=rng,
+                centre=x0,
+                spread=np.array([10.0, 0.1, 0.1, 0.2, 0.1, 0.2]),
+                seed_members=x0[None],
                 callback=_reporter(progress, "colour"),
-            )  # fmt: skip
+            )
             x0, curve, evaluations = result.x, result.curve, result.evaluations
         state.colour = x0
-        return StageRecord("colour", float(cost(x0[None])[0]), time.perf_counter() - t0,
-                           evaluations, curve, state.scene())  # fmt: skip
+        return StageRecord(
+            "colour",
+            float(cost(x0[None])[0]),
+            time.perf_counter() - t0,
+            evaluations,
+            curve,
+            state.scene(),
+        )
 
     # --- stage II: light ----------------------------------------------------------------
-    def _light(self, state: _State, g: ap.GBuffer, rng, clock, progress,
-               known: ap.KnownLight | None = None, name: str = "light") -> StageRecord:  # fmt: skip
+    def _light(
+        self,
+        state: _State,
+        g: ap.GBuffer,
+        rng,
+        clock,
+        progress,
+        known: ap.KnownLight | None = None,
+        name: str = "light",
+    ) -> StageRecord:
         """Stage II's light at the geometry of ``g``: free, or its ``known`` part kept."""
         t0 = time.perf_counter()
         colours = ap.transformed_colours(self.base_colours, state.colour)
@@ -479,10 +549,16 @@ class Fitter:
         curve, evaluations = [float(cost(x0[None])[0])], 1
         if self.options.uses_de:
             result = differential_evolution(
-                cost, lower, upper, clock.settings(self.options, "light"), rng=rng, centre=x0,
-                spread=(upper - lower) / 8, seed_members=x0[None],
+                cost,
+                lower,
+                upper,
+                clock.settings(self.options, "light"),
+                rng=rng,
+                centre=x0,
+                spread=(upper - lower) / 8,
+                seed_members=x0[None],
                 callback=_reporter(progress, name),
-            )  # fmt: skip
+            )
             x0, curve, evaluations = (
                 result.x,
                 curve + result.curve,
@@ -493,15 +569,22 @@ class Fitter:
             # on every 4th pixel and for a few steps (measured: 28.5 -> 31 dB of texture PSNR)
             fast = not self.options.uses_de
             lm_cost = ap.LightCost(g.every(4), colours, known) if fast else cost
-            polished = levenberg_marquardt(lm_cost.residuals, x0, lower, upper,
-                                           max_evaluations=8 if fast else 60)  # fmt: skip
+            polished = levenberg_marquardt(
+                lm_cost.residuals, x0, lower, upper, max_evaluations=8 if fast else 60
+            )
             evaluations += polished.evaluations
             if cost(polished.x[None])[0] <= cost(x0[None])[0]:
                 x0 = polished.x
                 curve.append(float(cost(x0[None])[0]))
         state.lighting = ap.lighting_from_vector(known.full(x0))
-        return StageRecord(name, float(cost(x0[None])[0]), time.perf_counter() - t0,
-                           evaluations, curve, state.scene())  # fmt: skip
+        return StageRecord(
+            name,
+            float(cost(x0[None])[0]),
+            time.perf_counter() - t0,
+            evaluations,
+            curve,
+            state.scene(),
+        )
 
     # --- stage III: shape and expression, then colour coefficients --------------------
     def _shape(self, state: _State, work, rng, clock, progress) -> StageRecord:
@@ -523,11 +606,20 @@ class Fitter:
             verts = m.mean[None] + (pop32 @ basis).reshape(len(pop), -1, 3)
             e_image = self.batch(verts, colours, scene, work)
             points = landmark_mean[None] + (pop32 @ landmark_basis).reshape(len(pop), -1, 3)
-            e_marks = np.array([
-                np.mean(landmark_residuals(view(p, scene.pose, work.camera).xy, work.landmarks,
-                                           corr.weights) ** 2)
-                for p in points
-            ]) / LANDMARK_NOISE**2  # fmt: skip
+            e_marks = (
+                np.array(
+                    [
+                        np.mean(
+                            landmark_residuals(
+                                view(p, scene.pose, work.camera).xy, work.landmarks, corr.weights
+                            )
+                            ** 2
+                        )
+                        for p in points
+                    ]
+                )
+                / LANDMARK_NOISE**2
+            )
             prior = np.sum(pop[:, :k] ** 2, axis=1) / max(k, 1)
             return e_image + LANDMARK_WEIGHT * e_marks + PRIOR_WEIGHT * prior
 
@@ -535,16 +627,28 @@ class Fitter:
         lower = np.concatenate([np.full(k, -4.0), np.zeros(len(expr))])
         upper = np.concatenate([np.full(k, 4.0), np.ones(len(expr))])
         result = differential_evolution(
-            cost, lower, upper, clock.settings(self.options, "shape"), rng=rng,
-            centre=x0, spread=np.concatenate([np.full(k, SHAPE_SPREAD), np.full(len(expr), 0.1)]),
-            seed_members=x0[None], callback=_reporter(progress, "shape"),
-        )  # fmt: skip
+            cost,
+            lower,
+            upper,
+            clock.settings(self.options, "shape"),
+            rng=rng,
+            centre=x0,
+            spread=np.concatenate([np.full(k, SHAPE_SPREAD), np.full(len(expr), 0.1)]),
+            seed_members=x0[None],
+            callback=_reporter(progress, "shape"),
+        )
         state.alpha = result.x[:k].astype(np.float32)
         state.weights = np.zeros(m.n_expressions, np.float32)
         state.weights[expr] = result.x[k:]
         state.vertices = m.shape(state.alpha, state.weights)
-        return StageRecord("shape", result.cost, time.perf_counter() - t0, result.evaluations,
-                           result.curve, state.scene())  # fmt: skip
+        return StageRecord(
+            "shape",
+            result.cost,
+            time.perf_counter() - t0,
+            result.evaluations,
+            result.curve,
+            state.scene(),
+        )
 
     def _albedo(self, state: _State, work, rng, clock, progress) -> StageRecord:
         t0 = time.perf_counter()
@@ -553,24 +657,44 @@ class Fitter:
         g = ap.gbuffer(m, state.vertices, state.scene(work.camera), work)
 
         def cost(pop):
-            return np.array([
-                ap.shaded_error(g, ap.transformed_colours(m.colour(b), state.colour),
-                                state.lighting)
-                + PRIOR_WEIGHT * float(b @ b) / kc
-                for b in pop
-            ])  # fmt: skip
+            return np.array(
+                [
+                    ap.shaded_error(
+                        g, ap.transformed_colours(m.colour(b), state.colour), state.lighting
+                    )
+                    + PRIOR_WEIGHT * float(b @ b) / kc
+                    for b in pop
+                ]
+            )
 
         result = differential_evolution(
-            cost, np.full(kc, -4.0), np.full(kc, 4.0), clock.settings(self.options, "albedo"),
-            rng=rng, centre=np.zeros(kc), spread=1.0, seed_members=np.zeros((1, kc)),
+            cost,
+            np.full(kc, -4.0),
+            np.full(kc, 4.0),
+            clock.settings(self.options, "albedo"),
+            rng=rng,
+            centre=np.zeros(kc),
+            spread=1.0,
+            seed_members=np.zeros((1, kc)),
             callback=_reporter(progress, "albedo"),
-        )  # fmt: skip
+        )
         state.beta = result.x.astype(np.float32)
-        return StageRecord("albedo", result.cost, time.perf_counter() - t0, result.evaluations,
-                           result.curve, state.scene())  # fmt: skip
+        return StageRecord(
+            "albedo",
+            result.cost,
+            time.perf_counter() - t0,
+            result.evaluations,
+            result.curve,
+            state.scene(),
+        )
 
 
-def fit(image, model: MorphableModel, options: FitOptions = FitOptions(), landmarks=None,
-        progress: Progress | None = None) -> FitResult:  # fmt: skip
+def fit(
+    image,
+    model: MorphableModel,
+    options: FitOptions = FitOptions(),
+    landmarks=None,
+    progress: Progress | None = None,
+) -> FitResult:
     """Fit ``model`` to one photo: ``Fitter(model, options).fit(image, landmarks)``."""
     return Fitter(model, options).fit(image, landmarks, progress)

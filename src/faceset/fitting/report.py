@@ -39,8 +39,9 @@ def render_fit(model: MorphableModel, result: FitResult, scene=None, vertices=No
     keep = model.surface_indices()
     colours = model.colour(scene.coefficients.colour or None)
     colours = transformed_colours(colours, scene.colour_transform.as_vector())
-    out = MeshRenderer(surfaces.triangles).render(vertices[keep], scene, colours=colours[keep],
-                                                  supersample=2)  # fmt: skip
+    out = MeshRenderer(surfaces.triangles).render(
+        vertices[keep], scene, colours=colours[keep], supersample=2
+    )
     return out.image, out.alpha
 
 
@@ -49,8 +50,9 @@ def draw_landmarks(image: np.ndarray, points: np.ndarray, colour, radius: int = 
         cv2.circle(image, (int(x), int(y)), radius, colour, -1, lineType=cv2.LINE_AA)
 
 
-def overlay(photo: np.ndarray, model: MorphableModel, result: FitResult, scene=None,
-            landmarks=True) -> np.ndarray:  # fmt: skip
+def overlay(
+    photo: np.ndarray, model: MorphableModel, result: FitResult, scene=None, landmarks=True
+) -> np.ndarray:
     """The fitted model blended half over the photo, with the detected (green) and the
     reprojected (red) landmarks (like Fig 5.13b). uint8 RGB."""
     render, alpha = render_fit(model, result, scene)
@@ -64,8 +66,13 @@ def overlay(photo: np.ndarray, model: MorphableModel, result: FitResult, scene=N
             draw_landmarks(out, result.reprojected, RED, r)
         else:
             s = scene
-            lm = view(model.shape(s.coefficients.shape, s.coefficients.expression)[
-                result.landmark_vertices], s.pose, s.camera).xy  # fmt: skip
+            lm = view(
+                model.shape(s.coefficients.shape, s.coefficients.expression)[
+                    result.landmark_vertices
+                ],
+                s.pose,
+                s.camera,
+            ).xy
             draw_landmarks(out, lm, RED, r)
     return out
 
@@ -85,8 +92,16 @@ def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) ->
     for stage in result.stages:
         panel = _crop(overlay(photo, model, result, scene=stage.scene), result.face_box)
         panel = cv2.resize(panel, (192, 192), interpolation=cv2.INTER_AREA)
-        cv2.putText(panel, stage.name, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255),
-                    2, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            panel,
+            stage.name,
+            (6, 18),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.55,
+            (255, 255, 255),
+            2,
+            cv2.LINE_AA,
+        )
         panels.append(panel)
     return np.concatenate(panels, axis=1)
 
@@ -133,14 +148,22 @@ def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, phot
     corners = np.arange(len(atlas_uv)).reshape(-1, 3)
     write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
     vertices = result.vertices[model.surface_indices()]
-    write_obj(out / "textured.obj", vertices, surfaces.triangles, atlas_uv, corners,
-              material_library="textured.mtl", material="face")  # fmt: skip
+    write_obj(
+        out / "textured.obj",
+        vertices,
+        surfaces.triangles,
+        atlas_uv,
+        corners,
+        material_library="textured.mtl",
+        material="face",
+    )
     write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
     return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
 
 
-def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_dir,
-             texture=None) -> Path:  # fmt: skip
+def save_fit(
+    result: FitResult, model: MorphableModel, photo: np.ndarray, out_dir, texture=None
+) -> Path:
     """Write every output of ``faceset fit`` into ``out_dir`` (the texture maps too when
     ``texture``, a :class:`~faceset.texture.extract.FaceTexture`, is given)."""
     out = Path(out_dir)
@@ -153,14 +176,17 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
         "landmarks_source": result.landmarks_source,
         "landmarks": np.round(result.landmarks, 3).tolist(),
         "reprojected_landmarks": np.round(result.reprojected, 3).tolist(),
-        "yaw": pose.yaw, "pitch": pose.pitch, "roll": pose.roll,
-        "translation": list(pose.translation), "scale": list(pose.scale),
+        "yaw": pose.yaw,
+        "pitch": pose.pitch,
+        "roll": pose.roll,
+        "translation": list(pose.translation),
+        "scale": list(pose.scale),
         "scene": scene_to_dict(result.scene),
         "landmark_nme": result.nme,
         "stages": [_stage_json(s) for s in result.stages],
         "messages": result.messages,
         "seconds": result.seconds,
-    }  # fmt: skip
+    }
     if texture is not None:
         summary["texture"] = {
             "method": texture.method,
@@ -174,12 +200,16 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
     curves = {f"curve_{s.name}": np.asarray(s.curve, float) for s in result.stages}
     with atomic_path(out / FIT_NPZ) as tmp, open(tmp, "wb") as fh:
         np.savez_compressed(
-            fh, vertices=result.vertices, landmarks=result.landmarks,
-            reprojected=result.reprojected, landmark_vertices=result.landmark_vertices,
+            fh,
+            vertices=result.vertices,
+            landmarks=result.landmarks,
+            reprojected=result.reprojected,
+            landmark_vertices=result.landmark_vertices,
             shape=np.asarray(result.scene.coefficients.shape),
             expression=np.asarray(result.scene.coefficients.expression),
-            colour=np.asarray(result.scene.coefficients.colour), **curves,
-        )  # fmt: skip
+            colour=np.asarray(result.scene.coefficients.colour),
+            **curves,
+        )
     write_landmarks(out / "landmarks.json", result.landmarks, source=result.landmarks_source)
     write_landmarks(out / "landmarks.pts", result.landmarks)
     write_image(out / "overlay.png", overlay(photo, model, result))
@@ -187,8 +217,13 @@ def save_fit(result: FitResult, model: MorphableModel, photo: np.ndarray, out_di
     learning_curves(result, out / "learning_curve.png")
     surfaces = model.surfaces()
     keep = model.surface_indices()
-    write_obj(out / "mesh.obj", result.vertices[keep], surfaces.triangles, surfaces.uv,
-              surfaces.triangle_uv)  # fmt: skip
+    write_obj(
+        out / "mesh.obj",
+        result.vertices[keep],
+        surfaces.triangles,
+        surfaces.uv,
+        surfaces.triangle_uv,
+    )
     return out
 
 
@@ -212,7 +247,7 @@ def load_fit(fit_dir: str | os.PathLike) -> FitResult:
                 list(arrays[f"curve_{s['name']}"]),
                 scene_from_dict(s["scene"]),
                 s.get("detail", {}),
-            )  # fmt: skip
+            )
             for s in summary["stages"]
         ]
         return FitResult(

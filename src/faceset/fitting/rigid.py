@@ -158,8 +158,9 @@ def refine_pose(
     curve: list[float] = []
     result = None
     if "de" in optimizer:
-        spread = np.array([15.0, 10.0, 10.0, 1.0, 1.0] + ([5.0] if pv.perspective else [])
-                          + [0.05, 0.05, 0.05])  # fmt: skip
+        spread = np.array(
+            [15.0, 10.0, 10.0, 1.0, 1.0] + ([5.0] if pv.perspective else []) + [0.05, 0.05, 0.05]
+        )
         result = differential_evolution(
             cost, lower, upper, de, rng=rng, centre=x0, spread=spread, seed_members=x0[None]
         )

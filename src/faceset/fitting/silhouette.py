@@ -101,8 +101,12 @@ class OutlineModel:
         # the inner face (the hull of brows, eyes, nose and mouth, in front): held in place
         hull = cv2.convexHull(lm[17:, :2].astype(np.float32))
         front = skin & (model.mean[:, 2] > lm[:, 2].min() - 1.0)
-        inside = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
-                           for x, y in model.mean[front, :2]])  # fmt: skip
+        inside = np.array(
+            [
+                cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0
+                for x, y in model.mean[front, :2]
+            ]
+        )
         self.interior = np.flatnonzero(front)[inside][::INTERIOR_STRIDE]
         self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
         self.triangles = model.triangles[np.all(skin[model.triangles], axis=1)].astype(np.int64)
@@ -123,8 +127,13 @@ class OutlineModel:
         xy = p.xy[rim].astype(np.float64)
         on_edge = np.abs(_sample(sdf, xy)) <= ON_EDGE
         smooth = cv2.GaussianBlur(sdf, (0, 0), NORMAL_SMOOTH)
-        grad = np.stack([_sample(cv2.Sobel(smooth, cv2.CV_32F, 1, 0), xy[on_edge]),
-                         _sample(cv2.Sobel(smooth, cv2.CV_32F, 0, 1), xy[on_edge])], 1)  # fmt: skip
+        grad = np.stack(
+            [
+                _sample(cv2.Sobel(smooth, cv2.CV_32F, 1, 0), xy[on_edge]),
+                _sample(cv2.Sobel(smooth, cv2.CV_32F, 0, 1), xy[on_edge]),
+            ],
+            1,
+        )
         norm = np.linalg.norm(grad, axis=1)
         ok = norm > 1e-6
         normals = grad[ok] / norm[ok, None]
@@ -170,12 +179,17 @@ class OutlineMatch:
         s = self.offset[self.used]
         rho = (1.0 + (s / (robust_scale * iod)) ** 2) ** -2
         w = weight * rho / max(len(s), 1)
-        return LineTargets(self.vertices[self.used], self.points[self.used] + s[:, None]
-                           * self.normals[self.used], self.normals[self.used], w)  # fmt: skip
+        return LineTargets(
+            self.vertices[self.used],
+            self.points[self.used] + s[:, None] * self.normals[self.used],
+            self.normals[self.used],
+            w,
+        )
 
 
-def match_outline(vertices, points, normals, region: np.ndarray, photo: np.ndarray,
-                  landmarks: np.ndarray) -> OutlineMatch:  # fmt: skip
+def match_outline(
+    vertices, points, normals, region: np.ndarray, photo: np.ndarray, landmarks: np.ndarray
+) -> OutlineMatch:
     """Match each outline point to the boundary of the head ``region`` (H, W) bool along its
     normal (step 2 of the module docstring) in the RGB uint8 ``photo``."""
     from ..texture.hair import skin_distance
@@ -225,12 +239,23 @@ class SilhouetteFit:
 
 
 def fit_silhouette(
-    model: MorphableModel, outline: OutlineModel, matcher, face_indices: np.ndarray,
-    landmarks: np.ndarray, pose: Pose, camera: Camera, alpha: np.ndarray, weights: np.ndarray,
-    region: np.ndarray, photo: np.ndarray, rounds: int = ROUNDS,
-    weight: float | None = None, robust_scale: float | None = None, modes: int | None = None,
+    model: MorphableModel,
+    outline: OutlineModel,
+    matcher,
+    face_indices: np.ndarray,
+    landmarks: np.ndarray,
+    pose: Pose,
+    camera: Camera,
+    alpha: np.ndarray,
+    weights: np.ndarray,
+    region: np.ndarray,
+    photo: np.ndarray,
+    rounds: int = ROUNDS,
+    weight: float | None = None,
+    robust_scale: float | None = None,
+    modes: int | None = None,
     hold: float | None = None,
-) -> SilhouetteFit:  # fmt: skip
+) -> SilhouetteFit:
     """Shape and expression (alpha, w) of the full ``model`` refitted at the fixed ``pose`` to
     the landmarks plus the outline's targets in the head ``region`` (module docstring), from
     the landmark solution (alpha, w). ``matcher`` gives the landmarks' vertices on the
@@ -260,15 +285,26 @@ def fit_silhouette(
         verts = model.shape(alpha, weights)
         vertex, points, normals, _ = outline.outline(verts, pose, camera)
         match = match_outline(vertex, points, normals, region, photo, landmarks)
-        distance = float(np.mean(np.abs(match.offset[match.used]))) / iod if match.used.any() \
-            else float("nan")  # fmt: skip
+        distance = (
+            float(np.mean(np.abs(match.offset[match.used]))) / iod
+            if match.used.any()
+            else float("nan")
+        )
         before = distance if round_ == 0 else before
         after, matched = distance, int(match.used.sum())
         if round_ == rounds or not match.used.any():
             break
         corr = matcher.correspondence(verts[face_indices], pose, camera, landmarks)
         alpha[:k], _ = fit_shape_to_landmarks(
-            part, face_indices[corr.vertices], corr.weights, landmarks, pose, camera, k, none,
-            match.targets(iod, weight, robust_scale), held if hold > 0 else None,
-        )  # fmt: skip
+            part,
+            face_indices[corr.vertices],
+            corr.weights,
+            landmarks,
+            pose,
+            camera,
+            k,
+            none,
+            match.targets(iod, weight, robust_scale),
+            held if hold > 0 else None,
+        )
     return SilhouetteFit(alpha, weights, round_, matched, before, after)

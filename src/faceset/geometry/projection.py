@@ -77,10 +77,19 @@ def _project(vertices, R, translation, camera: Camera, z_avg: float) -> Projecte
     depth = np.empty(n, np.float32)
     cx, cy = camera.center
     project_into(
-        vertices, np.asarray(R, np.float32), np.asarray(translation, np.float32),
-        float(camera.focal), float(cx), float(cy), float(camera.distance),
-        PROJECTION_CODES[camera.projection], float(z_avg), world, xy, depth,
-    )  # fmt: skip
+        vertices,
+        np.asarray(R, np.float32),
+        np.asarray(translation, np.float32),
+        float(camera.focal),
+        float(cx),
+        float(cy),
+        float(camera.distance),
+        PROJECTION_CODES[camera.projection],
+        float(z_avg),
+        world,
+        xy,
+        depth,
+    )
     if camera.projection == "perspective" and n and depth.min() <= 1e-6:
         raise ValueError("a vertex lies at or behind the perspective camera")
     return Projected(world=world, xy=xy, depth=depth)

@@ -32,16 +32,16 @@ def _rows(yaw, pitch, roll, cos, sin, radians) -> list[list]:
 
 def rotation_matrices(yaw, pitch, roll) -> np.ndarray:
     """Rotations (n, 3, 3) for arrays of angles in degrees (see the module docstring)."""
-    angles = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
-                                   for v in (yaw, pitch, roll)))  # fmt: skip
+    angles = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (yaw, pitch, roll))
+    )
     return np.moveaxis(np.array(_rows(*angles, np.cos, np.sin, np.radians)), -1, 0)
 
 
 def rotation_matrix(yaw: float, pitch: float, roll: float) -> np.ndarray:
     """The 3x3 head rotation for angles in degrees (see the module docstring); plain floats,
     since the renderer and the landmark labels call it for every image."""
-    return np.array(_rows(float(yaw), float(pitch), float(roll), math.cos, math.sin,
-                          math.radians))  # fmt: skip
+    return np.array(_rows(float(yaw), float(pitch), float(roll), math.cos, math.sin, math.radians))
 
 
 def angles_from_matrix(R: np.ndarray) -> tuple[float, float, float]:

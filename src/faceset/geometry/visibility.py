@@ -88,8 +88,12 @@ def silhouette_vertices(
     """
     edges, faces = adjacency if adjacency is not None else edge_adjacency(triangles)
     on_contour = _contour_mask(
-        np.ascontiguousarray(world, dtype=np.float64), np.ascontiguousarray(triangles),
-        edges, faces, camera.projection == "perspective", float(camera.distance),
+        np.ascontiguousarray(world, dtype=np.float64),
+        np.ascontiguousarray(triangles),
+        edges,
+        faces,
+        camera.projection == "perspective",
+        float(camera.distance),
         include_border,
-    )  # fmt: skip
+    )
     return np.flatnonzero(on_contour)

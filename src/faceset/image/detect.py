@@ -202,6 +202,8 @@ def find_face(
             f"{i}: {int(c.width)}x{int(c.height)} at ({int(c.x)}, {int(c.y)})"
             for i, c in enumerate(candidates)
         )
-        message = (f"{len(candidates)} faces found ({listing}); using {which} "
-                   "(pick another with --face INDEX)")  # fmt: skip
+        message = (
+            f"{len(candidates)} faces found ({listing}); using {which} "
+            "(pick another with --face INDEX)"
+        )
     return Detection(box, tuple(candidates), message)

@@ -30,8 +30,9 @@ def face_descriptor(rgb: np.ndarray, landmarks: np.ndarray, box: FaceBox | None 
         lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
         box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1])
     rect = dlib.rectangle(int(box.x), int(box.y), int(box.x + box.width), int(box.y + box.height))
-    shape = dlib.full_object_detection(rect, [dlib.point(int(round(x)), int(round(y)))
-                                              for x, y in landmarks])  # fmt: skip
+    shape = dlib.full_object_detection(
+        rect, [dlib.point(int(round(x)), int(round(y))) for x, y in landmarks]
+    )
     return np.array(_network().compute_face_descriptor(np.ascontiguousarray(rgb), shape))
 
 

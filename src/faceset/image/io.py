@@ -116,8 +116,14 @@ def encode_image(image: np.ndarray, suffix: str = ".png", jpeg_quality: int = 95
         params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
     else:  # fast PNG (bench/make.py): the "up" filter and Huffman coding alone, 0.6 ms at
         # 128 px against 1.1 (level 1, adaptive filters, run lengths) and 10% larger files
-        params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP,
-                  cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]  # fmt: skip
+        params = [
+            cv2.IMWRITE_PNG_COMPRESSION,
+            1,
+            cv2.IMWRITE_PNG_FILTER,
+            cv2.IMWRITE_PNG_FILTER_UP,
+            cv2.IMWRITE_PNG_STRATEGY,
+            cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
+        ]
     ok, data = cv2.imencode(suffix, pixels, params)
     if not ok:
         raise ValueError(f"cannot encode an image as {suffix}")

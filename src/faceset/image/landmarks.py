@@ -69,9 +69,11 @@ def _predict(rgb: np.ndarray, box: FaceBox) -> np.ndarray:
     import dlib
 
     rect = dlib.rectangle(
-        int(round(box.x)), int(round(box.y)),
-        int(round(box.x + box.width)), int(round(box.y + box.height)),
-    )  # fmt: skip
+        int(round(box.x)),
+        int(round(box.y)),
+        int(round(box.x + box.width)),
+        int(round(box.y + box.height)),
+    )
     shape = _predictor()(rgb, rect)
     return np.array([(p.x, p.y) for p in shape.parts()], dtype=np.float64)
 
@@ -179,8 +181,9 @@ def inter_ocular(points: np.ndarray) -> float:
     return float(np.linalg.norm(points[36] - points[45]))
 
 
-def eye_alignment(points: np.ndarray, left: tuple[float, float], right: tuple[float, float]
-                  ) -> np.ndarray:  # fmt: skip
+def eye_alignment(
+    points: np.ndarray, left: tuple[float, float], right: tuple[float, float]
+) -> np.ndarray:
     """The 2x3 similarity (rotation, uniform scale, shift) that takes the eye centres (the
     means of points 36-41, the image's left eye, and 42-47) to the pixels ``left`` and
     ``right``: the usual alignment of a face crop."""

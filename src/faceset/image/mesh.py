@@ -42,14 +42,78 @@ MIN_OVERLAP = 0.3  # a mesh whose box overlaps the chosen face box less than thi
 # near-frontal photos (Pointing'04, |pan| <= 15); inside: the mesh points nearest to dlib's
 # (brows, nose, eyes, outer lips) or by the mesh's topology (inner lips, whose closed-mouth
 # points are ambiguous by distance).
-MESH_POINTS = np.array([
-    127, 234, 93, 132, 172, 136, 149, 148, 152, 400, 378, 365, 397, 361, 323, 454, 356,  # jaw
-    70, 63, 105, 66, 55, 285, 296, 334, 293, 300,  # brows
-    168, 197, 5, 4, 240, 97, 2, 326, 460,  # nose
-    7, 160, 158, 155, 153, 144, 382, 385, 387, 249, 373, 380,  # eyes
-    61, 39, 37, 0, 267, 269, 291, 405, 314, 17, 84, 181,  # outer lips
-    78, 82, 13, 312, 308, 317, 14, 87,  # inner lips
-])  # fmt: skip
+MESH_POINTS = np.array(
+    [
+        127,
+        234,
+        93,
+        132,
+        172,
+        136,
+        149,
+        148,
+        152,
+        400,
+        378,
+        365,
+        397,
+        361,
+        323,
+        454,
+        356,  # jaw
+        70,
+        63,
+        105,
+        66,
+        55,
+        285,
+        296,
+        334,
+        293,
+        300,  # brows
+        168,
+        197,
+        5,
+        4,
+        240,
+        97,
+        2,
+        326,
+        460,  # nose
+        7,
+        160,
+        158,
+        155,
+        153,
+        144,
+        382,
+        385,
+        387,
+        249,
+        373,
+        380,  # eyes
+        61,
+        39,
+        37,
+        0,
+        267,
+        269,
+        291,
+        405,
+        314,
+        17,
+        84,
+        181,  # outer lips
+        78,
+        82,
+        13,
+        312,
+        308,
+        317,
+        14,
+        87,  # inner lips
+    ]
+)
 
 
 def available() -> bool:
@@ -71,8 +135,9 @@ def _graph_path() -> str:
         ) from None
     path = face_mesh._BINARYPB_FILE_PATH
     root = os.path.dirname(face_mesh.__file__)
-    model = os.path.join(root, "..", "..", "modules", "face_landmark",
-                         "face_landmark_with_attention.tflite")  # fmt: skip
+    model = os.path.join(
+        root, "..", "..", "modules", "face_landmark", "face_landmark_with_attention.tflite"
+    )
     if not os.path.isfile(model):
         raise FacesetError(
             "this mediapipe bundles no face mesh model (releases after 0.10.14 download them "
@@ -119,10 +184,13 @@ def _solution():
     with _quiet_stderr():
         solution = FaceMesh(
             binary_graph_path=graph,
-            side_inputs={"num_faces": MAX_FACES, "with_attention": True,
-                         "use_prev_landmarks": False},
+            side_inputs={
+                "num_faces": MAX_FACES,
+                "with_attention": True,
+                "use_prev_landmarks": False,
+            },
             outputs=["multi_face_landmarks"],
-        )  # fmt: skip
+        )
     atexit.register(_close, solution)
     return solution
 

@@ -37,13 +37,29 @@ _nose = [(0.0, 3.2), (0.0, 2.1), (0.0, 1.0), (0.0, -0.2)]
 _nostrils = [(-1.4, -1.3), (-0.7, -1.6), (0.0, -1.8), (0.7, -1.6), (1.4, -1.3)]
 _right_eye = [(-4.4, 3.0), (-3.7, 3.4), (-2.7, 3.4), (-2.0, 3.0), (-2.7, 2.6), (-3.7, 2.6)]
 _outer_mouth = [
-    (-2.5, -4.3), (-1.6, -3.7), (-0.6, -3.4), (0.0, -3.5), (0.6, -3.4), (1.6, -3.7),
-    (2.5, -4.3), (1.6, -4.9), (0.6, -5.3), (0.0, -5.3), (-0.6, -5.3), (-1.6, -4.9),
-]  # fmt: skip
+    (-2.5, -4.3),
+    (-1.6, -3.7),
+    (-0.6, -3.4),
+    (0.0, -3.5),
+    (0.6, -3.4),
+    (1.6, -3.7),
+    (2.5, -4.3),
+    (1.6, -4.9),
+    (0.6, -5.3),
+    (0.0, -5.3),
+    (-0.6, -5.3),
+    (-1.6, -4.9),
+]
 _inner_mouth = [
-    (-1.9, -4.3), (-0.7, -4.0), (0.0, -4.0), (0.7, -4.0),
-    (1.9, -4.3), (0.7, -4.6), (0.0, -4.6), (-0.7, -4.6),
-]  # fmt: skip
+    (-1.9, -4.3),
+    (-0.7, -4.0),
+    (0.0, -4.0),
+    (0.7, -4.0),
+    (1.9, -4.3),
+    (0.7, -4.6),
+    (0.0, -4.6),
+    (-0.7, -4.6),
+]
 
 
 def _mirror(points):
@@ -174,8 +190,9 @@ def _orthonormal_modes(fields: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
 
 def _shape_fields(points, normals, front, rng, count):
     x, y, z = (points / np.array(RADII)).T
-    exponents = [(a, b, c) for a in range(4) for b in range(4) for c in range(4)
-                 if 0 < a + b + c <= 3]  # fmt: skip
+    exponents = [
+        (a, b, c) for a in range(4) for b in range(4) for c in range(4) if 0 < a + b + c <= 3
+    ]
     # a scalar field even in x displaces the head symmetrically, an odd one asymmetrically
     even = [x**a * y**b * z**c for a, b, c in exponents if a % 2 == 0]
     odd = [x**a * y**b * z**c for a, b, c in exponents if a % 2 == 1]

@@ -38,8 +38,13 @@ class LevelOfDetail:
 def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
     """The chart (connected texture island) of each triangle, (T,) int."""
     t = len(triangles)
-    keys = np.concatenate([triangles.reshape(-1, 1).astype(np.float64),
-                           np.round(corner_uv.reshape(-1, 2), UV_DIGITS)], axis=1)  # fmt: skip
+    keys = np.concatenate(
+        [
+            triangles.reshape(-1, 1).astype(np.float64),
+            np.round(corner_uv.reshape(-1, 2), UV_DIGITS),
+        ],
+        axis=1,
+    )
     _, corner_id = np.unique(keys, axis=0, return_inverse=True)
     corner_id = corner_id.ravel()
     owner = np.repeat(np.arange(t), 3)
@@ -50,8 +55,13 @@ def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
     return labels[:t]
 
 
-def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray, cell: float,
-            deltas: np.ndarray | None = None) -> LevelOfDetail:  # fmt: skip
+def cluster(
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    corner_uv: np.ndarray,
+    cell: float,
+    deltas: np.ndarray | None = None,
+) -> LevelOfDetail:
     """Cluster ``vertices`` (N, 3) on a grid of ``cell`` (model units) and remap the mesh.
 
     ``deltas`` (E, N, 3): the offsets of expressions the mesh will be rendered with. Vertices
@@ -80,8 +90,11 @@ def cluster(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray, 
     cluster_of = np.full(len(vertices), -1, np.int64)
     cluster_of[used] = member_cluster
     coarse = cluster_of[triangles]
-    keep = ((coarse[:, 0] != coarse[:, 1]) & (coarse[:, 1] != coarse[:, 2])
-            & (coarse[:, 0] != coarse[:, 2]))  # fmt: skip
+    keep = (
+        (coarse[:, 0] != coarse[:, 1])
+        & (coarse[:, 1] != coarse[:, 2])
+        & (coarse[:, 0] != coarse[:, 2])
+    )
     charts = texture_charts(triangles, corner_uv)
     # UV of each (cluster, chart): that of the fine corner nearest the representative (a mean
     # of UVs could fall between the islands of one chart, on texels nothing was painted on)

@@ -20,8 +20,9 @@ def morton_codes(points: np.ndarray) -> np.ndarray:
     """Z-order codes (N,) of 3D points: the bits of their quantised x, y, z interleaved."""
     lo = points.min(axis=0)
     extent = max(float(np.ptp(points, axis=0).max()), 1e-12)
-    q = np.clip(((points - lo) / extent * (2**MORTON_BITS - 1)).astype(np.int64), 0,
-                2**MORTON_BITS - 1)  # fmt: skip
+    q = np.clip(
+        ((points - lo) / extent * (2**MORTON_BITS - 1)).astype(np.int64), 0, 2**MORTON_BITS - 1
+    )
     codes = np.zeros(len(points), dtype=np.int64)
     for bit in range(MORTON_BITS):
         for axis in range(3):
@@ -29,8 +30,9 @@ def morton_codes(points: np.ndarray) -> np.ndarray:
     return codes
 
 
-def occlusion_order(vertices: np.ndarray, triangles: np.ndarray,
-                    inner: np.ndarray) -> tuple[np.ndarray, int]:  # fmt: skip
+def occlusion_order(
+    vertices: np.ndarray, triangles: np.ndarray, inner: np.ndarray
+) -> tuple[np.ndarray, int]:
     """(order, occluders): a permutation of the triangles, outer ones first, and how many
     outer triangles there are (``MeshRenderer(triangles[order], ..., occluders=...)``)."""
     inner = np.asarray(inner, dtype=bool)

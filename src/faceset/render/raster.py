@@ -37,8 +37,9 @@ class Raster:
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def _draw_triangles(xy, depth, triangles, first, last, perspective, cull_back, depth_buf, tri_buf,
-                    bary_buf):  # fmt: skip
+def _draw_triangles(
+    xy, depth, triangles, first, last, perspective, cull_back, depth_buf, tri_buf, bary_buf
+):
     """Rasterize triangles ``first`` to ``last - 1`` (see :func:`rasterize_into`)."""
     height, width = depth_buf.shape
     for t in range(first, last):
@@ -121,8 +122,9 @@ def _run_hidden(xy, depth, triangles, first, last, depth_buf):
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf,
-                   bary_buf):  # fmt: skip
+def rasterize_into(
+    xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
+):
     """Rasterize into preallocated buffers (depth_buf must hold +inf, tri_buf -1).
 
     ``cull_back`` skips triangles whose front (counter-clockwise in model space) faces away
@@ -137,13 +139,24 @@ def rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, dept
     """
     n = triangles.shape[0]
     occluders = min(occluders, n)
-    _draw_triangles(xy, depth, triangles, 0, occluders, perspective, cull_back, depth_buf,
-                    tri_buf, bary_buf)  # fmt: skip
+    _draw_triangles(
+        xy, depth, triangles, 0, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
+    )
     for first in range(occluders, n, OCCLUSION_RUN):
         last = min(first + OCCLUSION_RUN, n)
         if not _run_hidden(xy, depth, triangles, first, last, depth_buf):
-            _draw_triangles(xy, depth, triangles, first, last, perspective, cull_back,
-                            depth_buf, tri_buf, bary_buf)  # fmt: skip
+            _draw_triangles(
+                xy,
+                depth,
+                triangles,
+                first,
+                last,
+                perspective,
+                cull_back,
+                depth_buf,
+                tri_buf,
+                bary_buf,
+            )
 
 
 def empty_buffers(height: int, width: int, batch: int | None = None, clear: bool = False):

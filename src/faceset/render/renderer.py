@@ -32,18 +32,42 @@ DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def _render_into(
-    xy, depth, world, normals, triangles, occluders, corner_uv, texture, colours, use_texture,
-    perspective, cull_back, camera_z, ambient, directions, intensities, ks, shininess, sh, use_sh,
-    shadow_size, image, coverage, depth_buf, tri_buf, bary_buf,
-):  # fmt: skip
+    xy,
+    depth,
+    world,
+    normals,
+    triangles,
+    occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    shadow_size,
+    image,
+    coverage,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
     """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1]);
     ``shadow_size`` > 0: the lights cast shadows, from depth maps of that many texels a side."""
     depth_buf[:] = np.inf
     tri_buf[:] = -1
     image[:] = 0.0
     coverage[:] = 0.0
-    rasterize_into(xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf,
-                   bary_buf)  # fmt: skip
+    rasterize_into(
+        xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
+    )
     height, width = tri_buf.shape
     albedo = np.empty(4, dtype=np.float32)  # RGB and, with a 4-channel texture, opacity
     diffuse = np.empty(3, dtype=np.float32)
@@ -60,10 +84,18 @@ def _render_into(
         map_bary = np.empty((side, side, 3), dtype=np.float32)
         for j in range(n_lights):
             texels[j] = shadow_map_into(
-                world, triangles, occluders, directions[j, 0], directions[j, 1],
-                directions[j, 2], light_xy[j], light_depth[j], shadow_maps[j], map_triangles,
+                world,
+                triangles,
+                occluders,
+                directions[j, 0],
+                directions[j, 1],
+                directions[j, 2],
+                light_xy[j],
+                light_depth[j],
+                shadow_maps[j],
+                map_triangles,
                 map_bary,
-            )  # fmt: skip
+            )
     for row in range(height):
         for col in range(width):
             t = tri_buf[row, col]
@@ -111,12 +143,28 @@ def _render_into(
                         b0 * light_xy[j, i0, 0] + b1 * light_xy[j, i1, 0] + b2 * light_xy[j, i2, 0],
                         b0 * light_xy[j, i0, 1] + b1 * light_xy[j, i1, 1] + b2 * light_xy[j, i2, 1],
                         b0 * light_depth[j, i0] + b1 * light_depth[j, i1] + b2 * light_depth[j, i2],
-                        cos_to_light, shadow_maps[j], texels[j],
-                    )  # fmt: skip
+                        cos_to_light,
+                        shadow_maps[j],
+                        texels[j],
+                    )
             shading_terms_into(
-                nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh,
-                use_sh, lit, diffuse, specular,
-            )  # fmt: skip
+                nx,
+                ny,
+                nz,
+                vx,
+                vy,
+                vz,
+                ambient,
+                directions,
+                intensities,
+                ks,
+                shininess,
+                sh,
+                use_sh,
+                lit,
+                diffuse,
+                specular,
+            )
             coverage[row, col] = opacity
             for k in range(3):
                 shaded = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
@@ -141,26 +189,89 @@ def _transform_normals_into(model_normals, M, out):
 
 @numba.njit(cache=True, parallel=True, **KERNEL_OPTIONS)
 def _render_batch_into(
-    vertices, R, translation, z_avg, focal, cx, cy, projection_code, triangles, occluders,
-    corner_uv, texture, colours, use_texture, cull_back, camera_z, ambient, directions,
-    intensities, ks, shininess, sh, use_sh, shadow_size, model_normals, normal_maps, xy, depth,
-    world, normals, image, coverage, depth_buf, tri_buf, bary_buf,
-):  # fmt: skip
+    vertices,
+    R,
+    translation,
+    z_avg,
+    focal,
+    cx,
+    cy,
+    projection_code,
+    triangles,
+    occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    shadow_size,
+    model_normals,
+    normal_maps,
+    xy,
+    depth,
+    world,
+    normals,
+    image,
+    coverage,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
     for b in numba.prange(vertices.shape[0]):
         project_into(
-            vertices[b], R[b], translation[b], focal, cx, cy, camera_z, projection_code,
-            z_avg[b], world[b], xy[b], depth[b],
-        )  # fmt: skip
+            vertices[b],
+            R[b],
+            translation[b],
+            focal,
+            cx,
+            cy,
+            camera_z,
+            projection_code,
+            z_avg[b],
+            world[b],
+            xy[b],
+            depth[b],
+        )
         if model_normals.shape[0] > 0:
             _transform_normals_into(model_normals, normal_maps[b], normals[b])
         else:
             _vertex_normals_into(world[b], triangles, normals[b])
         _render_into(
-            xy[b], depth[b], world[b], normals[b], triangles, occluders, corner_uv, texture,
-            colours[b], use_texture, projection_code == 2, cull_back, camera_z, ambient[b],
-            directions[b], intensities[b], ks[b], shininess[b], sh[b], use_sh[b],
-            shadow_size[b], image[b], coverage[b], depth_buf[b], tri_buf[b], bary_buf[b],
-        )  # fmt: skip
+            xy[b],
+            depth[b],
+            world[b],
+            normals[b],
+            triangles,
+            occluders,
+            corner_uv,
+            texture,
+            colours[b],
+            use_texture,
+            projection_code == 2,
+            cull_back,
+            camera_z,
+            ambient[b],
+            directions[b],
+            intensities[b],
+            ks[b],
+            shininess[b],
+            sh[b],
+            use_sh[b],
+            shadow_size[b],
+            image[b],
+            coverage[b],
+            depth_buf[b],
+            tri_buf[b],
+            bary_buf[b],
+        )
 
 
 def _shadow_size(light: LightingArrays, camera: Camera) -> int:
@@ -204,9 +315,12 @@ class MeshRenderer:
     """
 
     def __init__(
-        self, triangles: np.ndarray, corner_uv: np.ndarray | None = None, cull_back: bool = True,
+        self,
+        triangles: np.ndarray,
+        corner_uv: np.ndarray | None = None,
+        cull_back: bool = True,
         occluders: int | None = None,
-    ):  # fmt: skip
+    ):
         self.triangles = np.ascontiguousarray(triangles, dtype=np.int32)
         self.occluders = len(self.triangles) if occluders is None else int(occluders)
         if corner_uv is None:
@@ -261,13 +375,33 @@ class MeshRenderer:
         coverage = np.empty((fine.height, fine.width), dtype=np.float32)
         depth_buf, tri_buf, bary_buf = empty_buffers(fine.height, fine.width)
         _render_into(
-            projected.xy, projected.depth, projected.world, normals, self.triangles,
-            self.occluders, self.corner_uv, texture_arr, colour_arr, use_texture,
-            camera.projection == "perspective", self.cull_back, np.float32(camera.distance),
-            light.ambient, light.directions, light.intensities, light.specular, light.shininess,
-            light.sh, light.use_sh, _shadow_size(light, fine), image, coverage, depth_buf,
-            tri_buf, bary_buf,
-        )  # fmt: skip
+            projected.xy,
+            projected.depth,
+            projected.world,
+            normals,
+            self.triangles,
+            self.occluders,
+            self.corner_uv,
+            texture_arr,
+            colour_arr,
+            use_texture,
+            camera.projection == "perspective",
+            self.cull_back,
+            np.float32(camera.distance),
+            light.ambient,
+            light.directions,
+            light.intensities,
+            light.specular,
+            light.shininess,
+            light.sh,
+            light.use_sh,
+            _shadow_size(light, fine),
+            image,
+            coverage,
+            depth_buf,
+            tri_buf,
+            bary_buf,
+        )
         image = downsample(image, supersample)
         alpha = downsample(coverage, supersample)
         if supersample > 1:
@@ -345,11 +479,40 @@ class MeshRenderer:
         depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width, batch)
         cx, cy = camera.center
         _render_batch_into(
-            vertices, R, translation, z_avg, float(camera.focal), float(cx), float(cy),
-            PROJECTION_CODES[camera.projection], self.triangles, self.occluders, self.corner_uv,
-            texture_arr, colour_arr, use_texture, self.cull_back, np.float32(camera.distance),
-            ambient, directions, intensities, ks, shininess, sh, use_sh, shadow_size,
-            model_normals, normal_maps, xy, depth, world, normals, image, coverage, depth_buf,
-            tri_buf, bary_buf,
-        )  # fmt: skip
+            vertices,
+            R,
+            translation,
+            z_avg,
+            float(camera.focal),
+            float(cx),
+            float(cy),
+            PROJECTION_CODES[camera.projection],
+            self.triangles,
+            self.occluders,
+            self.corner_uv,
+            texture_arr,
+            colour_arr,
+            use_texture,
+            self.cull_back,
+            np.float32(camera.distance),
+            ambient,
+            directions,
+            intensities,
+            ks,
+            shininess,
+            sh,
+            use_sh,
+            shadow_size,
+            model_normals,
+            normal_maps,
+            xy,
+            depth,
+            world,
+            normals,
+            image,
+            coverage,
+            depth_buf,
+            tri_buf,
+            bary_buf,
+        )
         return (image, coverage, depth_buf) if with_depth else (image, coverage)

@@ -100,9 +100,23 @@ def sh_irradiance(nx, ny, nz, sh, c):
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def shading_terms_into(
-    nx, ny, nz, vx, vy, vz, ambient, directions, intensities, ks, shininess, sh, use_sh, lit,
-    diffuse, specular,
-):  # fmt: skip
+    nx,
+    ny,
+    nz,
+    vx,
+    vy,
+    vz,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    lit,
+    diffuse,
+    specular,
+):
     """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V; light j's
     terms are scaled by ``lit[j]`` (1 unshadowed, 0 in its cast shadow: render/shadow.py)."""
     for c in range(3):

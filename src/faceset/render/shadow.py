@@ -49,8 +49,9 @@ def light_axes(lx, ly, lz):
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def shadow_map_into(world, triangles, occluders, lx, ly, lz, light_xy, light_depth, depth_buf,
-                    tri_buf, bary_buf):  # fmt: skip
+def shadow_map_into(
+    world, triangles, occluders, lx, ly, lz, light_xy, light_depth, depth_buf, tri_buf, bary_buf
+):
     """Project ``world`` (N, 3) into the light's grid (``light_xy``, ``light_depth``) and
     rasterize its depth map into ``depth_buf`` (S, S). Returns the texel size."""
     ux, uy, uz, vx, vy, vz = light_axes(lx, ly, lz)
@@ -75,8 +76,9 @@ def shadow_map_into(world, triangles, occluders, lx, ly, lz, light_xy, light_dep
         light_xy[i, 1] = (v_hi - light_xy[i, 1]) / texel + 1.0
     depth_buf[:] = np.inf
     tri_buf[:] = -1
-    rasterize_into(light_xy, light_depth, triangles, occluders, False, True, depth_buf, tri_buf,
-                   bary_buf)  # fmt: skip
+    rasterize_into(
+        light_xy, light_depth, triangles, occluders, False, True, depth_buf, tri_buf, bary_buf
+    )
     return texel
 
 

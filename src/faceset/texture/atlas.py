@@ -65,8 +65,9 @@ def _raster_corners(corner_uv: np.ndarray, height: int, width: int):
     """Rasterise triangles given by their corners' texture coordinates (T, 3, 2) in [0, 1]
     onto an (height, width) grid: texel (row, col) at u = col / (W - 1), v = 1 - row / (H - 1)
     (``render.texture``)."""
-    xy = np.stack([corner_uv[..., 0] * (width - 1), (1.0 - corner_uv[..., 1]) * (height - 1)],
-                  axis=-1).reshape(-1, 2)  # fmt: skip
+    xy = np.stack(
+        [corner_uv[..., 0] * (width - 1), (1.0 - corner_uv[..., 1]) * (height - 1)], axis=-1
+    ).reshape(-1, 2)
     triangles = np.arange(len(xy)).reshape(-1, 3)
     return rasterize(xy, np.zeros(len(xy)), triangles, height, width)
 

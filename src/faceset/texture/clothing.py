@@ -34,13 +34,15 @@ def neck_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> 
     marks = model.mean[model.landmarks].astype(np.float64)
     y, z = points[..., 1], points[..., 2]
     with np.errstate(invalid="ignore"):
-        behind_jaw = (y < marks[[2, 14], 1].mean()) & (y > marks[8, 1]) & (
-            z < marks[[4, 12], 2].mean())  # fmt: skip
+        behind_jaw = (
+            (y < marks[[2, 14], 1].mean()) & (y > marks[8, 1]) & (z < marks[[4, 12], 2].mean())
+        )
     return texels.covered & behind_jaw
 
 
-def clothing_texels(albedo: np.ndarray, seen: np.ndarray, neck: np.ndarray,
-                    cheeks: np.ndarray) -> np.ndarray:  # fmt: skip
+def clothing_texels(
+    albedo: np.ndarray, seen: np.ndarray, neck: np.ndarray, cheeks: np.ndarray
+) -> np.ndarray:
     """(H, W) bool: the seen neck texels that are not skin (step 2)."""
     candidates = seen & neck
     clothing = np.zeros(seen.shape, bool)

@@ -84,8 +84,18 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     scalp, cheeks = scalp_and_cheeks(texels, surfaces, points)
     neck = neck_texels(texels, surfaces, points) & ~scalp & ~part
     opaque = (face_texels(texels, surfaces, points) & ~neck) | part
-    return PreparedAtlas(surfaces, model.surface_indices(), texels, mirror, part, painted,
-                         scalp & ~part, cheeks & ~part, neck, opaque)  # fmt: skip
+    return PreparedAtlas(
+        surfaces,
+        model.surface_indices(),
+        texels,
+        mirror,
+        part,
+        painted,
+        scalp & ~part,
+        cheeks & ~part,
+        neck,
+        opaque,
+    )
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
@@ -106,10 +116,17 @@ def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray,
 
 
 def extract_texture(
-    photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
-    landmarks: np.ndarray | None = None, landmark_vertices: np.ndarray | None = None,
-    size: int = 512, method: str = "projection", segment: bool = True, glasses: bool = True,
-) -> FaceTexture:  # fmt: skip
+    photo: np.ndarray,
+    model: MorphableModel,
+    vertices: np.ndarray,
+    scene: Scene,
+    landmarks: np.ndarray | None = None,
+    landmark_vertices: np.ndarray | None = None,
+    size: int = 512,
+    method: str = "projection",
+    segment: bool = True,
+    glasses: bool = True,
+) -> FaceTexture:
     """Texture maps of the surfaces of ``model`` fitted as ``vertices`` (full model) under
     ``scene`` (the photo's camera, pose and fitted light) from an RGB uint8 or float photo.
 
@@ -132,14 +149,14 @@ def extract_texture(
     if glasses and landmarks is not None:
         frames = find_glasses(photo, np.asarray(landmarks, float))
     exclude = frames.mask if frames is not None and frames.detected else None
-    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region,
-                          exclude)  # fmt: skip
+    sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region, exclude)
     colour_seen, weight = sample.colour, sample.weight
     if method == "mls":
         if landmarks is None or landmark_vertices is None:
             raise ValueError("the MLS mapping needs the landmarks and their model vertices")
-        colour_seen, weight = _mls_colour(photo, surfaces, texels, keep, landmarks,
-                                          landmark_vertices)  # fmt: skip
+        colour_seen, weight = _mls_colour(
+            photo, surfaces, texels, keep, landmarks, landmark_vertices
+        )
     covered = texels.covered
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
     albedo_seen = np.zeros_like(colour_seen)
@@ -156,8 +173,9 @@ def extract_texture(
     albedo_seen /= light_scale
     lighting = _scaled(scene.lighting, light_scale)
     # the texture and the albedo side by side (six channels): one merge and one fill for both
-    maps, seen = symmetric_merge(np.concatenate([colour_seen, albedo_seen], axis=2), weight,
-                                 atlas.mirror)  # fmt: skip
+    maps, seen = symmetric_merge(
+        np.concatenate([colour_seen, albedo_seen], axis=2), weight, atlas.mirror
+    )
     # eyes, teeth and mouth: the photo where it saw them (the person's own eyes), the model's
     # painted colours elsewhere; the smooth fill is for skin only
     part = atlas.part
@@ -168,8 +186,9 @@ def extract_texture(
         # other lens), so it fills from the skin around it
         unknown |= sample.excluded & ~part
     known &= ~unknown
-    opacity = texture_opacity(texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror,
-                              atlas.opaque)  # fmt: skip
+    opacity = texture_opacity(
+        texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque
+    )
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
@@ -188,14 +207,20 @@ def extract_texture(
         maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
     texture, albedo = maps[..., :3], maps[..., 3:]
     return FaceTexture(
-        texture=np.clip(texture, 0, 1), albedo=np.clip(albedo, 0, 1),
-        visibility=weight.astype(np.float32), texels=texels, method=method, lighting=lighting,
-        glasses=frames, opacity=opacity,
-    )  # fmt: skip
+        texture=np.clip(texture, 0, 1),
+        albedo=np.clip(albedo, 0, 1),
+        visibility=weight.astype(np.float32),
+        texels=texels,
+        method=method,
+        lighting=lighting,
+        glasses=frames,
+        opacity=opacity,
+    )
 
 
-def _trusted_albedo(albedo: np.ndarray, diffuse: np.ndarray, covered: np.ndarray,
-                    seen: np.ndarray) -> np.ndarray:  # fmt: skip
+def _trusted_albedo(
+    albedo: np.ndarray, diffuse: np.ndarray, covered: np.ndarray, seen: np.ndarray
+) -> np.ndarray:
     """The de-lit albedo (H, W, 3) where the photo's light reached the surface, its
     surroundings' where it barely did; ``diffuse`` (M, 3) at the ``covered`` texels, ``seen``
     (H, W) the texels the photo saw.

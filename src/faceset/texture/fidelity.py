@@ -18,21 +18,30 @@ from ..scene import Scene
 from .extract import FaceTexture
 
 
-def rerender(model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture,
-             photo: np.ndarray) -> np.ndarray:  # fmt: skip
+def rerender(
+    model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture, photo: np.ndarray
+) -> np.ndarray:
     """The albedo-textured face under the fitted scene (with the texture's light scale),
     composited over the photo."""
     surfaces = model.surfaces()
     out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
-        vertices[model.surface_indices()], scene.replace(lighting=maps.lighting),
-        texture=maps.albedo, supersample=2,
+        vertices[model.surface_indices()],
+        scene.replace(lighting=maps.lighting),
+        texture=maps.albedo,
+        supersample=2,
         background=photo,
-    )  # fmt: skip
+    )
     return out.image
 
 
-def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, scene: Scene,
-             maps: FaceTexture, landmarks: np.ndarray) -> dict:  # fmt: skip
+def fidelity(
+    photo: np.ndarray,
+    model: MorphableModel,
+    vertices: np.ndarray,
+    scene: Scene,
+    maps: FaceTexture,
+    landmarks: np.ndarray,
+) -> dict:
     """PSNR (dB) and SSIM of the re-render against the photo inside the face mask, and the
     round-trip identity distance: dlib's descriptor of the re-render (its own landmarks, or
     the photo's where none are found) against the photo's.
@@ -51,12 +60,20 @@ def fidelity(photo: np.ndarray, model: MorphableModel, vertices: np.ndarray, sce
         render_landmarks = predict_landmarks(image8, find_face(image8).box)
     except NoFaceError:
         render_landmarks = landmarks
-    identity = descriptor_distance(face_descriptor(photo8, landmarks),
-                                   face_descriptor(image8, render_landmarks))  # fmt: skip
-    out = {"psnr": psnr(image, photo, mask), "ssim": ssim(image, photo, mask),
-           "identity_distance": identity, "mask_pixels": int(mask.sum())}  # fmt: skip
+    identity = descriptor_distance(
+        face_descriptor(photo8, landmarks), face_descriptor(image8, render_landmarks)
+    )
+    out = {
+        "psnr": psnr(image, photo, mask),
+        "ssim": ssim(image, photo, mask),
+        "identity_distance": identity,
+        "mask_pixels": int(mask.sum()),
+    }
     if frames is not None:
-        out["glasses"] = {"detected": bool(frames.detected), "score": float(frames.score),
-                          "rim_score": float(frames.rim_score),
-                          "frame_pixels": int(frames.mask.sum())}  # fmt: skip
+        out["glasses"] = {
+            "detected": bool(frames.detected),
+            "score": float(frames.score),
+            "rim_score": float(frames.rim_score),
+            "frame_pixels": int(frames.mask.sum()),
+        }
     return out

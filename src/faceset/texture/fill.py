@@ -56,8 +56,11 @@ def symmetric_merge(colour: np.ndarray, weight: np.ndarray, mirror: np.ndarray):
     mc = at_mirror(colour, mirror).reshape(flat_c.shape)
     a, b = flat_w**2, (mw * (1.0 - flat_w)) ** 2
     total = a + b
-    merged = np.where(total[:, None] > 0, (a[:, None] * flat_c + b[:, None] * mc)
-                      / np.maximum(total, 1e-12)[:, None], 0.0)  # fmt: skip
+    merged = np.where(
+        total[:, None] > 0,
+        (a[:, None] * flat_c + b[:, None] * mc) / np.maximum(total, 1e-12)[:, None],
+        0.0,
+    )
     return merged.reshape(colour.shape).astype(np.float32), np.maximum(flat_w, mw).reshape(
         weight.shape
     )

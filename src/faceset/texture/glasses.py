@@ -107,8 +107,9 @@ def _alignment(landmarks: np.ndarray) -> np.ndarray:
     """The 2x3 similarity from the photo to the aligned crop (eyes level, at its upper third,
     ``CROP_EYE_DISTANCE`` apart)."""
     half = CROP_EYE_DISTANCE / 2
-    return eye_alignment(landmarks, (CROP_SIZE / 2 - half, CROP_SIZE / 3),
-                         (CROP_SIZE / 2 + half, CROP_SIZE / 3))  # fmt: skip
+    return eye_alignment(
+        landmarks, (CROP_SIZE / 2 - half, CROP_SIZE / 3), (CROP_SIZE / 2 + half, CROP_SIZE / 3)
+    )
 
 
 def _line_kernel(length: int, degrees: float) -> np.ndarray:
@@ -166,13 +167,16 @@ def trace_lenses(response: np.ndarray, lm: np.ndarray, d: float) -> tuple[np.nda
                 ok = d / 2 + dx - a >= BRIDGE_FREE * d
                 for side, eye in ((-1.0, eyes[0]), (1.0, eyes[1])):
                     cx, cy = middle[0] + side * (d / 2 + dx), middle[1] + dy
-                    level = (np.abs((eye[None, :, 0] - cx[:, None]) / a) ** p
-                             + np.abs((eye[None, :, 1] - cy[:, None]) / b) ** p)  # fmt: skip
+                    level = (
+                        np.abs((eye[None, :, 0] - cx[:, None]) / a) ** p
+                        + np.abs((eye[None, :, 1] - cy[:, None]) / b) ** p
+                    )
                     ok &= level.max(axis=1) <= EYE_INSIDE
                     xs = (cx[:, None] + side * a * ux[None]).astype(np.float32)
                     ys = (cy[:, None] + b * uy[None]).astype(np.float32)
-                    score += cv2.remap(response, xs, ys, cv2.INTER_LINEAR,
-                                       borderMode=cv2.BORDER_CONSTANT).mean(axis=1)  # fmt: skip
+                    score += cv2.remap(
+                        response, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
+                    ).mean(axis=1)
                 score[~ok] = -np.inf
                 i = int(np.argmax(score))
                 if score[i] > best_score:
@@ -180,16 +184,16 @@ def trace_lenses(response: np.ndarray, lm: np.ndarray, d: float) -> tuple[np.nda
     a, b, p, ox, oy = best  # without a lens holding both eyes: the largest ellipses
     ux, uy = _unit_superellipse(p)
     y = middle[1] + oy + b * uy
-    return tuple(np.column_stack([middle[0] + side * (d / 2 + ox + a * ux), y])
-                 for side in (-1.0, 1.0))  # fmt: skip
+    return tuple(
+        np.column_stack([middle[0] + side * (d / 2 + ox + a * ux), y]) for side in (-1.0, 1.0)
+    )
 
 
 def _strength(response: np.ndarray, outline: np.ndarray, level: float) -> np.ndarray:
     """min(1, response / level) at the points of a closed outline, averaged over 5 points
     along it."""
     xs, ys = outline[:, 0].astype(np.float32), outline[:, 1].astype(np.float32)
-    r = cv2.remap(response, xs[None], ys[None], cv2.INTER_LINEAR,
-                  borderMode=cv2.BORDER_CONSTANT)[0]  # fmt: skip
+    r = cv2.remap(response, xs[None], ys[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)[0]
     s = np.minimum(1.0, r / level)
     return np.mean([np.roll(s, k) for k in range(-2, 3)], axis=0).astype(np.float32)
 
@@ -201,8 +205,9 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
     h, w = photo.shape[:2]
     grey = cv2.cvtColor(np.ascontiguousarray(photo, np.float32), cv2.COLOR_RGB2GRAY)
     a = _alignment(np.asarray(landmarks, float))
-    crop = cv2.warpAffine(grey, a, (CROP_SIZE, CROP_SIZE), flags=cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    crop = cv2.warpAffine(
+        grey, a, (CROP_SIZE, CROP_SIZE), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )
     lm = np.asarray(landmarks, float) @ a[:, :2].T + a[:, 2]
     d = CROP_EYE_DISTANCE
     length = max(3, int(round(LINE_LENGTH * d)) | 1)
@@ -249,8 +254,9 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
             cv2.fillPoly(keep_out, [np.round(eye).astype(np.int32)], 1)
         keep_out = cv2.dilate(keep_out, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
         for brow in (lm[17:22], lm[22:27]):
-            cv2.polylines(keep_out, [np.round(brow).astype(np.int32)], False, 1,
-                          thickness=2 * pad + 1)  # fmt: skip
+            cv2.polylines(
+                keep_out, [np.round(brow).astype(np.int32)], False, 1, thickness=2 * pad + 1
+            )
         # the nose off the bridge: its outline is a thin line too in a turned view
         nose = np.zeros(shape, np.uint8)
         cv2.fillPoly(
@@ -264,8 +270,9 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         bridge = np.array([[inner[0][0], bridge_row], [inner[1][0], bridge_row]], float)
         band = np.zeros(shape, np.uint8)
         thickness = max(1, int(round(OUTLINE_BAND * d)))
-        cv2.polylines(band, [np.round(lens).astype(np.int32) for lens in lenses], True, 1,
-                      thickness=thickness)  # fmt: skip
+        cv2.polylines(
+            band, [np.round(lens).astype(np.int32) for lens in lenses], True, 1, thickness=thickness
+        )
         cv2.polylines(band, [np.round(bridge).astype(np.int32)], False, 1, thickness=thickness)
         frame = (frame | band.astype(bool)) & ~keep_out.astype(bool)
         frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
@@ -275,6 +282,13 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         strength = tuple(_strength(nearby, lens, level) for lens in lenses)
         to_photo = cv2.invertAffineTransform(a)
         lenses_photo = tuple(lens @ to_photo[:, :2].T + to_photo[:, 2] for lens in lenses)
-        return Glasses(score, rim_score, detected, mask, lenses_photo, strength,
-                       bridge @ to_photo[:, :2].T + to_photo[:, 2])  # fmt: skip
+        return Glasses(
+            score,
+            rim_score,
+            detected,
+            mask,
+            lenses_photo,
+            strength,
+            bridge @ to_photo[:, :2].T + to_photo[:, 2],
+        )
     return Glasses(score, rim_score, detected, mask)

@@ -27,13 +27,17 @@ def _pad(data: bytes, fill: bytes = b"\x00") -> bytes:
 
 
 def write_glb(
-    path: str | os.PathLike, vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray,
+    path: str | os.PathLike,
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    corner_uv: np.ndarray,
     texture: np.ndarray,
-) -> Path:  # fmt: skip
+) -> Path:
     """Write a mesh with per-corner UVs (T, 3, 2) and an RGB float texture as a .glb."""
     normals = vertex_normals(vertices, triangles)
-    keys = np.concatenate([triangles.reshape(-1, 1).astype(np.float64),
-                           np.round(corner_uv.reshape(-1, 2), 6)], axis=1)  # fmt: skip
+    keys = np.concatenate(
+        [triangles.reshape(-1, 1).astype(np.float64), np.round(corner_uv.reshape(-1, 2), 6)], axis=1
+    )
     unique, inverse = np.unique(keys, axis=0, return_inverse=True)
     source = unique[:, 0].astype(np.int64)
     positions = (vertices[source] * 0.01).astype(np.float32)
@@ -43,8 +47,13 @@ def write_glb(
     png = encode_image(texture, ".png")
     chunks, views, offset = [], [], 0
     array, element = 34962, 34963  # glTF buffer-view targets
-    blobs = ((positions.tobytes(), array), (normal.tobytes(), array), (uv.tobytes(), array),
-             (indices.tobytes(), element), (png, None))  # fmt: skip
+    blobs = (
+        (positions.tobytes(), array),
+        (normal.tobytes(), array),
+        (uv.tobytes(), array),
+        (indices.tobytes(), element),
+        (png, None),
+    )
     for blob, target in blobs:
         view = {"buffer": 0, "byteOffset": offset, "byteLength": len(blob)}
         if target:
@@ -58,33 +67,55 @@ def write_glb(
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{
-            "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
-            "indices": 3, "material": 0,
-        }]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
-                                                "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
+        "meshes": [
+            {
+                "primitives": [
+                    {
+                        "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+                        "indices": 3,
+                        "material": 0,
+                    }
+                ]
+            }
+        ],
+        "materials": [
+            {
+                "pbrMetallicRoughness": {
+                    "baseColorTexture": {"index": 0},
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 1.0,
+                }
+            }
+        ],
         "textures": [{"source": 0, "sampler": 0}],
         "samplers": [{"magFilter": 9729, "minFilter": 9729}],
         "images": [{"bufferView": 4, "mimeType": "image/png"}],
         "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
-             "min": positions.min(axis=0).tolist(), "max": positions.max(axis=0).tolist()},
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": n,
+                "type": "VEC3",
+                "min": positions.min(axis=0).tolist(),
+                "max": positions.max(axis=0).tolist(),
+            },
             {"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"},
             {"bufferView": 2, "componentType": 5126, "count": n, "type": "VEC2"},
             {"bufferView": 3, "componentType": 5125, "count": len(indices), "type": "SCALAR"},
         ],
         "bufferViews": views,
         "buffers": [{"byteLength": offset}],
-    }  # fmt: skip
+    }
     json_chunk = _pad(json.dumps(gltf).encode(), b" ")
     binary = b"".join(chunks)
     total = 12 + 8 + len(json_chunk) + 8 + len(binary)
     data = (
         struct.pack("<4sII", b"glTF", 2, total)
-        + struct.pack("<I4s", len(json_chunk), b"JSON") + json_chunk
-        + struct.pack("<I4s", len(binary), b"BIN\x00") + binary
-    )  # fmt: skip
+        + struct.pack("<I4s", len(json_chunk), b"JSON")
+        + json_chunk
+        + struct.pack("<I4s", len(binary), b"BIN\x00")
+        + binary
+    )
     write_bytes(path, data)
     return Path(path)
 

@@ -38,8 +38,9 @@ MIN_HAIR_FRACTION = 0.3
 MIN_SKIN_SAMPLES = 50
 
 
-def scalp_and_cheeks(texels: TexelMap, model: MorphableModel,
-                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def scalp_and_cheeks(
+    texels: TexelMap, model: MorphableModel, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(H, W) bool masks of the covered texels above the model's hairline (step 1) and of
     its cheeks (step 2), from the texels' ``points`` on the mean head; both empty when the
     model has no landmarks."""
@@ -57,8 +58,9 @@ def scalp_and_cheeks(texels: TexelMap, model: MorphableModel,
         scalp = texels.covered & (y > back[0] + slope * (z - back[1]))
     # the cheeks, seen from the front (x, -y as image coordinates), on the front of the head
     pairs = ((1, 30), (2, 30), (15, 30), (14, 30))
-    hull = np.concatenate([marks[36:48], marks[31:36], [(marks[a] + marks[b]) / 2
-                                                        for a, b in pairs]])  # fmt: skip
+    hull = np.concatenate(
+        [marks[36:48], marks[31:36], [(marks[a] + marks[b]) / 2 for a, b in pairs]]
+    )
     eyes = [marks[36:42], marks[42:48]]
     inside = in_hull(hull[:, :2], points[..., :2]) & ~_inside_any(eyes, points[..., :2])
     cheeks = texels.covered & inside & (z > marks[[0, 16], 2].mean())
@@ -71,7 +73,8 @@ def in_hull(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
     flat = np.nan_to_num(xy.reshape(-1, 2), nan=1e9).astype(np.float32)
     edges = np.roll(hull[:, 0], -1, axis=0) - hull[:, 0]
     cross = edges[:, 0] * (flat[:, None, 1] - hull[None, :, 0, 1]) - edges[:, 1] * (
-        flat[:, None, 0] - hull[None, :, 0, 0])  # fmt: skip
+        flat[:, None, 0] - hull[None, :, 0, 0]
+    )
     inside = np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
     return inside.reshape(xy.shape[:-1])
 
@@ -97,8 +100,9 @@ def skin_distance(skin: np.ndarray, colours: np.ndarray) -> np.ndarray:
     return np.sqrt((((_lab(colours) - median) / sigma) ** 2).sum(axis=1))
 
 
-def hair_texels(albedo: np.ndarray, seen: np.ndarray, scalp: np.ndarray,
-                cheeks: np.ndarray) -> np.ndarray:  # fmt: skip
+def hair_texels(
+    albedo: np.ndarray, seen: np.ndarray, scalp: np.ndarray, cheeks: np.ndarray
+) -> np.ndarray:
     """(H, W) bool: the seen scalp texels of hair (step 3), none when the person has too little
     hair seen to continue (``MIN_HAIR_FRACTION``)."""
     candidates = seen & scalp

@@ -111,9 +111,13 @@ def mls_deform(
 
 
 def mls_warp(
-    image: np.ndarray, p: np.ndarray, q: np.ndarray, size: tuple[int, int], kind: str = "rigid",
+    image: np.ndarray,
+    p: np.ndarray,
+    q: np.ndarray,
+    size: tuple[int, int],
+    kind: str = "rigid",
     alpha: float = 1.0,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Backward mapping: an image of ``size`` (height, width) whose pixel v shows ``image`` at
     f(v), with f the MLS deformation taking the output's handles p to the input's q."""
     import cv2
@@ -122,5 +126,6 @@ def mls_warp(
     rows, cols = np.mgrid[0:h, 0:w]
     grid = np.stack([cols.ravel(), rows.ravel()], axis=1).astype(np.float64)
     src = mls_deform(grid, p, q, kind, alpha).reshape(h, w, 2).astype(np.float32)
-    return cv2.remap(image, src[..., 0], src[..., 1], cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    return cv2.remap(
+        image, src[..., 0], src[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )

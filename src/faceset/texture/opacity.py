@@ -57,17 +57,20 @@ def face_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> 
     return texels.covered & inside & front
 
 
-def texture_opacity(texels: TexelMap, facing: np.ndarray, seen: np.ndarray,
-                    mirror: np.ndarray, opaque: np.ndarray) -> np.ndarray:  # fmt: skip
+def texture_opacity(
+    texels: TexelMap, facing: np.ndarray, seen: np.ndarray, mirror: np.ndarray, opaque: np.ndarray
+) -> np.ndarray:
     """(H, W) float32 opacity o of the module docstring, from each texel's ``facing`` cosine
     c (H, W), whether the photo ``seen`` it (H, W bool), its ``mirror`` texel (H, W flat
     index, -1: none) and the texels that are always ``opaque`` (H, W bool: F)."""
     covered = texels.covered
-    sight = np.where(seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1),
-                     0.0).astype(np.float32)  # fmt: skip
+    sight = np.where(
+        seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1), 0.0
+    ).astype(np.float32)
     opacity = np.maximum(np.maximum(sight, at_mirror(sight, mirror)), opaque)
     sigma = SOFTEN_SIGMA * texels.size / 512
     weight = covered.astype(np.float32)
     soft = cv2.GaussianBlur(opacity * weight, (0, 0), sigma) / np.maximum(
-        cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6)  # fmt: skip
+        cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6
+    )
     return np.where(covered, np.clip(soft, 0.0, 1.0), 0.0).astype(np.float32)

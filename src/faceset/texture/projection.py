@@ -57,9 +57,15 @@ class PhotoSample:
 
 
 def sample_photo(
-    photo: np.ndarray, texels: TexelMap, triangles: np.ndarray, vertices: np.ndarray, scene: Scene,
-    raster: Raster, region: np.ndarray | None = None, exclude: np.ndarray | None = None,
-) -> PhotoSample:  # fmt: skip
+    photo: np.ndarray,
+    texels: TexelMap,
+    triangles: np.ndarray,
+    vertices: np.ndarray,
+    scene: Scene,
+    raster: Raster,
+    region: np.ndarray | None = None,
+    exclude: np.ndarray | None = None,
+) -> PhotoSample:
     """Sample an RGB float photo into texture space (see the module docstring).
 
     ``raster`` is the mesh rasterised under ``scene`` (its z-buffer decides visibility);
@@ -120,7 +126,11 @@ def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
     rows = max(1, -(-n // width))
     maps = np.zeros((2, rows * width), np.float32)
     maps[:, :n] = xy.T
-    out = cv2.remap(np.ascontiguousarray(image, np.float32), maps[0].reshape(rows, width),
-                    maps[1].reshape(rows, width), cv2.INTER_CUBIC,
-                    borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    out = cv2.remap(
+        np.ascontiguousarray(image, np.float32),
+        maps[0].reshape(rows, width),
+        maps[1].reshape(rows, width),
+        cv2.INTER_CUBIC,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
     return np.clip(out.reshape(rows * width, -1)[:n], 0.0, 1.0)

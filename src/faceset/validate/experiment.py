@@ -72,22 +72,29 @@ def _ranges(factor: str, conditions: list[tuple[float, float]]) -> dict:
     c = np.array(conditions)
     lo, hi = c.min(axis=0).tolist(), c.max(axis=0).tolist()
     if factor == "pose":
-        return {"yaw": [lo[0], hi[0]], "pitch": [lo[1], hi[1]], "azimuth": [0, 0],
-                "elevation": [0, 0]}  # fmt: skip
-    return {"yaw": [0, 0], "pitch": [0, 0], "azimuth": [lo[0], hi[0]],
-            "elevation": [lo[1], hi[1]]}  # fmt: skip
+        return {
+            "yaw": [lo[0], hi[0]],
+            "pitch": [lo[1], hi[1]],
+            "azimuth": [0, 0],
+            "elevation": [0, 0],
+        }
+    return {"yaw": [0, 0], "pitch": [0, 0], "azimuth": [lo[0], hi[0]], "elevation": [lo[1], hi[1]]}
 
 
 def synthetic_specs(factor: str, conditions: list[tuple[float, float]], base: dict) -> dict:
     """The controlled and uncontrolled dataset specs for these test conditions."""
-    controlled = DatasetSpec.parse({**base, "views": _spec_views(factor, conditions),
-                                    "jitter": {"count": JITTER, "degrees": 3.0}})  # fmt: skip
+    controlled = DatasetSpec.parse(
+        {
+            **base,
+            "views": _spec_views(factor, conditions),
+            "jitter": {"count": JITTER, "degrees": 3.0},
+        }
+    )
     count = len(controlled.views())
     random = {"count": count - 1, **_ranges(factor, conditions)}
     lights = {**base.get("lights", {}), "azimuth": 0, "elevation": 0}
     poses = {"yaw": 0, "pitch": 0, "relative": (base.get("poses") or {}).get("relative", False)}
-    uncontrolled = DatasetSpec.parse({**base, "poses": poses, "lights": lights,
-                                      "random": random})  # fmt: skip
+    uncontrolled = DatasetSpec.parse({**base, "poses": poses, "lights": lights, "random": random})
     return {"controlled": controlled, "uncontrolled": uncontrolled}
 
 
@@ -110,19 +117,25 @@ def _cheeks(landmarks: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.n
 def _median_share(shares: dict[str, float], method: str) -> dict | None:
     if not shares:
         return None
-    return {"share": float(np.clip(np.median(list(shares.values())), 0.0, 1.0)),
-            "method": method, "per_identity": shares}  # fmt: skip
+    return {
+        "share": float(np.clip(np.median(list(shares.values())), 0.0, 1.0)),
+        "method": method,
+        "per_identity": shares,
+    }
 
 
-def _same_frame(image: np.ndarray, im: RealImage, photo: np.ndarray,
-                frontal: RealImage) -> np.ndarray:  # fmt: skip
+def _same_frame(
+    image: np.ndarray, im: RealImage, photo: np.ndarray, frontal: RealImage
+) -> np.ndarray:
     """``image`` (of ``im``), refused unless it has the size of its identity's input photo
     ``photo`` (of ``frontal``): a light experiment holds camera and pose."""
     if image.shape[:2] != photo.shape[:2]:
         (h, w), (fh, fw) = image.shape[:2], photo.shape[:2]
-        raise ParameterError(f"validate: a light experiment holds camera and pose, but "
-                             f"{im.path} is {w}x{h} and its input photo {frontal.path.name} "
-                             f"{fw}x{fh}")  # fmt: skip
+        raise ParameterError(
+            f"validate: a light experiment holds camera and pose, but "
+            f"{im.path} is {w}x{h} and its input photo {frontal.path.name} "
+            f"{fw}x{fh}"
+        )
     return image
 
 
@@ -152,9 +165,15 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
         inside = _hull_mask(marks, photo.shape)
         own = [im for im in ambient if im.identity == identity]
         if own and photo[inside].mean() > 0:
-            room[identity] = float(np.mean([_same_frame(_grey(read_image(im.path)), im, photo,
-                                                        frontal)[inside].mean()
-                                            for im in own]) / photo[inside].mean())  # fmt: skip
+            room[identity] = float(
+                np.mean(
+                    [
+                        _same_frame(_grey(read_image(im.path)), im, photo, frontal)[inside].mean()
+                        for im in own
+                    ]
+                )
+                / photo[inside].mean()
+            )
         cheeks = _cheeks(marks, inside)
         if min(photo[c].mean() if c.any() else 0.0 for c in cheeks) <= 0:
             continue
@@ -222,26 +241,36 @@ def real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Path
     return faces
 
 
-def synthetic_faces(out: Path, factor: str, quiet: bool, embed: bool,
-                    kinds: tuple[str, ...] | None = None) -> list[SyntheticFace]:  # fmt: skip
+def synthetic_faces(
+    out: Path, factor: str, quiet: bool, embed: bool, kinds: tuple[str, ...] | None = None
+) -> list[SyntheticFace]:
     """The faces of the dataset in ``out`` (of the manifest's ``kinds``, all without), each
     aligned on the landmarks rendered with it."""
     rows = pq.read_table(out / "manifest.parquet").to_pylist()
     rows = [r for r in rows if kinds is None or r["kind"] in kinds]
     faces = []
-    for r in tqdm(rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet,
-                  leave=False):  # fmt: skip
+    for r in tqdm(
+        rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet, leave=False
+    ):
         rgb = read_image(out / r["file_name"])
         marks = np.reshape(r["landmarks"], (68, 2))
-        condition = ((r["yaw"], r["pitch"]) if factor == "pose"
-                     else (r["light_azimuth"], r["light_elevation"]))  # fmt: skip
-        faces.append(SyntheticFace(r["identity"], r["kind"], condition,
-                                   describe(rgb, marks, embed=embed)))  # fmt: skip
+        condition = (
+            (r["yaw"], r["pitch"])
+            if factor == "pose"
+            else (r["light_azimuth"], r["light_elevation"])
+        )
+        faces.append(
+            SyntheticFace(r["identity"], r["kind"], condition, describe(rgb, marks, embed=embed))
+        )
     return faces
 
 
-def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
-                         input_light: tuple[float, float] | None = None) -> dict:  # fmt: skip
+def experiment_rendering(
+    factor: str,
+    base: dict,
+    ambient: dict | None = None,
+    input_light: tuple[float, float] | None = None,
+) -> dict:
     """``base`` (a partial dataset spec) with the rendering options of the experiment, where
     the spec does not set them.
 
@@ -285,10 +314,16 @@ def experiment_rendering(factor: str, base: dict, ambient: dict | None = None,
     return base
 
 
-def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
-                   model: MorphableModel, spec: dict | None = None, max_yaw: float = 45.0,
-                   quiet: bool = False, recognisers: tuple[str, ...] = tuple(RECOGNISERS)
-                   ) -> dict:  # fmt: skip
+def run_validation(
+    real_dir: str | Path,
+    labels: str | Path,
+    out: str | Path,
+    model: MorphableModel,
+    spec: dict | None = None,
+    max_yaw: float = 45.0,
+    quiet: bool = False,
+    recognisers: tuple[str, ...] = tuple(RECOGNISERS),
+) -> dict:
     """Run the whole experiment; returns the results (also written as results.json).
 
     ``recognisers``: those of ``RECOGNISERS`` to run. Without dlib's ("embedding") no
@@ -304,17 +339,22 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
     out = Path(out)
     unknown = [r for r in recognisers if r not in RECOGNISERS]
     if unknown or not recognisers:
-        raise ParameterError(f"validate: recognisers are {', '.join(RECOGNISERS)} (got "
-                             f"{', '.join(recognisers) or 'none'})")  # fmt: skip
+        raise ParameterError(
+            f"validate: recognisers are {', '.join(RECOGNISERS)} (got "
+            f"{', '.join(recognisers) or 'none'})"
+        )
     embed = "embedding" in recognisers
     images, factor = read_labels(labels, real_dir)
     splits = split(images, factor, max_yaw=max_yaw)
     base = {"size": 128, **{k: v for k, v in (spec or {}).items() if k not in PROTOCOL_KEYS}}
-    base["lights"] = {k: v for k, v in (base.get("lights") or {}).items()
-                      if k not in ("azimuth", "elevation")}  # fmt: skip
+    base["lights"] = {
+        k: v for k, v in (base.get("lights") or {}).items() if k not in ("azimuth", "elevation")
+    }
     if factor == "light" and base["lights"].get("relative"):
-        raise ParameterError("validate: lights.relative is for pose experiments (a light "
-                             "experiment's labels are absolute directions)")  # fmt: skip
+        raise ParameterError(
+            "validate: lights.relative is for pose experiments (a light "
+            "experiment's labels are absolute directions)"
+        )
     tested = [im for frontal, tests in splits.values() for im in [frontal, *tests]]
     real = real_faces(splits, factor, quiet, embed)
     inputs = out / "inputs"
@@ -342,14 +382,21 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         if name != "controlled" and fits.is_dir() and not target.exists():
             shutil.copytree(fits, target)  # one fit per identity serves both sets
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
-    synthetic = {name: synthetic_faces(out / "synthetic" / name, factor, quiet, embed)
-                 for name in specs}  # fmt: skip
+    synthetic = {
+        name: synthetic_faces(out / "synthetic" / name, factor, quiet, embed) for name in specs
+    }
     found_by = Counter(real[im.path].found_by for im in tested)
-    results = {"factor": factor, "identities": sorted(splits), "max_yaw": max_yaw,
-               "software": software_versions(),
-               "real_faces_found_by": dict(found_by.most_common()),
-               "spec": base, "ambient": ambient, "recognition": {},
-               "per_identity": {}}  # fmt: skip
+    results = {
+        "factor": factor,
+        "identities": sorted(splits),
+        "max_yaw": max_yaw,
+        "software": software_versions(),
+        "real_faces_found_by": dict(found_by.most_common()),
+        "spec": base,
+        "ambient": ambient,
+        "recognition": {},
+        "per_identity": {},
+    }
     probes = [t for _, tests in splits.values() for t in tests]
     truth = [p.identity for p in probes]
     bins = [condition_bin(factor, p.condition(factor)) for p in probes]
@@ -367,14 +414,15 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
         for name, key in (("uncontrolled", "uncontrolled"), ("controlled", "controlled")):
             syn = synthetic[key]
             gallery = np.concatenate([input_x, vectors([s.face for s in syn])])
-            predictions[name] = recogniser(gallery, input_y + [s.identity for s in syn],
-                                           probe_x)  # fmt: skip
+            predictions[name] = recogniser(gallery, input_y + [s.identity for s in syn], probe_x)
         everything = [*inputs_list, *probes]
         all_x = np.concatenate([input_x, probe_x])
         predictions["real"] = leave_one_out(
-            recogniser, all_x, [im.identity for im in everything],
+            recogniser,
+            all_x,
+            [im.identity for im in everything],
             list(range(len(inputs_list), len(everything))),
-        )  # fmt: skip
+        )
         results["recognition"][rec_name] = {
             name: accuracy_by_bin(predictions[name], truth, bins) for name in TRAINING_SETS
         }
@@ -382,13 +430,13 @@ def run_validation(real_dir: str | Path, labels: str | Path, out: str | Path,
             name: accuracy_by_bin(predictions[name], truth, truth) for name in TRAINING_SETS
         }
     if embed:
-        results["identity"] = identity_preservation(factor, splits, real,
-                                                    synthetic["controlled"])  # fmt: skip
+        results["identity"] = identity_preservation(factor, splits, real, synthetic["controlled"])
     results["fidelity"] = {
-        identity: json.loads((out / "synthetic/controlled/fits" / identity / "fit.json")
-                             .read_text()).get("fidelity", {})
+        identity: json.loads(
+            (out / "synthetic/controlled/fits" / identity / "fit.json").read_text()
+        ).get("fidelity", {})
         for identity in splits
-    }  # fmt: skip
+    }
     return results
 
 

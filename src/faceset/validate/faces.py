@@ -48,15 +48,17 @@ def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np
     (a similarity transform), grey, histogram-equalised, as a zero-mean unit-norm vector."""
     M = eye_alignment(landmarks, np.multiply(LEFT_EYE, size), np.multiply(RIGHT_EYE, size))
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-    crop = cv2.warpAffine(grey, M, (size, size), flags=cv2.INTER_AREA,
-                          borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    crop = cv2.warpAffine(
+        grey, M, (size, size), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+    )
     vector = cv2.equalizeHist(crop).astype(np.float32).ravel()
     vector -= vector.mean()
     return vector / max(float(np.linalg.norm(vector)), 1e-6)
 
 
-def describe(rgb: np.ndarray, landmarks: np.ndarray, found_by: str = "rendered",
-             embed: bool = True) -> Face:  # fmt: skip
+def describe(
+    rgb: np.ndarray, landmarks: np.ndarray, found_by: str = "rendered", embed: bool = True
+) -> Face:
     """Both recognisers' views of one face with known landmarks (without ``embed`` only the
     eigenface crop: dlib's descriptor is most of a run's time)."""
     embedding = face_descriptor(rgb, landmarks) if embed else np.zeros(0, np.float32)

@@ -67,17 +67,23 @@ def read_labels(labels: str | Path, root: str | Path) -> tuple[list[RealImage], 
     columns = {name: _column(header, name) for name in ALIASES}
     for required in ("path", "identity"):
         if columns[required] is None:
-            raise FacesetError(f"{labels}: no {required} column (one of "
-                               f"{', '.join(ALIASES[required])})")  # fmt: skip
+            raise FacesetError(
+                f"{labels}: no {required} column (one of {', '.join(ALIASES[required])})"
+            )
     has_pose = columns["yaw"] is not None
     has_light = columns["light_azimuth"] is not None
     if has_pose == has_light:
-        raise FacesetError(f"{labels}: give either pose columns (yaw, pitch) or light columns "
-                           "(light_azimuth, light_elevation), not both or neither")  # fmt: skip
+        raise FacesetError(
+            f"{labels}: give either pose columns (yaw, pitch) or light columns "
+            "(light_azimuth, light_elevation), not both or neither"
+        )
     images = []
     for i, row in enumerate(rows, start=2):
         ambient_only = bool(columns["ambient"]) and row[columns["ambient"]].strip() in (
-            "1", "true", "True")  # fmt: skip
+            "1",
+            "true",
+            "True",
+        )
 
         def number(name, row=row, i=i):
             column = columns[name]
@@ -98,15 +104,24 @@ def read_labels(labels: str | Path, root: str | Path) -> tuple[list[RealImage], 
         path = root / row[columns["path"]]
         if not path.is_file():
             raise FacesetError(f"{labels} line {i}: {path} does not exist")
-        images.append(RealImage(
-            path, row[columns["identity"]], number("yaw"), number("pitch"),
-            number("light_azimuth"), number("light_elevation"), box, ambient_only,
-        ))  # fmt: skip
+        images.append(
+            RealImage(
+                path,
+                row[columns["identity"]],
+                number("yaw"),
+                number("pitch"),
+                number("light_azimuth"),
+                number("light_elevation"),
+                box,
+                ambient_only,
+            )
+        )
     return images, "pose" if has_pose else "light"
 
 
-def split(images: list[RealImage], factor: str, max_yaw: float = 45.0, max_pitch: float = 30.0
-          ) -> dict[str, tuple[RealImage, list[RealImage]]]:  # fmt: skip
+def split(
+    images: list[RealImage], factor: str, max_yaw: float = 45.0, max_pitch: float = 30.0
+) -> dict[str, tuple[RealImage, list[RealImage]]]:
     """Per identity: the input photo (the most frontal: the smallest pose or light angle, the
     first of ties) and the test images (all others; for poses within the yaw and pitch
     limits). The input is never a test image; ambient-only images are neither."""

@@ -25,16 +25,25 @@ def eigenfaces(gallery: np.ndarray, labels: list[str], probes: np.ndarray) -> li
     n = min(EIGENFACES, len(gallery) - 1, gallery.shape[1])
     if n < 1:
         return nearest(gallery, labels, probes)
-    pca = PCA(n_components=n, svd_solver="randomized" if n < 0.8 * len(gallery) else "full",
-              random_state=0).fit(gallery)  # fmt: skip
+    pca = PCA(
+        n_components=n,
+        svd_solver="randomized" if n < 0.8 * len(gallery) else "full",
+        random_state=0,
+    ).fit(gallery)
     return nearest(pca.transform(gallery), labels, pca.transform(probes))
 
 
 RECOGNISERS = {"eigenfaces": eigenfaces, "embedding": nearest}
 
 
-def leave_one_out(recogniser, vectors: np.ndarray, labels: list[str], probes: list[int],
-                  extra: np.ndarray | None = None, extra_labels=()) -> list[str]:  # fmt: skip
+def leave_one_out(
+    recogniser,
+    vectors: np.ndarray,
+    labels: list[str],
+    probes: list[int],
+    extra: np.ndarray | None = None,
+    extra_labels=(),
+) -> list[str]:
     """Each probe (an index into ``vectors``) recognised against every other vector (and
     ``extra``): the same-condition upper bound without the probe in its own gallery."""
     out = []

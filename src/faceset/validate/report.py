@@ -48,8 +48,12 @@ def plot_results(results: dict, out: Path) -> list[str]:
         fig, ax = plt.subplots(figsize=(6.5, 4))
         for s in TRAINING_SETS:
             ax.plot(bins, [100 * rate(table[s][b]) for b in bins], marker="o", label=LABELS[s])
-        ax.set(xlabel=axis, ylabel="recognition rate (%)", ylim=(0, 102),
-               title=f"{rec}: accuracy against {factor} (Fig 5.18)")  # fmt: skip
+        ax.set(
+            xlabel=axis,
+            ylabel="recognition rate (%)",
+            ylim=(0, 102),
+            title=f"{rec}: accuracy against {factor} (Fig 5.18)",
+        )
         ax.legend(fontsize=8)
         save_figure(fig, out / f"accuracy_{rec}.png")
         per = results["per_identity"][rec]
@@ -57,11 +61,18 @@ def plot_results(results: dict, out: Path) -> list[str]:
         fig, ax = plt.subplots(figsize=(max(6.5, 0.8 * len(ids)), 4))
         width = 0.8 / len(TRAINING_SETS)
         for i, s in enumerate(TRAINING_SETS):
-            ax.bar(np.arange(len(ids)) + i * width, [100 * rate(per[s][k]) for k in ids], width,
-                   label=LABELS[s])  # fmt: skip
+            ax.bar(
+                np.arange(len(ids)) + i * width,
+                [100 * rate(per[s][k]) for k in ids],
+                width,
+                label=LABELS[s],
+            )
         ax.set_xticks(np.arange(len(ids)) + 0.4 - width / 2, ids, rotation=30, fontsize=8)
-        ax.set(ylabel="recognition rate (%)", ylim=(0, 102),
-               title=f"{rec}: per subject and training set (Fig 6.10)")  # fmt: skip
+        ax.set(
+            ylabel="recognition rate (%)",
+            ylim=(0, 102),
+            title=f"{rec}: per subject and training set (Fig 6.10)",
+        )
         ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.22))  # below:
         # inside the axes it hid the first subjects' bars
         save_figure(fig, out / f"subjects_{rec}.png")
@@ -74,21 +85,38 @@ def plot_results(results: dict, out: Path) -> list[str]:
     real_within = ident.get("real_within_same_person", {})  # absent from older results.json
     bins = sorted((k for k in within if k != "overall"), key=bin_order)
     x = np.arange(len(bins))
-    left.bar(x - 0.2, [100 * within[b][2] for b in bins], 0.4, color="tab:green",
-             label="synthetic (controlled)")  # fmt: skip
-    left.bar(x + 0.2, [100 * real_within[b][2] if b in real_within else 0 for b in bins], 0.4,
-             color="tab:gray", label="real test photos")  # fmt: skip
+    left.bar(
+        x - 0.2,
+        [100 * within[b][2] for b in bins],
+        0.4,
+        color="tab:green",
+        label="synthetic (controlled)",
+    )
+    left.bar(
+        x + 0.2,
+        [100 * real_within[b][2] if b in real_within else 0 for b in bins],
+        0.4,
+        color="tab:gray",
+        label="real test photos",
+    )
     left.set_xticks(x, bins)
     left.legend(fontsize=7, loc="lower left")
-    left.set(xlabel=axis, ylabel="% within 0.6 of the input", ylim=(0, 102),
-             title="identity preservation")  # fmt: skip
+    left.set(
+        xlabel=axis,
+        ylabel="% within 0.6 of the input",
+        ylim=(0, 102),
+        title="identity preservation",
+    )
     ratio = ident["matched_ratio"]
     bins = sorted((k for k in ratio if k != "overall"), key=bin_order)
     right.bar(bins, [ratio[b][0] for b in bins], color="tab:purple")
     right.axhline(1.0, color="k", lw=0.8)
     right.axhline(0.95, color="tab:red", lw=0.8, ls="--")
-    right.set(xlabel=axis, ylabel="d(synthetic, real) / d(input, real)",
-              title=f"{factor}-matched distance ratio")  # fmt: skip
+    right.set(
+        xlabel=axis,
+        ylabel="d(synthetic, real) / d(input, real)",
+        title=f"{factor}-matched distance ratio",
+    )
     for ax in (left, right):
         ax.tick_params(axis="x", labelsize=8)  # eight light bins' labels ran into each other
     save_figure(fig, out / "identity.png")
@@ -111,9 +139,13 @@ def _identity_lines(ident: dict, factor: str) -> list[str]:
     """The report's identity preservation table (experiment.identity_preservation)."""
     within, ratio = ident["within_same_person"], ident["matched_ratio"]
     real_within = ident.get("real_within_same_person", {})
-    lines = ["## Identity preservation (dlib)", "", "| bin | synthetic within 0.6 of the input "
-             f"| real test photos within 0.6 of the input | {factor}-matched ratio |",
-             "|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "## Identity preservation (dlib)",
+        "",
+        "| bin | synthetic within 0.6 of the input "
+        f"| real test photos within 0.6 of the input | {factor}-matched ratio |",
+        "|---|---|---|---|",
+    ]
 
     def share(counts: dict, b: str) -> str:
         return f"{100 * counts[b][2]:.1f}% ({counts[b][0]}/{counts[b][1]})" if b in counts else "-"
@@ -130,43 +162,60 @@ def write_report(results: dict, out: Path) -> Path:
     write_text(out / "results.json", json.dumps(results, indent=1))
     plots = plot_results(results, out)
     factor = results["factor"]
-    lines = [f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
-             "", f"Spec of the synthetic images: `{json.dumps(results['spec'])}`", ""]  # fmt: skip
+    lines = [
+        f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
+        "",
+        f"Spec of the synthetic images: `{json.dumps(results['spec'])}`",
+        "",
+    ]
     found_by = results.get("real_faces_found_by")
     if found_by:
         counts = ", ".join(f"{method} {n}" for method, n in found_by.items())
-        lines += [f"How the real images' landmarks were found (dlib's predictor in the labelled "
-                  f"box, a detector's or the whole image; a light experiment's test images take "
-                  f"their input photo's): {counts}", ""]  # fmt: skip
+        lines += [
+            f"How the real images' landmarks were found (dlib's predictor in the labelled "
+            f"box, a detector's or the whole image; a light experiment's test images take "
+            f"their input photo's): {counts}",
+            "",
+        ]
     if results.get("ambient"):
         lines += [ambient_line(results["ambient"]), ""]
     if results.get("software"):  # absent from older results.json
-        lines += ["Software: " + ", ".join(f"{k} {v}" for k, v in results["software"].items()),
-                  ""]  # fmt: skip
+        lines += ["Software: " + ", ".join(f"{k} {v}" for k, v in results["software"].items()), ""]
     for rec, table in results["recognition"].items():
         bins = ["overall", *_bins(table)]
-        lines += [f"## Recognition: {rec}", "",
-                  "| training set | " + " | ".join(bins) + " |",
-                  "|---" * (len(bins) + 1) + "|"]  # fmt: skip
+        lines += [
+            f"## Recognition: {rec}",
+            "",
+            "| training set | " + " | ".join(bins) + " |",
+            "|---" * (len(bins) + 1) + "|",
+        ]
         for s in TRAINING_SETS:
-            cells = [f"{100 * rate(table[s][b]):.1f}% ({table[s][b][0]}/{table[s][b][1]})"
-                     for b in bins]  # fmt: skip
+            cells = [
+                f"{100 * rate(table[s][b]):.1f}% ({table[s][b][0]}/{table[s][b][1]})" for b in bins
+            ]
             lines.append(f"| {LABELS[s]} | " + " | ".join(cells) + " |")
-        lines.append("| gap closed (c-a)/(d-a) | " + " | ".join(
-            _percent(gap_closed(table, b), "no gap (d <= a)") for b in bins) + " |")  # fmt: skip
+        lines.append(
+            "| gap closed (c-a)/(d-a) | "
+            + " | ".join(_percent(gap_closed(table, b), "no gap (d <= a)") for b in bins)
+            + " |"
+        )
         lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
     if results.get("identity") is not None:
         lines += _identity_lines(results["identity"], factor)
     else:
-        lines += ["## Identity preservation (dlib)", "",
-                  "Not measured: this run used only " + ", ".join(results["recognition"]) + ".",
-                  ""]  # fmt: skip
+        lines += [
+            "## Identity preservation (dlib)",
+            "",
+            "Not measured: this run used only " + ", ".join(results["recognition"]) + ".",
+            "",
+        ]
     lines += ["## Fidelity at the input view", ""]
     lines += ["| identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|"]
     for identity, f in results["fidelity"].items():
         if f:
-            lines.append(f"| {identity} | {f['psnr']:.2f} | {f['ssim']:.3f} | "
-                         f"{f['identity_distance']:.3f} |")  # fmt: skip
+            lines.append(
+                f"| {identity} | {f['psnr']:.2f} | {f['ssim']:.3f} | {f['identity_distance']:.3f} |"
+            )
     lines += ["", "Plots: " + ", ".join(plots)]
     write_text(out / "report.md", "\n".join(lines) + "\n")
     return out / "report.md"

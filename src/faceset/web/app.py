@@ -67,8 +67,9 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
     async def bad_request(request: Request, exc: RequestValidationError):
         first = exc.errors()[0] if exc.errors() else {}
         where = ".".join(str(p) for p in first.get("loc", ()) if p != "body")
-        return JSONResponse({"error": f"bad request: {where} {first.get('msg', '')}".strip()},
-                            status_code=422)  # fmt: skip
+        return JSONResponse(
+            {"error": f"bad request: {where} {first.get('msg', '')}".strip()}, status_code=422
+        )
 
     @app.exception_handler(Exception)
     async def internal(request: Request, exc: Exception):
@@ -82,8 +83,11 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
 
     @app.get("/api/info")
     def info():
-        return {"model": model.name, "expressions": service.preview_expressions(),
-                "max_upload_mb": MAX_UPLOAD // 2**20}  # fmt: skip
+        return {
+            "model": model.name,
+            "expressions": service.preview_expressions(),
+            "max_upload_mb": MAX_UPLOAD // 2**20,
+        }
 
     @app.post("/api/photos")
     async def upload_photo(file: Annotated[UploadFile, File()]):
@@ -107,8 +111,9 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
 
     @app.post("/api/photos/{photo_id}/landmarks")
     async def upload_landmarks(photo_id: str, file: Annotated[UploadFile, File()]):
-        return service.upload_landmarks(photo_id, await _read_limited(file),
-                                        file.filename or "landmarks")  # fmt: skip
+        return service.upload_landmarks(
+            photo_id, await _read_limited(file), file.filename or "landmarks"
+        )
 
     @app.get("/api/photos/{photo_id}/landmarks.{fmt}")
     def download_landmarks(photo_id: str, fmt: str):
@@ -139,8 +144,11 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
 
         text = (await _read_limited(file)).decode("utf-8", errors="replace")
         try:
-            data = json.loads(text) if (file.filename or "").endswith(".json") else (
-                yaml.safe_load(text))  # fmt: skip
+            data = (
+                json.loads(text)
+                if (file.filename or "").endswith(".json")
+                else (yaml.safe_load(text))
+            )
         except (ValueError, yaml.YAMLError):
             raise FacesetError("the spec file does not parse (YAML or JSON)") from None
         if not isinstance(data, dict):
@@ -160,11 +168,21 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
         return service.resume(job_id)
 
     @app.get("/api/jobs/{job_id}/images")
-    def gallery(job_id: str, yaw: float | None = None, pitch: float | None = None,
-                light_azimuth: float | None = None, light_elevation: float | None = None,
-                expression: str | None = None):  # fmt: skip
-        filters = {"yaw": yaw, "pitch": pitch, "light_azimuth": light_azimuth,
-                   "light_elevation": light_elevation, "expression": expression}  # fmt: skip
+    def gallery(
+        job_id: str,
+        yaw: float | None = None,
+        pitch: float | None = None,
+        light_azimuth: float | None = None,
+        light_elevation: float | None = None,
+        expression: str | None = None,
+    ):
+        filters = {
+            "yaw": yaw,
+            "pitch": pitch,
+            "light_azimuth": light_azimuth,
+            "light_elevation": light_elevation,
+            "expression": expression,
+        }
         return service.gallery(job_id, filters)
 
     @app.get("/api/jobs/{job_id}/images/{index}.png")
@@ -173,7 +191,8 @@ def create_app(data_dir: str | Path, model: MorphableModel) -> FastAPI:
 
     @app.get("/api/jobs/{job_id}/dataset.zip")
     def download(job_id: str):
-        return FileResponse(service.dataset_zip(job_id), filename="dataset.zip",
-                            media_type="application/zip")  # fmt: skip
+        return FileResponse(
+            service.dataset_zip(job_id), filename="dataset.zip", media_type="application/zip"
+        )
 
     return app

@@ -60,16 +60,23 @@ class Service:
             raise FacesetError(str(exc).replace(str(raw), repr(filename))) from None
         raw.unlink()
         write_image(folder / "photo.png", rgb)
-        faces = [{"x": b.x, "y": b.y, "width": b.width, "height": b.height}
-                 for b in _faces(rgb)]  # fmt: skip
-        record = {"id": photo_id, "name": Path(filename).name[:200], "width": rgb.shape[1],
-                  "height": rgb.shape[0], "faces": faces, "face": None, "landmarks": None,
-                  "message": None}  # fmt: skip
+        faces = [{"x": b.x, "y": b.y, "width": b.width, "height": b.height} for b in _faces(rgb)]
+        record = {
+            "id": photo_id,
+            "name": Path(filename).name[:200],
+            "width": rgb.shape[1],
+            "height": rgb.shape[0],
+            "faces": faces,
+            "face": None,
+            "landmarks": None,
+            "message": None,
+        }
         self.store.save_photo(photo_id, record)
         if faces:
             return self.choose_face(photo_id, 0)
-        record["message"] = ("no face found: upload a landmark file (.json, .csv, .pts) to place "
-                             "the 68 points")  # fmt: skip
+        record["message"] = (
+            "no face found: upload a landmark file (.json, .csv, .pts) to place the 68 points"
+        )
         self.store.save_photo(photo_id, record)
         return record
 
@@ -84,8 +91,9 @@ class Service:
         marks = predict_landmarks(read_image(self.image_path(photo_id)), box)
         record.update(face=index, landmarks=np.round(marks, 2).tolist(), message=None)
         if len(record["faces"]) > 1:
-            record["message"] = (f"{len(record['faces'])} faces found; using number {index} "
-                                 "(pick another above)")  # fmt: skip
+            record["message"] = (
+                f"{len(record['faces'])} faces found; using number {index} (pick another above)"
+            )
         self.store.save_photo(photo_id, record)
         return record
 
@@ -124,9 +132,17 @@ class Service:
     # -- jobs ----------------------------------------------------------------------------------
 
     def _new_job(self, kind: str, photo_id: str, **extra) -> dict:
-        job = {"id": new_id(), "kind": kind, "photo": photo_id, "status": "queued",
-               "created": time.time(), "progress": {}, "error": None, "result": None,
-               **extra}  # fmt: skip
+        job = {
+            "id": new_id(),
+            "kind": kind,
+            "photo": photo_id,
+            "status": "queued",
+            "created": time.time(),
+            "progress": {},
+            "error": None,
+            "result": None,
+            **extra,
+        }
         self.store.save_job(job)
         return job
 
@@ -170,20 +186,41 @@ class Service:
         result = Fitter(self.model, FitOptions(optimizer=job["optimizer"])).fit(
             photo, np.array(record["landmarks"]), progress
         )
-        maps = extract_texture(photo, self.model, result.vertices, result.scene,
-                               result.landmarks, result.landmark_vertices)  # fmt: skip
+        maps = extract_texture(
+            photo,
+            self.model,
+            result.vertices,
+            result.scene,
+            result.landmarks,
+            result.landmark_vertices,
+        )
         folder = self.store.photo_dir(photo_id) / "fit"
         save_fit(result, self.model, photo, folder, maps)
-        asset = build_asset(self.model, result, maps, photo, "photo", record["name"],
-                            self._preview_blendshapes(), 2.0)  # fmt: skip
+        asset = build_asset(
+            self.model,
+            result,
+            maps,
+            photo,
+            "photo",
+            record["name"],
+            self._preview_blendshapes(),
+            2.0,
+        )
         asset.save(folder / ASSET_FILE)
         with self._lock:
             self._renderers.pop(photo_id, None)
         p = result.pose
         fidelity = (self.store.read(folder / "fit.json")).get("fidelity", {})
-        return {"yaw": p.yaw, "pitch": p.pitch, "roll": p.roll, "nme": result.nme,
-                "psnr": fidelity.get("psnr"), "ssim": fidelity.get("ssim"),
-                "seconds": result.seconds, "messages": result.messages}  # fmt: skip
+        return {
+            "yaw": p.yaw,
+            "pitch": p.pitch,
+            "roll": p.roll,
+            "nme": result.nme,
+            "psnr": fidelity.get("psnr"),
+            "ssim": fidelity.get("ssim"),
+            "seconds": result.seconds,
+            "messages": result.messages,
+        }
 
     def fit_file(self, photo_id: str, name: str) -> Path:
         if name not in ("overlay.png", "face.glb", "learning_curve.png"):
@@ -222,8 +259,10 @@ class Service:
                 raise ParameterError(f"unknown preview expression {name!r}")
             for k, v in PRESETS[name].items():
                 weights[k] = weights.get(k, 0.0) + float(w) * v
-        angles = {k: float(view.get(k, 0.0)) for k in ("yaw", "pitch", "roll", "light_azimuth",
-                                                       "light_elevation")}  # fmt: skip
+        angles = {
+            k: float(view.get(k, 0.0))
+            for k in ("yaw", "pitch", "roll", "light_azimuth", "light_elevation")
+        }
         v = View(**angles)
         camera = asset.camera(PREVIEW_SIZE)
         scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
@@ -273,9 +312,15 @@ class Service:
             job["progress"] = {"done": done, "total": total}
             self.store.save_job(job)
 
-        report = make_dataset(source, folder / "dataset", DatasetSpec.parse(job["spec"]),
-                              self.model, identity="person", quiet=True,
-                              progress=progress)  # fmt: skip
+        report = make_dataset(
+            source,
+            folder / "dataset",
+            DatasetSpec.parse(job["spec"]),
+            self.model,
+            identity="person",
+            quiet=True,
+            progress=progress,
+        )
         return {"images": report.images, "seconds": report.seconds}
 
     def _finished_dataset(self, job_id: str) -> Path:
@@ -286,8 +331,15 @@ class Service:
 
     def gallery(self, job_id: str, filters: dict) -> list[dict]:
         out = self._finished_dataset(job_id)
-        columns = ["index", "yaw", "pitch", "roll", "light_azimuth", "light_elevation",
-                   "expression"]  # fmt: skip
+        columns = [
+            "index",
+            "yaw",
+            "pitch",
+            "roll",
+            "light_azimuth",
+            "light_elevation",
+            "expression",
+        ]
         rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
         for key, value in filters.items():
             if value is None:
@@ -301,8 +353,13 @@ class Service:
     def dataset_image(self, job_id: str, index: int) -> Path:
         out = self._finished_dataset(job_id)
         table = pq.read_table(out / "manifest.parquet", columns=["index", "file_name"])
-        names = dict(zip(table.column("index").to_pylist(), table.column("file_name").to_pylist(),
-                         strict=True))  # fmt: skip
+        names = dict(
+            zip(
+                table.column("index").to_pylist(),
+                table.column("file_name").to_pylist(),
+                strict=True,
+            )
+        )
         if index not in names:
             raise NotFoundError("no such image")
         return out / names[index]

@@ -98,6 +98,8 @@ class DataStore:
         for job in self.jobs():
             if job["status"] in ("queued", "running"):
                 job["status"] = "interrupted"
-                job["error"] = ("the server stopped while this job ran; resume it (datasets "
-                                "continue where they stopped)")  # fmt: skip
+                job["error"] = (
+                    "the server stopped while this job ran; resume it (datasets "
+                    "continue where they stopped)"
+                )
                 self.save_job(job)
