@@ -21,7 +21,7 @@ import numpy as np
 
 from faceset.geometry.projection import frame
 from faceset.model import load_model
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.scene import DirectionalLight, Lighting, Pose, Scene
 
 
@@ -77,7 +77,7 @@ def main():
     texture = np.random.default_rng(0).random((512, 512, 3)).astype(np.float32)
     with_opacity = np.dstack([texture, np.linspace(0, 1, 512 * 512).reshape(512, 512)])
     with_opacity = with_opacity.astype(np.float32)
-    renderer = MeshRenderer(face.triangles, face.corner_uv)
+    renderer = make_renderer(face.triangles, face.corner_uv)
     threads = numba.config.NUMBA_NUM_THREADS
     print(
         f"model {face.name}: {face.n_vertices} vertices, {len(face.triangles)} triangles; "

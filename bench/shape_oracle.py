@@ -73,11 +73,11 @@ class NormalMaps:
     """The per-pixel normals of one fit's neutral face with any identity coefficients."""
 
     def __init__(self, model, result):
-        from faceset.render import MeshRenderer
+        from faceset.render import make_renderer
 
         self.model, self.scene = model, result.scene
         self.surfaces, self.keep = model.surfaces(), model.surface_indices()
-        self.renderer = MeshRenderer(self.surfaces.triangles)
+        self.renderer = make_renderer(self.surfaces.triangles)
 
     def __call__(self, alpha) -> tuple[np.ndarray, np.ndarray]:
         """(H, W, 3) unit normals, (H, W) coverage."""

@@ -37,7 +37,7 @@ from faceset.image.io import read_image, to_uint8
 from faceset.image.landmarks import predict_landmarks
 from faceset.image.quality import psnr
 from faceset.model import load_model
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.texture.extract import _scaled, extract_texture
 from faceset.texture.fidelity import fidelity
 from faceset.texture.mls import mls_warp
@@ -60,7 +60,7 @@ def cross_view(model, fits, maps) -> np.ndarray:
             scale = maps[a].lighting.ambient[0] / fa["result"].scene.lighting.ambient[0]
             scene = fb["result"].scene.replace(lighting=_scaled(fb["result"].scene.lighting, scale))
             image = (
-                MeshRenderer(surfaces.triangles, maps[a].texels.corner_uv)
+                make_renderer(surfaces.triangles, maps[a].texels.corner_uv)
                 .render(
                     fb["result"].vertices[model.surface_indices()],
                     scene,

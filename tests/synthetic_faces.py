@@ -11,7 +11,7 @@ import numpy as np
 from faceset.fitting.landmarks import ContourMatcher
 from faceset.geometry.projection import view
 from faceset.model.morphable import MorphableModel
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 
 
@@ -51,7 +51,7 @@ def synthetic_photo(
     lighting = Lighting(ambient=(0.4,) * 3, lights=(light,), specular=0.05)
     scene = Scene(pose=pose, camera=camera, lighting=lighting)
     image = (
-        MeshRenderer(model.triangles)
+        make_renderer(model.triangles)
         .render(vertices, scene, colours=colours, supersample=2, background=(0.5, 0.5, 0.5))
         .image
     )

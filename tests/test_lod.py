@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.render.lod import cluster, texture_charts
 from faceset.scene import Camera, Lighting, Scene
 
@@ -12,7 +12,7 @@ from .meshes import grid_plane
 def _render(vertices, triangles, corner_uv, texture, size=64):
     camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
     lighting = Lighting(ambient=(1, 1, 1), lights=(), specular=0)
-    out = MeshRenderer(triangles, corner_uv).render(
+    out = make_renderer(triangles, corner_uv).render(
         vertices, Scene(camera=camera, lighting=lighting), texture=texture
     )
     return out.image, out.raster.mask

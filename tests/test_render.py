@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from faceset.geometry import view
-from faceset.render import MeshRenderer, light_vector, rasterize, sample_texture, sh_basis
+from faceset.render import (
+    backends,
+    light_vector,
+    make_renderer,
+    rasterize,
+    sample_texture,
+    sh_basis,
+)
 from faceset.render.composite import downsample, over
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 
@@ -11,6 +18,7 @@ from .meshes import grid_plane, uv_sphere
 RADIUS = 5.0
 ORTHO = Camera(width=128, height=128, focal=1000.0, distance=100.0, projection="orthographic")
 SCALE = ORTHO.focal / ORTHO.distance  # pixels per cm
+EVERY_BACKEND = pytest.mark.parametrize("backend", backends())
 
 
 @pytest.fixture(scope="module")
@@ -61,11 +69,14 @@ def test_plane_depth_orthographic_and_perspective():
         assert np.abs(raster.depth[rows, cols] - d).max() < 1e-3
 
 
-def test_lambert_sphere_matches_closed_form(sphere):
+@EVERY_BACKEND
+def test_lambert_sphere_matches_closed_form(sphere, backend):
     vertices, triangles = sphere
     light = DirectionalLight(azimuth=30, elevation=20, intensity=(0.8, 0.8, 0.8))
     scene = Scene(camera=ORTHO, lighting=Lighting(ambient=(0.2,) * 3, lights=(light,), specular=0))
-    out = MeshRenderer(triangles).render(vertices, scene, colours=np.ones_like(vertices))
+    out = make_renderer(triangles, backend=backend).render(
+        vertices, scene, colours=np.ones_like(vertices)
+    )
     n, inside = pixel_normals(ORTHO)
     expected = 0.2 + 0.8 * np.clip(n @ light_vector(30, 20), 0, None)
     interior = inside & (n[..., 2] > 0.3)
@@ -73,20 +84,22 @@ def test_lambert_sphere_matches_closed_form(sphere):
     assert error.mean() < 0.003 and error.max() < 0.03
 
 
-def test_light_azimuth_positive_lights_the_subjects_right(sphere):
+@EVERY_BACKEND
+def test_light_azimuth_positive_lights_the_subjects_right(sphere, backend):
     vertices, triangles = sphere
     light = DirectionalLight(azimuth=60, elevation=0, intensity=(1, 1, 1))
     scene = Scene(camera=ORTHO, lighting=Lighting(ambient=(0,) * 3, lights=(light,), specular=0))
-    image = MeshRenderer(triangles).render(vertices, scene).image[..., 0]
+    image = make_renderer(triangles, backend=backend).render(vertices, scene).image[..., 0]
     # the subject's right is the image's left
     assert image[:, :64].sum() > 3 * image[:, 64:].sum()
 
 
-def test_specular_highlight_at_the_mirror_point(sphere):
+@EVERY_BACKEND
+def test_specular_highlight_at_the_mirror_point(sphere, backend):
     vertices, triangles = sphere
     light = DirectionalLight(azimuth=0, elevation=0, intensity=(1, 1, 1))
     lighting = Lighting(ambient=(0,) * 3, lights=(light,), specular=0.5, shininess=50)
-    out = MeshRenderer(triangles).render(
+    out = make_renderer(triangles, backend=backend).render(
         vertices, Scene(camera=ORTHO, lighting=lighting), colours=np.zeros_like(vertices)
     )
     row, col = np.unravel_index(np.argmax(out.image[..., 0]), (128, 128))
@@ -94,18 +107,22 @@ def test_specular_highlight_at_the_mirror_point(sphere):
     assert out.image[..., 0].max() == pytest.approx(0.5, abs=0.02)
 
 
-def test_spherical_harmonics_band_zero_is_uniform(sphere):
+@EVERY_BACKEND
+def test_spherical_harmonics_band_zero_is_uniform(sphere, backend):
     vertices, triangles = sphere
     sh = np.zeros((9, 3))
     sh[0] = 1.0 / 0.282095
     lighting = Lighting(lights=(), spherical_harmonics=sh, specular=0)
     colours = np.full_like(vertices, 0.6)
-    out = MeshRenderer(triangles).render(vertices, Scene(camera=ORTHO, lighting=lighting), colours)
+    out = make_renderer(triangles, backend=backend).render(
+        vertices, Scene(camera=ORTHO, lighting=lighting), colours
+    )
     assert np.allclose(out.image[out.raster.mask], 0.6, atol=1e-4)
     assert sh_basis(np.array([[0.0, 0.0, 1.0]]))[0, 2] == pytest.approx(0.488603)
 
 
-def test_texture_maps_exactly_on_a_frontal_plane():
+@EVERY_BACKEND
+def test_texture_maps_exactly_on_a_frontal_plane(backend):
     size = 32
     camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
     # the plane spans pixel centres 0..31: side (size - 1) pixels = (size - 1) cm at 1 px/cm
@@ -113,14 +130,15 @@ def test_texture_maps_exactly_on_a_frontal_plane():
     rng = np.random.default_rng(0)
     texture = rng.random((size, size, 3)).astype(np.float32)
     lighting = Lighting(ambient=(1, 1, 1), lights=(), specular=0)
-    out = MeshRenderer(triangles, uv[triangles]).render(
+    out = make_renderer(triangles, uv[triangles], backend=backend).render(
         vertices, Scene(camera=camera, lighting=lighting), texture=texture
     )
     assert out.raster.mask.all()
     assert np.abs(out.image - texture).max() < 1e-4
 
 
-def test_a_texture_s_fourth_channel_is_its_opacity():
+@EVERY_BACKEND
+def test_a_texture_s_fourth_channel_is_its_opacity(backend):
     """RGBA: the alpha channel scales the coverage and premultiplies the colour, in a single
     render and a batch alike; over a background the transparent half shows it."""
     size = 32
@@ -131,7 +149,7 @@ def test_a_texture_s_fourth_channel_is_its_opacity():
     opacity = np.where(np.arange(size)[None, :] < size // 2, 0.0, 0.75)  # left half clear
     rgba = np.dstack([colour, np.broadcast_to(opacity, (size, size))]).astype(np.float32)
     scene = Scene(camera=camera, lighting=Lighting(ambient=(1, 1, 1), lights=(), specular=0))
-    renderer = MeshRenderer(triangles, uv[triangles])
+    renderer = make_renderer(triangles, uv[triangles], backend=backend)
     out = renderer.render(vertices, scene, texture=rgba)
     left, right = slice(0, size // 2 - 1), slice(size // 2 + 1, size)
     assert out.raster.mask.all()  # the geometry is all there; only its coverage is not
@@ -152,18 +170,22 @@ def test_sample_texture_bilinear():
     assert sample_texture(texture, np.array([[0.1, 0.5]]))[0, 0] == pytest.approx(3.5)
 
 
-def test_supersampling_gives_fractional_edges_and_keeps_area(sphere):
+@EVERY_BACKEND
+def test_supersampling_gives_fractional_edges_and_keeps_area(sphere, backend):
     vertices, triangles = sphere
-    out = MeshRenderer(triangles).render(vertices, Scene(camera=ORTHO), supersample=4)
+    out = make_renderer(triangles, backend=backend).render(
+        vertices, Scene(camera=ORTHO), supersample=4
+    )
     alpha = out.alpha
     assert ((alpha > 0.05) & (alpha < 0.95)).sum() > 100
     assert alpha.sum() == pytest.approx(np.pi * (RADIUS * SCALE) ** 2, rel=0.005)
     assert out.image.shape == (128, 128, 3)
 
 
-def test_compositing_over_a_background(sphere):
+@EVERY_BACKEND
+def test_compositing_over_a_background(sphere, backend):
     vertices, triangles = sphere
-    out = MeshRenderer(triangles).render(
+    out = make_renderer(triangles, backend=backend).render(
         vertices, Scene(camera=ORTHO), supersample=2, background=(0.0, 1.0, 0.0)
     )
     assert out.image[0, 0] == pytest.approx([0, 1, 0])
@@ -172,17 +194,19 @@ def test_compositing_over_a_background(sphere):
     assert downsample(np.ones((4, 4)), 2).shape == (2, 2)
 
 
-def test_back_face_culling_hides_the_inside():
+@EVERY_BACKEND
+def test_back_face_culling_hides_the_inside(backend):
     vertices, triangles, _ = grid_plane(6.0, 4)
-    renderer = MeshRenderer(triangles, cull_back=True)
+    renderer = make_renderer(triangles, cull_back=True, backend=backend)
     front = renderer.render(vertices, Scene(camera=ORTHO))
     back = renderer.render(vertices, Scene(camera=ORTHO, pose=Pose(yaw=180)))
     assert front.raster.mask.sum() > 1000 and back.raster.mask.sum() == 0
 
 
-def test_batch_equals_single(synthetic):
+@EVERY_BACKEND
+def test_batch_equals_single(synthetic, backend):
     model = synthetic
-    renderer = MeshRenderer(model.triangles, model.corner_uv)
+    renderer = make_renderer(model.triangles, model.corner_uv, backend=backend)
     camera = Camera(width=96, height=96, focal=420.0, distance=100.0)
     rng = np.random.default_rng(3)
     scenes, shapes, colours = [], [], []
@@ -206,11 +230,12 @@ def test_batch_equals_single(synthetic):
         assert (masks[b] > 0).sum() == single.raster.mask.sum() > 1000
 
 
-def test_batch_of_one_shape_equals_single_with_anisotropic_scale(synthetic):
+@EVERY_BACKEND
+def test_batch_of_one_shape_equals_single_with_anisotropic_scale(synthetic, backend):
     """A batch sharing one shape maps model-space normals by R S^-1 instead of recomputing
     them from each posed mesh: the same images, also under a per-axis scale."""
     model = synthetic
-    renderer = MeshRenderer(model.triangles, model.corner_uv)
+    renderer = make_renderer(model.triangles, model.corner_uv, backend=backend)
     camera = Camera(width=96, height=96, focal=420.0, distance=100.0)
     alpha, beta = model.sample(np.random.default_rng(4))
     vertices, colour = model.instance(alpha, None, beta)
@@ -230,7 +255,8 @@ def test_batch_of_one_shape_equals_single_with_anisotropic_scale(synthetic):
         assert single.raster.mask.sum() > 1000
 
 
-def test_signs_on_a_face(synthetic):
+@EVERY_BACKEND
+def test_signs_on_a_face(synthetic, backend):
     """yaw > 0 moves the nose tip to the image's left; light azimuth > 0 lights the subject's
     right cheek (the image's left)."""
     camera = Camera(width=128, height=128, focal=128 * 100 / 26, distance=100)
@@ -240,7 +266,9 @@ def test_signs_on_a_face(synthetic):
     assert turned[30, 0] < frontal[30, 0] - 5
     light = DirectionalLight(azimuth=60, elevation=0, intensity=(1, 1, 1))
     scene = Scene(camera=camera, lighting=Lighting(ambient=(0.1,) * 3, lights=(light,), specular=0))
-    image = MeshRenderer(synthetic.triangles).render(vertices, scene).image[..., 0]
+    image = (
+        make_renderer(synthetic.triangles, backend=backend).render(vertices, scene).image[..., 0]
+    )
     right_cheek = np.round(frontal[[2, 3, 31]].mean(axis=0)).astype(int)  # subject's right
     left_cheek = np.round(frontal[[14, 13, 35]].mean(axis=0)).astype(int)
     assert right_cheek[0] < left_cheek[0]  # the subject's right is the image's left
@@ -267,15 +295,16 @@ def _nested_spheres(hole: bool):
     return vertices, triangles[order], occluders
 
 
+@EVERY_BACKEND
 @pytest.mark.parametrize("hole", [False, True])
-def test_occlusion_culling_changes_nothing_it_draws(hole):
+def test_occlusion_culling_changes_nothing_it_draws(hole, backend):
     """Culled and plain renders are identical, whether the inner sphere is hidden or shows
     through a hole; through the hole it does show (it is not culled away)."""
     vertices, triangles, occluders = _nested_spheres(hole)
     camera = Camera(width=96, height=96, focal=200.0, distance=100.0)
     scene = Scene(pose=Pose(yaw=10.0, pitch=-5.0), camera=camera, lighting=Lighting())
-    culled = MeshRenderer(triangles, occluders=occluders).render(vertices, scene)
-    plain = MeshRenderer(triangles).render(vertices, scene)
+    culled = make_renderer(triangles, occluders=occluders, backend=backend).render(vertices, scene)
+    plain = make_renderer(triangles, backend=backend).render(vertices, scene)
     assert np.array_equal(culled.image, plain.image)
     assert np.array_equal(culled.raster.triangle, plain.raster.triangle)
     shows = (culled.raster.triangle >= occluders).sum()
@@ -305,3 +334,17 @@ def test_occlusion_test_proves_the_enclosed_sphere_hidden():
         ]
         assert all(hidden) == expect_all_hidden
         assert np.mean(hidden) > 0.5  # even with the hole most of the sphere stays hidden
+
+
+def test_every_backend_implements_the_interface_and_an_unknown_one_is_refused():
+    """The factory makes a Renderer of each registered backend; an unknown name is a one-line
+    error that lists the known ones."""
+    from faceset.render import Renderer
+
+    vertices, triangles, uv = grid_plane(6.0, 4)
+    for backend in backends():
+        assert isinstance(make_renderer(triangles, uv[triangles], backend=backend), Renderer)
+    with pytest.raises(ValueError) as info:
+        make_renderer(triangles, backend="opengl")
+    message = str(info.value)
+    assert "'opengl'" in message and "numba" in message and "\n" not in message

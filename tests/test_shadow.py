@@ -2,13 +2,15 @@
 self-shadowing of lit surfaces."""
 
 import numpy as np
+import pytest
 
-from faceset.render import MeshRenderer
+from faceset.render import backends, make_renderer
 from faceset.scene import Camera, DirectionalLight, Lighting, Scene
 
 from .meshes import grid_plane, uv_sphere
 
 CAMERA = Camera(width=96, height=96, focal=200.0, distance=100.0, projection="orthographic")
+EVERY_BACKEND = pytest.mark.parametrize("backend", backends())
 LIGHT = DirectionalLight(azimuth=45.0, elevation=0.0, intensity=(0.8, 0.8, 0.8))
 
 
@@ -20,22 +22,25 @@ def _ball_over_plane():
     return np.concatenate([plane_v, ball_v]), np.concatenate([plane_t, ball_t + len(plane_v)])
 
 
-def _render(vertices, triangles, shadows: bool):
+def _render(vertices, triangles, shadows: bool, backend: str):
     lighting = Lighting(ambient=(0.2, 0.2, 0.2), lights=(LIGHT,), specular=0.0, shadows=shadows)
-    return MeshRenderer(triangles).render(vertices, Scene(camera=CAMERA, lighting=lighting))
+    return make_renderer(triangles, backend=backend).render(
+        vertices, Scene(camera=CAMERA, lighting=lighting)
+    )
 
 
 def _column(x: float) -> int:  # image column of model x (2 px a unit, centre 47.5)
     return int(round(47.5 + 2 * x))
 
 
-def test_the_ball_shadows_the_plane_where_the_light_says():
+@EVERY_BACKEND
+def test_the_ball_shadows_the_plane_where_the_light_says(backend):
     """Light from azimuth 45 (toward -x): the ball's shadow falls on the plane around
     x = +8 (8 cm up, 45 degrees), lit only by the ambient term; the plane away from it is
     fully lit, exactly as without shadows."""
     vertices, triangles = _ball_over_plane()
-    shadowed = _render(vertices, triangles, True).image[..., 0]
-    plain = _render(vertices, triangles, False).image[..., 0]
+    shadowed = _render(vertices, triangles, True, backend).image[..., 0]
+    plain = _render(vertices, triangles, False, backend).image[..., 0]
     albedo = 0.75
     lit_value = albedo * (0.2 + 0.8 * np.cos(np.radians(45)))
     rows = slice(44, 52)  # y within +-2 of 0
@@ -47,12 +52,13 @@ def test_the_ball_shadows_the_plane_where_the_light_says():
     assert np.array_equal(shadowed[far], plain[far])
 
 
-def test_lit_surfaces_do_not_shadow_themselves():
+@EVERY_BACKEND
+def test_lit_surfaces_do_not_shadow_themselves(backend):
     """A lone ball: wherever it faces the light by more than a grazing angle, the shadowed
     render equals the plain one (the depth bias holds off shadow acne)."""
     vertices, triangles = uv_sphere(10.0, 48, 96)
-    shadowed = _render(vertices, triangles, True)
-    plain = _render(vertices, triangles, False)
+    shadowed = _render(vertices, triangles, True, backend)
+    plain = _render(vertices, triangles, False, backend)
     mask = plain.raster.mask
     direct = plain.image[..., 0] - 0.75 * 0.2  # the directional part: 0.75 * 0.8 * cos
     facing = mask & (direct > 0.75 * 0.8 * 0.25)

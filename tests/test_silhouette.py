@@ -12,7 +12,7 @@ from faceset.fitting.landmarks import ContourMatcher
 from faceset.fitting.linear_shape import LineTargets, fit_shape_to_landmarks
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.geometry.projection import view
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.scene import Camera, Pose, Scene
 
 # a head wide at the cheeks and narrow at the jaw (and the reverse): the synthetic model's
@@ -31,7 +31,7 @@ class Case:
         camera = Camera(width=256, height=256, focal=256 * 100 / field, distance=100)  # cm across
         self.scene = Scene(pose=Pose(yaw=yaw), camera=camera)
         image = (
-            MeshRenderer(model.triangles)
+            make_renderer(model.triangles)
             .render(
                 self.vertices,
                 self.scene,

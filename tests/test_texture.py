@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from faceset.geometry.normals import vertex_normals
-from faceset.render import MeshRenderer, light_vector
+from faceset.render import light_vector, make_renderer
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 from faceset.texture.atlas import texel_map
 from faceset.texture.extract import extract_texture
@@ -35,7 +35,7 @@ def render(model, texture, pose, lighting, size=384):
     camera = Camera(width=size, height=size, focal=size * 100 / 28, distance=100)
     scene = Scene(pose=pose, camera=camera, lighting=lighting)
     image = (
-        MeshRenderer(model.triangles, texels.corner_uv)
+        make_renderer(model.triangles, texels.corner_uv)
         .render(model.mean, scene, texture=texture, supersample=2, background=(0.2, 0.2, 0.2))
         .image
     )
@@ -134,11 +134,11 @@ def test_round_trip_keeps_a_sharp_photo_sharp(synthetic):
     camera = Camera(width=160, height=160, focal=160 * 100 / 28, distance=100)
     scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=lighting)
     texels = texel_map(synthetic, SIZE)
-    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+    photo = make_renderer(synthetic.triangles, texels.corner_uv).render(
         synthetic.mean, scene, texture=detail, background=(0.2, 0.2, 0.2)
     )
     maps = extract_texture(photo.image, synthetic, synthetic.mean, scene, size=SIZE)
-    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+    again = make_renderer(synthetic.triangles, maps.texels.corner_uv).render(
         synthetic.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo, supersample=2
     )
     inside = photo.raster.mask & (again.alpha > 0.99)
@@ -157,12 +157,12 @@ def test_a_small_highlight_is_not_clipped(synthetic):
     texture[texels.covered & spot & (points[..., 2] > 5)] = 0.95
     camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
     scene = Scene(camera=camera, lighting=Lighting(ambient=(0.9,) * 3, lights=(), specular=0.0))
-    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+    photo = make_renderer(synthetic.triangles, texels.corner_uv).render(
         synthetic.mean, scene, texture=texture, background=(0.2, 0.2, 0.2)
     )
     fitted = scene.replace(lighting=Lighting(ambient=(0.6,) * 3, lights=(), specular=0.0))
     maps = extract_texture(photo.image, synthetic, synthetic.mean, fitted, size=SIZE)
-    again = MeshRenderer(synthetic.triangles, maps.texels.corner_uv).render(
+    again = make_renderer(synthetic.triangles, maps.texels.corner_uv).render(
         synthetic.mean, fitted.replace(lighting=maps.lighting), texture=maps.albedo
     )
     bright = photo.raster.mask & (photo.image[..., 0] > 0.8)
@@ -180,7 +180,7 @@ def test_creases_the_light_barely_reached_take_their_surroundings_albedo(synthet
     texture = np.full((SIZE, SIZE, 3), 0.45, np.float32)
     camera = Camera(width=256, height=256, focal=256 * 100 / 28, distance=100)
     soft = Lighting(ambient=(0.45,) * 3, lights=(DirectionalLight(0, 0, (0.5,) * 3),), specular=0.0)
-    photo = MeshRenderer(synthetic.triangles, texels.corner_uv).render(
+    photo = make_renderer(synthetic.triangles, texels.corner_uv).render(
         synthetic.mean,
         Scene(camera=camera, lighting=soft),
         texture=texture,
@@ -249,7 +249,7 @@ def test_head_region_follows_the_person_not_the_model(synthetic):
     lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
     camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
     scene = Scene(camera=camera, lighting=lighting)
-    renderer = MeshRenderer(synthetic.triangles)
+    renderer = make_renderer(synthetic.triangles)
     vertices, colours = synthetic.instance()
     rng = np.random.default_rng(0)
     background = np.clip(0.8 + rng.normal(0, 0.03, (256, 256, 3)), 0, 1)  # a pale wall
@@ -330,11 +330,11 @@ def test_round_trip_of_overlapping_charts(synthetic):
     camera = Camera(width=400, height=400, focal=400 * 100 / 48, distance=100)
     lighting = Lighting(ambient=(0.6,) * 3, lights=(DirectionalLight(azimuth=20),), specular=0.0)
     scene = Scene(camera=camera, lighting=lighting)
-    photo = MeshRenderer(heads.triangles).render(
+    photo = make_renderer(heads.triangles).render(
         heads.mean, scene, colours=heads.colour_mean, background=(0.2, 0.2, 0.2)
     )
     maps = extract_texture(photo.image, heads, heads.mean, scene, size=SIZE)
-    again = MeshRenderer(heads.triangles, maps.texels.corner_uv).render(
+    again = make_renderer(heads.triangles, maps.texels.corner_uv).render(
         heads.mean, scene.replace(lighting=maps.lighting), texture=maps.albedo
     )
     inside = photo.alpha > 0.99
@@ -350,7 +350,7 @@ def _extracted_from_a_photo(model, texels, texture, pose: Pose):
     camera = Camera(width=256, height=256, focal=256 * 100 / 30, distance=100)
     scene = Scene(pose=pose, camera=camera, lighting=lighting)
     image = (
-        MeshRenderer(model.triangles, texels.corner_uv)
+        make_renderer(model.triangles, texels.corner_uv)
         .render(model.mean, scene, texture=np.clip(texture, 0, 1), background=(0.9, 0.9, 0.9))
         .image
     )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from faceset.geometry.projection import view
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.scene import Camera, DirectionalLight, Lighting, Pose, Scene
 from faceset.texture.atlas import texel_map
 from faceset.texture.extract import extract_texture
@@ -28,7 +28,7 @@ def photos(synthetic):
     lighting = Lighting(ambient=(0.5,) * 3, lights=(light,), specular=0.0)
     scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=lighting)
     clean = (
-        MeshRenderer(synthetic.triangles, texels.corner_uv)
+        make_renderer(synthetic.triangles, texels.corner_uv)
         .render(
             synthetic.mean,
             scene,

@@ -14,7 +14,7 @@ from faceset.errors import ParameterError
 from faceset.geometry.projection import view
 from faceset.image.io import read_image, write_image
 from faceset.image.landmarks import write_landmarks
-from faceset.render import MeshRenderer
+from faceset.render import make_renderer
 from faceset.scene import Pose
 from faceset.texture.glasses import find_glasses
 
@@ -105,7 +105,7 @@ def test_a_turned_head_moves_the_frame_as_points_on_the_bridge_plane(photos, wor
     lifted = np.column_stack([xy, np.full(len(xy), z)])
     on_plane = _distance_to(drawn, view(lifted, turned, scene.camera).xy)
     assert np.mean(on_plane <= 1.5) > 0.8
-    raster = MeshRenderer(model.triangles).render(model.mean, scene).raster
+    raster = make_renderer(model.triangles).render(model.mean, scene).raster
     tri, bary = raster.triangle[rows, cols], raster.barycentric[rows, cols]
     assert raster.mask[rows, cols].all()
     skin = np.einsum("nk,nkc->nc", bary, model.mean[model.triangles[tri]])

@@ -19,7 +19,7 @@ from .geometry.rotation import rotation_matrix
 from .image.io import write_image
 from .image.sheet import contact_sheet
 from .model.morphable import DEFAULT_SKIN, MorphableModel
-from .render import MeshRenderer
+from .render import make_renderer
 from .scene import Coefficients, DirectionalLight, Lighting, Pose, Scene
 
 # Skin tones between which faces of a model without a colour basis are drawn.
@@ -78,7 +78,7 @@ class SampleRenderer:
         face = self.model.regions.get("face")
         framed = self.model.mean if face is None else self.model.mean[face]
         self.camera, self.centre = frame(framed, size, size, fill=0.8)
-        self.renderer = MeshRenderer(self.model.triangles, self.model.corner_uv)
+        self.renderer = make_renderer(self.model.triangles, self.model.corner_uv)
 
     def render(self, alpha, beta, skin, pose: Pose, lighting: Lighting) -> np.ndarray:
         vertices = self.model.shape(alpha)

@@ -27,7 +27,7 @@ from ..errors import FacesetError
 from ..fitting.landmarks import ContourMatcher
 from ..image.io import to_uint8
 from ..model.morphable import MorphableModel
-from ..render import MeshRenderer
+from ..render import make_renderer
 from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
 from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
@@ -357,7 +357,7 @@ def build_asset(
         glasses = WornGlasses.of(
             maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
         )
-    silhouette = MeshRenderer(model.triangles).render(result.vertices, scene).alpha > 0
+    silhouette = make_renderer(model.triangles).render(result.vertices, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..geometry.projection import view as project_view
 from ..image.io import encode_image, to_uint8
-from ..render import MeshRenderer, downsample, over
+from ..render import Renderer, downsample, make_renderer, over
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
@@ -227,7 +227,7 @@ def landmarks_2d(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> np.nda
     return project_view(vertices[corr.vertices], scene.pose, scene.camera).xy
 
 
-def _maps(renderer: MeshRenderer, vertices: np.ndarray, scene: Scene, ss: int):
+def _maps(renderer: Renderer, vertices: np.ndarray, scene: Scene, ss: int):
     """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size, from
     the mesh the image was rendered with (so they share its silhouette)."""
     fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
@@ -250,7 +250,7 @@ def render_chunk(
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
     lod, occluders = coarse_mesh(asset, fine)
-    renderer = MeshRenderer(lod.triangles, lod.corner_uv, occluders=occluders)
+    renderer = make_renderer(lod.triangles, lod.corner_uv, occluders=occluders)
     rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
     plate = None  # the photo's frame behind the head: removed from it, or as photographed
     if settings.background == "photo":

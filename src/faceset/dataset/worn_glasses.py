@@ -129,7 +129,7 @@ class WornGlasses:
         self, photo: np.ndarray, face_depth: np.ndarray, fitted: Pose, pose: Pose, camera: Camera
     ) -> Layer | None:
         """The frame at ``pose`` in front of the rendered face, whose z-buffer by ``camera``
-        is ``face_depth`` (H, W; +inf where empty; MeshRenderer.render_batch's), or None
+        is ``face_depth`` (H, W; +inf where empty; Renderer.render_batch's), or None
         where none of it shows; ``photo`` is the fit's photo at ``camera``'s grid (the output
         frame at this resolution), ``fitted`` the pose it was taken at. The same under every
         light: made once per pose."""

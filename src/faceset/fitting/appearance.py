@@ -24,7 +24,7 @@ from ..geometry.normals import vertex_normals
 from ..image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi, transform_hsi
 from ..image.preprocess import DEFAULT_ITERATIONS, anisotropic_diffusion
 from ..model.morphable import MorphableModel
-from ..render import MeshRenderer, shading_terms
+from ..render import make_renderer, shading_terms
 from ..scene import Camera, ColourTransform, DirectionalLight, Lighting, Scene
 
 WORK_SIZE = 96
@@ -157,7 +157,7 @@ class GBuffer:
 
 def gbuffer(model: MorphableModel, vertices: np.ndarray, scene: Scene, view_: WorkingView):
     """Rasterise once (at the working camera of ``scene``) and keep what shading needs."""
-    out = MeshRenderer(model.triangles).render(vertices, scene)
+    out = make_renderer(model.triangles).render(vertices, scene)
     tri = out.raster.triangle
     pixels = np.flatnonzero((tri >= 0) & view_.mask)
     corners = model.triangles[tri.ravel()[pixels]]
@@ -370,7 +370,7 @@ class BatchAppearance:
     """E_I of many shapes at once (the shape stage): one batched render per population."""
 
     def __init__(self, model: MorphableModel):
-        self.renderer = MeshRenderer(model.triangles)
+        self.renderer = make_renderer(model.triangles)
 
     def __call__(self, vertices, colours, scene: Scene, view_: WorkingView) -> np.ndarray:
         images, coverage = self.renderer.render_batch(

@@ -19,7 +19,7 @@ from ..image.io import write_image
 from ..image.landmarks import write_landmarks
 from ..model.morphable import MorphableModel
 from ..model.obj import write_obj
-from ..render import MeshRenderer
+from ..render import make_renderer
 from ..scene import scene_from_dict, scene_to_dict
 from .appearance import transformed_colours
 from .pipeline import FitResult, StageRecord
@@ -39,7 +39,7 @@ def render_fit(model: MorphableModel, result: FitResult, scene=None, vertices=No
     keep = model.surface_indices()
     colours = model.colour(scene.coefficients.colour or None)
     colours = transformed_colours(colours, scene.colour_transform.as_vector())
-    out = MeshRenderer(surfaces.triangles).render(
+    out = make_renderer(surfaces.triangles).render(
         vertices[keep], scene, colours=colours[keep], supersample=2
     )
     return out.image, out.alpha

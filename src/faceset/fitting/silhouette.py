@@ -58,7 +58,7 @@ from ..geometry.projection import view
 from ..geometry.visibility import edge_adjacency, silhouette_vertices
 from ..image.landmarks import inter_ocular
 from ..model.morphable import MorphableModel
-from ..render import MeshRenderer
+from ..render import make_renderer
 from ..scene import Camera, Pose, Scene
 from .appearance import face_mask
 from .linear_shape import LineTargets
@@ -112,7 +112,7 @@ class OutlineModel:
         self.triangles = model.triangles[np.all(skin[model.triangles], axis=1)].astype(np.int64)
         self.adjacency = edge_adjacency(self.triangles)
         self.candidate = candidate
-        self.renderer = MeshRenderer(self.triangles.astype(np.int32))
+        self.renderer = make_renderer(self.triangles.astype(np.int32))
 
     def outline(self, vertices: np.ndarray, pose: Pose, camera: Camera):
         """(vertices (M,), their image points (M, 2), outward normals (M, 2)) of the posed

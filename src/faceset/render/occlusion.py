@@ -34,7 +34,7 @@ def occlusion_order(
     vertices: np.ndarray, triangles: np.ndarray, inner: np.ndarray
 ) -> tuple[np.ndarray, int]:
     """(order, occluders): a permutation of the triangles, outer ones first, and how many
-    outer triangles there are (``MeshRenderer(triangles[order], ..., occluders=...)``)."""
+    outer triangles there are (``make_renderer(triangles[order], ..., occluders=...)``)."""
     inner = np.asarray(inner, dtype=bool)
     outer = np.flatnonzero(~inner)
     hidden = np.flatnonzero(inner)

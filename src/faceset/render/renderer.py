@@ -1,4 +1,5 @@
-"""Render a posed, lit, coloured or textured mesh: single images and batches (numba).
+"""The numba renderer backend (``backend="numba"``, render/backend.py's interface): single
+images and batches on the CPU.
 
 One fused kernel per image: rasterize (``raster.rasterize_into``), then for each covered pixel
 interpolate the normal (Phong shading: per-pixel normals), the albedo (per-vertex colour or a
@@ -12,22 +13,19 @@ optimizer's populations.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from ..geometry.normals import _vertex_normals_into, vertex_normals
-from ..geometry.projection import PROJECTION_CODES, Projected, pose_matrix, project_into, view
+from ..geometry.projection import PROJECTION_CODES, pose_matrix, project_into, view
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
-from .composite import downsample, over
+from .backend import Albedo, Frame, Renderer, batch_camera
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
 from .shadow import lit_fraction, shadow_map_into
 from .texture import bilinear_into
-
-DEFAULT_ALBEDO = (0.75, 0.75, 0.75)
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -280,100 +278,27 @@ def _shadow_size(light: LightingArrays, camera: Camera) -> int:
     return int(np.clip(camera.width, 64, 2048)) if light.shadows else 0
 
 
-@dataclass(frozen=True)
-class Rendering:
-    """One rendered image and what produced it."""
-
-    image: np.ndarray  # (H, W, 3) float32; composited when a background was given
-    alpha: np.ndarray  # (H, W) float32 coverage in [0, 1] (fractional with supersampling)
-    raster: Raster  # buffers at the rendering resolution (supersampled grid if any)
-    projected: Projected  # the vertices as seen at the output resolution
-
-    def pixel_normals(self, triangles: np.ndarray) -> np.ndarray:
-        """(H, W, 3) unit camera-space normals at the raster's resolution, zero where empty:
-        the vertex normals of ``triangles`` interpolated with the rasterizer's barycentric
-        coordinates, n = sum_k b_k n_k / |sum_k b_k n_k| (Phong's per-pixel normal)."""
-        covered = self.raster.mask
-        normals = vertex_normals(self.projected.world, triangles)
-        triangle = np.where(covered, self.raster.triangle, 0)
-        weights = np.where(covered[..., None], self.raster.barycentric, 0.0)
-        pixel = np.einsum("hwk,hwkc->hwc", weights, normals[triangles[triangle]])
-        pixel /= np.maximum(np.linalg.norm(pixel, axis=2, keepdims=True), 1e-9)
-        pixel[~covered] = 0.0
-        return pixel
+def _kernel_albedo(albedo: Albedo) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The kernels' albedo arguments: texture, colours (placeholders for the unused one) and
+    whether the texture is used."""
+    if albedo.texture is not None:
+        return albedo.texture, np.zeros((1, 3), np.float32), True
+    return np.zeros((1, 1, 3), np.float32), albedo.colours, False
 
 
-class MeshRenderer:
-    """Renders one mesh topology (triangles and optional per-corner UVs) many times.
+class MeshRenderer(Renderer):
+    """The numba backend: one fused CPU kernel per image (module docstring), many images of a
+    batch in parallel over numba's threads."""
 
-    ``corner_uv`` is (T, 3, 2): the texture coordinate of each triangle corner, so that UV
-    seams need no duplicated vertices. ``cull_back`` skips triangles facing away from the
-    camera (right for closed, outward-oriented meshes; it also hides the inside of open ones).
-    ``occluders``: the triangles after the first ``occluders`` are inner parts, drawn only
-    where the outer surface leaves them visible (occlusion culling, ``render/occlusion.py``;
-    the same images, faster); None draws every triangle.
-    """
-
-    def __init__(
-        self,
-        triangles: np.ndarray,
-        corner_uv: np.ndarray | None = None,
-        cull_back: bool = True,
-        occluders: int | None = None,
-    ):
-        self.triangles = np.ascontiguousarray(triangles, dtype=np.int32)
-        self.occluders = len(self.triangles) if occluders is None else int(occluders)
-        if corner_uv is None:
-            self.corner_uv = np.zeros((0, 3, 2), dtype=np.float32)
-        else:
-            self.corner_uv = np.ascontiguousarray(corner_uv, dtype=np.float32)
-            if self.corner_uv.shape != (len(self.triangles), 3, 2):
-                raise ValueError("corner_uv must have shape (triangles, 3, 2)")
-        self.cull_back = cull_back
-
-    def _albedo_source(self, n_vertices: int, colours, texture):
-        if texture is not None:
-            if len(self.corner_uv) == 0:
-                raise ValueError("this renderer has no UVs, so it cannot apply a texture")
-            tex = np.asarray(texture)
-            tex = tex.astype(np.float32) / 255.0 if tex.dtype == np.uint8 else tex
-            return np.ascontiguousarray(tex[:, :, :4], dtype=np.float32), None, True
-        if colours is None:
-            colours = np.broadcast_to(np.float32(DEFAULT_ALBEDO), (n_vertices, 3))
-        return np.zeros((1, 1, 3), np.float32), np.asarray(colours, dtype=np.float32), False
-
-    def render(
-        self,
-        vertices: np.ndarray,
-        scene: Scene,
-        colours: np.ndarray | None = None,
-        texture: np.ndarray | None = None,
-        supersample: int = 1,
-        background=None,
-    ) -> Rendering:
-        """Render model-space vertices (N, 3) under a scene.
-
-        Albedo comes from ``texture`` (H, W, 3, via the UVs; H, W, 4: the fourth channel is
-        the opacity, module docstring) if given, else per-vertex
-        ``colours`` (N, 3) in [0, 1], else a neutral grey. ``supersample`` renders on a grid
-        that many times finer and box-filters it (anti-aliased edges). ``background`` (an RGB
-        colour or an image) is composited under the face; without it the image is
-        premultiplied by ``alpha`` (black where empty).
-        """
-        if supersample < 1:
-            raise ValueError("supersample must be >= 1")
+    def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Frame:
         camera = scene.camera
-        fine = camera if supersample == 1 else camera.scaled(supersample)
-        fine_scene = scene.replace(camera=fine)
-        projected = view(vertices, fine_scene.pose, fine)
+        projected = view(vertices, scene.pose, camera)
         normals = vertex_normals(projected.world, self.triangles)
-        texture_arr, colour_arr, use_texture = self._albedo_source(len(vertices), colours, texture)
-        if colour_arr is None:
-            colour_arr = np.zeros((1, 3), np.float32)
+        texture_arr, colour_arr, use_texture = _kernel_albedo(albedo)
         light = LightingArrays.of(scene.lighting)
-        image = np.empty((fine.height, fine.width, 3), dtype=np.float32)
-        coverage = np.empty((fine.height, fine.width), dtype=np.float32)
-        depth_buf, tri_buf, bary_buf = empty_buffers(fine.height, fine.width)
+        image = np.empty((camera.height, camera.width, 3), dtype=np.float32)
+        coverage = np.empty((camera.height, camera.width), dtype=np.float32)
+        depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width)
         _render_into(
             projected.xy,
             projected.depth,
@@ -395,25 +320,15 @@ class MeshRenderer:
             light.shininess,
             light.sh,
             light.use_sh,
-            _shadow_size(light, fine),
+            _shadow_size(light, camera),
             image,
             coverage,
             depth_buf,
             tri_buf,
             bary_buf,
         )
-        image = downsample(image, supersample)
-        alpha = downsample(coverage, supersample)
-        if supersample > 1:
-            projected = view(vertices, scene.pose, camera)
-        if background is not None:
-            image = over(image, alpha, background)
-        return Rendering(
-            image=image,
-            alpha=alpha,
-            raster=Raster(depth=depth_buf, triangle=tri_buf, barycentric=bary_buf),
-            projected=projected,
-        )
+        raster = Raster(depth=depth_buf, triangle=tri_buf, barycentric=bary_buf)
+        return Frame(image=image, coverage=coverage, raster=raster, projected=projected)
 
     def render_batch(
         self,
@@ -423,18 +338,11 @@ class MeshRenderer:
         texture: np.ndarray | None = None,
         with_depth: bool = False,
     ) -> tuple[np.ndarray, ...]:
-        """Render B parameter sets at once: vertices (B, N, 3) or (N, 3) shared, one scene
-        each (all with the same camera), colours (B, N, 3) or (N, 3) shared.
-
-        Returns premultiplied images (B, H, W, 3) in [0, 1] and coverage masks (B, H, W);
-        ``with_depth`` adds the z-buffers (B, H, W), the nearest depth per pixel (+inf where
-        empty). The batch is split over numba's threads (``NUMBA_NUM_THREADS``).
-        """
+        """:meth:`Renderer.render_batch`; the batch is split over numba's threads
+        (``NUMBA_NUM_THREADS``)."""
         scenes = list(scenes)
         batch = len(scenes)
-        camera: Camera = scenes[0].camera
-        if any(s.camera != camera for s in scenes):
-            raise ValueError("all scenes of a batch must share one camera")
+        camera = batch_camera(scenes)
         vertices = np.asarray(vertices, dtype=np.float32)
         R = np.stack([pose_matrix(s.pose) for s in scenes]).astype(np.float32)
         if vertices.ndim == 2:
@@ -456,9 +364,7 @@ class MeshRenderer:
         xy = np.empty((batch, n, 2), np.float32)
         depth = np.empty((batch, n), np.float32)
         world = np.empty((batch, n, 3), np.float32)
-        texture_arr, colour_arr, use_texture = self._albedo_source(n, colours, texture)
-        if colour_arr is None:
-            colour_arr = np.zeros((1, 1, 3), np.float32)
+        texture_arr, colour_arr, use_texture = _kernel_albedo(self.albedo(n, colours, texture))
         colour_arr = np.broadcast_to(colour_arr, (batch,) + colour_arr.shape[-2:])
         lights = [LightingArrays.of(s.lighting) for s in scenes]
         n_lights = max(len(a.directions) for a in lights)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..image.io import to_uint8
 from ..model.morphable import DEFAULT_SKIN, MorphableModel
-from ..render import MeshRenderer, shading_terms
+from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, neck_texels
@@ -141,7 +141,7 @@ def extract_texture(
     atlas = prepared_atlas(model, size)
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
-    raster = MeshRenderer(surfaces.triangles).render(verts, scene).raster
+    raster = make_renderer(surfaces.triangles).render(verts, scene).raster
     region = None
     if segment and landmarks is not None:
         region = head_region(to_uint8(photo), np.asarray(landmarks, float), raster.mask)

@@ -13,7 +13,7 @@ from ..image.io import to_uint8
 from ..image.landmarks import predict_landmarks
 from ..image.quality import psnr, ssim
 from ..model.morphable import MorphableModel
-from ..render import MeshRenderer
+from ..render import make_renderer
 from ..scene import Scene
 from .extract import FaceTexture
 
@@ -24,7 +24,7 @@ def rerender(
     """The albedo-textured face under the fitted scene (with the texture's light scale),
     composited over the photo."""
     surfaces = model.surfaces()
-    out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
+    out = make_renderer(surfaces.triangles, maps.texels.corner_uv).render(
         vertices[model.surface_indices()],
         scene.replace(lighting=maps.lighting),
         texture=maps.albedo,

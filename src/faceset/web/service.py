@@ -22,7 +22,7 @@ from ..image.detect import FaceBox, NoFaceError, find_face
 from ..image.io import encode_image, read_image, write_image
 from ..image.landmarks import predict_landmarks, read_landmarks, write_landmarks
 from ..model.morphable import MorphableModel
-from ..render import MeshRenderer
+from ..render import Renderer, make_renderer
 from .store import DataStore, NotFoundError, new_id
 
 MAX_UPLOAD = 25 * 1024 * 1024
@@ -36,7 +36,7 @@ class Service:
         self.model = model
         self.pool = ThreadPoolExecutor(max_workers=1)  # one heavy job at a time (2 cores)
         # per fitted photo: its asset, renderer, and the photo's frame at the preview's size
-        self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, np.ndarray]] = {}
+        self._renderers: dict[str, tuple[FaceAsset, Renderer, np.ndarray]] = {}
         self._lock = threading.Lock()
         store.mark_interrupted()
 
@@ -249,7 +249,7 @@ class Service:
                 if not path.is_file():
                     raise ParameterError("fit the photo first")
                 asset = FaceAsset.load(path)
-                renderer = MeshRenderer(asset.triangles, asset.corner_uv)
+                renderer = make_renderer(asset.triangles, asset.corner_uv)
                 frame = asset.original_at(PREVIEW_SIZE)
                 self._renderers[photo_id] = (asset, renderer, frame)
             asset, renderer, frame = self._renderers[photo_id]
