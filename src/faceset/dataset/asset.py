@@ -33,7 +33,7 @@ from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
 ASSET_FILE = "face_asset.npz"
-ASSET_FORMAT = 2  # what a saved asset holds (make's key); 2: the texture's opacity
+ASSET_FORMAT = 2  # the format this code writes (the file's meta and make's key), see load
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
@@ -58,16 +58,16 @@ class FaceAsset:
     plate: np.ndarray  # (Ph, Pw, 3) uint8: the frame of the photo with the head removed
     contour: ContourMatcher  # slides the jaw landmarks to the outline of turned heads
     inner: np.ndarray | None = None  # (T,) bool: triangles of inner parts (occlusion culling);
-    # None in assets saved before it existed: every triangle drawn
+    # None: every triangle drawn (format 1 assets may lack it)
     original: np.ndarray | None = None  # (Ph, Pw, 3) uint8: the frame of the photo as it is;
-    # None in assets saved before it existed
+    # None: not kept (format 1 assets may lack it)
     glasses: WornGlasses | None = None  # the photo's glasses frame (None: none found)
     fit: int = 0  # which of the identity's fits (spec ``fits``) it comes from
     photographed: np.ndarray | None = None  # (N, 3) float32: the fitted expression's offsets
     # from ``neutral`` (expression ``photo``); None unless the spec renders it
     photographed_weights: tuple[tuple[str, float], ...] = ()  # its blendshape weights
     opacity: np.ndarray | None = None  # (H, W) float32: the albedo's opacity over the photo's
-    # own frame (texture/opacity.py); None in assets saved before it existed: opaque
+    # own frame (texture/opacity.py); None: opaque (format 1)
 
     def texture_over(self, background: str, relit: bool = False) -> np.ndarray:
         """The texture to render over a ``background`` kind: over the photo as photographed
@@ -186,6 +186,7 @@ class FaceAsset:
         """Write the asset as one .npz (atomically)."""
         path = Path(path)
         meta = {
+            "format": ASSET_FORMAT,
             "identity": self.identity,
             "source": self.source,
             "blendshapes": list(self.blendshapes),
@@ -221,41 +222,97 @@ class FaceAsset:
 
     @classmethod
     def load(cls, path: str | Path) -> FaceAsset:
+        """Read a saved asset by the reader of its format (:data:`FORMAT_READERS`); a format
+        this code does not read is refused in one line."""
         try:
             with np.load(path) as data:
                 meta = json.loads(str(data["meta"]))
                 arrays = {k: data[k] for k in data.files if k != "meta"}
         except (OSError, ValueError, KeyError) as exc:
             raise FacesetError(f"{path} is not a face asset: {exc}") from None
-        contour = ContourMatcher.from_arrays(
-            arrays.pop("contour_fixed"),
-            arrays.pop("contour_vertices"),
-            arrays.pop("contour_triangles"),
-            arrays.pop("contour_candidate"),
-        )
-        glasses = WornGlasses.from_arrays(arrays)
-        if "opacity" in arrays:
-            arrays["opacity"] = arrays["opacity"].astype(np.float32) / 255.0
-        return cls(
-            identity=meta["identity"],
-            source=meta["source"],
-            glasses=glasses,
-            fit=int(meta.get("fit", 0)),
-            photographed_weights=tuple(meta.get("photographed_weights", {}).items()),
-            blendshapes=tuple(meta["blendshapes"]),
-            scene=scene_from_dict(meta["scene"]),
-            frame_center=tuple(meta["frame_center"]),
-            frame_size=_frame_size(meta),
-            albedo=arrays.pop("albedo").astype(np.float32) / 255.0,
-            contour=contour,
-            **arrays,
-        )
+        version = asset_format(meta, arrays)
+        if version not in FORMAT_READERS:
+            newer = isinstance(version, int) and version > ASSET_FORMAT
+            raise FacesetError(
+                f"{path} is a face asset of format {version!r}, "
+                + ("newer than this faceset reads" if newer else "which faceset never wrote")
+                + f" (it reads formats {', '.join(map(str, sorted(FORMAT_READERS)))}): "
+                + ("update faceset, or " if newer else "")
+                + "delete its fits/ folder to fit it again"
+            )
+        try:
+            return FORMAT_READERS[version](meta, arrays)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FacesetError(f"{path} is not a face asset of format {version}: {exc}") from None
 
 
-def _frame_size(meta: dict) -> tuple[float, float]:
+def asset_format(meta: dict, arrays: dict) -> object:
+    """The format of a saved asset: the one its meta records, or, in files written before the
+    format was recorded there, the one its arrays show (2 with the texture's opacity, else 1)."""
+    if "format" in meta:
+        return meta["format"]
+    return 2 if "opacity" in arrays else 1
+
+
+def _fields(meta: dict, arrays: dict) -> dict:
+    """The fields every format stores the same way."""
+    contour = ContourMatcher.from_arrays(
+        arrays.pop("contour_fixed"),
+        arrays.pop("contour_vertices"),
+        arrays.pop("contour_triangles"),
+        arrays.pop("contour_candidate"),
+    )
+    return dict(
+        identity=meta["identity"],
+        source=meta["source"],
+        glasses=WornGlasses.from_arrays(arrays),
+        fit=int(meta.get("fit", 0)),
+        photographed_weights=tuple(meta.get("photographed_weights", {}).items()),
+        blendshapes=tuple(meta["blendshapes"]),
+        scene=scene_from_dict(meta["scene"]),
+        frame_center=tuple(meta["frame_center"]),
+        albedo=arrays.pop("albedo").astype(np.float32) / 255.0,
+        contour=contour,
+        neutral=arrays.pop("neutral"),
+        deltas=arrays.pop("deltas"),
+        keep=arrays.pop("keep"),
+        triangles=arrays.pop("triangles"),
+        corner_uv=arrays.pop("corner_uv"),
+        plate=arrays.pop("plate"),
+        photographed=arrays.pop("photographed", None),
+    )
+
+
+def _read_format_1(meta: dict, arrays: dict) -> FaceAsset:
+    """Format 1, before the texture's opacity: opaque; its oldest files may lack the inner
+    triangles (every triangle drawn) and the photo's frame as it is, and give the frame as
+    one side (a square) instead of its width and height."""
     if "frame_size" in meta:
-        return float(meta["frame_size"][0]), float(meta["frame_size"][1])
-    return float(meta["frame_side"]), float(meta["frame_side"])  # assets saved before 2026-12-15
+        frame_size = (float(meta["frame_size"][0]), float(meta["frame_size"][1]))
+    else:
+        frame_size = (float(meta["frame_side"]), float(meta["frame_side"]))
+    return FaceAsset(
+        **_fields(meta, arrays),
+        frame_size=frame_size,
+        inner=arrays.pop("inner", None),
+        original=arrays.pop("original", None),
+    )
+
+
+def _read_format_2(meta: dict, arrays: dict) -> FaceAsset:
+    """Format 2: format 1 with the texture's opacity over the photo's own frame
+    (texture/opacity.py), the inner triangles and the photo's frame as it is."""
+    return FaceAsset(
+        **_fields(meta, arrays),
+        frame_size=(float(meta["frame_size"][0]), float(meta["frame_size"][1])),
+        inner=arrays.pop("inner"),
+        original=arrays.pop("original"),
+        opacity=arrays.pop("opacity").astype(np.float32) / 255.0,
+    )
+
+
+FORMAT_READERS = {1: _read_format_1, 2: _read_format_2}  # format -> reader; a new format: a
+# reader here, ASSET_FORMAT raised (make re-textures the fits of older formats)
 
 
 Frame = tuple[tuple[float, float], tuple[float, float]]  # centre, (width, height)

@@ -25,7 +25,6 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from ..atomic import write_text
@@ -39,6 +38,7 @@ from .chunk import RenderSettings
 from .engines import Task, asset_key, run
 from .inputs import Identity, find_identities
 from .plot import plot_views, write_contact_sheets
+from .reader import open_dataset
 from .spec import DatasetSpec
 from .views import View
 from .writer import DatasetWriter
@@ -339,16 +339,6 @@ def make_dataset(
         report.render_seconds = time.perf_counter() - render_start
     first = FaceAsset.load(next(iter(assets.values())))
     plot_views(out / "views.png", views, first.neutral[first.keep])
-    columns = [
-        "file_name",
-        "identity",
-        "yaw",
-        "pitch",
-        "light_azimuth",
-        "light_elevation",
-        "expression",
-    ]
-    rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
-    write_contact_sheets(out, rows)
+    write_contact_sheets(open_dataset(out))
     report.seconds = time.perf_counter() - start
     return report

@@ -15,6 +15,7 @@ from ..geometry.rotation import rotation_matrix
 from ..image.io import read_image, write_image
 from ..image.sheet import contact_sheet
 from ..render.shading import light_vector
+from .reader import Dataset
 from .views import View
 
 
@@ -102,12 +103,28 @@ def caption(row: dict) -> str:
     )
 
 
-def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:
-    """contact_sheet.png and contact_sheet.html of a sample of the images."""
+CAPTION_COLUMNS = [
+    "file_name",
+    "identity",
+    "yaw",
+    "pitch",
+    "light_azimuth",
+    "light_elevation",
+    "expression",
+]
+
+
+def write_contact_sheets(dataset: Dataset, count: int = 48) -> None:
+    """contact_sheet.png and contact_sheet.html (in the dataset's folder) of a sample of its
+    images."""
+    out = dataset.root
+    rows = dataset.rows(CAPTION_COLUMNS)
     chosen = sample_rows(rows, count)
     if not chosen:
         return
-    images = [read_image(out / r["file_name"]).astype(np.float32) / 255.0 for r in chosen]
+    images = [
+        read_image(dataset.image_path(r["file_name"])).astype(np.float32) / 255.0 for r in chosen
+    ]
     write_image(out / "contact_sheet.png", contact_sheet(images, columns=8))
     cells = "\n".join(
         f'<figure><img src="{html.escape(r["file_name"])}" alt=""><figcaption>'

@@ -30,6 +30,7 @@ import pyarrow.parquet as pq
 from ..atomic import atomic_path, write_bytes, write_text
 from ..errors import FacesetError
 from .chunk import ChunkResult
+from .reader import MANIFEST, SPEC_FILE
 from .spec import DatasetSpec
 
 METADATA_COLUMNS = (
@@ -53,7 +54,7 @@ class DatasetWriter:
     def __init__(self, out: str | Path, spec: DatasetSpec):
         self.out = Path(out)
         self.spec = spec
-        saved = self.out / "spec.yaml"
+        saved = self.out / SPEC_FILE
         text = spec.to_yaml()
         if saved.exists():
             if saved.read_text() != text:
@@ -105,7 +106,7 @@ class DatasetWriter:
         count = 0
         writer = None
         with (
-            atomic_path(self.out / "manifest.parquet") as tmp,
+            atomic_path(self.out / MANIFEST) as tmp,
             atomic_path(self.out / "metadata.csv") as tmp_csv,
             open(tmp_csv, "w", newline="") as fh,
         ):

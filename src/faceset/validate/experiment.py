@@ -19,7 +19,6 @@ other than (d)'s, and (d) never holds its own probe.
 
 from __future__ import annotations
 
-import json
 import platform
 import shutil
 from collections import Counter, defaultdict
@@ -29,11 +28,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from ..dataset.asset import face_frame
 from ..dataset.make import make_dataset
+from ..dataset.reader import FITS_FOLDER, open_dataset
 from ..dataset.spec import DEFAULTS, DatasetSpec
 from ..errors import ParameterError
 from ..image.io import read_image
@@ -246,13 +245,13 @@ def synthetic_faces(
 ) -> list[SyntheticFace]:
     """The faces of the dataset in ``out`` (of the manifest's ``kinds``, all without), each
     aligned on the landmarks rendered with it."""
-    rows = pq.read_table(out / "manifest.parquet").to_pylist()
-    rows = [r for r in rows if kinds is None or r["kind"] in kinds]
+    dataset = open_dataset(out)
+    rows = [r for r in dataset.rows() if kinds is None or r["kind"] in kinds]
     faces = []
     for r in tqdm(
         rows, desc=f"synthetic faces ({out.name})", unit="img", disable=quiet, leave=False
     ):
-        rgb = read_image(out / r["file_name"])
+        rgb = read_image(dataset.image_path(r["file_name"]))
         marks = np.reshape(r["landmarks"], (68, 2))
         condition = (
             (r["yaw"], r["pitch"])
@@ -378,7 +377,7 @@ def run_validation(
         base["framing"] = "photo"
     specs = synthetic_specs(factor, conditions, base)
     for name, s in specs.items():
-        fits, target = out / "synthetic/controlled/fits", out / "synthetic" / name / "fits"
+        fits, target = (out / "synthetic" / n / FITS_FOLDER for n in ("controlled", name))
         if name != "controlled" and fits.is_dir() and not target.exists():
             shutil.copytree(fits, target)  # one fit per identity serves both sets
         make_dataset(inputs, out / "synthetic" / name, s, model, quiet=quiet)
@@ -431,11 +430,9 @@ def run_validation(
         }
     if embed:
         results["identity"] = identity_preservation(factor, splits, real, synthetic["controlled"])
+    controlled = open_dataset(out / "synthetic/controlled")
     results["fidelity"] = {
-        identity: json.loads(
-            (out / "synthetic/controlled/fits" / identity / "fit.json").read_text()
-        ).get("fidelity", {})
-        for identity in splits
+        identity: controlled.fit(identity).get("fidelity", {}) for identity in splits
     }
     return results
 

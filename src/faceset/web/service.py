@@ -11,10 +11,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 
 from ..dataset.asset import ASSET_FILE, FaceAsset, build_asset
 from ..dataset.chunk import meshed_photo, view_scene
+from ..dataset.reader import open_dataset
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import PRESETS, View
 from ..errors import FacesetError, ParameterError
@@ -340,7 +340,7 @@ class Service:
             "light_elevation",
             "expression",
         ]
-        rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
+        rows = open_dataset(out).rows(columns)
         for key, value in filters.items():
             if value is None:
                 continue
@@ -352,17 +352,10 @@ class Service:
 
     def dataset_image(self, job_id: str, index: int) -> Path:
         out = self._finished_dataset(job_id)
-        table = pq.read_table(out / "manifest.parquet", columns=["index", "file_name"])
-        names = dict(
-            zip(
-                table.column("index").to_pylist(),
-                table.column("file_name").to_pylist(),
-                strict=True,
-            )
-        )
-        if index not in names:
+        path = open_dataset(out).image_of(index)
+        if path is None:
             raise NotFoundError("no such image")
-        return out / names[index]
+        return path
 
     def dataset_zip(self, job_id: str) -> Path:
         out = self._finished_dataset(job_id)
