@@ -75,16 +75,16 @@ class FaceAsset:
         fourth channel, so that what the photo did not see of the head shows the photo's own
         frame; the albedo alone over anything else, the whole head drawn. A relit frame is a
         poor stand-in for the head: relit through the outline's normals, without cast shadows,
-        the background the segmentation left off the head brightens beside a side-lit jaw
-        (Extended Yale B, eigenfaces (c): 563 of 630 probes drawn whole, 530 with the
-        opacity; docs/validation.md)."""
+        the background the segmentation left off the head brightens beside a side-lit jaw,
+        and recognition from such views is worse than with the head drawn whole
+        (docs/validation.md)."""
         if background != "original" or relit or self.opacity is None:
             return self.albedo
         return self._albedo_and_opacity
 
     @functools.cached_property
     def _albedo_and_opacity(self) -> np.ndarray:
-        """(H, W, 4) float32, made once per asset (a copy costs 30 ms at ICT's atlas)."""
+        """(H, W, 4) float32, made once per asset (a copy of a full atlas is not free)."""
         return np.dstack([self.albedo, self.opacity]).astype(np.float32)
 
     @property

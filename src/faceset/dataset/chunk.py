@@ -177,13 +177,11 @@ def view_scene(
 
     ``specular``: the views' K_s of eq 3.7 (spec ``lights.specular``), with the fitted
     exponent n; None keeps the fitted K_s. The default is 0, matte: from one photo the fit uses
-    the lobe as a nuisance (on Extended Yale B's flash photos K_s up to 0.38, and n 2.0-2.2,
-    at or next to its search's lower bound, in 7 of 30 fits: a broad sheen, not skin's
-    highlight). The albedo is the photo less that lobe, divided by the diffuse shading, so a
-    matte view also lacks what the lobe explained at the input view, and shows no lobe that
-    moves with the light. Matte views were recognised as well or better in every
-    draw of both validation sets (docs/validation.md, "the views without the fitted specular
-    lobe")."""
+    the lobe as a nuisance (under a flash it often settles on a large K_s with an exponent n
+    at its search's lower bound: a broad sheen, not skin's highlight). The albedo is the
+    photo less that lobe, divided by the diffuse shading, so a matte view also lacks what the
+    lobe explained at the input view, and shows no lobe that moves with the light; matte views
+    are recognised at least as well (docs/validation.md)."""
     fitted = asset.lighting
     light = fitted.lights[0] if fitted.lights else DirectionalLight()
     ambient, intensity = fitted.ambient, light.intensity

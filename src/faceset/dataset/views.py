@@ -59,8 +59,8 @@ class Expression:
 
     The texture is sampled from the photo on the fitted mesh, expression and all. Where the
     fitted expression partly stands in for the identity's shape (68 landmarks leave the two
-    mixed: an Extended Yale B fit put 0.7 on eyeWide_L and 0.4 on mouthSmile_R of a face that
-    does neither), the neutral mesh drags the photo's lips and eyelids with it: a ghost of the
+    mixed: a fit can give a wide eye or a one-sided smile to a face that does neither), the
+    neutral mesh drags the photo's lips and eyelids with it: a ghost of the
     upper lip on the philtrum and dark folds under the eyes. ``photo`` renders the face as
     photographed, as a database's other images of the person show it."""
 

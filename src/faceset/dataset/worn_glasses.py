@@ -2,7 +2,7 @@
 (texture/glasses.py, step 4) as a thin mesh in front of the eyes, turned with the head and
 drawn over the face with a z-test.
 
-The skin texture never holds the frame (issue 4: glasses are found and kept off the skin).
+The skin texture never holds the frame (texture/glasses.py finds it and keeps it off).
 Painting the frame back onto the skin puts it on the cheeks and the nose of a turned head,
 where a real frame, a centimetre in front of the face, is not. Here the frame is its own
 surface:

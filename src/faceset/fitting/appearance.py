@@ -274,14 +274,14 @@ class KnownLight:
     known: the free vector is :func:`lighting_to_vector`'s.
 
     Why: from one photo the fit cannot tell ambient from directional light that comes from
-    near the camera (both light every surface facing it; Extended Yale B's frontal flash is
-    fitted as 40-60% ambient), and the albedo, the photo divided by that shading, is darker
+    near the camera (both light every surface facing it: a frontal flash is fitted as largely
+    ambient), and the albedo, the photo divided by that shading, is darker
     on the sides of the face by as much; lit from the side, those sides then render too dark
     (docs/validation.md). The known light is fitted last, at the final geometry (the pipeline's
     "known light" stage); the stages before fit the light freely, as a nuisance of the shape
     fit: with the known light held there, a model without an albedo basis took the skin's
-    own brightness for shape (Extended Yale B, eigenfaces gap closed: 73% fitted last, 48%
-    held in Stage II, 66% with the free light alone)."""
+    own brightness for shape, and recognition from the views was worse than with the known
+    light fitted last or the free light alone (docs/validation.md)."""
 
     direction: tuple[float, float] | None = None
     ambient_share: float | None = None

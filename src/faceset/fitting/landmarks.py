@@ -30,8 +30,8 @@ JAW = np.arange(17)
 RIGHT_CONTOUR = np.arange(0, 8)  # the subject's right jaw (image left); 8 is the chin
 LEFT_CONTOUR = np.arange(9, 17)
 FRONTAL_YAW = 10.0
-# Relative weight of the jaw points: they are the least precise of dlib's markup (the ICT
-# README measured 0.04-0.16 inter-ocular distances of residual on the jaw vs 0.02-0.07 inside).
+# Relative weight of the jaw points: they are the least precise of dlib's markup (ICT-FaceKit's
+# README reports several times the residual on the jaw as inside the face).
 JAW_WEIGHT = 0.5
 # The jaw points never match vertices inside the hull of the interior landmarks (scaled by
 # this about its centre): the nose's own outline would otherwise attract them.

@@ -25,10 +25,10 @@ from ..model.morphable import MorphableModel
 from ..scene import Camera, Pose
 
 LANDMARK_NOISE = 0.03  # expected landmark error, in inter-ocular distances
-# Prior spread of the expression weights: small for the face's expressions (0.5 -> 0.1 took
-# the Pointing'04 yaw MAE from 5.2 to 5.1: looser weights trade yaw for asymmetric mouth
-# shapes), wider for the eyelids, which the eye landmarks measure directly and which decide
-# how much eyeball the texture shows.
+# Prior spread of the expression weights: small for the face's expressions (looser weights
+# trade head pose accuracy for asymmetric mouth shapes; docs/fitting.md), wider for the
+# eyelids, which the eye landmarks measure directly and which decide how much eyeball the
+# texture shows.
 EXPRESSION_SCALE = 0.1
 EYELID_SCALE = 0.5
 EYELID_PREFIXES = ("eyeBlink", "eyeSquint", "eyeWide")

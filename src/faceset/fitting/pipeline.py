@@ -73,7 +73,7 @@ PRIOR_WEIGHT = 0.01  # weight of |alpha|^2 / K beside E_I
 POOR_FIT_NME = 0.12  # above this landmark NME the fit is flagged as poor
 # The shape population is Gaussian (sec 5.2.1) but centred on the landmark solution with this
 # spread, not N(0, 1): in 70+ dimensions a prior-wide population never improves on the seed
-# within a few dozen generations (measured: a flat learning curve), a local one does.
+# within a few dozen generations (its learning curve stays flat), a local one does.
 SHAPE_SPREAD = 0.3
 Progress = Callable[[str, int, float], None]
 
@@ -566,7 +566,7 @@ class Fitter:
             )
         if self.options.uses_lm:
             # each LM step costs a 10-column finite-difference Jacobian; the fast path polishes
-            # on every 4th pixel and for a few steps (measured: 28.5 -> 31 dB of texture PSNR)
+            # on every 4th pixel and for a few steps (a better texture PSNR: docs/fitting.md)
             fast = not self.options.uses_de
             lm_cost = ap.LightCost(g.every(4), colours, known) if fast else cost
             polished = levenberg_marquardt(

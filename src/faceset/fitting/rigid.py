@@ -26,9 +26,8 @@ from .optimize import (
 )
 
 # Soft prior on the per-axis scales: their logs should not differ by much more than this.
-# Measured on Pointing'04 (yaw MAE, 35 photos): 0.003 -> 5.1, 0.03 -> 4.85, 0.06 -> 4.70,
-# 0.12 -> 5.8 degrees: real faces are deeper or flatter than the mean face, and the depth
-# scale s_z lets the pose stop compensating for it.
+# Real faces are deeper or flatter than the mean face, and the depth scale s_z lets the pose
+# stop compensating for it; much tighter or looser, the head pose error grows (docs/fitting.md).
 ANISOTROPY_SIGMA = 0.06
 ANGLE_LIMITS = (89.0, 75.0, 75.0)  # |yaw|, |pitch|, |roll| bounds, degrees
 

@@ -36,7 +36,7 @@ contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the
    nose and mouth, every ``INTERIOR_STRIDE``-th vertex) and alpha_0 the landmark solution:
    the shape modes are global, and without the hold (mu = ``HOLD_WEIGHT``) the outline moved
    the inner face too (its depth, which the landmarks do not see), which made the fits of
-   one person's photos disagree (bench/texture.py's cross-view PSNR, 19.5 -> 17.7 dB). The
+   one person's photos disagree (bench/texture.py's cross-view PSNR; docs/texture.md). The
    expression weights keep the landmark solution (an outline is no evidence of a smile or
    a blink). The jaw landmarks' sliding vertices are re-picked on the new shape; ``ROUNDS``
    rounds of (outline, targets, solve).

@@ -5,10 +5,9 @@ Face datasets often ship tight crops (Extended Yale B: 168x192) on which detecto
 face because it touches the border, and frontal detectors miss turned heads (Pointing'04 at
 +45 degrees with hair over the cheek). ``find_face`` therefore tries, in order: the chosen
 detector; the same on the image padded by a replicated border; Viola-Jones / HOG (the other
-one), also padded; the CNN detector (slower, about 1 s a photo on one core, but it finds
-turned faces); and only then reports "no face". The whole image can be taken as the face box
-on request (``face_box="full"``), never silently: on a photo without a face that would invent
-one.
+one), also padded; the CNN detector (much slower, but it finds turned faces); and only then
+reports "no face". The whole image can be taken as the face box on request
+(``face_box="full"``), never silently: on a photo without a face that would invent one.
 """
 
 from __future__ import annotations

@@ -114,8 +114,8 @@ def encode_image(image: np.ndarray, suffix: str = ".png", jpeg_quality: int = 95
         pixels = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
     if suffix in (".jpg", ".jpeg"):
         params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
-    else:  # fast PNG (bench/make.py): the "up" filter and Huffman coding alone, 0.6 ms at
-        # 128 px against 1.1 (level 1, adaptive filters, run lengths) and 10% larger files
+    else:  # fast PNG (bench/make.py): the "up" filter and Huffman coding alone, about half
+        # the time of level 1 (adaptive filters, run lengths) for slightly larger files
         params = [
             cv2.IMWRITE_PNG_COMPRESSION,
             1,

@@ -48,8 +48,8 @@ def _predictor():
 
 
 # Where dlib's HOG detector puts its box relative to the interior landmarks (17-67): centre
-# offset and side in units of their RMS radius (measured on 274 Pointing'04 dev photos:
-# offsets -0.01, -0.04 +- 0.2, side 3.67 +- 0.3). The shape predictor was trained on HOG boxes.
+# offset and side in units of their RMS radius (the medians over photos with HOG boxes,
+# bench/fit_quality.py's photos). The shape predictor was trained on HOG boxes.
 HOG_BOX_OFFSET = (-0.01, -0.04)
 HOG_BOX_SIDE = 3.67
 
@@ -84,8 +84,8 @@ def predict_landmarks(rgb: np.ndarray, box: FaceBox, refinements: int | None = N
     dlib's predictor expects boxes as its HOG detector draws them; for a box from elsewhere
     (Viola-Jones, the CNN detector, padding, the whole image) the landmarks are predicted
     again from the HOG-like box of the first estimate (``refinements`` times, default 2 for
-    such boxes and 0 for HOG's). Measured: a CNN box on a +45 degree Pointing'04 face gave
-    landmarks that fitted to yaw -8; refined, they fit to +47.
+    such boxes and 0 for HOG's): on a turned face a box from another detector can give
+    landmarks whose fit turns the wrong way, and the refined ones do not.
     """
     if refinements is None:
         refinements = 0 if box.method == "hog" else 2

@@ -2,10 +2,9 @@
 
 MediaPipe's attention face mesh (``face_landmark_with_attention.tflite``, 478 points) places
 every point on the 3D face surface, also where it is hidden, and is steadier than dlib's shape
-predictor on turned faces (measured on Pointing'04 and on renders at known poses: see
-docs/fitting.md). Its points map to the 68 iBUG points; the jaw points stay *fixed surface
-points* (the mesh's face oval), not dlib's silhouette, so the fit does not slide them
-(``fitting.landmarks.MESH_VERTICES``, ``FixedMarkup``).
+predictor on turned faces (docs/fitting.md). Its points map to the 68 iBUG points; the jaw
+points stay *fixed surface points* (the mesh's face oval), not dlib's silhouette, so the fit
+does not slide them (``fitting.landmarks.MESH_VERTICES``, ``FixedMarkup``).
 
 The model ships inside the ``mediapipe==0.10.14`` wheel on PyPI, so nothing is downloaded at
 run time (the 1.2.x wheels bundle no models: their tasks fetch them from the network). That

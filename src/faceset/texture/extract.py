@@ -166,7 +166,7 @@ def extract_texture(
     # the light up where the photo is brighter than the shading, so the albedo fits in [0, 1]
     # without clipping (clipping darkened highlights in the re-render) and albedo * shading
     # stays the photo; only the brightest ALBEDO_CLIP_PERCENT of the seen texels (stray
-    # samples) may clip. (At 0.5 %, highlights clipped: 15 photos, 38.5 -> 39.6 dB at 0.01 %.)
+    # samples) may clip (a larger share clipped real highlights: docs/texture.md).
     seen_albedo = albedo_seen[covered][weight[covered] > 0]
     top = 100.0 - ALBEDO_CLIP_PERCENT
     light_scale = max(1.0, float(np.percentile(seen_albedo, top))) if seen_albedo.size else 1.0
@@ -235,8 +235,8 @@ def _trusted_albedo(
     directional, the channels' mean) and s_full the fullest on the seen face (the 99th
     percentile); t weights it in a push-pull fill of the albedo (fill.py), so that at level 0
     the result is t * own + (1 - t) * the trusted neighbourhood's. Under soft light (an ambient
-    share above SHADING_TRUST) every texel keeps its own. Extended Yale B (a flash on the
-    camera axis): eigenfaces (c) gap closed 71 -> 72% (t linear in s: 70%).
+    share above SHADING_TRUST) every texel keeps its own. The square (rather than t linear
+    in s) follows from the inverse variance; its effect on recognition: docs/validation.md.
     """
     shade = np.zeros(covered.shape, np.float32)
     shade[covered] = diffuse.mean(axis=1)

@@ -1,5 +1,5 @@
-"""Glasses: found in the photo at the fitted landmarks and kept off the skin texture (issue 4:
-"treat glasses as something to detect and reduce rather than paint onto the skin").
+"""Glasses: found in the photo at the fitted landmarks and kept off the skin texture (glasses
+are something to detect and reduce, not paint onto the skin).
 
 A frame is a thin line, dark or bright, running around the eyes and over the nose bridge.
 Everything happens in an aligned crop of the photo (the similarity that puts the eye centres
@@ -16,17 +16,15 @@ of the eye distance D.
    the middle of the nose) the response with the vertical line only (horizontal structures:
    a bridge crossing the nose), averaged along each row; the best row against the 90th
    percentile of the same response over the face (``fitting.appearance.face_mask``: the
-   photo's own contrast; at least ``MIN_SPREAD``, 0.04-0.05 on the dev photos). A bridge of
+   photo's own contrast; at least ``MIN_SPREAD``). A bridge of
    glasses gives one row of strong response across the nose; a bare nose a weak one. The same
    below each eye (``RIM_BAND`` D under the lower lid, across the eye): the lower rims, the
    weaker eye's best row. Glasses when the bridge scores
-   at least ``DETECTION_SCORE`` and the rims ``RIM_SCORE``. On the Pointing'04 dev photos
-   (|pan| <= 30) the bridge scores 1.13-2.46 for the two persons with glasses (rims
-   0.63-1.78), 0.30-0.96 for the three without; on Yale B's ten faces (none with glasses)
-   0.32-0.82 when lit from the front. Under Yale B's strong side lights the shadows around the
-   nose reach the bridge's threshold on one photo in four (130 of 565 with a face found);
-   with the rims too, on one in sixteen (35 of 565; a false detection costs a slightly
-   smoothed band around the eyes).
+   at least ``DETECTION_SCORE`` and the rims ``RIM_SCORE``: the thresholds lie between the
+   scores of faces with and without glasses, and requiring the rims as well keeps strong side
+   light, whose shadows around the nose can reach the bridge's threshold alone, from being
+   taken for a frame (a false detection costs a slightly smoothed band around the eyes; the
+   scores: docs/texture.md).
 3. **Frame mask**: within the glasses zone (elliptic rings around the eyes, between
    ``RIM_INNER`` and 1 times the half-axes ``LENS_HALF_WIDTH`` x ``LENS_HALF_HEIGHT`` D, and a
    band ``BRIDGE_HALF_HEIGHT`` D about the bridge's row, inside the hull of the jaw and the

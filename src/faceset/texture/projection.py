@@ -10,21 +10,18 @@ seen edge-on (stretched) count little and the mirrored side can win there.
 The ramp is low on purpose: the photo's own sample is this person's skin under this light,
 the mirror only a guess (faces are not exactly symmetric), so the direct view is trusted fully
 until it is foreshortened about seven times (cos 0.15, 81 degrees), and counts down to cos
-0.03. With the ramp at 0.15-0.6 the mirror blended into the sides of the nose and the cheeks
-of frontal photos and the re-render drifted from the photo (5 Pointing'04 photos: PSNR in the
-face mask 33.9 -> 39.4 dB, dlib identity distance 0.107 -> 0.061); from 0.05-0.25 to 0.03-0.15
-the far cheek of turned photos keeps its own outline (hair falling over it, its shadow)
-instead of a light line of the near cheek's skin (bench/texture.py, 25 Pointing'04 photos, one
-run: round-trip identity 0.072 -> 0.058, PSNR 39.7 -> 43.3 dB). The price is in other views:
-rendered with the fit of another photo of the same person (|pan| 30-60 degrees away), the
-stretched grazing samples do slightly worse than the mirror did (60 pairs: identity +0.0033 +-
-0.0015 on 0.408, PSNR -0.15 +- 0.02 dB on 19.7; docs/texture.md).
+0.03. With a higher ramp the mirror blended into the sides of the nose and the cheeks of
+frontal photos and the re-render drifted from the photo; with this one the far cheek of turned
+photos keeps its own outline (hair falling over it, its shadow) instead of a light line of the
+near cheek's skin. The price is in other views: rendered with the fit of another photo of the
+same person, the stretched grazing samples do slightly worse than the mirror did (the figures:
+docs/texture.md).
 
 The photo is sampled by bicubic convolution (Keys 1981; OpenCV's INTER_CUBIC, a = -0.75), not
 bilinearly: the texture is sampled again by the renderer, and a bilinear reconstruction of the
 photo at the texels' sub-pixel positions is a low-pass filter (between two pixel centres it
 averages them) that, with the re-render's 2x2 supersampling, blurred the round trip by about a
-Gaussian of 0.5 px (8 Pointing'04 photos: PSNR in the face mask 38.3 -> 39.7 dB).
+Gaussian of half a pixel (docs/texture.md).
 """
 
 from __future__ import annotations

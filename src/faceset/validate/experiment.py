@@ -152,9 +152,9 @@ def ambient_share(splits, ambient: list[RealImage], real: dict[Path, Face]) -> d
       off) over the input photo's inside the landmark hull; the median. The room alone: a
       lower bound (the lamp's bounce is missing), reported as ``room``.
 
-    Extended Yale B: unlit side 0.068, room 0.011. With the room's 0.011 the unlit sides of the
-    synthetic faces were black where the real ones show the face (eigenfaces gap closed 5%
-    against 17% with 0.068: docs/validation.md). A fit of the frontal input alone cannot tell
+    The unlit side is preferred: with the room's share alone the unlit sides of the synthetic
+    faces are black where the real ones show the face (docs/validation.md). A fit of the
+    frontal input alone cannot tell
     ambient from frontal directional light (both light every surface facing the camera).
     One scalar of the capture: no identity's appearance reaches a gallery through it."""
     room, unlit = {}, {}
@@ -219,11 +219,8 @@ def real_faces(splits: dict, factor: str, quiet: bool, embed: bool) -> dict[Path
     frame. So its test images are aligned on their input photo's landmarks
     (``INPUT_LANDMARKS``), as the synthetic images are on the landmarks rendered there, and
     an image of another size than its input photo is refused. dlib's predictor in a face lit
-    from the side guesses the dark half: on Extended Yale B 53 of the 630 test images' own
-    landmarks lie more than 0.15 eye distances from their input photo's, 75 are predicted in
-    the whole image (no detector finds a face), and eigenfaces then see the misalignment as
-    a difference of faces in every gallery (docs/validation.md: frontal-only 44 -> 52%, real
-    leave-one-out 85 -> 96%)."""
+    from the side guesses the dark half, or no detector finds the face at all, and eigenfaces
+    then see the misalignment as a difference of faces in every gallery (docs/validation.md)."""
     images = [(im, frontal) for frontal, tests in splits.values() for im in [frontal, *tests]]
     faces: dict[Path, Face] = {}
     inputs: dict[Path, np.ndarray] = {}
@@ -288,8 +285,7 @@ def experiment_rendering(
     the model turn with the rendered head, and the room stays. Both wear the glasses the input
     photo shows (``glasses: worn``, dataset/worn_glasses.py), as the real test images do, and
     both draw their views from ``FITS`` fits of the input (spec ``fits``: one photo leaves the
-    shape open, and a single fit's seed moved Extended Yale B's recognition by up to 70 of 630
-    probes; docs/validation.md)."""
+    shape open, and a single fit's seed moves recognition noticeably; docs/validation.md)."""
     base = dict(base)
     base.setdefault("glasses", "worn")
     base.setdefault("fits", FITS)
@@ -327,8 +323,8 @@ def run_validation(
 
     ``recognisers``: those of ``RECOGNISERS`` to run. Without dlib's ("embedding") no
     descriptor is computed and there is no identity preservation: a run to try a change with
-    eigenfaces takes a fraction of the time (dlib's descriptors, some ten images a second,
-    are most of a full run's hour on Extended Yale B).
+    eigenfaces takes a fraction of the time (dlib's descriptors are most of a full run's
+    time).
 
     ``spec``: a partial dataset spec for the synthetic images; the keys that make views
     (``PROTOCOL_KEYS`` and the light grid) are the protocol's and are ignored, the light's
@@ -451,9 +447,8 @@ SOFTWARE = (
 
 def software_versions() -> dict[str, str]:
     """The Python and package versions a run used. The figures depend on them: the fits are
-    seeded, but a different OpenCV (5.0.0 against 5.1.0: the diffused photo, GrabCut) sends
-    the Differential Evolution down another path, and one Extended Yale B fit came out 3.7 dB
-    apart at the input view (docs/validation.md)."""
+    seeded, but a different OpenCV (the diffused photo, GrabCut) can send the Differential
+    Evolution down another path and a fit apart at the input view (docs/validation.md)."""
     out = {"python": platform.python_version()}
     for name in SOFTWARE:
         try:

@@ -268,7 +268,7 @@ class Service:
         scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
         vertices = asset.vertices(weights)[asset.keep]
         # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
-        # meshes it per expression, which costs an expression slider's step 26 -> 63 ms
+        # meshes it per expression, which would more than double an expression slider's step
         behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose)
         out = renderer.render(
             vertices, scene, texture=asset.texture_over("original"), background=behind
