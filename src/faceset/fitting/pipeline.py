@@ -566,7 +566,7 @@ class Fitter:
             )
         if self.options.uses_lm:
             # each LM step costs a 10-column finite-difference Jacobian; the fast path polishes
-            # on every 4th pixel and for a few steps (a better texture PSNR: docs/fitting.md)
+            # on every 4th pixel and for a few steps (worth its cost in texture PSNR)
             fast = not self.options.uses_de
             lm_cost = ap.LightCost(g.every(4), colours, known) if fast else cost
             polished = levenberg_marquardt(
