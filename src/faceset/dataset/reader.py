@@ -18,7 +18,6 @@ from pathlib import Path
 import pyarrow.parquet as pq
 
 from ..errors import FacesetError
-from ..fitting.report import FIT_JSON
 from .spec import DatasetSpec
 
 MANIFEST = "manifest.parquet"
@@ -63,6 +62,8 @@ class Dataset:
 
     def fit(self, identity: str, fit: int = 0) -> dict:
         """An identity's ``fit``-th fit as ``fit.json`` holds it (fitting/report.save_fit)."""
+        from ..fitting.report import FIT_JSON  # here: reading rows needs no fitting code
+
         path = self.fit_folder(identity, fit) / FIT_JSON
         try:
             return json.loads(path.read_text())
