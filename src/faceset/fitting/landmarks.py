@@ -8,9 +8,9 @@ points (0-16) lie on the visible outline, which moves over the mesh as the head 
 they *slide*: once the head turns more than ``FRONTAL_YAW``, each jaw point of the side
 turning away from the camera takes the silhouette vertex of the lower face whose projection is
 nearest to it (the contour fitting of eos / Zhu et al. 2015). The chin (point 8), the near
-side and near-frontal faces keep the fixed vertices, which lie on the frontal outline. Measured
-on synthetic faces: sliding the chin too traded pitch for outline (5-7 degrees off looking
-down), and sliding both sides near frontal fell into ICP-like local minima (15 degrees off).
+side and near-frontal faces keep the fixed vertices, which lie on the frontal outline: on
+synthetic faces, sliding the chin too traded pitch for outline, and sliding both sides near
+frontal fell into ICP-like local minima (docs/fitting.md).
 """
 
 from __future__ import annotations
