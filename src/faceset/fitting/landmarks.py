@@ -10,7 +10,7 @@ turning away from the camera takes the silhouette vertex of the lower face whose
 nearest to it (the contour fitting of eos / Zhu et al. 2015). The chin (point 8), the near
 side and near-frontal faces keep the fixed vertices, which lie on the frontal outline: on
 synthetic faces, sliding the chin too traded pitch for outline, and sliding both sides near
-frontal fell into ICP-like local minima (docs/fitting.md).
+frontal fell into ICP-like local minima (docs/design.md).
 """
 
 from __future__ import annotations
