@@ -113,6 +113,8 @@ def test_an_old_format_asset_is_read_by_its_own_reader(dataset_dir, tmp_path):
     assert asset.texture_over("original") is asset.albedo  # no opacity: drawn whole
     with pytest.raises(FacesetError, match="predates background 'original'"):
         asset.original_at(32)
+    with pytest.raises(FacesetError, match="lacks inner, original"):
+        asset.save(tmp_path / "again.npz")  # never written as a format it does not fill
     # an unrecorded file with the opacity is format 2's
     unrecorded = _rewrite(path, tmp_path / "unrecorded.npz", lambda m: m.pop("format"))
     assert np.array_equal(FaceAsset.load(unrecorded).opacity, current.opacity)

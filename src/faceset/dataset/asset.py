@@ -183,7 +183,15 @@ class FaceAsset:
         )
 
     def save(self, path: str | Path) -> Path:
-        """Write the asset as one .npz (atomically)."""
+        """Write the asset as one .npz (atomically), in format ``ASSET_FORMAT``, which holds
+        the inner triangles and the photo's frame (an asset read from an older format may
+        lack them and is made again from its fit instead)."""
+        missing = [k for k in ("inner", "original") if getattr(self, k) is None]
+        if missing:
+            raise FacesetError(
+                f"face asset {self.identity} lacks {', '.join(missing)}, which format "
+                f"{ASSET_FORMAT} holds: make it again from its fit"
+            )
         path = Path(path)
         meta = {
             "format": ASSET_FORMAT,
@@ -301,14 +309,20 @@ def _read_format_1(meta: dict, arrays: dict) -> FaceAsset:
 
 def _read_format_2(meta: dict, arrays: dict) -> FaceAsset:
     """Format 2: format 1 with the texture's opacity over the photo's own frame
-    (texture/opacity.py), the inner triangles and the photo's frame as it is."""
+    (texture/opacity.py; absent: opaque), the inner triangles and the photo's frame as it
+    is."""
     return FaceAsset(
         **_fields(meta, arrays),
         frame_size=(float(meta["frame_size"][0]), float(meta["frame_size"][1])),
         inner=arrays.pop("inner"),
         original=arrays.pop("original"),
-        opacity=arrays.pop("opacity").astype(np.float32) / 255.0,
+        opacity=_opacity(arrays.pop("opacity", None)),
     )
+
+
+def _opacity(stored: np.ndarray | None) -> np.ndarray | None:
+    """The saved uint8 opacity as float32 in [0, 1]."""
+    return None if stored is None else stored.astype(np.float32) / 255.0
 
 
 FORMAT_READERS = {1: _read_format_1, 2: _read_format_2}  # format -> reader; a new format: a
