@@ -15,7 +15,8 @@ Layout of ``OUT``::
 Every file is written atomically (a temporary name, then a rename), a chunk's rows only after
 its images, so a killed run leaves complete images, complete chunk files and the previous
 manifest: the next run skips the finished chunks and writes the rest. The manifest and the
-metadata are streamed from the chunk files, one at a time (memory stays flat).
+metadata are streamed from the chunk files, one at a time (memory stays flat). The folder is
+read back by dataset/reader.py (``open_dataset``), the one reader of this layout.
 """
 
 from __future__ import annotations
