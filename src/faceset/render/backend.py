@@ -80,7 +80,7 @@ class Albedo:
 
 
 @dataclass(frozen=True)
-class Frame:
+class Drawing:
     """What a backend's :meth:`Renderer.draw` returns: premultiplied colour, coverage and the
     raster buffers at the scene's camera resolution, and the projected vertices."""
 
@@ -153,20 +153,20 @@ class Renderer(ABC):
             raise ValueError("supersample must be >= 1")
         camera = scene.camera
         fine = camera if supersample == 1 else camera.scaled(supersample)
-        frame = self.draw(
+        drawing = self.draw(
             vertices, scene.replace(camera=fine), self.albedo(len(vertices), colours, texture)
         )
-        image = downsample(frame.image, supersample)
-        alpha = downsample(frame.coverage, supersample)
-        projected = frame.projected
+        image = downsample(drawing.image, supersample)
+        alpha = downsample(drawing.coverage, supersample)
+        projected = drawing.projected
         if supersample > 1:
             projected = view(vertices, scene.pose, camera)
         if background is not None:
             image = over(image, alpha, background)
-        return Rendering(image=image, alpha=alpha, raster=frame.raster, projected=projected)
+        return Rendering(image=image, alpha=alpha, raster=drawing.raster, projected=projected)
 
     @abstractmethod
-    def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Frame:
+    def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Drawing:
         """Vertices (N, 3) under ``scene`` at its camera's resolution: shaded, premultiplied
         colour clipped to [0, 1], coverage (the texture's opacity where it has one) and the
         raster buffers."""

@@ -21,7 +21,7 @@ from ..geometry.normals import _vertex_normals_into, vertex_normals
 from ..geometry.projection import PROJECTION_CODES, pose_matrix, project_into, view
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
-from .backend import Albedo, Frame, Renderer, batch_camera
+from .backend import Albedo, Drawing, Renderer, batch_camera
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
 from .shadow import lit_fraction, shadow_map_into
@@ -290,7 +290,7 @@ class MeshRenderer(Renderer):
     """The numba backend: one fused CPU kernel per image (module docstring), many images of a
     batch in parallel over numba's threads."""
 
-    def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Frame:
+    def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Drawing:
         camera = scene.camera
         projected = view(vertices, scene.pose, camera)
         normals = vertex_normals(projected.world, self.triangles)
@@ -328,7 +328,7 @@ class MeshRenderer(Renderer):
             bary_buf,
         )
         raster = Raster(depth=depth_buf, triangle=tri_buf, barycentric=bary_buf)
-        return Frame(image=image, coverage=coverage, raster=raster, projected=projected)
+        return Drawing(image=image, coverage=coverage, raster=raster, projected=projected)
 
     def render_batch(
         self,
