@@ -29,9 +29,9 @@ import numpy as np
 from common import pointing04_rows
 
 import faceset.texture.projection as projection
-from faceset.fitting.appearance import face_mask
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.detect import NoFaceError, find_face
+from faceset.image.face_mask import face_mask
 from faceset.image.identity import descriptor_distance, face_descriptor
 from faceset.image.io import read_image, to_uint8
 from faceset.image.landmarks import predict_landmarks

@@ -4,12 +4,16 @@
 can be the one-call API: a subpackage named ``fit`` would shadow that function.)
 """
 
-__all__ = ["FitOptions", "FitResult", "Fitter"]
+__all__ = ["FitOptions", "FitResult", "Fitter", "StageRecord"]
 
 
 def __getattr__(name: str):
     """The pipeline's names, imported on first use: rendering workers need the landmark
     contour (fitting/landmarks.py) but not the optimizers and scipy behind the pipeline."""
+    if name in ("FitResult", "StageRecord"):
+        from . import result
+
+        return getattr(result, name)
     if name in __all__:
         from . import pipeline
 

@@ -2,11 +2,12 @@
 
     E_I = sum_{x, y in mask} rho( |I_input(x, y) - I_model(x, y)|^2 )
 
-over a face mask at a working resolution (the face crop resized to ``WORK_SIZE`` pixels),
-with the Geman-McClure loss rho(e) = e / (e + c^2): bounded, so hair, glasses and shadows the
-model cannot explain do not pull the fit (DESIGN.md, "Only skin drives the photometric cost").
-Mask pixels the model does not cover count as the loss's maximum, 1. The mask is the landmark
-hull extended up over the forehead, minus the eyes, brows and mouth interior.
+over a face mask (image/face_mask.py) at a working resolution (the face crop resized to
+``WORK_SIZE`` pixels), with the Geman-McClure loss rho(e) = e / (e + c^2): bounded, so hair,
+glasses and shadows the model cannot explain do not pull the fit (DESIGN.md, "Only skin
+drives the photometric cost"). Mask pixels the model does not cover count as the loss's
+maximum, 1. The mask is the landmark hull extended up over the forehead, minus the eyes, brows
+and mouth interior.
 
 For stages that keep the geometry fixed (colour, light) the face is rasterised once and each
 candidate is shaded from that G-buffer (per-pixel vertex weights and normals); the shape stage
@@ -21,6 +22,7 @@ import cv2
 import numpy as np
 
 from ..geometry.normals import vertex_normals
+from ..image.face_mask import face_mask
 from ..image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi, transform_hsi
 from ..image.preprocess import DEFAULT_ITERATIONS, anisotropic_diffusion
 from ..model.morphable import MorphableModel
@@ -40,33 +42,6 @@ class WorkingView:
     camera: Camera
     landmarks: np.ndarray  # (68, 2) working pixels
     mask: np.ndarray  # (S, S) bool
-
-
-def _polygon_mask(shape, polygons, dilate: int = 0) -> np.ndarray:
-    mask = np.zeros(shape, np.uint8)
-    for poly in polygons:
-        cv2.fillPoly(mask, [np.round(poly).astype(np.int32)], 1)
-    if dilate:
-        mask = cv2.dilate(mask, np.ones((2 * dilate + 1,) * 2, np.uint8))
-    return mask.astype(bool)
-
-
-def face_mask(landmarks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Skin mask: the hull of the jaw and the brows raised over the forehead, minus eyes,
-    brows and mouth interior."""
-    up = landmarks[27] - landmarks[8]
-    up /= max(np.linalg.norm(up), 1e-6)
-    nose = np.linalg.norm(landmarks[30] - landmarks[27])
-    forehead = landmarks[17:27] + 0.9 * nose * up
-    hull = cv2.convexHull(np.concatenate([landmarks[:17], forehead]).astype(np.float32))
-    mask = _polygon_mask(shape, [hull[:, 0, :]])
-    iod = np.linalg.norm(landmarks[36] - landmarks[45])
-    pad = max(1, int(round(0.04 * iod)))
-    holes = _polygon_mask(shape, [landmarks[36:42], landmarks[42:48], landmarks[60:68]], pad)
-    brows = np.zeros(shape, np.uint8)
-    for brow in (landmarks[17:22], landmarks[22:27]):
-        cv2.polylines(brows, [np.round(brow).astype(np.int32)], False, 1, thickness=2 * pad + 1)
-    return mask & ~holes & ~brows.astype(bool)
 
 
 def working_view(

@@ -52,6 +52,7 @@ from .landmarks import (
 )
 from .linear_shape import LANDMARK_NOISE, fit_shape_to_landmarks
 from .optimize import DESettings, differential_evolution, levenberg_marquardt
+from .result import FitResult, StageRecord
 from .rigid import affine_start, refine_pose
 from .silhouette import OutlineModel, fit_silhouette
 
@@ -161,49 +162,6 @@ class FitOptions:
     @property
     def known_light(self) -> ap.KnownLight:
         return ap.KnownLight(self.light_direction, self.ambient_share)
-
-
-@dataclass
-class StageRecord:
-    """One stage's outcome: final cost, time, evaluations, learning curve and the scene."""
-
-    name: str
-    cost: float
-    seconds: float
-    evaluations: int
-    curve: list[float]
-    scene: Scene
-    detail: dict = field(default_factory=dict)
-
-
-@dataclass
-class FitResult:
-    """A fitted scene for one photo and how it was reached."""
-
-    model_name: str
-    image_size: tuple[int, int]  # (width, height)
-    face_box: FaceBox
-    landmarks: np.ndarray  # (68, 2) detected or given
-    landmarks_source: str  # "dlib", "mediapipe" or "file"
-    scene: Scene  # at the photo's resolution
-    vertices: np.ndarray  # (N, 3) fitted vertices of the full model (model space)
-    reprojected: np.ndarray  # (68, 2) the fitted model's landmarks in the photo
-    landmark_vertices: np.ndarray  # (68,) full-model vertices used (jaw slid to the outline)
-    nme: float
-    stages: list[StageRecord]
-    messages: list[str]
-    seconds: float
-
-    @property
-    def pose(self) -> Pose:
-        return self.scene.pose
-
-    @classmethod
-    def load(cls, fit_dir) -> FitResult:
-        """A fit written by ``faceset fit`` (``fit.json`` + ``fit.npz``)."""
-        from .report import load_fit
-
-        return load_fit(fit_dir)
 
 
 @dataclass
@@ -452,8 +410,11 @@ class Fitter:
 
     # --- stage I, after the pose: the outline fitted to the photo's head region ----------
     def _silhouette(self, state: _State, rgb, landmarks, matcher) -> StageRecord:
-        from ..texture.segment import head_region
-
+        if self.segmentation is None:
+            raise ParameterError(
+                "the silhouette stage needs the photo's segmentation: fit through "
+                "faceset.reconstruct (which hands in the texture package's)"
+            )
         t0 = time.perf_counter()
         if self.outline is None:
             truncated = self.model.truncate(shape_modes=self.k_modes)
@@ -463,7 +424,7 @@ class Fitter:
         # fitted): the rounds below move the outline toward a fixed region
         vertices = full.shape(state.alpha, state.weights)
         _, _, _, mask = outline.outline(vertices, state.pose, state.camera)
-        region = head_region(rgb, landmarks, mask)
+        region = self.segmentation.head_region(rgb, landmarks, mask)
         result = fit_silhouette(
             full,
             outline,
@@ -476,6 +437,7 @@ class Fitter:
             state.weights,
             region,
             rgb,
+            self.segmentation.skin_distance,
         )
         state.alpha, state.weights = result.alpha, result.weights
         state.vertices = self.fit_model.shape(state.alpha, state.weights)

@@ -1,31 +1,23 @@
-"""What ``faceset fit`` writes: the fit as JSON + npz (reloadable), the overlay, the stages,
-the learning curves, the fitted mesh and the landmarks (to correct and re-run)."""
+"""The pictures of a fit: the model over the photo (``overlay.png``), after each stage
+(``stages.png``) and the stages' learning curves (``learning_curve.png``)."""
 
 from __future__ import annotations
 
-import json
-import os
-from dataclasses import asdict
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from ..atomic import atomic_path, write_text
 from ..figures import pyplot, save_figure
 from ..geometry.projection import view
-from ..image.detect import FaceBox
-from ..image.io import write_image
-from ..image.landmarks import write_landmarks
+from ..image.box import FaceBox
 from ..model.morphable import MorphableModel
-from ..model.obj import write_obj
 from ..render import MeshRenderer
-from ..scene import scene_from_dict, scene_to_dict
 from .appearance import transformed_colours
-from .pipeline import FitResult, StageRecord
+from .result import FitResult
 
-FIT_JSON = "fit.json"
-FIT_NPZ = "fit.npz"
+__all__ = ["learning_curves", "overlay", "render_fit", "stages_image"]
+
 GREEN, RED = (40, 220, 40), (235, 40, 40)
 
 
@@ -119,149 +111,3 @@ def learning_curves(result: FitResult, path: Path) -> None:
         ax.set_ylabel("cost")
         ax.grid(alpha=0.3)
     save_figure(fig, path)
-
-
-def _stage_json(s: StageRecord) -> dict:
-    return {
-        "name": s.name,
-        "cost": None if np.isnan(s.cost) else s.cost,
-        "seconds": s.seconds,
-        "evaluations": s.evaluations,
-        "scene": scene_to_dict(s.scene),
-        "detail": s.detail,
-    }
-
-
-def save_texture(out: Path, model: MorphableModel, result: FitResult, maps, photo) -> dict:
-    """texture.png, albedo.png, visibility.png, opacity.png and a textured OBJ (+ MTL); returns the
-    re-render fidelity (PSNR, SSIM in the face mask)."""
-    from ..texture.fidelity import fidelity
-    from ..texture.gltf import write_glb
-
-    write_image(out / "texture.png", maps.texture)
-    write_image(out / "albedo.png", maps.albedo)
-    write_image(out / "visibility.png", maps.visibility)
-    if maps.opacity is not None:
-        write_image(out / "opacity.png", maps.opacity)
-    surfaces = model.surfaces()
-    atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
-    corners = np.arange(len(atlas_uv)).reshape(-1, 3)
-    write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
-    vertices = result.vertices[model.surface_indices()]
-    write_obj(
-        out / "textured.obj",
-        vertices,
-        surfaces.triangles,
-        atlas_uv,
-        corners,
-        material_library="textured.mtl",
-        material="face",
-    )
-    write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
-    return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
-
-
-def save_fit(
-    result: FitResult, model: MorphableModel, photo: np.ndarray, out_dir, texture=None
-) -> Path:
-    """Write every output of ``faceset fit`` into ``out_dir`` (the texture maps too when
-    ``texture``, a :class:`~faceset.texture.extract.FaceTexture`, is given)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    pose = result.scene.pose
-    summary = {
-        "model": result.model_name,
-        "image_size": list(result.image_size),
-        "face_box": asdict(result.face_box),
-        "landmarks_source": result.landmarks_source,
-        "landmarks": np.round(result.landmarks, 3).tolist(),
-        "reprojected_landmarks": np.round(result.reprojected, 3).tolist(),
-        "yaw": pose.yaw,
-        "pitch": pose.pitch,
-        "roll": pose.roll,
-        "translation": list(pose.translation),
-        "scale": list(pose.scale),
-        "scene": scene_to_dict(result.scene),
-        "landmark_nme": result.nme,
-        "stages": [_stage_json(s) for s in result.stages],
-        "messages": result.messages,
-        "seconds": result.seconds,
-    }
-    if texture is not None:
-        summary["texture"] = {
-            "method": texture.method,
-            "tile_size": texture.texels.size,
-            "tiles": texture.texels.tiles,
-            # the fitted light rescaled so that albedo.png times its shading is the photo
-            "lighting": scene_to_dict(result.scene.replace(lighting=texture.lighting))["lighting"],
-        }
-        summary["fidelity"] = save_texture(out, model, result, texture, photo)
-    write_text(out / FIT_JSON, json.dumps(summary, indent=1))
-    curves = {f"curve_{s.name}": np.asarray(s.curve, float) for s in result.stages}
-    with atomic_path(out / FIT_NPZ) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(
-            fh,
-            vertices=result.vertices,
-            landmarks=result.landmarks,
-            reprojected=result.reprojected,
-            landmark_vertices=result.landmark_vertices,
-            shape=np.asarray(result.scene.coefficients.shape),
-            expression=np.asarray(result.scene.coefficients.expression),
-            colour=np.asarray(result.scene.coefficients.colour),
-            **curves,
-        )
-    write_landmarks(out / "landmarks.json", result.landmarks, source=result.landmarks_source)
-    write_landmarks(out / "landmarks.pts", result.landmarks)
-    write_image(out / "overlay.png", overlay(photo, model, result))
-    write_image(out / "stages.png", stages_image(photo, model, result))
-    learning_curves(result, out / "learning_curve.png")
-    surfaces = model.surfaces()
-    keep = model.surface_indices()
-    write_obj(
-        out / "mesh.obj",
-        result.vertices[keep],
-        surfaces.triangles,
-        surfaces.uv,
-        surfaces.triangle_uv,
-    )
-    return out
-
-
-def load_fit(fit_dir: str | os.PathLike) -> FitResult:
-    """Read a fit directory back (``FitResult.load``)."""
-    fit_dir = Path(fit_dir)
-    try:
-        summary = json.loads((fit_dir / FIT_JSON).read_text())
-        arrays = np.load(fit_dir / FIT_NPZ)
-    except (OSError, ValueError) as exc:
-        from ..errors import FacesetError
-
-        raise FacesetError(f"{fit_dir} is not a fit directory: {exc}") from None
-    with arrays:
-        stages = [
-            StageRecord(
-                s["name"],
-                float("nan") if s["cost"] is None else s["cost"],
-                s["seconds"],
-                s["evaluations"],
-                list(arrays[f"curve_{s['name']}"]),
-                scene_from_dict(s["scene"]),
-                s.get("detail", {}),
-            )
-            for s in summary["stages"]
-        ]
-        return FitResult(
-            model_name=summary["model"],
-            image_size=tuple(summary["image_size"]),
-            face_box=FaceBox(**summary["face_box"]),
-            landmarks=arrays["landmarks"],
-            landmarks_source=summary["landmarks_source"],
-            scene=scene_from_dict(summary["scene"]),
-            vertices=arrays["vertices"],
-            reprojected=arrays["reprojected"],
-            landmark_vertices=arrays["landmark_vertices"],
-            nme=summary["landmark_nme"],
-            stages=stages,
-            messages=summary["messages"],
-            seconds=summary["seconds"],
-        )

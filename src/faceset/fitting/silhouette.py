@@ -4,8 +4,9 @@ The landmarks fix the face inside the jaw; the cheeks below the eyes, the jaw be
 points and the sides of the neck are only fixed by the model's prior, so the fitted outline
 lies over the background where the model is wider than the person and inside the person where
 it is narrower. With the pose fixed, the outline is fitted to the head region (a segmentation
-of the photo, texture/segment.py) by iterative closest points along the outline's normal (the
-contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the jaw points):
+of the photo, by the :class:`Segmentation` handed in: texture/segment.py's) by iterative
+closest points along the outline's normal (the contour ICP of Zhu et al. 2015 and of eos's
+``fit_shape_and_pose``, there on the jaw points):
 
 1. The outline vertices: the occluding-contour vertices (geometry/visibility.py) of the skin
    (face, head and neck) below the eyes (model y under the eye landmarks') and above the
@@ -18,10 +19,10 @@ contour ICP of Zhu et al. 2015 and of eos's ``fit_shape_and_pose``, there on the
    boundary, where the target lies at the photo's border, where the boundary runs along the
    bottom (n_j pointing down: the neck's cut against the clothes) or where the region's
    inner side there is not skin (the median over ``INNER_DEPTHS`` inside the boundary of
-   the distance from the cheeks' colour in the photo, in Lab, more than ``SKIN_SIGMAS``
-   robust standard deviations: texture/hair.py's skin model; not at the boundary itself,
-   where a fuzzy hair edge blends with the wall): hair against the wall (the person's outline
-   there is the hair's, not the head's) or a collar.
+   the distance from the cheeks' colour in the photo, more than ``SKIN_SIGMAS`` robust
+   standard deviations: the :class:`Segmentation`'s skin model, texture/hair.py's in Lab;
+   not at the boundary itself, where a fuzzy hair edge blends with the wall): hair against
+   the wall (the person's outline there is the hair's, not the head's) or a collar.
 3. The targets join the landmark least squares (linear_shape.py) as point-to-line terms,
    with the inner face held where the landmarks put it:
 
@@ -48,6 +49,7 @@ only confirm itself). The texture and the asset segment again with the fitted si
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import cv2
@@ -56,11 +58,11 @@ from scipy.ndimage import map_coordinates
 
 from ..geometry.projection import view
 from ..geometry.visibility import edge_adjacency, silhouette_vertices
+from ..image.face_mask import face_mask
 from ..image.landmarks import inter_ocular
 from ..model.morphable import MorphableModel
 from ..render import MeshRenderer
 from ..scene import Camera, Pose, Scene
-from .appearance import face_mask
 from .linear_shape import LineTargets
 
 SKIN_REGIONS = ("face", "head_and_neck")
@@ -188,12 +190,17 @@ class OutlineMatch:
 
 
 def match_outline(
-    vertices, points, normals, region: np.ndarray, photo: np.ndarray, landmarks: np.ndarray
+    vertices,
+    points,
+    normals,
+    region: np.ndarray,
+    photo: np.ndarray,
+    landmarks: np.ndarray,
+    skin_distance: SkinDistance,
 ) -> OutlineMatch:
     """Match each outline point to the boundary of the head ``region`` (H, W) bool along its
-    normal (step 2 of the module docstring) in the RGB uint8 ``photo``."""
-    from ..texture.hair import skin_distance
-
+    normal (step 2 of the module docstring) in the RGB uint8 ``photo``; ``skin_distance``
+    measures the region's inner side against the cheeks' colour (:class:`Segmentation`)."""
     iod = max(inter_ocular(landmarks), 1e-6)
     h, w = region.shape
     band = SEARCH_BAND * iod
@@ -226,6 +233,25 @@ def match_outline(
     return OutlineMatch(vertices, points, normals, offset, used)
 
 
+# The photo's segmentation the silhouette term reads, handed in by the caller (the texture
+# package's: reconstruct/fit.py), so that fitting does not depend on texture.
+HeadRegion = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+SkinDistance = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """How the silhouette stage reads the photo.
+
+    ``head_region(rgb, landmarks, seed_mask)``: the (H, W) bool head region of an RGB uint8
+    photo, seeded by the rendered silhouette ``seed_mask``; ``skin_distance(skin, colours)``:
+    the distance (M,) of RGB ``colours`` (M, 3) from the RGB ``skin`` samples (S, 3), in
+    robust standard deviations."""
+
+    head_region: HeadRegion
+    skin_distance: SkinDistance
+
+
 @dataclass(frozen=True)
 class SilhouetteFit:
     """What the silhouette rounds did: the new coefficients and the outline before/after."""
@@ -250,6 +276,7 @@ def fit_silhouette(
     weights: np.ndarray,
     region: np.ndarray,
     photo: np.ndarray,
+    skin_distance: SkinDistance,
     rounds: int = ROUNDS,
     weight: float | None = None,
     robust_scale: float | None = None,
@@ -284,7 +311,7 @@ def fit_silhouette(
     for round_ in range(rounds + 1):
         verts = model.shape(alpha, weights)
         vertex, points, normals, _ = outline.outline(verts, pose, camera)
-        match = match_outline(vertex, points, normals, region, photo, landmarks)
+        match = match_outline(vertex, points, normals, region, photo, landmarks, skin_distance)
         distance = (
             float(np.mean(np.abs(match.offset[match.used]))) / iod
             if match.used.any()

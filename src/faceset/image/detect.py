@@ -20,6 +20,8 @@ import cv2
 import numpy as np
 
 from ..errors import FacesetError
+from .box import FaceBox
+from .dlib_models import models_folder
 
 METHODS = ("hog", "viola-jones", "cnn")
 PAD_FRACTION = 0.3
@@ -31,22 +33,6 @@ RELATIVE_SCORE = 0.25
 
 class NoFaceError(FacesetError):
     """No face was found in an image."""
-
-
-@dataclass(frozen=True)
-class FaceBox:
-    """A face rectangle in pixels (x, y: top-left corner) and how it was found."""
-
-    x: float
-    y: float
-    width: float
-    height: float
-    method: str = "hog"
-    score: float = 0.0
-
-    @property
-    def area(self) -> float:
-        return self.width * self.height
 
 
 @functools.cache
@@ -68,8 +54,6 @@ def _cascade():
 @functools.cache
 def _cnn():
     import dlib
-
-    from .landmarks import models_folder
 
     return dlib.cnn_face_detection_model_v1(str(models_folder() / "mmod_human_face_detector.dat"))
 

@@ -7,8 +7,8 @@ import functools
 
 import numpy as np
 
-from .detect import FaceBox
-from .landmarks import models_folder
+from .box import FaceBox
+from .dlib_models import models_folder
 
 SAME_PERSON = 0.6  # dlib's verification threshold on the descriptor distance
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import importlib.util
 import io
 import json
 import os
@@ -19,22 +18,14 @@ import numpy as np
 
 from ..atomic import write_text
 from ..errors import FacesetError
-from .detect import FaceBox
+from .box import FaceBox
+from .dlib_models import models_folder
 
 N_LANDMARKS = 68
 FORMATS = (".json", ".csv", ".pts")
 # The groups of the markup, for drawing and for weighting.
 JAW = slice(0, 17)
 INTERIOR = slice(17, 68)
-
-
-def models_folder() -> Path:
-    # face_recognition_models imports pkg_resources, gone from setuptools 82+: locate the
-    # package folder without importing it.
-    spec = importlib.util.find_spec("face_recognition_models")
-    if spec is None or spec.origin is None:
-        raise FacesetError("the face_recognition_models package is missing: pip install it")
-    return Path(spec.origin).parent / "models"
 
 
 @functools.cache

@@ -31,7 +31,7 @@ import sys
 import numpy as np
 
 from ..errors import FacesetError
-from .detect import FaceBox
+from .box import FaceBox
 
 MEDIAPIPE_VERSION = "0.10.14"
 INSTALL_HINT = f"pip install --no-deps mediapipe=={MEDIAPIPE_VERSION} absl-py flatbuffers"

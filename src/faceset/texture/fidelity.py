@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fitting.appearance import face_mask
 from ..image.detect import NoFaceError, find_face
+from ..image.face_mask import face_mask
 from ..image.identity import descriptor_distance, face_descriptor
 from ..image.io import to_uint8
 from ..image.landmarks import predict_landmarks

@@ -15,7 +15,7 @@ of the eye distance D.
 2. **Detection**: on the nose bridge (between the inner eye corners, below the brows, down to
    the middle of the nose) the response with the vertical line only (horizontal structures:
    a bridge crossing the nose), averaged along each row; the best row against the 90th
-   percentile of the same response over the face (``fitting.appearance.face_mask``: the
+   percentile of the same response over the face (``image.face_mask.face_mask``: the
    photo's own contrast; at least ``MIN_SPREAD``, 0.04-0.05 on the dev photos). A bridge of
    glasses gives one row of strong response across the nose; a bare nose a weak one. The same
    below each eye (``RIM_BAND`` D under the lower lid, across the eye): the lower rims, the
@@ -62,7 +62,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..fitting.appearance import face_mask
+from ..image.face_mask import face_mask
 from ..image.landmarks import eye_alignment
 
 CROP_EYE_DISTANCE = 64.0  # px between the eye centres in the aligned crop

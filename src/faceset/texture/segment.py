@@ -12,7 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..fitting.appearance import face_mask
+from ..image.face_mask import face_mask
 
 ITERATIONS = 4
 MAX_SIDE = 400  # GrabCut runs on the photo scaled to at most this
