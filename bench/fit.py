@@ -18,7 +18,8 @@ from collections import defaultdict
 import numpy as np
 from common import pointing04_rows
 
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset import reconstruct as rc
+from faceset.fitting.pipeline import FitOptions
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
@@ -32,9 +33,9 @@ def main():
     rows = pointing04_rows((1,))[: args.images]
     model = load_model("ict")
     photos = [read_image(r["file"]) for r in rows]
-    fitters = {name: Fitter(model, FitOptions(optimizer=name)) for name in ("lm", "de+lm")}
+    fitters = {name: rc.fitter(model, FitOptions(optimizer=name)) for name in ("lm", "de+lm")}
     for fitter in fitters.values():  # warm-up: numba loads its cache, dlib its models
-        fitter.fit(photos[0])
+        fitter.fit(rc.observe(photos[0]))
     detect, marks = [], []
     for rgb in photos:
         t0 = time.perf_counter()
@@ -51,7 +52,7 @@ def main():
     for name, fitter in fitters.items():
         per_stage, evaluations, totals = defaultdict(list), defaultdict(list), []
         for rgb in photos:
-            result = fitter.fit(rgb)
+            result = fitter.fit(rc.observe(rgb))
             totals.append(result.seconds)
             for stage in result.stages[1:]:
                 per_stage[stage.name].append(stage.seconds)

@@ -30,7 +30,8 @@ import cv2
 import numpy as np
 from common import add_landmarker_argument, fast_path_name, pointing04_rows, shared_dir
 
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset import reconstruct as rc
+from faceset.fitting.pipeline import FitOptions
 from faceset.geometry.projection import default_focal
 from faceset.geometry.rotation import angles_from_matrix
 from faceset.image.detect import find_face
@@ -116,10 +117,10 @@ def main():
     args = parser.parse_args()
     rows = pointing04_rows(tuple(args.series), args.max_pan)
     model = load_model("ict")
-    fast = Fitter(model, FitOptions(optimizer="lm"))
+    fast = rc.fitter(model, FitOptions(optimizer="lm"))
     methods = {fast_path_name(k): (fast, k) for k in args.landmarker}
     if not args.no_full:
-        full = Fitter(model, FitOptions(optimizer="de+lm", generations=args.generations))
+        full = rc.fitter(model, FitOptions(optimizer="de+lm", generations=args.generations))
         methods["faceset de+lm"] = (full, "dlib")
     others = {"eos": eos_fitter(), "solvePnP mean face": pnp_fitter(model)}
     errors = {k: [] for k in [*methods, *others]}
@@ -143,7 +144,7 @@ def main():
                 print(f"{row['path']}: no {source} landmarks, dlib's instead")
             t0 = time.perf_counter()
             lm = landmarks if marks[source] is None else marks[source]
-            result = fitter.fit(rgb, landmarks=lm, landmarks_source=source)
+            result = fitter.fit(rc.Observation.given(rgb, lm, source))
             seconds[name].append(time.perf_counter() - t0)
             errors[name].append(np.array([result.pose.yaw, result.pose.pitch]) - truth)
             nmes[name].append(result.nme)

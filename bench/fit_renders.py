@@ -31,9 +31,10 @@ import numpy as np
 from common import add_landmarker_argument, fast_path_name, pointing04_rows
 from fit_quality import eos_fitter, summarise
 
+from faceset import reconstruct as rc
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.fitting.pipeline import FitOptions
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
@@ -70,7 +71,7 @@ def main() -> None:
     photos = args.photos or [Path(r["file"]) for r in pointing04_rows((2,), max_pan=0.0)]
     work = args.work or Path(tempfile.mkdtemp())
     model = load_model("ict")
-    fitter = Fitter(model, FitOptions(optimizer="lm"))
+    fitter = rc.fitter(model, FitOptions(optimizer="lm"))
     eos = eos_fitter()
     names = {k: fast_path_name(k) for k in args.landmarker}
     errors = {**{n: [] for n in names.values()}, "eos": []}
@@ -93,7 +94,7 @@ def main() -> None:
                     print(f"{row['file_name']}: no {source} landmarks, dlib's instead")
                     marks, source = landmarks, "dlib"
                 t0 = time.perf_counter()
-                pose = fitter.fit(rgb, landmarks=marks, landmarks_source=source).pose
+                pose = fitter.fit(rc.Observation.given(rgb, marks, source)).pose
                 seconds[name].append(time.perf_counter() - t0)
                 errors[name].append(np.array([pose.yaw, pose.pitch]) - truth)
             if eos is not None:

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import shutil
 import sys
 from collections import defaultdict
@@ -122,51 +121,37 @@ def oracle_fits(model, run: Path, out: Path, alphas: dict) -> None:
     the texture re-sampled (and de-lit) on the oracle's mesh, the fit, the face asset and the
     make key written again (so that ``faceset make`` reuses them as they are: a key of an
     older asset format would have it re-texture the saved fit)."""
-    from faceset.atomic import write_text
-    from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, build_asset
-    from faceset.dataset.make import MAKE_KEY
-    from faceset.fitting.pipeline import FitResult
-    from faceset.fitting.report import save_fit
-    from faceset.image.io import read_image
-    from faceset.texture.extract import extract_texture
+    from faceset import reconstruct as rc
 
     shutil.copytree(run / FITS, out / FITS)
     for name, alpha in alphas.items():
         photo_path = next((run / "yaleb/inputs").glob(f"{name}.*"))
-        photo = read_image(photo_path)
+        photo = rc.read_photo(photo_path)
         first = out / FITS / name
         restarts = sorted(d for d in first.glob("fit[0-9]*") if d.is_dir())
         for fit, fit_dir in enumerate([first, *restarts]):
-            key = json.loads((fit_dir / MAKE_KEY).read_text())
-            result = FitResult.load(fit_dir)
+            key = rc.store.read_key(fit_dir)
+            saved = rc.store.load(fit_dir, model, photo)
+            result = saved.fit
             coefficients = dataclasses.replace(result.scene.coefficients, shape=alpha)
             scene = result.scene.replace(coefficients=coefficients)
             vertices = model.shape(alpha, coefficients.expression)
-            result = dataclasses.replace(result, scene=scene, vertices=vertices)
-            maps = extract_texture(
-                photo,
-                model,
-                vertices,
-                scene,
-                result.landmarks,
-                result.landmark_vertices,
-                key["fit"]["texture_size"],
-                key["fit"]["texture"],
+            oracle = dataclasses.replace(
+                saved, fit=dataclasses.replace(result, scene=scene, vertices=vertices)
             )
-            asset = build_asset(
-                model,
-                result,
-                maps,
-                photo,
-                name,
-                photo_path.name,
-                key["blendshapes"],
-                key["framing"],
-                fit,
+            oracle = rc.texture(
+                oracle, size=key["fit"]["texture_size"], method=key["fit"]["texture"]
             )
-            save_fit(result, model, photo, fit_dir, maps)
-            asset.save(fit_dir / ASSET_FILE)
-            write_text(fit_dir / MAKE_KEY, json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
+            oracle = rc.bake(
+                oracle,
+                identity=name,
+                source=photo_path.name,
+                blendshapes=key["blendshapes"],
+                framing=key["framing"],
+                fit=fit,
+            )
+            oracle.save(fit_dir)
+            rc.store.write_key(fit_dir, key)
 
 
 def harness(run: Path, out: Path) -> None:

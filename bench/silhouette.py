@@ -29,7 +29,8 @@ import numpy as np
 from common import pointing04_rows
 
 import faceset.fitting.silhouette as silhouette
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset import reconstruct as rc
+from faceset.fitting.pipeline import FitOptions
 from faceset.fitting.silhouette import OutlineModel, fill_holes, signed_distance
 from faceset.image.io import read_image, write_image
 from faceset.image.landmarks import inter_ocular
@@ -95,7 +96,7 @@ def main():
     )
     model = load_model("ict")
     fitters = {
-        on: Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=on))
+        on: rc.fitter(model, FitOptions(optimizer=args.optimizer, silhouette=on))
         for on in (False, True)
     }
     skin = OutlineModel(model)
@@ -103,8 +104,8 @@ def main():
     table = []
     for row in rows:
         rgb = read_image(row["file"])
-        off = fitters[False].fit(rgb)
-        on = fitters[True].fit(rgb, off.landmarks)
+        off = fitters[False].fit(rc.observe(rgb))
+        on = fitters[True].fit(rc.Observation.given(rgb, off.landmarks))
         masks = {}
         for name, result in (("off", off), ("on", on)):
             masks[name] = fill_holes(

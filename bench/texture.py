@@ -29,7 +29,8 @@ import numpy as np
 from common import pointing04_rows
 
 import faceset.texture.projection as projection
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset import reconstruct as rc
+from faceset.fitting.pipeline import FitOptions
 from faceset.image.detect import NoFaceError, find_face
 from faceset.image.face_mask import face_mask
 from faceset.image.identity import descriptor_distance, face_descriptor
@@ -38,7 +39,7 @@ from faceset.image.landmarks import predict_landmarks
 from faceset.image.quality import psnr
 from faceset.model import load_model
 from faceset.render import MeshRenderer
-from faceset.texture.extract import _scaled, extract_texture
+from faceset.texture.extract import _scaled
 from faceset.texture.fidelity import fidelity
 from faceset.texture.mls import mls_warp
 
@@ -104,11 +105,13 @@ def main():
     ramps = [tuple(float(v) for v in f.split(",")) for f in args.facing or []]
     ramps = ramps or [(projection.MIN_FACING, projection.FULL_FACING)]
     model = load_model("ict")
-    fitter = Fitter(model, FitOptions(optimizer=args.optimizer, silhouette=args.silhouette))
+    options = FitOptions(optimizer=args.optimizer, silhouette=args.silhouette)
+    fitter = rc.fitter(model, options)
     fits = []
     for row in pointing04_rows((1,), args.max_pan):
         rgb = read_image(row["file"])
-        fits.append({"row": row, "rgb": rgb, "result": fitter.fit(rgb)})
+        done = rc.fit(rc.observe(rgb), model, options, prepared=fitter)
+        fits.append({"row": row, "rgb": rgb, "result": done.fit, "reconstruction": done})
     summary = []
     for ramp in ramps:
         projection.MIN_FACING, projection.FULL_FACING = ramp
@@ -117,27 +120,10 @@ def main():
         for fit in fits:
             rgb, result = fit["rgb"], fit["result"]
             t0 = time.perf_counter()
-            kept = extract_texture(
-                rgb,
-                model,
-                result.vertices,
-                result.scene,
-                result.landmarks,
-                result.landmark_vertices,
-                method=args.method,
-                glasses=False,
-            )
+            kept = rc.texture(fit["reconstruction"], method=args.method, glasses=False).texture
             seconds = time.perf_counter() - t0
             f = fidelity(rgb, model, result.vertices, result.scene, kept, result.landmarks)
-            glasses = extract_texture(
-                rgb,
-                model,
-                result.vertices,
-                result.scene,
-                result.landmarks,
-                result.landmark_vertices,
-                method=args.method,
-            )
+            glasses = rc.texture(fit["reconstruction"], method=args.method).texture
             note = f"glasses {glasses.glasses.score:.2f}"
             if glasses.glasses.detected:
                 g = fidelity(rgb, model, result.vertices, result.scene, glasses, result.landmarks)

@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from faceset import reconstruct as rc
 from faceset.cli import main
 from faceset.dataset import make as make_module
 from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
@@ -27,6 +28,7 @@ from faceset.errors import FacesetError, ParameterError
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image.io import read_image, write_image
 from faceset.image.landmarks import read_landmarks, write_landmarks
+from faceset.image.observation import Observation
 from faceset.scene import DirectionalLight, Lighting, Pose
 
 from .synthetic_faces import synthetic_photo
@@ -244,7 +246,7 @@ def test_labels_agree_with_the_render(made, synthetic):
             continue
         marks = np.array(m["landmarks"]).reshape(68, 2)
         image = read_image(out / m["file_name"])
-        result = fitter.fit(image, landmarks=marks)
+        result = fitter.fit(Observation.given(image, marks))
         assert abs(result.pose.yaw - m["yaw"]) < 3.0, (m["yaw"], result.pose.yaw)
         mask = read_image(out / m["mask_file"])[..., 0] > 127
         mask = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # outline points
@@ -992,5 +994,5 @@ def test_fit_of_a_real_render_recovers_its_yaw_label(tmp_path, ict):
     make_dataset(photo, out, spec, ict, quiet=True)
     fitter = Fitter(ict, FitOptions(optimizer="lm"))
     for row in _metadata(out):
-        result = fitter.fit(read_image(out / row["file_name"]))
+        result = fitter.fit(rc.observe(out / row["file_name"]))
         assert abs(result.pose.yaw - float(row["yaw"])) < 3.5, (row["yaw"], result.pose.yaw)

@@ -5,8 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from faceset import reconstruct as rc
 from faceset.fitting.pipeline import FitOptions, FitResult, Fitter
-from faceset.fitting.report import save_fit
+from faceset.image.observation import Observation
 from faceset.render.shading import light_vector
 
 from .synthetic_faces import synthetic_photo
@@ -33,7 +34,7 @@ def test_pose_is_recovered_from_landmarks(synthetic, lm_fitter):
     errors = []
     for _ in range(16):
         photo = synthetic_photo(synthetic, rng)
-        result = lm_fitter.fit(photo.image, landmarks=photo.landmarks)
+        result = lm_fitter.fit(Observation.given(photo.image, photo.landmarks))
         truth, got = photo.scene.pose, result.pose
         errors += [
             abs(got.yaw - truth.yaw),
@@ -52,7 +53,7 @@ def test_full_fit_recovers_light_and_shape(synthetic):
     light_errors, shape_ratio = [], []
     for _ in range(3):
         photo = synthetic_photo(synthetic, rng)
-        result = fitter.fit(photo.image, landmarks=photo.landmarks)
+        result = fitter.fit(Observation.given(photo.image, photo.landmarks))
         truth = photo.scene.lighting.lights[0]
         got = result.scene.lighting.lights[0]
         cosine = light_vector(truth.azimuth, truth.elevation) @ light_vector(
@@ -81,8 +82,10 @@ def test_full_fit_recovers_light_and_shape(synthetic):
 
 def test_outputs_and_reload(tmp_path, synthetic, lm_fitter):
     photo = synthetic_photo(synthetic, np.random.default_rng(4))
-    result = lm_fitter.fit(photo.image, landmarks=photo.landmarks)
-    save_fit(result, synthetic, photo.image, tmp_path)
+    observation = Observation.given(photo.image, photo.landmarks)
+    fitted = rc.fit(observation, synthetic, prepared=lm_fitter)
+    result = fitted.fit
+    fitted.save(tmp_path)
     for name in (
         "fit.json",
         "fit.npz",
@@ -106,7 +109,7 @@ def test_outputs_and_reload(tmp_path, synthetic, lm_fitter):
 def test_poor_landmarks_give_a_warning(synthetic, lm_fitter):
     photo = synthetic_photo(synthetic, np.random.default_rng(5))
     scrambled = photo.landmarks[np.random.default_rng(0).permutation(68)]
-    result = lm_fitter.fit(photo.image, landmarks=scrambled)
+    result = lm_fitter.fit(Observation.given(photo.image, scrambled))
     assert any("poorly" in m for m in result.messages)
 
 
@@ -147,7 +150,7 @@ def test_a_known_light_is_kept_and_the_fit_prefers_the_true_one(synthetic):
             options = FitOptions(
                 optimizer="lm", shape_modes=10, light_direction=direction, ambient_share=share
             )
-            result = Fitter(synthetic, options).fit(photo.image, landmarks=photo.landmarks)
+            result = Fitter(synthetic, options).fit(Observation.given(photo.image, photo.landmarks))
             got = result.scene.lighting
             assert (got.lights[0].azimuth, got.lights[0].elevation) == pytest.approx(direction)
             total = np.add(got.ambient, got.lights[0].intensity)

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
+from faceset import reconstruct as rc
 from faceset.errors import FacesetError, ParameterError
-from faceset.fitting.landmarks import mesh_vertices
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.image import mesh
 from faceset.image.detect import FaceBox
@@ -22,7 +22,7 @@ def test_mesh_points_are_distinct_points_of_the_mesh():
 
 
 def test_the_ict_table_lies_beside_the_ibug_vertices(ict):
-    vertices = mesh_vertices(ict)
+    vertices = ict.data.landmark_vertices("mediapipe", ict.n_vertices)
     assert vertices is not None and vertices.shape == (68,)
     assert np.isin(vertices, ict.regions["face"]).all()
     # the same facial points up to how the two markups place them: within 1.5 cm (the
@@ -32,7 +32,7 @@ def test_the_ict_table_lies_beside_the_ibug_vertices(ict):
 
 
 def test_a_model_without_a_table_has_none(synthetic):
-    assert mesh_vertices(synthetic) is None
+    assert synthetic.data.landmark_vertices("mediapipe", synthetic.n_vertices) is None
 
 
 def _fake_mesh(x0, y0, side):
@@ -77,7 +77,7 @@ def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
 
     from faceset.dataset.make import make_dataset
     from faceset.dataset.spec import DatasetSpec
-    from faceset.image.io import read_image, write_image
+    from faceset.image.io import write_image
 
     photo = write_image(tmp_path / "astronaut.png", skimage.data.astronaut())
     spec = DatasetSpec.parse(
@@ -95,7 +95,7 @@ def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
     rows = list(csv.DictReader((out / "metadata.csv").read_text().splitlines()))
     assert len(rows) == 3
     for row in rows:
-        result = fitter.fit(read_image(out / row["file_name"]))
+        result = fitter.fit(rc.observe(out / row["file_name"], landmarker="mediapipe"))
         assert result.landmarks_source == "mediapipe"
         assert abs(result.pose.yaw - float(row["yaw"])) < 4.0, (row["yaw"], result.pose.yaw)
         assert abs(result.pose.pitch) < 5.0

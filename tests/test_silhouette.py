@@ -7,13 +7,16 @@ import cv2
 import numpy as np
 import pytest
 
+from faceset import reconstruct as rc
 from faceset.fitting import silhouette as sil
 from faceset.fitting.landmarks import ContourMatcher
 from faceset.fitting.linear_shape import LineTargets, fit_shape_to_landmarks
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.geometry.projection import view
+from faceset.image.observation import Observation
 from faceset.render import MeshRenderer
 from faceset.scene import Camera, Pose, Scene
+from faceset.texture.hair import skin_distance
 
 # a head wide at the cheeks and narrow at the jaw (and the reverse): the synthetic model's
 # modes 0, 2 and 4 move its outline most
@@ -86,6 +89,7 @@ class Case:
             weights,
             region,
             self.photo,
+            skin_distance,
         )
 
     def offsets(self, alpha, weights, region):
@@ -181,10 +185,9 @@ def test_the_fit_runs_it_when_switched_on(synthetic):
     # has certain background to contrast with (texture/segment.py; at 30 cm the band reaches
     # every corner and the region is the whole photo, which leaves the outline nothing to meet)
     case = Case(synthetic, TRUTHS[0], 15.0, field=40.0)
-    on = Fitter(synthetic, FitOptions(optimizer="lm", silhouette=True)).fit(
-        case.photo, case.landmarks
-    )
-    off = Fitter(synthetic, FitOptions(optimizer="lm")).fit(case.photo, case.landmarks)  # default
+    observed = Observation.given(case.photo, case.landmarks)
+    on = rc.fitter(synthetic, FitOptions(optimizer="lm", silhouette=True)).fit(observed)
+    off = Fitter(synthetic, FitOptions(optimizer="lm")).fit(observed)  # default
     assert [s.name for s in off.stages][:3] == ["start", "rigid", "colour"]
     stage = next(s for s in on.stages if s.name == "silhouette")
     assert stage.detail["matched"] > 0
@@ -221,6 +224,7 @@ def test_the_inner_face_is_held(synthetic):
             weights0,
             narrow,
             case.photo,
+            skin_distance,
             hold=hold,
         )
         inner = synthetic.shape(fitted.alpha, fitted.weights)[case.outline.interior]

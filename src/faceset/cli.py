@@ -113,12 +113,11 @@ def _cmd_sample(args) -> int:
 
 
 def _cmd_fit(args) -> int:
-    from .fitting.pipeline import FitOptions, Fitter
-    from .fitting.report import save_fit
+    from .fitting.pipeline import FitOptions
     from .image.detect import parse_face_box
-    from .image.io import read_image
     from .image.landmarks import read_marked_landmarks
     from .model.store import load_model
+    from .reconstruct import read_photo, reconstruct
 
     options = FitOptions(
         detector=args.detector,
@@ -139,7 +138,7 @@ def _cmd_fit(args) -> int:
         seed=args.seed,
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
-    photo = read_image(args.photo)
+    photo = read_photo(args.photo)
     model = load_model(args.model)
     bar = None
     if not args.quiet:
@@ -153,25 +152,20 @@ def _cmd_fit(args) -> int:
             bar.update(1)
 
     try:
-        result = Fitter(model, options).fit(photo, landmarks, progress, landmarks_source=markup)
+        result = reconstruct(
+            photo,
+            model,
+            options,
+            landmarks=landmarks,
+            source=markup,
+            texture_method=args.texture,
+            texture_size=args.texture_size,
+            progress=progress,
+        )
     finally:
         if bar is not None:
             bar.close()
-    maps = None
-    if args.texture != "none":
-        from .texture.extract import extract_texture
-
-        maps = extract_texture(
-            photo,
-            model,
-            result.vertices,
-            result.scene,
-            result.landmarks,
-            result.landmark_vertices,
-            args.texture_size,
-            args.texture,
-        )
-    save_fit(result, model, photo, args.output, maps)
+    result.save(args.output)
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
@@ -381,7 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fit", help="fit the morphable model to one photo")
     p.add_argument("photo", type=Path, metavar="PHOTO")
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
-    p.add_argument("--detector", choices=["hog", "viola-jones", "cnn"], default="hog")
+    p.add_argument(
+        "--detector",
+        default="hog",
+        metavar="NAME",
+        help="face detector: hog (default), viola-jones, cnn or a registered plug-in",
+    )
     p.add_argument(
         "--face",
         type=int,
@@ -398,11 +397,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--landmarker",
-        choices=["dlib", "mediapipe"],
         default="dlib",
-        help="who marks the 68 points: dlib's shape predictor or MediaPipe's face "
-        "mesh (steadier on turned faces; needs: pip install --no-deps "
-        "mediapipe==0.10.14 absl-py flatbuffers)",
+        metavar="NAME",
+        help="who marks the 68 points: dlib's shape predictor (default), MediaPipe's face "
+        "mesh (mediapipe: steadier on turned faces; needs: pip install --no-deps "
+        "mediapipe==0.10.14 absl-py flatbuffers) or a registered plug-in",
     )
     p.add_argument(
         "--diffusion",

@@ -18,8 +18,6 @@ Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -28,12 +26,10 @@ from pathlib import Path
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from ..atomic import write_text
 from ..errors import FacesetError
-from ..fitting.report import FIT_NPZ
-from ..image.io import read_image
 from ..model.morphable import MorphableModel
-from .asset import ASSET_FILE, ASSET_FORMAT, FaceAsset, build_asset
+from ..reconstruct import store
+from .asset import ASSET_FILE, FaceAsset
 from .background import folder_images
 from .chunk import RenderSettings
 from .engines import Task, asset_key, run
@@ -44,9 +40,6 @@ from .views import View
 from .writer import DatasetWriter
 
 CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
-MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
-FIT_KEYS = ("photos", "model", "fit", "restart")  # what the fit itself depends on: with the
-# rest of the key changed (framing, blendshapes, the asset format) the fit is re-textured
 
 
 @dataclass
@@ -78,26 +71,20 @@ def sidecar_landmarks(photo: Path) -> tuple:
     return None, "file"
 
 
-def input_digest(photos) -> str:
-    """A hash of the photos' bytes and of the hand-made landmarks beside them: a changed photo
-    or a corrected annotation is fitted again, a moved one is not."""
-    from ..image.landmarks import FORMATS
+def _observe(photo_path: Path, options):
+    """The photo's observation: its hand-made landmarks where it has them."""
+    from ..reconstruct import observe_with
 
-    digest = hashlib.sha256()
-    for photo in photos:
-        for path in [photo, *(photo.with_suffix(s) for s in FORMATS)]:
-            if path.is_file():
-                digest.update(path.suffix.encode() + path.read_bytes())
-    return digest.hexdigest()
+    marks, markup = sidecar_landmarks(photo_path)
+    return observe_with(photo_path, options, marks, markup)
 
 
 def _quick_pose(model: MorphableModel, photo_path: Path, options) -> float:
     """Squared distance from frontal (degrees^2) of a landmark-only fit of one photo."""
-    from ..fitting.pipeline import Fitter
+    from ..reconstruct import fit
 
-    quick = Fitter(model, options.__class__(**{**asdict(options), "optimizer": "lm"}))
-    marks, markup = sidecar_landmarks(photo_path)
-    pose = quick.fit(read_image(photo_path), marks, landmarks_source=markup).pose
+    quick = options.__class__(**{**asdict(options), "optimizer": "lm"})
+    pose = fit(_observe(photo_path, options), model, quick).pose
     return pose.yaw**2 + pose.pitch**2
 
 
@@ -132,32 +119,25 @@ def prepare_assets(
     (rather than reused). The photo (the most frontal of several) is chosen once, and only if
     an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
     expression ``photo``)."""
-    key = {
-        "photos": input_digest(identity.photos),
-        "model": model.name,
-        "fit": spec.data["fit"],
-        "framing": spec.data["framing"],
-        "blendshapes": blendshapes,
-        "asset": ASSET_FORMAT,
-    }
-    if photographed:  # only then: the assets of other specs keep their keys
-        key["photographed"] = True
     paths, photo_path, made = [], None, False
     for fit in range(spec.data["fits"]):
         fit_dir = out / "fits" / identity.name
-        fit_key = dict(key)
         if fit:
-            fit_dir, fit_key["restart"] = fit_dir / f"fit{fit}", fit
-        asset_path, saved_path = fit_dir / ASSET_FILE, fit_dir / MAKE_KEY
-        saved = json.loads(saved_path.read_text()) if saved_path.exists() else None
-        if not (asset_path.exists() and saved == fit_key):
+            fit_dir = fit_dir / f"fit{fit}"
+        key = store.make_key(
+            identity.photos,
+            model.name,
+            spec.data["fit"],
+            spec.data["framing"],
+            blendshapes,
+            restart=fit,
+            photographed=photographed,
+        )
+        asset_path = fit_dir / ASSET_FILE
+        todo = store.state(fit_dir, key)
+        if todo != "current":
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            refit = not (
-                (fit_dir / FIT_NPZ).exists()
-                and saved is not None
-                and all(saved.get(k) == fit_key.get(k) for k in FIT_KEYS)
-            )
             _fit_asset(
                 model,
                 identity,
@@ -168,9 +148,9 @@ def prepare_assets(
                 blendshapes,
                 quiet,
                 photographed,
-                refit,
+                refit=todo == "fit",
             )
-            write_text(saved_path, json.dumps(fit_key, indent=1))
+            store.write_key(fit_dir, key)
             made = True
         paths.append(asset_path)
     return paths, made
@@ -191,30 +171,18 @@ def _fit_asset(
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or, without ``refit``, read
     the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
     ``fit_dir``."""
-    from ..fitting.pipeline import Fitter
-    from ..fitting.report import load_fit, save_fit
-    from ..texture.extract import extract_texture
+    from .. import reconstruct as rc
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
-    photo = read_image(photo_path)
     if refit:
-        marks, markup = sidecar_landmarks(photo_path)
-        result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
+        result = rc.fit(_observe(photo_path, options), model, options)
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
     else:
-        result = load_fit(fit_dir)
-    maps = extract_texture(
-        photo,
-        model,
-        result.vertices,
-        result.scene,
-        result.landmarks,
-        result.landmark_vertices,
-        texture_size,
-        method,
-    )
+        result = rc.store.load(fit_dir, model, rc.read_photo(photo_path))
+    result = rc.texture(result, size=texture_size, method=method)
+    maps = result.texture
     if maps.glasses is not None and maps.glasses.detected and not fit:
         worn = spec.data["glasses"] == "worn"
         _note(
@@ -226,20 +194,16 @@ def _fit_asset(
             ),
             quiet,
         )
-    save_fit(result, model, photo, fit_dir, maps)
-    asset = build_asset(
-        model,
+    result = rc.bake(
         result,
-        maps,
-        photo,
-        identity.name,
-        photo_path.name,
-        blendshapes,
-        spec.data["framing"],
-        fit,
-        photographed,
+        identity=identity.name,
+        source=photo_path.name,
+        blendshapes=blendshapes,
+        framing=spec.data["framing"],
+        fit=fit,
+        photographed=photographed,
     )
-    asset.save(fit_dir / ASSET_FILE)
+    result.save(fit_dir)
     if not refit:
         _note(
             f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "

@@ -30,8 +30,7 @@ LANDMARK_NOISE = 0.03  # expected landmark error, in inter-ocular distances
 # shapes), wider for the eyelids, which the eye landmarks measure directly and which decide
 # how much eyeball the texture shows.
 EXPRESSION_SCALE = 0.1
-EYELID_SCALE = 0.5
-EYELID_PREFIXES = ("eyeBlink", "eyeSquint", "eyeWide")
+EYELID_SCALE = 0.5  # for the model's eyelid expressions (its data file's eyelid_expressions)
 
 
 @dataclass(frozen=True)
@@ -84,9 +83,8 @@ def fit_shape_to_landmarks(
         rows_.append(rows[0])
         rhs.append(rows[1])
     names = [model.expression_names[i] for i in expressions]
-    spread = np.array(
-        [EYELID_SCALE if n.startswith(EYELID_PREFIXES) else EXPRESSION_SCALE for n in names]
-    )
+    eyelids = model.data.eyelid_expressions
+    spread = np.array([EYELID_SCALE if n.startswith(eyelids) else EXPRESSION_SCALE for n in names])
     prior = np.concatenate([np.full(k_modes, LANDMARK_NOISE), LANDMARK_NOISE / spread])
     solution = _bounded_ridge(np.concatenate(rows_), np.concatenate(rhs), prior**2, k_modes)
     weights_full = np.zeros(model.n_expressions)

@@ -1,8 +1,10 @@
 """The staged fit of a morphable model to one photo (sec 5.2.3).
 
-1. Face and landmarks: detection with fallbacks and dlib's 68 points (or MediaPipe's face mesh
-   mapped to them, whose jaw points are fixed surface points: they do not slide), or the
-   user's file.
+1. Face and landmarks: an :class:`~faceset.image.observation.Observation` of the photo
+   (reconstruct/observe.py: detection with fallbacks and a landmarker's 68 points, or the
+   user's file). Its markup picks the correspondence: iBUG's jaw points slide on the
+   silhouette; a surface markup's (MediaPipe's face mesh) are the fixed vertices the model's
+   data file lists. The fitted expressions are those the data file names.
 2. Stage I, rigid + colour: closed-form affine pose, refined on E_marks by DE and/or LM with
    the jaw points sliding on the silhouette, alternating with the linear shape-from-landmarks
    solve; then the six HSI colour parameters on E_I (sec 5.1.3).
@@ -34,12 +36,11 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.projection import default_focal, view
-from ..image.detect import FaceBox, find_face
-from ..image.io import check_image, read_image
-from ..image.landmarks import inter_ocular, predict_landmarks
-from ..image.mesh import mesh_landmarks
+from ..image.landmarks import inter_ocular
+from ..image.observation import Observation
 from ..image.preprocess import DEFAULT_ITERATIONS
-from ..model.morphable import MorphableModel
+from ..image.registry import check_detector, check_landmarker
+from ..model.morphable import MorphableModel, evaluate_shape
 from ..scene import Camera, Coefficients, ColourTransform, Lighting, Pose, Scene
 from . import appearance as ap
 from .landmarks import (
@@ -47,28 +48,15 @@ from .landmarks import (
     Correspondence,
     FixedMarkup,
     landmark_residuals,
-    mesh_vertices,
     nme,
 )
 from .linear_shape import LANDMARK_NOISE, fit_shape_to_landmarks
 from .optimize import DESettings, differential_evolution, levenberg_marquardt
 from .result import FitResult, StageRecord
 from .rigid import affine_start, refine_pose
-from .silhouette import OutlineModel, fit_silhouette
+from .silhouette import OutlineModel, Segmentation, fit_silhouette
 
 OPTIMIZERS = ("lm", "de", "de+lm")
-LANDMARKERS = ("dlib", "mediapipe")
-# Expressions fitted (by name prefix): movements of the face's shape, not of the gaze.
-FIT_EXPRESSION_PREFIXES = (
-    "jaw",
-    "mouth",
-    "brow",
-    "eyeBlink",
-    "eyeSquint",
-    "eyeWide",
-    "cheek",
-    "nose",
-)
 LANDMARK_WEIGHT = 0.05  # weight of the landmark term (in units of its noise) beside E_I
 PRIOR_WEIGHT = 0.01  # weight of |alpha|^2 / K beside E_I
 POOR_FIT_NME = 0.12  # above this landmark NME the fit is flagged as poor
@@ -81,7 +69,9 @@ Progress = Callable[[str, int, float], None]
 
 @dataclass(frozen=True)
 class FitOptions:
-    """Everything that steers a fit (the command line's options)."""
+    """Everything that steers a reconstruction (the command line's options): ``detector``,
+    ``landmarker``, ``face_index`` and ``face_box`` steer the observation
+    (reconstruct/observe.py), the rest the fit."""
 
     detector: str = "hog"
     landmarker: str = "dlib"
@@ -108,8 +98,8 @@ class FitOptions:
     seed: int = 0
 
     def __post_init__(self):
-        if self.landmarker not in LANDMARKERS:
-            raise ParameterError(f"--landmarker must be one of {', '.join(LANDMARKERS)}")
+        check_detector(self.detector)
+        check_landmarker(self.landmarker)
         if self.optimizer not in OPTIMIZERS:
             raise ParameterError(f"--optimizer must be one of {', '.join(OPTIMIZERS)}")
         if self.shape_modes < 0:
@@ -217,7 +207,14 @@ class Fitter:
     """A model prepared for fitting (the face region, truncated modes, contour candidates);
     fit many photos with one."""
 
-    def __init__(self, model: MorphableModel, options: FitOptions = FitOptions()):
+    def __init__(
+        self,
+        model: MorphableModel,
+        options: FitOptions = FitOptions(),
+        segmentation: Segmentation | None = None,
+    ):
+        """``segmentation`` reads the photo's head region for the silhouette stage
+        (``options.silhouette``; fitting/silhouette.py)."""
         if model.landmarks is None:
             raise ParameterError(f"model {model.name} has no 68-point landmarks to fit with")
         self.model = model
@@ -230,18 +227,15 @@ class Fitter:
         )
         self.fit_model = region.truncate(shape_modes=min(options.shape_modes, model.n_shape_modes))
         self.k_modes = self.fit_model.n_shape_modes
-        names = self.fit_model.expression_names
-        self.expressions = np.array(
-            [i for i, n in enumerate(names) if n.startswith(FIT_EXPRESSION_PREFIXES)], np.int64
+        self.segmentation = segmentation
+        self.expressions = model.data.expression_indices(
+            self.fit_model.expression_names, model.data.fitted_expressions
         )
         self.matcher = ContourMatcher(self.fit_model)
-        # MediaPipe's points: fixed vertices (image/mesh.py), found in the fit model's indices
-        mesh = mesh_vertices(model)
-        if mesh is not None and region is not model:
-            local = np.searchsorted(self.face_indices, mesh)
-            ok = np.all(local < len(self.face_indices))
-            mesh = local if ok and np.all(self.face_indices[local] == mesh) else None
-        self.mesh_markup = FixedMarkup(self.matcher.fixed if mesh is None else mesh)
+        # surface markups (MediaPipe's points): fixed vertices, found in the fit model's
+        # indices on first use
+        self.face_indices_in_region = region is not model
+        self.surface_markups: dict[str, FixedMarkup] = {}
         self.base_colours = self.fit_model.colour()
         self.outline = None  # the silhouette term's model and outline, made on first use
         lm = model.mean[model.landmarks]
@@ -251,55 +245,45 @@ class Fitter:
     # --- the whole fit ---------------------------------------------------------------
     def fit(
         self,
-        image,
-        landmarks: np.ndarray | None = None,
+        observation: Observation,
+        initial: Scene | None = None,
         progress: Progress | None = None,
-        landmarks_source: str = "file",
-    ):
-        """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection
-        (``landmarks_source="mediapipe"``: they are MediaPipe's, fitted as its markup)."""
+    ) -> FitResult:
+        """Fit the model to an observed photo (its landmarks, reconstruct/observe.py).
+
+        The rigid stage starts from the closed-form affine pose and the mean face, or, with
+        ``initial``, from that scene's camera, pose, shape and expression coefficients,
+        colour transform and light (a scene at the photo's resolution, e.g. an earlier fit's).
+        """
         started = time.perf_counter()
         options = self.options
-        rgb = check_image(image) if isinstance(image, np.ndarray) else read_image(image)
+        rgb, landmarks, box = observation.photo, observation.landmarks, observation.box
         height, width = rgb.shape[:2]
-        messages: list[str] = []
+        messages: list[str] = list(observation.messages)
         rng = np.random.default_rng(options.seed)
         clock = _Clock(options.time_budget)
+        matcher = self._markup(observation.markup)
 
-        t0 = time.perf_counter()
-        if landmarks is not None:
-            landmarks = np.asarray(landmarks, dtype=np.float64)
-            lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
-            box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
-            source = "mediapipe" if landmarks_source == "mediapipe" else "file"
+        if initial is None:
+            focal = options.focal or default_focal(width, height)
+            camera = Camera(
+                width=width,
+                height=height,
+                focal=focal,
+                distance=focal * self.model_iod / max(inter_ocular(landmarks), 1.0),
+                projection=options.projection,
+            )
         else:
-            detection = find_face(rgb, options.detector, options.face_index, options.face_box)
-            if detection.message:
-                messages.append(detection.message)
-            box = detection.box
-            landmarks, source = None, "dlib"
-            if options.landmarker == "mediapipe":
-                landmarks, source = mesh_landmarks(rgb, box), "mediapipe"
-                if landmarks is None:
-                    messages.append(
-                        "MediaPipe's face mesh found no face in the box: dlib's landmarks instead"
-                    )
-                    source = "dlib"
-            if landmarks is None:
-                landmarks = predict_landmarks(rgb, box)
-        matcher = self.mesh_markup if source == "mediapipe" else self.matcher
-        detect_seconds = time.perf_counter() - t0
-
-        focal = options.focal or default_focal(width, height)
-        camera = Camera(
-            width=width,
-            height=height,
-            focal=focal,
-            distance=focal * self.model_iod / max(inter_ocular(landmarks), 1.0),
-            projection=options.projection,
+            camera = initial.camera
+            if (camera.width, camera.height) != (width, height):
+                raise ParameterError(
+                    f"the initial scene's camera is {camera.width}x{camera.height}, the photo "
+                    f"{width}x{height}"
+                )
+        state, start_scene, rigid = self._rigid(
+            landmarks, camera, rng, clock, progress, matcher, initial
         )
-        state, start_scene, rigid = self._rigid(landmarks, camera, rng, clock, progress, matcher)
-        rigid.detail["detection_seconds"] = detect_seconds
+        rigid.detail["detection_seconds"] = observation.seconds
         stages = [StageRecord("start", float("nan"), 0.0, 0, [], start_scene), rigid]
         work = ap.working_view(rgb, camera, landmarks, box, options.work_size, options.diffusion)
         # colour and light change no geometry: both shade one G-buffer of the rigid fit
@@ -338,7 +322,7 @@ class Fitter:
             image_size=(width, height),
             face_box=box,
             landmarks=landmarks,
-            landmarks_source=source,
+            landmarks_source=observation.source,
             scene=state.scene(),
             vertices=self.model.shape(state.alpha, state.weights),
             reprojected=reprojected,
@@ -346,22 +330,56 @@ class Fitter:
             nme=error,
             stages=stages,
             messages=messages,
-            seconds=time.perf_counter() - started,
+            seconds=observation.seconds + time.perf_counter() - started,
         )
 
+    def _markup(self, markup: str):
+        """The correspondence of a markup: the sliding iBUG jaw, or a surface markup's
+        fixed vertices (the model's data file; its iBUG vertices, fixed, without a table)."""
+        if markup == "ibug":
+            return self.matcher
+        if markup not in self.surface_markups:
+            vertices = self.model.data.landmark_vertices(markup, self.model.n_vertices)
+            if vertices is not None and self.face_indices_in_region:
+                local = np.searchsorted(self.face_indices, vertices)
+                ok = np.all(local < len(self.face_indices))
+                vertices = local if ok and np.all(self.face_indices[local] == vertices) else None
+            self.surface_markups[markup] = FixedMarkup(
+                self.matcher.fixed if vertices is None else vertices
+            )
+        return self.surface_markups[markup]
+
     # --- stage I: rigid registration and landmark shape -------------------------------
-    def _rigid(self, landmarks, camera, rng, clock, progress, matcher=None):
-        matcher = matcher or self.matcher
+    def _rigid(self, landmarks, camera, rng, clock, progress, matcher, initial=None):
         t0 = time.perf_counter()
         options, m = self.options, self.fit_model
-        vertices = m.shape()
-        interior = np.arange(17, 68)
-        pose = affine_start(vertices[matcher.fixed[interior]], landmarks[interior], camera)
-        start_scene = Scene(pose=pose, camera=camera)
-        curve: list[float] = []
-        evaluations = 0
         alpha = np.zeros(self.k_modes, np.float32)
         weights = np.zeros(m.n_expressions, np.float32)
+        if initial is None:
+            vertices = m.shape()
+            interior = np.arange(17, 68)
+            pose = affine_start(vertices[matcher.fixed[interior]], landmarks[interior], camera)
+            start_scene = Scene(pose=pose, camera=camera)
+        else:
+            given = initial.coefficients
+            shape = np.asarray(given.shape, np.float32)[: self.k_modes]
+            alpha[: len(shape)] = shape
+            expression = np.asarray(given.expression, np.float32)
+            if len(expression) > m.n_expressions:
+                raise ParameterError(
+                    f"the initial scene has {len(expression)} expression weights, the model "
+                    f"{m.n_expressions}"
+                )
+            weights[: len(expression)] = expression
+            vertices = m.shape(alpha, weights)
+            pose = initial.pose
+            start_scene = Scene(
+                pose=pose,
+                camera=camera,
+                coefficients=Coefficients(shape=alpha, expression=weights),
+            )
+        curve: list[float] = []
+        evaluations = 0
         cost = float("nan")
         for iteration in range(options.contour_iterations):
             corr = matcher.correspondence(vertices, pose, camera, landmarks)
@@ -403,6 +421,9 @@ class Fitter:
         state = _State(
             camera=camera, pose=pose, alpha=alpha, weights=weights, vertices=vertices, corr=corr
         )
+        if initial is not None:
+            state.colour = initial.colour_transform.as_vector()
+            state.lighting = initial.lighting
         record = StageRecord(
             "rigid", cost, time.perf_counter() - t0, evaluations, curve, state.scene()
         )
@@ -556,18 +577,14 @@ class Fitter:
             self.batch = ap.BatchAppearance(m)
         colours = ap.transformed_colours(self.base_colours, state.colour)
         scene = state.scene(work.camera)
-        basis = np.concatenate([m.shape_basis, m.expression_basis[expr]]).reshape(k + len(expr), -1)
         corr = state.corr
-        landmark_basis = np.concatenate(
-            [m.shape_basis[:, corr.vertices], m.expression_basis[expr][:, corr.vertices]]
-        ).reshape(k + len(expr), -1)
-        landmark_mean = m.mean[corr.vertices]
 
         def cost(pop):
             pop32 = pop.astype(np.float32)
-            verts = m.mean[None] + (pop32 @ basis).reshape(len(pop), -1, 3)
+            alpha, weights = pop32[:, :k], pop32[:, k:]
+            verts = evaluate_shape(m, alpha, weights, expressions=expr)
             e_image = self.batch(verts, colours, scene, work)
-            points = landmark_mean[None] + (pop32 @ landmark_basis).reshape(len(pop), -1, 3)
+            points = evaluate_shape(m, alpha, weights, vertices=corr.vertices, expressions=expr)
             e_marks = (
                 np.array(
                     [
@@ -649,14 +666,3 @@ class Fitter:
             result.curve,
             state.scene(),
         )
-
-
-def fit(
-    image,
-    model: MorphableModel,
-    options: FitOptions = FitOptions(),
-    landmarks=None,
-    progress: Progress | None = None,
-) -> FitResult:
-    """Fit ``model`` to one photo: ``Fitter(model, options).fit(image, landmarks)``."""
-    return Fitter(model, options).fit(image, landmarks, progress)

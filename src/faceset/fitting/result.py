@@ -100,7 +100,6 @@ class FitResult:
         )
 
 
-
 def _stage_json(s: StageRecord) -> dict:
     return {
         "name": s.name,

@@ -22,8 +22,12 @@ import numpy as np
 from ..errors import FacesetError
 from .box import FaceBox
 from .dlib_models import models_folder
+from .registry import check_detector, detector
 
-METHODS = ("hog", "viola-jones", "cnn")
+# The detectors tried in turn when the chosen one finds no face (a plug-in is tried first
+# when chosen, then these).
+BUILT_IN = ("hog", "viola-jones", "cnn")
+
 PAD_FRACTION = 0.3
 # When a detector finds several faces, candidates scoring below this fraction of the best are
 # dropped: on a photo of two people HOG also fires weakly on a round badge (score 0.13 beside
@@ -58,44 +62,66 @@ def _cnn():
     return dlib.cnn_face_detection_model_v1(str(models_folder() / "mmod_human_face_detector.dat"))
 
 
-def _detect_cnn(rgb: np.ndarray) -> list[FaceBox]:
-    return [
-        FaceBox(d.rect.left(), d.rect.top(), d.rect.width(), d.rect.height(), "cnn", d.confidence)
-        for d in _cnn()(rgb, 0)
-    ]
+class CnnDetector:
+    """dlib's CNN (MMOD) face detector: slower, but it finds turned faces."""
+
+    name = "cnn"
+    retry_padded = False  # it finds faces at the border; a padded copy only costs time
+
+    def detect(self, rgb: np.ndarray) -> list[FaceBox]:
+        boxes = [
+            FaceBox(
+                d.rect.left(), d.rect.top(), d.rect.width(), d.rect.height(), "cnn", d.confidence
+            )
+            for d in _cnn()(rgb, 0)
+        ]
+        return sorted(boxes, key=lambda b: -b.area)
 
 
-def _detect_hog(rgb: np.ndarray) -> list[FaceBox]:
-    detector = _hog()
-    for upsample in (0, 1):  # a second, finer pass finds faces smaller than 80 px
-        rects, scores, _ = detector.run(rgb, upsample, 0.0)
-        if rects:
-            return [
-                FaceBox(r.left(), r.top(), r.width(), r.height(), "hog", float(s))
-                for r, s in zip(rects, scores, strict=True)
-            ]
-    return []
+class HogDetector:
+    """dlib's HOG + linear SVM frontal face detector (the default)."""
+
+    name = "hog"
+    retry_padded = True
+
+    def detect(self, rgb: np.ndarray) -> list[FaceBox]:
+        detector = _hog()
+        boxes: list[FaceBox] = []
+        for upsample in (0, 1):  # a second, finer pass finds faces smaller than 80 px
+            rects, scores, _ = detector.run(rgb, upsample, 0.0)
+            if rects:
+                boxes = [
+                    FaceBox(r.left(), r.top(), r.width(), r.height(), "hog", float(s))
+                    for r, s in zip(rects, scores, strict=True)
+                ]
+                break
+        if len(boxes) > 1:
+            best = max(b.score for b in boxes)
+            boxes = [b for b in boxes if b.score >= RELATIVE_SCORE * best]
+        return sorted(boxes, key=lambda b: -b.area)
 
 
-def _detect_viola_jones(rgb: np.ndarray) -> list[FaceBox]:
-    grey = cv2.equalizeHist(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
-    side = min(grey.shape)
-    found = _cascade().detectMultiScale(
-        grey, scaleFactor=1.1, minNeighbors=4, minSize=(max(24, side // 8),) * 2
-    )
-    return [FaceBox(float(x), float(y), float(w), float(h), "viola-jones") for x, y, w, h in found]
+class ViolaJonesDetector:
+    """OpenCV's Haar cascade (Viola & Jones 2001; the dissertation's Appendix A)."""
+
+    name = "viola-jones"
+    retry_padded = True
+
+    def detect(self, rgb: np.ndarray) -> list[FaceBox]:
+        grey = cv2.equalizeHist(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
+        side = min(grey.shape)
+        found = _cascade().detectMultiScale(
+            grey, scaleFactor=1.1, minNeighbors=4, minSize=(max(24, side // 8),) * 2
+        )
+        boxes = [
+            FaceBox(float(x), float(y), float(w), float(h), "viola-jones") for x, y, w, h in found
+        ]
+        return sorted(boxes, key=lambda b: -b.area)
 
 
 def detect_faces(rgb: np.ndarray, method: str = "hog") -> list[FaceBox]:
-    """All faces one detector finds, largest first."""
-    if method not in METHODS:
-        raise FacesetError(f"unknown detector {method!r}: choose {' or '.join(METHODS)}")
-    detector = {"hog": _detect_hog, "viola-jones": _detect_viola_jones, "cnn": _detect_cnn}
-    boxes = detector[method](rgb)
-    if method == "hog" and len(boxes) > 1:
-        best = max(b.score for b in boxes)
-        boxes = [b for b in boxes if b.score >= RELATIVE_SCORE * best]
-    return sorted(boxes, key=lambda b: -b.area)
+    """All faces one detector (a registered name: image/registry.py) finds, largest first."""
+    return detector(method).detect(rgb)
 
 
 def _detect_padded(rgb: np.ndarray, method: str) -> list[FaceBox]:
@@ -155,11 +181,12 @@ def find_face(
             )
         box = FaceBox(float(x), float(y), float(bw), float(bh), "given")
         return Detection(box, (box,), None)
-    order = [method] + [m for m in METHODS if m != method]
+    check_detector(method)
+    order = [method] + [m for m in BUILT_IN if m != method]
     attempts = []
     for m in order:
         attempts.append(lambda m=m: detect_faces(rgb, m))
-        if m != "cnn":
+        if getattr(detector(m), "retry_padded", True):
             attempts.append(lambda m=m: _detect_padded(rgb, m))
     candidates: list[FaceBox] = []
     for attempt in attempts:

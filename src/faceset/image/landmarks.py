@@ -86,6 +86,17 @@ def predict_landmarks(rgb: np.ndarray, box: FaceBox, refinements: int | None = N
     return landmarks
 
 
+class DlibLandmarker:
+    """dlib's shape predictor (:func:`predict_landmarks`): the iBUG markup, jaw on the
+    visible outline."""
+
+    name = "dlib"
+    markup = "ibug"
+
+    def landmarks(self, rgb: np.ndarray, box: FaceBox) -> np.ndarray:
+        return predict_landmarks(rgb, box)
+
+
 def _check(points: np.ndarray, path: Path) -> np.ndarray:
     points = np.asarray(points, dtype=np.float64)
     if points.shape != (N_LANDMARKS, 2):

@@ -5,7 +5,7 @@ every point on the 3D face surface, also where it is hidden, and is steadier tha
 predictor on turned faces (measured on Pointing'04 and on renders at known poses: see
 docs/fitting.md). Its points map to the 68 iBUG points; the jaw points stay *fixed surface
 points* (the mesh's face oval), not dlib's silhouette, so the fit does not slide them
-(``fitting.landmarks.MESH_VERTICES``, ``FixedMarkup``).
+(the model data file's ``landmark_vertices.mediapipe``, ``fitting.landmarks.FixedMarkup``).
 
 The model ships inside the ``mediapipe==0.10.14`` wheel on PyPI, so nothing is downloaded at
 run time (the 1.2.x wheels bundle no models: their tasks fetch them from the network). That
@@ -241,3 +241,15 @@ def mesh_landmarks(rgb: np.ndarray, box: FaceBox) -> np.ndarray | None:
     """The 68 landmarks from MediaPipe's face mesh of the face in ``box``, or None when the
     mesh finds no face there. Raises FacesetError when mediapipe is not installed."""
     return choose(face_meshes(rgb), box)
+
+
+class MediaPipeLandmarker:
+    """MediaPipe's face mesh mapped to the 68 points (:func:`mesh_landmarks`): surface points
+    (markup ``"mediapipe"``: the model's data file lists their vertices)."""
+
+    name = "mediapipe"
+    markup = "mediapipe"
+    title = "MediaPipe's face mesh"
+
+    def landmarks(self, rgb: np.ndarray, box: FaceBox) -> np.ndarray | None:
+        return mesh_landmarks(rgb, box)

@@ -17,25 +17,55 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import ModelFormatError, ParameterError
+from .data import ModelData, model_data
 
-# Colour of a model without a colour basis: a mid skin tone (RGB in [0, 1]), and of the parts
-# that are not skin, by region-name prefix (ICT-FaceKit's part names).
+__all__ = ["DEFAULT_SKIN", "MorphableModel", "evaluate_shape"]
+
+# Colour of a model without a colour basis: a mid skin tone (RGB in [0, 1]); the parts that are
+# not skin are painted by region-name prefix as the model's data file says (model/data/).
 DEFAULT_SKIN = (0.78, 0.60, 0.50)
-PART_COLOURS = {
-    "eyeball": (0.86, 0.84, 0.80),
-    "teeth": (0.90, 0.88, 0.80),
-    "gums_and_tongue": (0.70, 0.35, 0.35),
-    "mouth_socket": (0.45, 0.20, 0.20),
-    "eye_socket": (0.55, 0.38, 0.34),
-}
 IRIS = (0.28, 0.18, 0.12)
 IRIS_DEPTH_CM = 0.25  # eyeball vertices this close to its front are iris
-# Overlay shells (tear film, eye blending and occlusion, eyelash cards) that need a
-# transparent texture to look right; without one they are left out of renders.
-OVERLAY_PREFIXES = ("lacrimal_fluid", "eye_blend", "eye_occlusion", "eyelashes")
-# Inner parts, seen only through the openings of the skin (mouth, eyes): the renderer draws
-# them after the skin and skips whatever the skin hides (render/occlusion.py).
-INNER_PREFIXES = ("mouth_socket", "eye_socket", "gums", "teeth", "eyeball")
+
+
+def evaluate_shape(
+    model: MorphableModel,
+    alpha=None,
+    expression=None,
+    *,
+    vertices: np.ndarray | None = None,
+    expressions: np.ndarray | None = None,
+) -> np.ndarray:
+    """The linear shape (eq 3.4 with blendshapes): S = S_mean + sum_i alpha_i s_i + sum_j w_j e_j.
+
+    ``alpha`` (K,) are the first K shape modes' coefficients, ``expression`` (E,) the weights
+    of the first E expressions, or of the expressions listed in ``expressions``; either may be
+    a batch, (P, K) and (P, E), for P shapes at once (P, n, 3). ``vertices`` evaluates only
+    those vertices (n of them; default all N). The identity part is added first, then the
+    expression part, each one matrix product in float32.
+    """
+    index = slice(None) if vertices is None else np.asarray(vertices)
+    mean = model.mean[index]
+    alpha = np.asarray(alpha if alpha is not None else (), dtype=np.float32)
+    weights = np.asarray(expression if expression is not None else (), dtype=np.float32)
+    batch = alpha.shape[:-1] if alpha.ndim > 1 else weights.shape[:-1] if weights.ndim > 1 else ()
+    out_shape = (*batch, *mean.shape)
+    out = np.broadcast_to(mean, out_shape).copy()
+    k = alpha.shape[-1] if alpha.size else 0
+    if k:
+        basis = model.shape_basis[:k] if vertices is None else model.shape_basis[:k, index]
+        out += (alpha.reshape(-1, k) @ basis.reshape(k, -1)).reshape(out_shape)
+    e = weights.shape[-1] if weights.size else 0
+    if e:
+        chosen = (
+            model.expression_basis[:e]
+            if expressions is None
+            else model.expression_basis[np.asarray(expressions)]
+        )
+        if vertices is not None:
+            chosen = chosen[:, index]
+        out += (weights.reshape(-1, e) @ chosen.reshape(e, -1)).reshape(out_shape)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +115,12 @@ class MorphableModel:
         if self.landmarks is not None and (self.landmarks.min() < 0 or self.landmarks.max() >= n):
             raise ModelFormatError(f"model {self.name}: landmark indices out of range")
 
+    @property
+    def data(self) -> ModelData:
+        """What faceset knows of this model kind: landmark tables, expression prefixes and
+        presets, part names (model/data.py)."""
+        return model_data(self.name, self.n_vertices)
+
     # --- sizes -----------------------------------------------------------------------
     @property
     def n_vertices(self) -> int:
@@ -119,18 +155,14 @@ class MorphableModel:
 
     def shape(self, alpha=None, expression=None) -> np.ndarray:
         """Vertices (N, 3) for shape coefficients alpha and expression weights (eq 3.4);
-        shorter vectors than the bases use the first modes."""
-        vertices = self._combine(self.mean, self.shape_basis, alpha, "shape")
-        if expression is not None and len(np.ravel(expression)):
-            w = np.asarray(expression, dtype=np.float32).ravel()
-            if len(w) > self.n_expressions:
-                raise ParameterError(
-                    f"{len(w)} expression weights given, the model has {self.n_expressions}"
-                )
-            vertices += (w @ self.expression_basis[: len(w)].reshape(len(w), -1)).reshape(
-                vertices.shape
-            )
-        return vertices
+        shorter vectors than the bases use the first modes (:func:`evaluate_shape`)."""
+        for given, have, what in (
+            (alpha, self.n_shape_modes, "shape coefficients"),
+            (expression, self.n_expressions, "expression weights"),
+        ):
+            if given is not None and np.size(given) > have:
+                raise ParameterError(f"{np.size(given)} {what} given, the model has {have}")
+        return evaluate_shape(self, alpha, expression)
 
     def colour(self, beta=None) -> np.ndarray:
         """Per-vertex RGB (N, 3) in [0, 1] for colour coefficients beta (eq 3.4); a uniform
@@ -145,18 +177,20 @@ class MorphableModel:
         """Uniform skin with the non-skin parts painted by name (eyeballs with an iris,
         teeth, mouth): the colour of a model that has no colour basis."""
         colours = np.broadcast_to(np.float32(DEFAULT_SKIN), (self.n_vertices, 3)).copy()
+        data = self.data
         for region, idx in self.regions.items():
-            for prefix, rgb in PART_COLOURS.items():
+            for prefix, rgb in data.part_colours.items():
                 if region.startswith(prefix):
                     colours[idx] = rgb
-            if region.startswith("eyeball") and len(idx):
+            if data.iris_part is not None and region.startswith(data.iris_part) and len(idx):
                 front = self.mean[idx, 2] > self.mean[idx, 2].max() - IRIS_DEPTH_CM
                 colours[idx[front]] = IRIS
         return colours
 
     def surface_indices(self) -> np.ndarray:
         """Indices of the vertices :meth:`surfaces` keeps, in the full model."""
-        keep = [r for r in self.regions if not r.startswith(OVERLAY_PREFIXES)]
+        overlay = self.data.overlay_parts
+        keep = [r for r in self.regions if not r.startswith(overlay)]
         if len(keep) == len(self.regions):
             return np.arange(self.n_vertices)
         mask = np.zeros(self.n_vertices, dtype=bool)
@@ -165,17 +199,20 @@ class MorphableModel:
         return np.flatnonzero(mask)
 
     def inner_triangles(self) -> np.ndarray:
-        """(T,) bool: the triangles whose corners all lie in inner parts (INNER_PREFIXES)."""
+        """(T,) bool: the triangles whose corners all lie in inner parts (the data file's
+        ``inner_parts``)."""
         inner = np.zeros(self.n_vertices, dtype=bool)
+        prefixes = self.data.inner_parts
         for name, index in self.regions.items():
-            if name.startswith(INNER_PREFIXES):
+            if name.startswith(prefixes):
                 inner[index] = True
         return inner[self.triangles].all(axis=1)
 
     def surfaces(self) -> MorphableModel:
         """The model without the transparent overlay shells (ICT's tear film, eye blend and
         occlusion meshes), for rendering; unchanged when it has none."""
-        keep = [r for r in self.regions if not r.startswith(OVERLAY_PREFIXES)]
+        overlay = self.data.overlay_parts
+        keep = [r for r in self.regions if not r.startswith(overlay)]
         if len(keep) == len(self.regions):
             return self
         return self.restrict(keep)

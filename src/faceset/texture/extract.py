@@ -120,6 +120,7 @@ def extract_texture(
     model: MorphableModel,
     vertices: np.ndarray,
     scene: Scene,
+    *,
     landmarks: np.ndarray | None = None,
     landmark_vertices: np.ndarray | None = None,
     size: int = 512,

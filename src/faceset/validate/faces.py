@@ -10,7 +10,8 @@ import numpy as np
 
 from ..image.detect import FaceBox, NoFaceError, find_face
 from ..image.identity import face_descriptor
-from ..image.landmarks import eye_alignment, predict_landmarks
+from ..image.landmarks import eye_alignment
+from ..image.registry import landmarker as get_landmarker
 
 CROP = 64  # eigenface crops are CROP x CROP
 LEFT_EYE, RIGHT_EYE = (0.32, 0.38), (0.68, 0.38)  # where the eye centres go, in crop units
@@ -27,20 +28,26 @@ class Face:
 Box = tuple[float, float, float, float]  # x, y, w, h
 
 
-def find_landmarks(rgb: np.ndarray, box: Box | None) -> tuple[np.ndarray, str]:
-    """68 landmarks and how the face was found: in the labelled ``box`` if there is one
-    ("labelled"), else in the detected face (the detector's method, image/detect.py's
-    fallbacks included), else in the whole image ("full image": a tight crop, or a face no
-    detector finds, such as Extended Yale B's darkest images)."""
+def find_landmarks(
+    rgb: np.ndarray, box: Box | None, detector: str = "hog", landmarker: str = "dlib"
+) -> tuple[np.ndarray, str]:
+    """68 landmarks (by ``landmarker``, image/registry.py) and how the face was found: in the
+    labelled ``box`` if there is one ("labelled"), else in the face ``detector`` finds (its
+    method, image/detect.py's fallbacks included), else in the whole image ("full image": a
+    tight crop, or a face no detector finds, such as Extended Yale B's darkest images)."""
+    marker = get_landmarker(landmarker)
     if box is not None:
         face = FaceBox(*box, method="labelled")
     else:
         try:
-            face = find_face(rgb).box
+            face = find_face(rgb, detector).box
         except NoFaceError:
             h, w = rgb.shape[:2]
             face = FaceBox(0.0, 0.0, float(w), float(h), "full image")
-    return predict_landmarks(rgb, face), face.method
+    points = marker.landmarks(rgb, face)
+    if points is None:
+        raise NoFaceError(f"the {marker.name} landmarker found no face in the {face.method} box")
+    return points, face.method
 
 
 def aligned_grey(rgb: np.ndarray, landmarks: np.ndarray, size: int = CROP) -> np.ndarray:

@@ -13,14 +13,15 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from ..dataset.asset import ASSET_FILE, FaceAsset, build_asset
+from ..dataset.asset import ASSET_FILE, FaceAsset
 from ..dataset.chunk import meshed_photo, view_scene
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import PRESETS, View
 from ..errors import FacesetError, ParameterError
 from ..image.detect import FaceBox, NoFaceError, find_face
 from ..image.io import encode_image, read_image, write_image
-from ..image.landmarks import predict_landmarks, read_landmarks, write_landmarks
+from ..image.landmarks import read_landmarks, write_landmarks
+from ..image.registry import landmarker
 from ..model.morphable import MorphableModel
 from ..render import MeshRenderer
 from .store import DataStore, NotFoundError, new_id
@@ -28,6 +29,7 @@ from .store import DataStore, NotFoundError, new_id
 MAX_UPLOAD = 25 * 1024 * 1024
 PREVIEW_SIZE = 256
 PREVIEW_EXPRESSIONS = ("smile", "open_mouth", "blink", "raised_brows")
+DETECTOR, LANDMARKER = "hog", "dlib"  # the page's first landmarks (the user drags them after)
 
 
 class Service:
@@ -88,7 +90,7 @@ class Service:
         if not 0 <= index < len(record["faces"]):
             raise ParameterError(f"face {index}: the photo has {len(record['faces'])} face(s)")
         box = FaceBox(**record["faces"][index])
-        marks = predict_landmarks(read_image(self.image_path(photo_id)), box)
+        marks = landmarker(LANDMARKER).landmarks(read_image(self.image_path(photo_id)), box)
         record.update(face=index, landmarks=np.round(marks, 2).tolist(), message=None)
         if len(record["faces"]) > 1:
             record["message"] = (
@@ -168,13 +170,11 @@ class Service:
         return job
 
     def _fit(self, job: dict) -> dict:
-        from ..fitting.pipeline import FitOptions, Fitter
-        from ..fitting.report import save_fit
-        from ..texture.extract import extract_texture
+        from .. import reconstruct as rc
+        from ..fitting.pipeline import FitOptions
 
         photo_id = job["photo"]
         record = self.store.photo(photo_id)
-        photo = read_image(self.image_path(photo_id))
         curve = job["progress"].setdefault("curve", [])
 
         def progress(stage, step, cost):
@@ -183,30 +183,19 @@ class Service:
             if len(curve) % 5 == 0:
                 self.store.save_job(job)
 
-        result = Fitter(self.model, FitOptions(optimizer=job["optimizer"])).fit(
-            photo, np.array(record["landmarks"]), progress
+        observation = rc.observe(self.image_path(photo_id), landmarks=np.array(record["landmarks"]))
+        result = rc.fit(
+            observation, self.model, FitOptions(optimizer=job["optimizer"]), progress=progress
         )
-        maps = extract_texture(
-            photo,
-            self.model,
-            result.vertices,
-            result.scene,
-            result.landmarks,
-            result.landmark_vertices,
+        result = rc.bake(
+            rc.texture(result),
+            identity="photo",
+            source=record["name"],
+            blendshapes=self._preview_blendshapes(),
+            framing=2.0,
         )
         folder = self.store.photo_dir(photo_id) / "fit"
-        save_fit(result, self.model, photo, folder, maps)
-        asset = build_asset(
-            self.model,
-            result,
-            maps,
-            photo,
-            "photo",
-            record["name"],
-            self._preview_blendshapes(),
-            2.0,
-        )
-        asset.save(folder / ASSET_FILE)
+        result.save(folder)
         with self._lock:
             self._renderers.pop(photo_id, None)
         p = result.pose
@@ -381,6 +370,6 @@ class Service:
 def _faces(rgb: np.ndarray):
     """Every face found (largest first), with the fit's fallbacks for tight crops."""
     try:
-        return list(find_face(rgb).candidates)
+        return list(find_face(rgb, DETECTOR).candidates)
     except NoFaceError:
         return []

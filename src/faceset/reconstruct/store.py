@@ -1,0 +1,219 @@
+"""The fit folder: what a reconstruction writes, how it is read back, and the key that says
+what it was made from.
+
+    fit.json            the fit's summary (fitting/result.py) + the texture's method, tiles
+                        and de-lighting light, and the re-render fidelity
+    fit.npz             the fit's arrays (vertices, landmarks, coefficients, learning curves)
+    landmarks.json/.pts the landmarks (to correct and pass back with --landmarks)
+    overlay.png, stages.png, learning_curve.png   the fit's pictures (fitting/report.py)
+    mesh.obj            the fitted mesh
+    texture.png, albedo.png, visibility.png, opacity.png, textured.obj (+ .mtl), face.glb
+                        the texture maps, where the reconstruction has them
+    asset.npz           the face asset (dataset/asset.py), where it was baked
+    make.json           the key (``faceset make``): the inputs' digest, the model, the fit and
+                        asset settings it was made from
+
+``faceset fit``, ``faceset make``, the web page and the benchmarks all write through
+:func:`save`; :func:`state` compares a folder's key with a new one: everything current, only
+the asset to make again (a changed framing, blendshape list or asset format), or the fit too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..atomic import atomic_path, write_text
+from ..dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
+from ..fitting.report import learning_curves, overlay, stages_image
+from ..fitting.result import FIT_JSON, FIT_NPZ, FitResult
+from ..image.io import write_image
+from ..image.landmarks import FORMATS, write_landmarks
+from ..image.observation import Observation
+from ..model.morphable import MorphableModel
+from ..model.obj import write_obj
+from ..scene import scene_to_dict
+
+if TYPE_CHECKING:
+    from . import Reconstruction
+
+__all__ = [
+    "ASSET_FILE",
+    "FIT_JSON",
+    "FIT_KEYS",
+    "FIT_NPZ",
+    "MAKE_KEY",
+    "input_digest",
+    "load",
+    "make_key",
+    "read_key",
+    "save",
+    "state",
+    "write_key",
+]
+
+MAKE_KEY = "make.json"  # what the fit in the folder was made from
+# what the fit itself depends on: with the rest of the key changed (framing, blendshapes, the
+# asset format) the saved fit is textured and baked again
+FIT_KEYS = ("photos", "model", "fit", "restart")
+
+
+def _save_texture(out: Path, model: MorphableModel, result: FitResult, maps, photo) -> dict:
+    """texture.png, albedo.png, visibility.png, opacity.png and a textured OBJ (+ MTL) and
+    glTF; returns the re-render fidelity (PSNR, SSIM in the face mask)."""
+    from ..texture.fidelity import fidelity
+    from ..texture.gltf import write_glb
+
+    write_image(out / "texture.png", maps.texture)
+    write_image(out / "albedo.png", maps.albedo)
+    write_image(out / "visibility.png", maps.visibility)
+    if maps.opacity is not None:
+        write_image(out / "opacity.png", maps.opacity)
+    surfaces = model.surfaces()
+    atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
+    corners = np.arange(len(atlas_uv)).reshape(-1, 3)
+    write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
+    vertices = result.vertices[model.surface_indices()]
+    write_obj(
+        out / "textured.obj",
+        vertices,
+        surfaces.triangles,
+        atlas_uv,
+        corners,
+        material_library="textured.mtl",
+        material="face",
+    )
+    write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
+    return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
+
+
+def save(reconstruction: Reconstruction, out_dir: str | os.PathLike) -> Path:
+    """Write the reconstruction into ``out_dir`` (the module docstring's files: the texture
+    maps where it has them, ``asset.npz`` where it has an asset)."""
+    model, result = reconstruction.model, reconstruction.fit
+    photo, texture = reconstruction.observation.photo, reconstruction.texture
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    if texture is not None:
+        summary["texture"] = {
+            "method": texture.method,
+            "tile_size": texture.texels.size,
+            "tiles": texture.texels.tiles,
+            # the fitted light rescaled so that albedo.png times its shading is the photo
+            "lighting": scene_to_dict(result.scene.replace(lighting=texture.lighting))["lighting"],
+        }
+        summary["fidelity"] = _save_texture(out, model, result, texture, photo)
+    write_text(out / FIT_JSON, json.dumps(summary, indent=1))
+    with atomic_path(out / FIT_NPZ) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **result.arrays())
+    write_landmarks(out / "landmarks.json", result.landmarks, source=result.landmarks_source)
+    write_landmarks(out / "landmarks.pts", result.landmarks)
+    write_image(out / "overlay.png", overlay(photo, model, result))
+    write_image(out / "stages.png", stages_image(photo, model, result))
+    learning_curves(result, out / "learning_curve.png")
+    surfaces = model.surfaces()
+    keep = model.surface_indices()
+    write_obj(
+        out / "mesh.obj",
+        result.vertices[keep],
+        surfaces.triangles,
+        surfaces.uv,
+        surfaces.triangle_uv,
+    )
+    if reconstruction.asset is not None:
+        reconstruction.asset.save(out / ASSET_FILE)
+    return out
+
+
+def load(fit_dir: str | os.PathLike, model: MorphableModel, photo: np.ndarray) -> Reconstruction:
+    """The reconstruction in ``fit_dir`` of ``photo`` with ``model``: the fit, its observation
+    (the landmarks it was fitted to) and the face asset where the folder has one. The texture
+    maps are not read back: :func:`faceset.reconstruct.texture` samples them again."""
+    from . import Reconstruction
+
+    result = FitResult.load(fit_dir)
+    mediapipe = result.landmarks_source == "mediapipe"
+    observation = Observation(
+        photo,
+        result.face_box,
+        result.landmarks,
+        result.landmarks_source,
+        "mediapipe" if mediapipe else "ibug",
+        candidates=(result.face_box,),
+    )
+    asset_path = Path(fit_dir) / ASSET_FILE
+    asset = FaceAsset.load(asset_path) if asset_path.is_file() else None
+    return Reconstruction(model, observation, result, asset=asset)
+
+
+def input_digest(photos) -> str:
+    """A hash of the photos' bytes and of the hand-made landmarks beside them: a changed photo
+    or a corrected annotation is fitted again, a moved one is not."""
+    digest = hashlib.sha256()
+    for photo in photos:
+        for path in [Path(photo), *(Path(photo).with_suffix(s) for s in FORMATS)]:
+            if path.is_file():
+                digest.update(path.suffix.encode() + path.read_bytes())
+    return digest.hexdigest()
+
+
+def make_key(
+    photos,
+    model_name: str,
+    fit: dict,
+    framing,
+    blendshapes: list[str],
+    restart: int = 0,
+    photographed: bool = False,
+) -> dict:
+    """What a fit folder of ``faceset make`` is made from: the photos (their digest), the
+    model, the spec's ``fit`` settings, the asset's framing and blendshapes, the asset format,
+    and for the k-th fit of a photo (spec ``fits``) ``restart`` k; ``photographed`` only where
+    the asset keeps the fitted expression (the other specs' keys stay as they were)."""
+    key = {
+        "photos": input_digest(photos),
+        "model": model_name,
+        "fit": fit,
+        "framing": framing,
+        "blendshapes": blendshapes,
+        "asset": ASSET_FORMAT,
+    }
+    if photographed:
+        key["photographed"] = True
+    if restart:
+        key["restart"] = restart
+    return key
+
+
+def read_key(fit_dir: str | os.PathLike) -> dict | None:
+    path = Path(fit_dir) / MAKE_KEY
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def write_key(fit_dir: str | os.PathLike, key: dict) -> Path:
+    """Write the key (atomically), with the current asset format."""
+    path = Path(fit_dir) / MAKE_KEY
+    write_text(path, json.dumps({**key, "asset": ASSET_FORMAT}, indent=1))
+    return path
+
+
+def state(fit_dir: str | os.PathLike, key: dict) -> str:
+    """``"current"`` (the folder's asset was made from ``key``), ``"asset"`` (its fit was:
+    texture and bake again) or ``"fit"`` (fit again)."""
+    fit_dir = Path(fit_dir)
+    saved = read_key(fit_dir)
+    if (fit_dir / ASSET_FILE).exists() and saved == key:
+        return "current"
+    if (
+        (fit_dir / FIT_NPZ).exists()
+        and saved is not None
+        and all(saved.get(k) == key.get(k) for k in FIT_KEYS)
+    ):
+        return "asset"
+    return "fit"
