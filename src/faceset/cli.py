@@ -200,18 +200,12 @@ def _make_spec(args):
 
 
 def _cmd_make(args) -> int:
-    from .dataset.inputs import find_identities
-    from .dataset.make import make_dataset
-    from .model.store import load_model
+    from . import make
 
-    spec = _make_spec(args)
-    find_identities(args.input, args.identity)  # a bad input fails before the model loads
-    model = load_model(spec.data["model"])
-    report = make_dataset(
+    report = make(
         args.input,
         args.output,
-        spec,
-        model,
+        spec=_make_spec(args),
         identity=args.identity,
         engine=args.engine,
         workers=args.workers,
@@ -231,31 +225,23 @@ def _cmd_make(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .model.store import load_model
-    from .validate.experiment import run_validation
-    from .validate.report import gap_closed, write_report
+    from . import validate
+    from .validate.report import gap_closed
 
-    spec = {}
-    if args.spec:
-        from .dataset.spec import DatasetSpec, read_spec_file
-
-        spec = read_spec_file(args.spec) or {}
-        DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
-    model = load_model(args.model or spec.get("model"))
-    chosen = {}  # run_validation's default: every recogniser
+    recognisers = None
     if args.recognisers is not None:
-        chosen["recognisers"] = tuple(dict.fromkeys(args.recognisers.split(",")))  # each once
-    results = run_validation(
+        recognisers = tuple(args.recognisers.split(","))
+    results = validate(
         args.real,
         args.labels,
         args.output,
-        model,
-        spec,
+        spec=args.spec,
+        model=args.model,
         max_yaw=args.max_yaw,
+        recognisers=recognisers,
         quiet=args.quiet,
-        **chosen,
     )
-    report = write_report(results, Path(args.output))
+    report = results["report"]
     unfound = results["real_faces_found_by"].get("full image", 0)
     if unfound:
         print(
