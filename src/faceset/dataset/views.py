@@ -25,29 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from ..model.data import presets
 
 POSE_COLUMNS = ("yaw", "pitch", "roll")
 LIGHT_COLUMNS = ("light_azimuth", "light_elevation")
 OPTIONAL_COLUMNS = ("ambient", "intensity")
 VIEW_COLUMNS = POSE_COLUMNS + LIGHT_COLUMNS + OPTIONAL_COLUMNS
 
-# Expression presets as weights of ARKit-named blendshapes (the ICT-FaceKit names).
-PRESETS: dict[str, dict[str, float]] = {
-    "neutral": {},
-    "smile": {"mouthSmile_L": 0.8, "mouthSmile_R": 0.8},
-    "open_mouth": {"jawOpen": 0.5},
-    "blink": {"eyeBlink_L": 1.0, "eyeBlink_R": 1.0},
-    "raised_brows": {"browInnerUp_L": 0.8, "browInnerUp_R": 0.8},
-    "frown": {"browDown_L": 0.7, "browDown_R": 0.7, "mouthFrown_L": 0.6, "mouthFrown_R": 0.6},
-    "surprise": {
-        "jawOpen": 0.35,
-        "browInnerUp_L": 0.8,
-        "browInnerUp_R": 0.8,
-        "eyeWide_L": 0.6,
-        "eyeWide_R": 0.6,
-    },
-    "pucker": {"mouthPucker": 0.8},
-}
+# Expression presets as weights of ARKit-named blendshapes (the ICT-FaceKit names), from the
+# model data files (model/data/default.json): a spec's presets are read before its model.
+PRESETS: dict[str, dict[str, float]] = presets()
 # The expression fitted to the photo (each identity its own weights): the face as photographed.
 PHOTOGRAPHED = "photo"
 

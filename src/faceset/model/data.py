@@ -3,6 +3,7 @@ model kind (``model/data/<kind>.json``, as eos keeps its landmark mappings and c
 to a model): a new model is a loader plus such a file.
 
     kind                the model kind (the file's name)
+    extends             another kind whose entries this file's complete (optional)
     vertices            the vertex count the file's vertex indices are for (optional)
     fitted_expressions  name prefixes of the expressions the fit estimates (movements of the
                         face's shape, not of the gaze)
@@ -26,7 +27,9 @@ expressions unmeasured).
 
 A model's file is chosen by its name (``ict``, ``synthetic``; a restricted model's
 ``ict[face]`` is an ``ict``), else by its vertex count, else ``default.json``: the ARKit
-expression names and ICT-FaceKit's part names with no landmark tables.
+expression names, their presets and ICT-FaceKit's part names with no landmark tables, which
+``ict.json`` and ``synthetic.json`` extend (the synthetic head names no parts). A dataset spec's
+presets are read before a model is chosen: they are ``default.json``'s (:func:`presets`).
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ import numpy as np
 
 from ..errors import ModelFormatError
 
-__all__ = ["ModelData", "model_data"]
+__all__ = ["ModelData", "model_data", "presets"]
 
 DEFAULT_KIND = "default"
 
@@ -91,13 +94,22 @@ class ModelData:
 
 
 def _files() -> dict[str, ModelData]:
-    out = {}
-    for entry in resources.files(__package__).joinpath("data").iterdir():
-        if entry.name.endswith(".json"):
-            out[entry.name[: -len(".json")]] = ModelData.parse(
-                json.loads(entry.read_text()), entry.name
-            )
-    return out
+    raw = {
+        entry.name[: -len(".json")]: json.loads(entry.read_text())
+        for entry in resources.files(__package__).joinpath("data").iterdir()
+        if entry.name.endswith(".json")
+    }
+
+    def merged(kind: str, seen: tuple[str, ...] = ()) -> dict:
+        data = raw[kind]
+        base = data.get("extends")
+        if base is None:
+            return data
+        if base not in raw or base in seen:
+            raise ModelFormatError(f"{kind}.json: extends {base!r}, which is not a data file")
+        return {**merged(base, (*seen, kind)), **data}
+
+    return {kind: ModelData.parse(merged(kind), f"{kind}.json") for kind in raw}
 
 
 @functools.cache
@@ -116,3 +128,9 @@ def model_data(name: str, n_vertices: int) -> ModelData:
         if data.vertices is not None and data.vertices == n_vertices:
             return data
     return files[DEFAULT_KIND]
+
+
+def presets() -> dict[str, dict[str, float]]:
+    """The named expressions a dataset spec may use (``default.json``'s); each model refuses
+    the blendshapes it does not have when the spec meets it."""
+    return _all()[DEFAULT_KIND].presets

@@ -9,7 +9,7 @@ what it was made from.
     mesh.obj            the fitted mesh
     texture.png, albedo.png, visibility.png, opacity.png, textured.obj (+ .mtl), face.glb
                         the texture maps, where the reconstruction has them
-    asset.npz           the face asset (dataset/asset.py), where it was baked
+    face_asset.npz      the face asset (dataset/asset.py), where it was baked
     make.json           the key (``faceset make``): the inputs' digest, the model, the fit and
                         asset settings it was made from
 

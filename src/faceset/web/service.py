@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 from ..dataset.asset import ASSET_FILE, FaceAsset
 from ..dataset.chunk import meshed_photo, view_scene
 from ..dataset.spec import DatasetSpec
-from ..dataset.views import PRESETS, View
+from ..dataset.views import View
 from ..errors import FacesetError, ParameterError
 from ..image.detect import FaceBox, NoFaceError, find_face
 from ..image.io import encode_image, read_image, write_image
@@ -222,12 +222,12 @@ class Service:
     # -- preview -------------------------------------------------------------------------------
 
     def _preview_blendshapes(self) -> list[str]:
-        names = {k for e in PREVIEW_EXPRESSIONS for k in PRESETS[e]}
+        names = {k for e in PREVIEW_EXPRESSIONS for k in self.model.data.presets[e]}
         return sorted(n for n in names if n in self.model.expression_names)
 
     def preview_expressions(self) -> list[str]:
         have = set(self.model.expression_names)
-        return [e for e in PREVIEW_EXPRESSIONS if set(PRESETS[e]) <= have]
+        return [e for e in PREVIEW_EXPRESSIONS if set(self.model.data.presets[e]) <= have]
 
     def preview(self, photo_id: str, view: dict) -> bytes:
         """A 256 x 256 PNG of the fitted face under ``view`` (yaw, pitch, roll,
@@ -246,7 +246,7 @@ class Service:
         for name, w in (view.get("expressions") or {}).items():
             if name not in self.preview_expressions():
                 raise ParameterError(f"unknown preview expression {name!r}")
-            for k, v in PRESETS[name].items():
+            for k, v in self.model.data.presets[name].items():
                 weights[k] = weights.get(k, 0.0) + float(w) * v
         angles = {
             k: float(view.get(k, 0.0))
