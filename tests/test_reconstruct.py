@@ -190,6 +190,13 @@ def test_the_api_fit_is_what_faceset_fit_writes(tmp_path, synthetic, photos):
     assert not (tmp_path / "texture.png").exists()
 
 
+def test_the_validate_function_survives_its_subpackage():
+    import faceset.validate.experiment  # noqa: F401  (binds the subpackage's name once)
+
+    assert faceset.validate.__name__ == "validate" and callable(faceset.validate)
+    assert "recognisers" in inspect.signature(faceset.validate).parameters
+
+
 def test_python_dash_m_runs_the_command():
     out = subprocess.run(
         [sys.executable, "-m", "faceset", "--version"], capture_output=True, text=True, check=True

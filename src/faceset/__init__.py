@@ -16,6 +16,7 @@ Each imports its machinery on first use (``import faceset`` stays light).
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -203,3 +204,12 @@ def validate(
     )
     results["report"] = str(write_report(results, Path(out)))
     return results
+
+
+# ``faceset.validate`` names the function above and the subpackage of the experiment: importing
+# the subpackage binds its module over the name. It is imported here (its __init__ holds no
+# code) and the function bound again, so that importing its modules later leaves the function.
+_validate = validate
+importlib.import_module(f"{__name__}.validate")
+validate = _validate  # noqa: F811
+del _validate
