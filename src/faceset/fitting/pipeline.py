@@ -56,6 +56,8 @@ from .result import FitResult, StageRecord
 from .rigid import affine_start, refine_pose
 from .silhouette import OutlineModel, Segmentation, fit_silhouette
 
+__all__ = ["FitOptions", "FitResult", "Fitter", "OPTIMIZERS", "Progress", "StageRecord"]
+
 OPTIMIZERS = ("lm", "de", "de+lm")
 LANDMARK_WEIGHT = 0.05  # weight of the landmark term (in units of its noise) beside E_I
 PRIOR_WEIGHT = 0.01  # weight of |alpha|^2 / K beside E_I

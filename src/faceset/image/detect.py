@@ -24,6 +24,19 @@ from .box import FaceBox
 from .dlib_models import models_folder
 from .registry import check_detector, detector
 
+__all__ = [
+    "BUILT_IN",
+    "CnnDetector",
+    "Detection",
+    "FaceBox",
+    "HogDetector",
+    "NoFaceError",
+    "ViolaJonesDetector",
+    "detect_faces",
+    "find_face",
+    "parse_face_box",
+]
+
 # The detectors tried in turn when the chosen one finds no face (a plug-in is tried first
 # when chosen, then these).
 BUILT_IN = ("hog", "viola-jones", "cnn")

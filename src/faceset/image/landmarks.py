@@ -21,6 +21,19 @@ from ..errors import FacesetError
 from .box import FaceBox
 from .dlib_models import models_folder
 
+__all__ = [
+    "DlibLandmarker",
+    "FORMATS",
+    "N_LANDMARKS",
+    "eye_alignment",
+    "hog_like_box",
+    "inter_ocular",
+    "predict_landmarks",
+    "read_landmarks",
+    "read_marked_landmarks",
+    "write_landmarks",
+]
+
 N_LANDMARKS = 68
 FORMATS = (".json", ".csv", ".pts")
 # The groups of the markup, for drawing and for weighting.

@@ -33,6 +33,8 @@ import numpy as np
 from ..errors import FacesetError
 from .box import FaceBox
 
+__all__ = ["MediaPipeLandmarker", "available", "face_meshes", "ibug_points", "mesh_landmarks"]
+
 MEDIAPIPE_VERSION = "0.10.14"
 INSTALL_HINT = f"pip install --no-deps mediapipe=={MEDIAPIPE_VERSION} absl-py flatbuffers"
 MAX_FACES = 5
