@@ -61,8 +61,8 @@ class Dataset:
         return fit_folder(self.root, identity, fit)
 
     def fit(self, identity: str, fit: int = 0) -> dict:
-        """An identity's ``fit``-th fit as ``fit.json`` holds it (fitting/report.save_fit)."""
-        from ..fitting.report import FIT_JSON  # here: reading rows needs no fitting code
+        """An identity's ``fit``-th fit as ``fit.json`` holds it (reconstruct/store.save)."""
+        from ..fitting.result import FIT_JSON  # here: reading rows needs no fitting code
 
         path = self.fit_folder(identity, fit) / FIT_JSON
         try:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import importlib.util
 import io
 import json
 import os
@@ -19,22 +18,27 @@ import numpy as np
 
 from ..atomic import write_text
 from ..errors import FacesetError
-from .detect import FaceBox
+from .box import FaceBox
+from .dlib_models import models_folder
+
+__all__ = [
+    "DlibLandmarker",
+    "FORMATS",
+    "N_LANDMARKS",
+    "eye_alignment",
+    "hog_like_box",
+    "inter_ocular",
+    "predict_landmarks",
+    "read_landmarks",
+    "read_marked_landmarks",
+    "write_landmarks",
+]
 
 N_LANDMARKS = 68
 FORMATS = (".json", ".csv", ".pts")
 # The groups of the markup, for drawing and for weighting.
 JAW = slice(0, 17)
 INTERIOR = slice(17, 68)
-
-
-def models_folder() -> Path:
-    # face_recognition_models imports pkg_resources, gone from setuptools 82+: locate the
-    # package folder without importing it.
-    spec = importlib.util.find_spec("face_recognition_models")
-    if spec is None or spec.origin is None:
-        raise FacesetError("the face_recognition_models package is missing: pip install it")
-    return Path(spec.origin).parent / "models"
 
 
 @functools.cache
@@ -93,6 +97,17 @@ def predict_landmarks(rgb: np.ndarray, box: FaceBox, refinements: int | None = N
     for _ in range(refinements):
         landmarks = _predict(rgb, hog_like_box(landmarks))
     return landmarks
+
+
+class DlibLandmarker:
+    """dlib's shape predictor (:func:`predict_landmarks`): the iBUG markup, jaw on the
+    visible outline."""
+
+    name = "dlib"
+    markup = "ibug"
+
+    def landmarks(self, rgb: np.ndarray, box: FaceBox) -> np.ndarray:
+        return predict_landmarks(rgb, box)
 
 
 def _check(points: np.ndarray, path: Path) -> np.ndarray:

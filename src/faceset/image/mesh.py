@@ -4,7 +4,8 @@ MediaPipe's attention face mesh (``face_landmark_with_attention.tflite``, 478 po
 every point on the 3D face surface, also where it is hidden, and is steadier than dlib's shape
 predictor on turned faces (docs/fitting.md). Its points map to the 68 iBUG points; the jaw
 points stay *fixed surface points* (the mesh's face oval), not dlib's silhouette, so the fit
-does not slide them (``fitting.landmarks.MESH_VERTICES``, ``FixedMarkup``).
+does not slide them (the model data file's ``landmark_vertices.mediapipe``,
+``fitting.landmarks.FixedMarkup``).
 
 The model ships inside the ``mediapipe==0.10.14`` wheel on PyPI, so nothing is downloaded at
 run time (the 1.2.x wheels bundle no models: their tasks fetch them from the network). That
@@ -30,7 +31,9 @@ import sys
 import numpy as np
 
 from ..errors import FacesetError
-from .detect import FaceBox
+from .box import FaceBox
+
+__all__ = ["MediaPipeLandmarker", "available", "face_meshes", "ibug_points", "mesh_landmarks"]
 
 MEDIAPIPE_VERSION = "0.10.14"
 INSTALL_HINT = f"pip install --no-deps mediapipe=={MEDIAPIPE_VERSION} absl-py flatbuffers"
@@ -240,3 +243,15 @@ def mesh_landmarks(rgb: np.ndarray, box: FaceBox) -> np.ndarray | None:
     """The 68 landmarks from MediaPipe's face mesh of the face in ``box``, or None when the
     mesh finds no face there. Raises FacesetError when mediapipe is not installed."""
     return choose(face_meshes(rgb), box)
+
+
+class MediaPipeLandmarker:
+    """MediaPipe's face mesh mapped to the 68 points (:func:`mesh_landmarks`): surface points
+    (markup ``"mediapipe"``: the model's data file lists their vertices)."""
+
+    name = "mediapipe"
+    markup = "mediapipe"
+    title = "MediaPipe's face mesh"
+
+    def landmarks(self, rgb: np.ndarray, box: FaceBox) -> np.ndarray | None:
+        return mesh_landmarks(rgb, box)
