@@ -15,10 +15,12 @@ yaw errors over the photos, and the yaw MAE left after each subject's mean error
 is removed (a subject who turned further or less than the marks at every pan, or a face whose
 landmarks read as turned, is a constant offset).
 
-``--landmarker dlib mediapipe`` adds faceset's fast path on MediaPipe's face mesh landmarks
-(``image/mesh.py``; eos and solvePnP keep dlib's, whose jaw is the silhouette they expect).
+``--landmarker dlib mediapipe facemesh`` adds faceset's fast path on each face mesh's landmarks
+(``image/mesh.py``, ``image/facemesh.py``; eos and solvePnP keep dlib's, whose jaw is the
+silhouette they expect).
 
-Run: ``python bench/fit_quality.py [--series 1 2] [--landmarker dlib mediapipe] [--no-full]``.
+Run: ``python bench/fit_quality.py [--series 1 2] [--landmarker dlib mediapipe facemesh]
+[--no-full]``.
 """
 
 from __future__ import annotations
@@ -30,13 +32,12 @@ import cv2
 import numpy as np
 from common import add_landmarker_argument, fast_path_name, pointing04_rows, shared_dir
 
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.fitting.pipeline import MESH_LANDMARKERS, FitOptions, Fitter
 from faceset.geometry.projection import default_focal
 from faceset.geometry.rotation import angles_from_matrix
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
-from faceset.image.mesh import mesh_landmarks
 from faceset.model import load_model
 
 
@@ -133,8 +134,9 @@ def main():
         box = find_face(rgb).box
         landmarks = predict_landmarks(rgb, box)
         marks = {"dlib": landmarks}
-        if "mediapipe" in args.landmarker:
-            marks["mediapipe"] = mesh_landmarks(rgb, box)
+        for name in args.landmarker:
+            if name in MESH_LANDMARKERS:
+                marks[name] = MESH_LANDMARKERS[name](rgb, box)
         truth = np.array([float(row["pan_deg"]), float(row["tilt_deg"])])
         pans.append(float(row["pan_deg"]))
         groups.append((row["series"], row["subject"]))

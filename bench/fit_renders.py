@@ -33,11 +33,10 @@ from fit_quality import eos_fitter, summarise
 
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
-from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.fitting.pipeline import MESH_LANDMARKERS, FitOptions, Fitter
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
-from faceset.image.mesh import mesh_landmarks
 from faceset.model import load_model
 
 
@@ -88,7 +87,7 @@ def main() -> None:
             truth = np.array([float(row["yaw"]), float(row["pitch"])])
             yaws.append(truth[0])
             for source, name in names.items():
-                marks = landmarks if source == "dlib" else mesh_landmarks(rgb, box)
+                marks = landmarks if source == "dlib" else MESH_LANDMARKERS[source](rgb, box)
                 if marks is None:
                     print(f"{row['file_name']}: no {source} landmarks, dlib's instead")
                     marks, source = landmarks, "dlib"

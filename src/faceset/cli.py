@@ -339,6 +339,8 @@ def _cmd_demo(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .image.landmarks import MESH_MARKUPS
+
     parser = argparse.ArgumentParser(
         prog="faceset",
         description="One face photo in, a large labelled face dataset out.",
@@ -398,11 +400,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--landmarker",
-        choices=["dlib", "mediapipe"],
+        choices=["dlib", *MESH_MARKUPS],
         default="dlib",
-        help="who marks the 68 points: dlib's shape predictor or MediaPipe's face "
-        "mesh (steadier on turned faces; needs: pip install --no-deps "
-        "mediapipe==0.10.14 absl-py flatbuffers)",
+        help="who marks the 68 points: dlib's shape predictor; MediaPipe's 468-point face "
+        "mesh model bundled with faceset, run by LiteRT (facemesh; needs pip install "
+        "ai-edge-litert); MediaPipe's attention face mesh (mediapipe; needs pip install "
+        "--no-deps mediapipe==0.10.14 absl-py flatbuffers protobuf attrs) "
+        "(default: %(default)s)",
     )
     p.add_argument(
         "--diffusion",

@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.projection import default_focal, view
 from ..image.detect import FaceBox, find_face
+from ..image.facemesh import facemesh_landmarks
 from ..image.io import check_image, read_image
 from ..image.landmarks import inter_ocular, predict_landmarks
 from ..image.mesh import mesh_landmarks
@@ -56,7 +57,9 @@ from .rigid import affine_start, refine_pose
 from .silhouette import OutlineModel, fit_silhouette
 
 OPTIMIZERS = ("lm", "de", "de+lm")
-LANDMARKERS = ("dlib", "mediapipe")
+# the landmarkers whose points are the face mesh's markup (its model vertices, a fixed jaw)
+MESH_LANDMARKERS = {"mediapipe": mesh_landmarks, "facemesh": facemesh_landmarks}
+LANDMARKERS = ("dlib", *MESH_LANDMARKERS)
 # Expressions fitted (by name prefix): movements of the face's shape, not of the gaze.
 FIT_EXPRESSION_PREFIXES = (
     "jaw",
@@ -184,7 +187,7 @@ class FitResult:
     image_size: tuple[int, int]  # (width, height)
     face_box: FaceBox
     landmarks: np.ndarray  # (68, 2) detected or given
-    landmarks_source: str  # "dlib", "mediapipe" or "file"
+    landmarks_source: str  # "dlib", "file" or a MESH_LANDMARKERS name
     scene: Scene  # at the photo's resolution
     vertices: np.ndarray  # (N, 3) fitted vertices of the full model (model space)
     reprojected: np.ndarray  # (68, 2) the fitted model's landmarks in the photo
@@ -299,7 +302,8 @@ class Fitter:
         landmarks_source: str = "file",
     ):
         """Fit one photo (a path or an RGB array); ``landmarks`` (68, 2) skip detection
-        (``landmarks_source="mediapipe"``: they are MediaPipe's, fitted as its markup)."""
+        (``landmarks_source`` a MESH_LANDMARKERS name: they are the face mesh's, fitted as its
+        markup)."""
         started = time.perf_counter()
         options = self.options
         rgb = check_image(image) if isinstance(image, np.ndarray) else read_image(image)
@@ -313,23 +317,25 @@ class Fitter:
             landmarks = np.asarray(landmarks, dtype=np.float64)
             lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
             box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
-            source = "mediapipe" if landmarks_source == "mediapipe" else "file"
+            source = landmarks_source if landmarks_source in MESH_LANDMARKERS else "file"
         else:
             detection = find_face(rgb, options.detector, options.face_index, options.face_box)
             if detection.message:
                 messages.append(detection.message)
             box = detection.box
             landmarks, source = None, "dlib"
-            if options.landmarker == "mediapipe":
-                landmarks, source = mesh_landmarks(rgb, box), "mediapipe"
+            if options.landmarker in MESH_LANDMARKERS:
+                landmarks = MESH_LANDMARKERS[options.landmarker](rgb, box)
+                source = options.landmarker
                 if landmarks is None:
                     messages.append(
-                        "MediaPipe's face mesh found no face in the box: dlib's landmarks instead"
+                        f"the face mesh (--landmarker {source}) found no face in the box: "
+                        "dlib's landmarks instead"
                     )
                     source = "dlib"
             if landmarks is None:
                 landmarks = predict_landmarks(rgb, box)
-        matcher = self.mesh_markup if source == "mediapipe" else self.matcher
+        matcher = self.mesh_markup if source in MESH_LANDMARKERS else self.matcher
         detect_seconds = time.perf_counter() - t0
 
         focal = options.focal or default_focal(width, height)

@@ -23,6 +23,8 @@ from .detect import FaceBox
 
 N_LANDMARKS = 68
 FORMATS = (".json", ".csv", ".pts")
+# the landmarkers whose points are the face mesh's markup (fitting.pipeline.MESH_LANDMARKERS)
+MESH_MARKUPS = ("mediapipe", "facemesh")
 # The groups of the markup, for drawing and for weighting.
 JAW = slice(0, 17)
 INTERIOR = slice(17, 68)
@@ -115,8 +117,9 @@ def read_landmarks(path: str | os.PathLike) -> np.ndarray:
 
 def read_marked_landmarks(path: str | os.PathLike) -> tuple[np.ndarray, str]:
     """The landmarks of a file (as :func:`read_landmarks`) and whose markup they are:
-    ``"mediapipe"`` for a ``landmarks.json`` written by a fit with ``--landmarker mediapipe``
-    (its ``source``; the fit then uses that markup's vertices and fixed jaw), else ``"file"``
+    the landmarker's name for a ``landmarks.json`` written by a fit with a face mesh landmarker
+    (``--landmarker mediapipe|facemesh``: its ``source``; the fit then uses the mesh markup's
+    vertices and fixed jaw), else ``"file"``
     (the iBUG markup as dlib and annotators draw it)."""
     path = Path(path)
     suffix = path.suffix.lower()
@@ -131,8 +134,8 @@ def read_marked_landmarks(path: str | os.PathLike) -> tuple[np.ndarray, str]:
         if suffix == ".json":
             data = json.loads(text)
             points = data["landmarks"] if isinstance(data, dict) else data
-            if isinstance(data, dict) and data.get("source") == "mediapipe":
-                markup = "mediapipe"
+            if isinstance(data, dict) and data.get("source") in MESH_MARKUPS:
+                markup = data["source"]
         elif suffix == ".csv":
             rows = [r for r in csv.reader(io.StringIO(text)) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):
