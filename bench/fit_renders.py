@@ -77,10 +77,10 @@ def main() -> None:
     yaws = []
     for photo in photos:
         out = work / photo.stem
-        if not (out / "metadata.csv").is_file():
+        if not (out / "images/metadata.csv").is_file():
             render_views(photo, out, model)
-        for row in csv.DictReader((out / "metadata.csv").read_text().splitlines()):
-            rgb = read_image(out / row["file_name"])
+        for row in csv.DictReader((out / "images/metadata.csv").read_text().splitlines()):
+            rgb = read_image(out / "images" / row["file_name"])
             h, w = rgb.shape[:2]
             box = find_face(rgb).box
             landmarks = predict_landmarks(rgb, box)
