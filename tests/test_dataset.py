@@ -186,8 +186,10 @@ def made(tmp_path_factory, photo_dir, synthetic):
 
 
 def _metadata(out: Path) -> list[dict]:
-    with open(out / "metadata.csv", newline="") as fh:
-        return list(csv.DictReader(fh))
+    """images/metadata.csv, its file names relative to OUT (the manifest's)."""
+    with open(out / "images/metadata.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [{**r, "file_name": f"images/{r['file_name']}"} for r in rows]
 
 
 def test_layout_counts_and_labels(made):
@@ -217,7 +219,7 @@ def test_layout_counts_and_labels(made):
         assert image.shape == (48, 48, 3)
     manifest = pq.read_table(out / "manifest.parquet").to_pylist()
     assert [m["file_name"] for m in manifest] == [r["file_name"] for r in rows]
-    assert all(len(m["landmarks"]) == 136 and len(m["face_box"]) == 4 for m in manifest)
+    assert all(np.shape(m["landmarks"]) == (68, 2) and len(m["face_box"]) == 4 for m in manifest)
     for name in ("mask_file", "depth_file", "normals_file"):
         assert (out / manifest[0][name]).is_file()
     for path in (
@@ -229,8 +231,9 @@ def test_layout_counts_and_labels(made):
         "fits/ada/face_asset.npz",
     ):
         assert (out / path).is_file(), path
-    # torchvision's ImageFolder layout: one folder per identity, images only
-    assert sorted(p.name for p in (out / "images").iterdir()) == ["ada"]
+    # torchvision's ImageFolder layout: one folder per identity, images only (and the
+    # imagefolder metadata beside them)
+    assert sorted(p.name for p in (out / "images").iterdir()) == ["ada", "metadata.csv"]
 
 
 def test_labels_agree_with_the_render(made, synthetic):
@@ -294,16 +297,19 @@ def test_the_photographed_expression_is_the_fitted_face(tmp_path, synthetic, mad
     fitted = np.load(out / "fits/ada/fit.npz")
     assert np.allclose(asset.vertices(photographed=True), fitted["vertices"], atol=1e-4)
     rows = {r["expression"]: r for r in pq.read_table(out / "manifest.parquet").to_pylist()}
-    weights = json.loads(rows["photo"]["expression_weights"])
+    weights = {w["key"]: w["value"] for w in rows["photo"]["expression_weights"]}
     fit_scene = json.loads((out / "fits/ada/fit.json").read_text())["scene"]
     fitted_weights = fit_scene["coefficients"]["expression"]
-    assert weights == {
-        name: round(w, 4)
-        for name, w in zip(synthetic.expression_names, fitted_weights, strict=False)
-        if w
-    }
+    assert weights == pytest.approx(
+        {
+            name: round(w, 4)
+            for name, w in zip(synthetic.expression_names, fitted_weights, strict=False)
+            if w
+        },
+        abs=1e-6,  # float32
+    )
     assert weights["jawOpen"] > 0.1
-    assert json.loads(rows["neutral"]["expression_weights"]) == {}
+    assert rows["neutral"]["expression_weights"] == []
     marks = {k: np.reshape(r["landmarks"], (68, 2)) for k, r in rows.items()}
     reprojected = fitted["reprojected"]
     assert np.abs(marks["photo"] - reprojected).max() < 0.01

@@ -92,10 +92,10 @@ def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
     out = tmp_path / "set"
     make_dataset(photo, out, spec, ict, quiet=True)
     fitter = Fitter(ict, FitOptions(optimizer="lm", landmarker="mediapipe"))
-    rows = list(csv.DictReader((out / "metadata.csv").read_text().splitlines()))
+    rows = list(csv.DictReader((out / "images/metadata.csv").read_text().splitlines()))
     assert len(rows) == 3
     for row in rows:
-        result = fitter.fit(read_image(out / row["file_name"]))
+        result = fitter.fit(read_image(out / "images" / row["file_name"]))
         assert result.landmarks_source == "mediapipe"
         assert abs(result.pose.yaw - float(row["yaw"])) < 4.0, (row["yaw"], result.pose.yaw)
         assert abs(result.pose.pitch) < 5.0

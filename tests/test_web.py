@@ -132,9 +132,8 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     assert image.status_code == 200 and image.content[:4] == b"\x89PNG"
     archive = zipfile.ZipFile(io.BytesIO(client.get(f"/api/jobs/{job['id']}/dataset.zip").content))
     names = archive.namelist()
-    assert (
-        "dataset/metadata.csv" in names and sum(n.startswith("dataset/images/") for n in names) == 6
-    )
+    images = [n for n in names if n.startswith("dataset/images/") and n.endswith(".png")]
+    assert "dataset/images/metadata.csv" in names and len(images) == 6
     assert [j["id"] for j in client.get("/api/jobs").json()][-1] == job["id"]
 
 

@@ -11,7 +11,6 @@ identity, image index).
 from __future__ import annotations
 
 import functools
-import json
 import zlib
 from dataclasses import dataclass, field
 
@@ -19,6 +18,7 @@ import cv2
 import numpy as np
 
 from ..geometry.projection import view as project_view
+from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import MeshRenderer, downsample, over
 from ..render.lod import LevelOfDetail, cluster
@@ -34,6 +34,9 @@ from .worn_glasses import Layer
 
 DEPTH_UNITS_PER_CM = 100  # depth PNGs: uint16 in 1/100 cm (0 where empty)
 LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering grid
+# a landmark within this of the drawn surface is seen: the coarse render mesh lies closer
+# than this to the full model's vertices, a face part hiding a landmark lies further
+VISIBLE_TOLERANCE_CM = 0.5
 
 
 @dataclass(frozen=True)
@@ -220,11 +223,40 @@ def feathered(alpha: np.ndarray) -> np.ndarray:
     return alpha * cv2.blur(alpha, (3, 3), borderType=cv2.BORDER_REPLICATE)
 
 
-def landmarks_2d(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> np.ndarray:
-    """The 68 landmarks of a render in its pixels, the jaw on the visible outline (the
-    markup's convention) for turned heads."""
+@dataclass(frozen=True)
+class ViewLandmarks:
+    """The 68 landmarks of one render: ``xy`` (68, 2) in its pixels, ``depth`` (68,) along
+    the viewing axis (cm), ``model`` (68, 3) the model-space points they are the projection
+    of (cm; the posed expression's vertices)."""
+
+    xy: np.ndarray
+    depth: np.ndarray
+    model: np.ndarray
+
+
+def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
+    """The 68 landmarks of a render, the jaw on the visible outline (the markup's
+    convention) for turned heads."""
     corr = asset.contour.correspondence(vertices, scene.pose, scene.camera)
-    return project_view(vertices[corr.vertices], scene.pose, scene.camera).xy
+    model = vertices[corr.vertices]
+    p = project_view(model, scene.pose, scene.camera)
+    return ViewLandmarks(p.xy, p.depth, np.asarray(model, np.float32))
+
+
+def landmarks_visible(
+    xy: np.ndarray, depth: np.ndarray, zbuffer: np.ndarray, ss: int = 1
+) -> np.ndarray:
+    """Which landmarks the render shows (68,) bool: inside the image and not behind the
+    rendered surface, d <= z + VISIBLE_TOLERANCE_CM with z the farthest depth of the
+    z-buffer's 3 x 3 pixels around the point (``zbuffer`` on the grid ``ss`` times finer than
+    ``xy``; +inf where empty, so a point on the outline, beside the background, is seen)."""
+    h, w = zbuffer.shape
+    fine = np.rint((np.asarray(xy, np.float64) + 0.5) * ss - 0.5).astype(int)
+    inside = (fine[:, 0] >= 0) & (fine[:, 0] < w) & (fine[:, 1] >= 0) & (fine[:, 1] < h)
+    padded = np.pad(zbuffer, 1, mode="edge")
+    x, y = np.clip(fine[:, 0], 0, w - 1) + 1, np.clip(fine[:, 1], 0, h - 1) + 1
+    around = np.max([padded[y + dy, x + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+    return inside & (np.asarray(depth) <= around + VISIBLE_TOLERANCE_CM)
 
 
 def _maps(renderer: MeshRenderer, vertices: np.ndarray, scene: Scene, ss: int):
@@ -299,7 +331,7 @@ def render_chunk(
             texture=asset.texture_over(settings.background, settings.background_relit),
             with_depth=True,
         )
-        for (index, v), scene, image, alpha, depth in zip(
+        for (index, v), scene, image, alpha, zbuffer in zip(
             members, scenes, images, coverage, depths, strict=True
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
@@ -307,7 +339,7 @@ def render_chunk(
                 key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
                 if key not in glasses_of_pose:  # the grid repeats each pose per light
                     glasses_of_pose[key] = glasses.layer(
-                        photo_fine, depth, asset.pose, scene.pose, fine
+                        photo_fine, zbuffer, asset.pose, scene.pose, fine
                     )
                 if glasses_of_pose[key] is not None:
                     glasses_of_pose[key].over(image, alpha)
@@ -347,9 +379,11 @@ def render_chunk(
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
             if pose_key not in marks_of_pose:
-                marks_of_pose[pose_key] = landmarks_2d(asset, vertices, scene)
-            marks = marks_of_pose[pose_key]
-            row = label_row(name, asset, index, v, scene, marks, applied, settings.seed)
+                marks = view_landmarks(asset, vertices, scene)
+                seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
+                marks_of_pose[pose_key] = marks, seen
+            marks, seen = marks_of_pose[pose_key]
+            row = label_row(name, asset, index, v, scene, marks, seen, applied, settings.seed)
             if "mask" in settings.outputs:
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
                 files[row["mask_file"]] = encode_image(to_uint8(alpha), ".png")
@@ -381,13 +415,16 @@ def label_row(
     index: int,
     v: View,
     scene: Scene,
-    marks: np.ndarray,
+    marks: ViewLandmarks,
+    seen: np.ndarray,
     applied: Applied,
     seed: int,
 ) -> dict:
-    """The labels of one image (metadata.csv columns first, then the manifest's)."""
+    """The labels of one image (metadata.csv columns first, then the manifest's; their
+    types and units: writer.manifest_schema)."""
     lighting = scene.lighting
-    lo, hi = marks.min(axis=0), marks.max(axis=0)
+    pose, camera = scene.pose, scene.camera
+    lo, hi = marks.xy.min(axis=0), marks.xy.max(axis=0)
     return {
         "file_name": name,
         "identity": asset.identity,
@@ -405,16 +442,22 @@ def label_row(
         "fit": asset.fit,
         "ambient": float(np.mean(lighting.ambient)),
         "intensity": float(np.mean(lighting.lights[0].intensity)),
-        "expression_weights": json.dumps(expression_weights(asset, v)),
-        "landmarks": np.round(marks, 3).ravel().tolist(),
-        "face_box": [
-            round(float(lo[0]), 3),
-            round(float(lo[1]), 3),
-            round(float(hi[0] - lo[0]), 3),
-            round(float(hi[1] - lo[1]), 3),
+        "expression_weights": [
+            {"key": k, "value": w} for k, w in expression_weights(asset, v).items()
         ],
+        "landmarks": marks.xy.tolist(),
+        "landmarks_visible": seen.tolist(),
+        "landmarks_3d": marks.model.tolist(),
+        "face_box": [float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1])],
+        "camera_projection": camera.projection,
+        "camera_focal": camera.focal,
+        "camera_center": list(camera.center),
+        "camera_distance": camera.distance,
+        "rotation": rotation_matrix(pose.yaw, pose.pitch, pose.roll).tolist(),
+        "scale": list(pose.scale),
+        "translation": list(pose.translation),
         "blur": applied.blur,
         "noise": applied.noise,
-        "jpeg": -1 if applied.jpeg is None else applied.jpeg,
+        "jpeg": applied.jpeg,
         "downscale": applied.downscale,
     }

@@ -18,6 +18,7 @@ Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import sys
@@ -35,13 +36,14 @@ from ..image.io import read_image
 from ..model.morphable import MorphableModel
 from .asset import ASSET_FILE, ASSET_FORMAT, FaceAsset, build_asset
 from .background import folder_images
+from .card import write_card
 from .chunk import RenderSettings
 from .engines import Task, asset_key, run
 from .inputs import Identity, find_identities
 from .plot import plot_views, write_contact_sheets
 from .spec import DatasetSpec
 from .views import View
-from .writer import DatasetWriter
+from .writer import DatasetWriter, check_folder_size
 
 CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
 MAKE_KEY = "make.json"  # what the fit in fits/<identity> was made from
@@ -289,6 +291,7 @@ def make_dataset(
         expression.check(model.expression_names)
     blendshapes = sorted({k for v in views for k, _ in v.expression.weights})
     photographed = any(v.expression.photographed for v in views)
+    check_folder_size(spec, len(views))
     writer = DatasetWriter(out, spec)
     report = MakeReport(out)
     fits = spec.data["fits"]
@@ -349,6 +352,10 @@ def make_dataset(
         "expression",
     ]
     rows = pq.read_table(out / "manifest.parquet", columns=columns).to_pylist()
-    write_contact_sheets(out, rows)
+    chunks = [(t.identity, t.chunk) for t in all_tasks]
+    read = None if writer.layout == "files" else functools.partial(writer.image_bytes, chunks)
+    write_contact_sheets(out, rows, read=read)
+    landmarker = spec.fit_options()[0].landmarker
+    write_card(out, spec, report.identities, report.images, model.name, landmarker)
     report.seconds = time.perf_counter() - start
     return report

@@ -4,10 +4,14 @@ HTML) of a sample of the images with their labels."""
 
 from __future__ import annotations
 
+import base64
 import html
+import io
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from ..atomic import write_text
 from ..figures import pyplot, save_figure
@@ -102,17 +106,44 @@ def caption(row: dict) -> str:
     )
 
 
-def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:
-    """contact_sheet.png and contact_sheet.html of a sample of the images."""
+def _decoded(data: bytes) -> np.ndarray:
+    """One of the run's own encoded images as RGB uint8."""
+    with Image.open(io.BytesIO(data)) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+def _data_uri(data: bytes, name: str) -> str:
+    kind = "jpeg" if name.lower().endswith((".jpg", ".jpeg")) else "png"
+    return f"data:image/{kind};base64,{base64.b64encode(data).decode()}"
+
+
+def write_contact_sheets(
+    out: Path,
+    rows: list[dict],
+    count: int = 48,
+    read: Callable[[list[str]], dict[str, bytes]] | None = None,
+) -> None:
+    """contact_sheet.png (captioned) and contact_sheet.html of a sample of the images: the
+    files named by ``file_name``, or, with ``read`` (file names -> encoded images: a dataset
+    without image files), those bytes, embedded in the page."""
     chosen = sample_rows(rows, count)
     if not chosen:
         return
-    images = [read_image(out / r["file_name"]).astype(np.float32) / 255.0 for r in chosen]
-    write_image(out / "contact_sheet.png", contact_sheet(images, columns=8))
+    names = [r["file_name"] for r in chosen]
+    if read is None:
+        images = [read_image(out / n) for n in names]
+        sources = [html.escape(n) for n in names]
+    else:
+        data = read(names)
+        images = [_decoded(data[n]) for n in names]
+        sources = [_data_uri(data[n], n) for n in names]
+    images = [i.astype(np.float32) / 255.0 for i in images]
+    sheet = contact_sheet(images, columns=8, captions=[caption(r) for r in chosen])
+    write_image(out / "contact_sheet.png", sheet)
     cells = "\n".join(
-        f'<figure><img src="{html.escape(r["file_name"])}" alt=""><figcaption>'
+        f'<figure><img src="{src}" alt=""><figcaption>'
         f"{html.escape(caption(r))}</figcaption></figure>"
-        for r in chosen
+        for r, src in zip(chosen, sources, strict=True)
     )
     write_text(
         out / "contact_sheet.html",
@@ -122,7 +153,7 @@ def write_contact_sheets(out: Path, rows: list[dict], count: int = 48) -> None:
 figure{{margin:0;width:160px}} img{{width:160px;height:auto;image-rendering:auto}}
 figcaption{{font-size:11px;color:#444}}</style></head>
 <body><h1>faceset: {len(rows)} images</h1><p>A sample of {len(chosen)}; labels in
-metadata.csv and manifest.parquet.</p><main>
+images/metadata.csv and manifest.parquet.</p><main>
 {cells}
 </main></body></html>
 """,

@@ -34,6 +34,9 @@ from .views import (
 FORMATS = ("png", "jpg")
 BACKGROUNDS = ("photo", "original", "colour", "random", "folder")
 EXTRA_OUTPUTS = ("mask", "depth", "normals")
+# files: one image file each under images/<identity>/ (imagefolder, torchvision ImageFolder);
+# parquet: the images inside Parquet shards under data/ (Hugging Face's own layout)
+LAYOUTS = ("files", "parquet")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
 MAX_FITS = 16
@@ -79,6 +82,7 @@ DEFAULTS: dict = {
     "expressions": ["neutral"],
     "degrade": {"blur": 0, "noise": 0, "jpeg": None, "downscale": 1},
     "outputs": [],
+    "layout": "files",
     "seed": 0,
     "model": None,  # None: the model store's default
     "fit": {"optimizer": "de+lm", "texture": "projection", "texture_size": 512},
@@ -206,6 +210,7 @@ class DatasetSpec:
         _int(merged["size"], "size", 16, 4096)
         _choice(merged["format"], "format", FORMATS)
         _choice(merged["glasses"], "glasses", GLASSES)
+        _choice(merged["layout"], "layout", LAYOUTS)
         _int(merged["jpeg_quality"], "jpeg_quality", 1, 100)
         _int(merged["supersample"], "supersample", 1, 4)
         _int(merged["seed"], "seed", 0, 2**32 - 1)
