@@ -6,6 +6,6 @@ cd "$(dirname "$0")/.."
 venv="${FACESET_VENV:-.venv}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-"$venv/bin/python" -m pip install --quiet -e .
+"$venv/bin/python" -m pip install --quiet -e ".[demo]"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 "$venv/bin/faceset" demo "$@"

@@ -154,7 +154,7 @@ def test_demo_with_the_synthetic_model(tmp_path, capsys):
     code, out, _ = run(capsys, "-q", "demo", "--model", "synthetic", "-o", str(tmp_path))
     dataset = tmp_path / "dataset"
     assert code == 0 and "45 images of the astronaut" in out
-    for name in ("contact_sheet.png", "contact_sheet.html", "views.png", "metadata.csv"):
+    for name in ("contact_sheet.png", "contact_sheet.html", "views.png", "images/metadata.csv"):
         assert (dataset / name).is_file(), name
     assert len(list((dataset / "images" / "astronaut").glob("*.png"))) == 45
 
@@ -324,3 +324,29 @@ def test_outputs_are_written_atomically_with_normal_permissions(tmp_path):
         raise RuntimeError("interrupted")
     assert (tmp_path / "a.txt").read_text() == "hello"  # the old file is intact
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]  # no temporary left behind
+
+
+def test_demo_without_scikit_image_says_which_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "skimage", None)
+    monkeypatch.setitem(sys.modules, "skimage.data", None)
+    code, _, err = run(capsys, "-q", "demo", "--model", "synthetic", "-o", str(tmp_path))
+    assert code != 0 and "pip install 'faceset[demo]'" in err and "Traceback" not in err
+
+
+def test_every_option_has_a_description():
+    import argparse
+
+    from faceset.cli import build_parser
+
+    def options(parser, path):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    yield from options(child, f"{path} {name}")
+            elif action.dest != "help" and not isinstance(action, argparse._VersionAction):
+                yield path, action
+
+    undescribed = [f"{p} {a.dest}" for p, a in options(build_parser(), "faceset") if not a.help]
+    assert undescribed == []
+    fit_help = build_parser()._subparsers._group_actions[0].choices["fit"].format_help()
+    assert "(default: de+lm)" in " ".join(fit_help.split())

@@ -168,3 +168,17 @@ def test_fit_options_refuse_a_bad_known_light():
     for bad in bad_options:
         with pytest.raises(ParameterError):
             FitOptions(**bad)
+
+
+def test_picture_labels_read_on_light_and_dark_photos():
+    from faceset.fitting.report import GREEN, RED, draw_legend, outlined_text
+
+    for background in (0, 255):
+        image = np.full((40, 120, 3), background, np.uint8)
+        outlined_text(image, "light", (4, 26), 0.55)
+        values = image.reshape(-1, 3).sum(axis=1)
+        assert (values < 150).sum() > 100 and (values > 650).sum() > 100  # outline, letters
+    legend = np.full((300, 400, 3), 255, np.uint8)
+    draw_legend(legend, 2)
+    lower = legend[200:]
+    assert (lower == GREEN).all(axis=2).any() and (lower == RED).all(axis=2).any()

@@ -106,3 +106,14 @@ def test_ict_fingerprint_matches_the_shared_model(ict):
     moved = ict.mean.copy()
     moved[5, 0] += 0.001
     assert "mean_sha256" in mismatch(fingerprint(replace(ict, mean=moved)), store.ICT_FINGERPRINT)
+
+
+def test_installing_a_model_file_points_at_model_and_the_variable(tmp_path, synthetic):
+    path = save_npz(synthetic.truncate(2), tmp_path / "model.npz")
+    with pytest.raises(FacesetError, match=r"--model .*model\.npz or FACESET_MODEL="):
+        store.install("ict", source=str(path))
+
+
+def test_the_model_extent_is_printed_without_float_noise(synthetic):
+    extent = store.describe(synthetic)["extent_cm"]
+    assert all(repr(v) == repr(round(v, 2)) and len(repr(v).split(".")[-1]) <= 2 for v in extent)

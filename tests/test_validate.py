@@ -514,3 +514,18 @@ def test_identity_preservation_counts_synthetic_and_real_views_by_hand():
     assert ratio["20-40"][0] == pytest.approx((0.2 / 0.5 + 0.2 / 0.3) / 2, rel=1e-5)
     assert ratio["60-80"][0] == pytest.approx(0.5, rel=1e-5)
     assert ratio["overall"][1] == 3
+
+
+def test_the_randomized_principal_axes_span_the_exact_ones():
+    from faceset.validate.recognition import principal_axes
+
+    rng = np.random.default_rng(5)
+    scales = np.r_[np.linspace(10, 3, 20), np.full(180, 0.1)]  # 20 strong directions
+    basis = np.linalg.qr(rng.standard_normal((300, 200)))[0]
+    gallery = (rng.standard_normal((150, 200)) * scales) @ basis.T + 4.0
+    mean, axes = principal_axes(gallery, 20)  # randomized: 30 of 150
+    exact = np.linalg.svd(gallery - gallery.mean(0), full_matrices=False)[2][:20]
+    assert np.allclose(mean, gallery.mean(0))
+    # the same subspace: the projection of each exact axis onto it keeps its length
+    assert np.allclose(np.linalg.norm(exact @ axes.T, axis=1), 1.0, atol=1e-6)
+    assert np.allclose(np.abs(np.sum(axes[:5] * exact[:5], axis=1)), 1.0, atol=1e-6)

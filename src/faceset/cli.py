@@ -226,12 +226,18 @@ def _cmd_make(args) -> int:
     )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
-    rate = report.rendered / report.seconds if report.seconds else 0.0
+    if report.rendered:
+        rate = report.rendered / max(report.render_seconds, 1e-9)
+        speed = (
+            f"{report.rendered} rendered now in {report.render_seconds:.1f} s, {rate:.3g} images/s"
+        )
+    else:
+        speed = "every image was already there"
     print(
         f"made {report.images} images of {len(report.identities)} identit"
         f"{'y' if len(report.identities) == 1 else 'ies'} in {args.output} "
-        f"({report.rendered} rendered now, {report.seconds:.1f} s, {rate:.0f} images/s "
-        f"overall); labels in metadata.csv and manifest.parquet"
+        f"({speed}; {report.seconds:.1f} s in all); how to load them: "
+        f"{args.output / 'README.md'}"
     )
     return 0 if not report.skipped else 3
 
@@ -317,6 +323,13 @@ def _cmd_demo(args) -> int:
 
     spec = args.model
     try:
+        import skimage.data
+    except ImportError:
+        raise FacesetError(
+            "the demo photo comes from scikit-image: pip install 'faceset[demo]'"
+        ) from None
+
+    try:
         locate(spec)
     except ModelNotFoundError:
         if spec not in (None, DEFAULT_MODEL):
@@ -324,8 +337,6 @@ def _cmd_demo(args) -> int:
         print(f"model {DEFAULT_MODEL} is not installed; installing it first")
         install(DEFAULT_MODEL, progress=not args.quiet)
     model = load_model(spec)
-    import skimage.data
-
     out = Path(args.output)
     photo = write_image(out / "input" / "astronaut.png", skimage.data.astronaut())
     dataset = DatasetSpec.parse({**DEMO_SPEC, "seed": args.seed})
@@ -336,6 +347,9 @@ def _cmd_demo(args) -> int:
         f"(or contact_sheet.png), the fit in {out / 'dataset' / 'fits' / 'astronaut'}"
     )
     return 0
+
+
+OUTPUT_DIR = "the output folder (made if missing)"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -354,11 +368,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = models_sub.add_parser("list", help="known and installed models")
     p.set_defaults(func=_cmd_models_list)
     p = models_sub.add_parser("info", help="describe a model")
-    p.add_argument("name", nargs="?", default=None, metavar="NAME|PATH")
+    p.add_argument(
+        "name",
+        nargs="?",
+        default=None,
+        metavar="NAME|PATH",
+        help="a model name or file (default: --model's choice: $FACESET_MODEL, else ict)",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_cmd_models_info)
     p = models_sub.add_parser("install", help="download (or take from a file) and convert a model")
-    p.add_argument("name", choices=["ict"])
+    p.add_argument("name", choices=["ict"], help="the model to install")
     p.add_argument(
         "--from",
         dest="source",
@@ -368,10 +388,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_models_install)
 
     p = sub.add_parser("sample", help="render random faces of the model (Fig 5.7b, Fig 3.5)")
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
-    p.add_argument("--count", type=_positive_int, default=8, metavar="N")
-    p.add_argument("--size", type=_positive_int, default=256, metavar="PIXELS")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help=OUTPUT_DIR)
+    p.add_argument("--count", type=_positive_int, default=8, metavar="N", help="random faces")
+    p.add_argument("--size", type=_positive_int, default=256, metavar="PIXELS", help="image side")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the faces and views")
     p.add_argument(
         "--modes",
         metavar="K|K1,K2,...",
@@ -381,9 +401,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sample)
 
     p = sub.add_parser("fit", help="fit the morphable model to one photo")
-    p.add_argument("photo", type=Path, metavar="PHOTO")
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
-    p.add_argument("--detector", choices=["hog", "viola-jones", "cnn"], default="hog")
+    p.add_argument("photo", type=Path, metavar="PHOTO", help="the photo (JPEG, PNG, ...)")
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help=OUTPUT_DIR)
+    p.add_argument(
+        "--detector",
+        choices=["hog", "viola-jones", "cnn"],
+        default="hog",
+        help="the face detector tried first: dlib's HOG, OpenCV's Viola-Jones cascades or "
+        "dlib's CNN (slower, finds turned faces); the others are tried after it",
+    )
     p.add_argument(
         "--face",
         type=int,
@@ -415,11 +441,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="anisotropic diffusion iterations (0: off)",
     )
-    p.add_argument("--optimizer", choices=["lm", "de", "de+lm"], default="de+lm")
+    p.add_argument(
+        "--optimizer",
+        choices=["lm", "de", "de+lm"],
+        default="de+lm",
+        help="lm: the fast path (closed forms and Levenberg-Marquardt, about 0.1 s); de: "
+        "Differential Evolution in every stage; de+lm: DE then LM polishing (about 4 s)",
+    )
     p.add_argument(
         "--projection",
         choices=["weak_perspective", "perspective", "orthographic"],
         default="weak_perspective",
+        help="the camera model of the fit (docs/design.md)",
     )
     p.add_argument(
         "--focal",
@@ -429,11 +462,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="focal length (default: the image diagonal)",
     )
     p.add_argument("--modes", type=int, default=70, metavar="K", help="shape modes to fit")
-    p.add_argument("--population", type=int, default=50, metavar="NP")
+    p.add_argument("--population", type=int, default=50, metavar="NP", help="DE population size")
     p.add_argument(
         "--generations", type=int, default=40, metavar="G", help="DE generations per stage"
     )
-    p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS")
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="a total time budget for the DE stages, split over them (default: none)",
+    )
     p.add_argument(
         "--silhouette",
         action="store_true",
@@ -471,13 +510,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PIXELS",
         help="side of each UV tile of the texture atlas",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed of the DE searches")
     _model_option(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("make", help="one photo or a folder of photos to a labelled dataset")
     p.add_argument("input", type=Path, metavar="INPUT", help="a photo, or a folder of photos")
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
+    p.add_argument(
+        "-o", "--output", required=True, type=Path, metavar="OUT", help="the dataset folder"
+    )
     p.add_argument("--spec", type=Path, metavar="FILE", help="a YAML or JSON dataset spec")
     p.add_argument(
         "--views",
@@ -487,10 +528,28 @@ def build_parser() -> argparse.ArgumentParser:
         "...): replace the spec's views",
     )
     p.add_argument("--identity", metavar="NAME", help="the person's name (a single photo)")
-    p.add_argument("--size", type=_positive_int, default=None, metavar="PIXELS")
-    p.add_argument("--format", choices=["png", "jpg"], default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--engine", choices=["local", "ray"], default="local")
+    p.add_argument(
+        "--size",
+        type=_positive_int,
+        default=None,
+        metavar="PIXELS",
+        help="image side (overrides the spec's size; default 128)",
+    )
+    p.add_argument(
+        "--format",
+        choices=["png", "jpg"],
+        default=None,
+        help="image format (overrides the spec's; default png)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=None, help="random seed (overrides the spec's; default 0)"
+    )
+    p.add_argument(
+        "--engine",
+        choices=["local", "ray"],
+        default="local",
+        help="local: this machine's processes; ray: a Ray cluster (pip install 'faceset[cluster]')",
+    )
     p.add_argument(
         "--workers",
         type=_workers,
@@ -512,7 +571,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="CSV",
         help="path, identity and pose (yaw, pitch) or light columns",
     )
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
+    p.add_argument(
+        "-o", "--output", required=True, type=Path, metavar="OUT", help="the report folder"
+    )
     p.add_argument(
         "--spec",
         type=Path,
@@ -533,7 +594,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("serve", help="the web page: landmarks, fit, live preview, datasets")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default: this machine)")
-    p.add_argument("--port", type=_positive_int, default=8000)
+    p.add_argument("--port", type=_positive_int, default=8000, help="TCP port to listen on")
     p.add_argument(
         "--data",
         type=Path,
@@ -547,11 +608,40 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "demo", help="the main job on the demo photo: a small dataset and its contact sheet"
     )
-    p.add_argument("-o", "--output", type=Path, default=Path("faceset-demo"), metavar="DIR")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=Path("faceset-demo"),
+        metavar="DIR",
+        help="where the fit and the dataset go",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed of the dataset")
     _model_option(p)
     p.set_defaults(func=_cmd_demo)
+    _every_parser_shows_defaults(parser)
     return parser
+
+
+class _HelpWithDefaults(argparse.HelpFormatter):
+    """Help text followed by "(default: X)" where an option has a default worth printing and
+    its help does not give it already."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        default = action.default
+        shown = "%(default)" in text or "default" in text.lower()
+        if shown or default in (None, False, argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def _every_parser_shows_defaults(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = _HelpWithDefaults
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _every_parser_shows_defaults(child)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -50,11 +50,44 @@ def draw_landmarks(image: np.ndarray, points: np.ndarray, colour, radius: int = 
         cv2.circle(image, (int(x), int(y)), radius, colour, -1, lineType=cv2.LINE_AA)
 
 
+def outlined_text(image: np.ndarray, text: str, origin, scale: float) -> None:
+    """White text with a black outline, readable on light and dark photos alike."""
+    thickness = max(1, int(round(3.5 * scale)))
+    step = thickness  # the outline: the text in black, shifted around the white one
+    x, y = origin
+    shifts = [(dx, dy) for dx in (-step, 0, step) for dy in (-step, 0, step) if dx or dy]
+    for (dx, dy), colour in [*((d, (0, 0, 0)) for d in shifts), ((0, 0), (255, 255, 255))]:
+        cv2.putText(
+            image,
+            text,
+            (x + dx, y + dy),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            scale,
+            colour,
+            thickness,
+            cv2.LINE_AA,
+        )
+
+
+def draw_legend(image: np.ndarray, radius: int) -> None:
+    """The key of the two landmark sets, at the image's bottom left."""
+    scale = max(0.4, min(image.shape[:2]) / 700)
+    line = int(round(28 * scale))
+    x = line // 2
+    entries = ((GREEN, "detected landmarks"), (RED, "the fitted model's landmarks"))
+    for k, (colour, text) in enumerate(entries):
+        y = image.shape[0] - line * (len(entries) - k) + line // 2
+        cv2.circle(image, (x, y), radius + 2, (0, 0, 0), -1, lineType=cv2.LINE_AA)
+        cv2.circle(image, (x, y), radius + 1, colour, -1, lineType=cv2.LINE_AA)
+        outlined_text(image, text, (x + line // 2 + radius, y + int(round(7 * scale))), scale)
+
+
 def overlay(
     photo: np.ndarray, model: MorphableModel, result: FitResult, scene=None, landmarks=True
 ) -> np.ndarray:
     """The fitted model blended half over the photo, with the detected (green) and the
-    reprojected (red) landmarks (like Fig 5.13b). uint8 RGB."""
+    reprojected (red) landmarks (like Fig 5.13b) and, for the final fit, their legend.
+    uint8 RGB."""
     render, alpha = render_fit(model, result, scene)
     base = photo.astype(np.float32) / 255.0
     mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render
@@ -64,6 +97,7 @@ def overlay(
         draw_landmarks(out, result.landmarks, GREEN, r)
         if scene is None:
             draw_landmarks(out, result.reprojected, RED, r)
+            draw_legend(out, r)
         else:
             s = scene
             lm = view(
@@ -92,16 +126,7 @@ def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) ->
     for stage in result.stages:
         panel = _crop(overlay(photo, model, result, scene=stage.scene), result.face_box)
         panel = cv2.resize(panel, (192, 192), interpolation=cv2.INTER_AREA)
-        cv2.putText(
-            panel,
-            stage.name,
-            (6, 18),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.55,
-            (255, 255, 255),
-            2,
-            cv2.LINE_AA,
-        )
+        outlined_text(panel, stage.name, (6, 18), 0.55)
         panels.append(panel)
     return np.concatenate(panels, axis=1)
 

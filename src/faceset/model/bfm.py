@@ -95,7 +95,12 @@ def load_bfm2009(path: str | os.PathLike, landmarks=None, name: str = "bfm2009")
 
 def load_bfm_h5(path: str | os.PathLike, landmarks=None, name: str | None = None):
     """Load a BFM 2017 / 2019 ``.h5`` model (shape, colour and expression PCA)."""
-    import h5py
+    try:
+        import h5py
+    except ImportError:
+        raise ModelFormatError(
+            f"{path}: reading .h5 models needs h5py: pip install 'faceset[bfm]'"
+        ) from None
 
     path = Path(path)
     try:

@@ -226,7 +226,7 @@ def describe(model: MorphableModel) -> dict:
         "has_uv": model.uv is not None,
         "landmarks": 0 if model.landmarks is None else len(model.landmarks),
         "regions": {k: len(v) for k, v in sorted(model.regions.items())},
-        "extent_cm": np.round(np.ptp(model.mean, axis=0), 2).tolist(),
+        "extent_cm": [round(float(v), 2) for v in np.ptp(model.mean, axis=0)],  # no float32 noise
     }
 
 
@@ -302,6 +302,12 @@ def install(
             local = Path(source).expanduser()
             if not local.exists():
                 raise FacesetError(f"install source {local} does not exist")
+            if local.is_file() and local.suffix.lower() in MODEL_FILE_SUFFIXES:
+                raise FacesetError(
+                    f"{local} is a model file, which needs no installing: use it as it is, "
+                    f"with --model {local} or FACESET_MODEL={local} (install --from takes an "
+                    "ICT-FaceKit FaceXModel folder or a repository archive)"
+                )
             if local.is_dir():
                 folder = local
             else:
@@ -319,6 +325,9 @@ def install(
     save_npz(model, target, delta_dtype=np.float16)
     _load_cached.cache_clear()
     return target
+
+
+MODEL_FILE_SUFFIXES = (".npz", ".mat", ".h5")  # what --model PATH loads directly
 
 
 def uninstall(name: str) -> bool:
