@@ -9,3 +9,4 @@ venv="${FACESET_VENV:-.venv}"
 "$venv/bin/python" -m pip install --quiet -e ".[demo]"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 "$venv/bin/faceset" demo "$@"
+echo "faceset is installed in $venv: run $venv/bin/faceset, or 'source $venv/bin/activate' first to type faceset"

@@ -34,7 +34,7 @@ CONSENT = (
 
 def imagefolder_features(identities: list[str]) -> list[dict]:
     """The card's features of images/metadata.csv: ``identity`` a class label (its index
-    the position in the sorted names), the angles float32."""
+    the position in the sorted names)."""
     types = {"file_name": None, "identity": None, "expression": "string", "source": "string"}
     types["seed"] = "int64"
     features: list[dict] = [{"name": "image", "dtype": "image"}]
@@ -42,7 +42,7 @@ def imagefolder_features(identities: list[str]) -> list[dict]:
         {"name": "identity", "dtype": {"class_label": {"names": dict(enumerate(identities))}}}
     )
     for column in METADATA_COLUMNS[2:]:
-        features.append({"name": column, "dtype": types.get(column, "float32")})
+        features.append({"name": column, "dtype": types.get(column, "float64")})
     return features
 
 

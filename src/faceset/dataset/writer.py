@@ -63,18 +63,18 @@ SHARDS = "data"
 SHARD_ROWS = 2000  # rows of one Parquet shard (about 40-200 MB of images at 128-256 px)
 FOLDER_FILES = 10_000  # a folder of one identity's images holds fewer files than this
 
-_F32 = pa.float32()
+_F32, _F64 = pa.float32(), pa.float64()  # float32 for the arrays, float64 for the labels
 # a map as its (key, value) pairs: Arrow's own map type has no Hugging Face feature
 WEIGHTS = pa.list_(pa.struct([("key", pa.string()), ("value", _F32)]))
 # The manifest: (name, type, unit or meaning). The units travel in the schema's metadata.
 MANIFEST_FIELDS = (
     ("file_name", pa.string(), "the image, relative to OUT"),
     ("identity", pa.string(), "the person (one per input photo or folder)"),
-    ("yaw", _F32, "degrees; > 0 turns the face toward the image's left"),
-    ("pitch", _F32, "degrees; > 0 looks up"),
-    ("roll", _F32, "degrees; > 0 tilts the head counter-clockwise in the image"),
-    ("light_azimuth", _F32, "degrees; > 0 lights the subject's right (the image's left)"),
-    ("light_elevation", _F32, "degrees; > 0 from above"),
+    ("yaw", _F64, "degrees; > 0 turns the face toward the image's left"),
+    ("pitch", _F64, "degrees; > 0 looks up"),
+    ("roll", _F64, "degrees; > 0 tilts the head counter-clockwise in the image"),
+    ("light_azimuth", _F64, "degrees; > 0 lights the subject's right (the image's left)"),
+    ("light_elevation", _F64, "degrees; > 0 from above"),
     ("expression", pa.string(), "the expression's name"),
     ("source", pa.string(), "the input photo"),
     ("seed", pa.int64(), "the spec's seed"),
@@ -82,8 +82,8 @@ MANIFEST_FIELDS = (
     ("kind", pa.string(), "grid, random, controlled or jitter"),
     ("group", pa.int64(), "the base view of a jitter view"),
     ("fit", pa.int64(), "which of the photo's fits rendered it"),
-    ("ambient", _F32, "ambient light intensity (mean over RGB)"),
-    ("intensity", _F32, "directional light intensity (mean over RGB)"),
+    ("ambient", _F64, "ambient light intensity (mean over RGB)"),
+    ("intensity", _F64, "directional light intensity (mean over RGB)"),
     ("expression_weights", WEIGHTS, "blendshape name (key) -> weight (value)"),
     ("landmarks", pa.list_(pa.list_(_F32, 2), 68), "68 iBUG points (x, y), image pixels"),
     ("landmarks_visible", pa.list_(pa.bool_(), 68), "each landmark inside and not occluded"),
@@ -96,10 +96,10 @@ MANIFEST_FIELDS = (
     ("rotation", pa.list_(pa.list_(_F32, 3), 3), "R(yaw, pitch, roll), model to camera"),
     ("scale", pa.list_(_F32, 3), "per-axis scale s of the model"),
     ("translation", pa.list_(_F32, 3), "translation t (cm)"),
-    ("blur", _F32, "Gaussian blur sigma (pixels; 0: none)"),
-    ("noise", _F32, "Gaussian noise sigma (of 255; 0: none)"),
+    ("blur", _F64, "Gaussian blur sigma (pixels; 0: none)"),
+    ("noise", _F64, "Gaussian noise sigma (of 255; 0: none)"),
     ("jpeg", pa.int64(), "JPEG quality of the degradation (null: none)"),
-    ("downscale", _F32, "down- and up-scaling factor (1: none)"),
+    ("downscale", _F64, "down- and up-scaling factor (1: none)"),
 )
 MAP_FIELDS = (
     ("mask", "mask_file", "the rendered head's share of each pixel (PNG)"),

@@ -13,7 +13,7 @@ wheel's declared dependencies clash with ours (``opencv-contrib-python`` beside 
 OpenCV, ``protobuf<5``) and are not needed for the face mesh, so it is installed without
 them::
 
-    pip install --no-deps mediapipe==0.10.14 absl-py flatbuffers
+    pip install --no-deps mediapipe==0.10.14 absl-py flatbuffers protobuf attrs
 
 The mesh graph runs through mediapipe's ``SolutionBase`` with our own unpacking of the output
 protos (its own ``packet_getter`` and option editing use protobuf APIs that protobuf 6+
@@ -34,7 +34,9 @@ from ..errors import FacesetError
 from .detect import FaceBox
 
 MEDIAPIPE_VERSION = "0.10.14"
-INSTALL_HINT = f"pip install --no-deps mediapipe=={MEDIAPIPE_VERSION} absl-py flatbuffers"
+INSTALL_HINT = (
+    f"pip install --no-deps mediapipe=={MEDIAPIPE_VERSION} absl-py flatbuffers protobuf attrs"
+)
 MAX_FACES = 5
 MIN_OVERLAP = 0.3  # a mesh whose box overlaps the chosen face box less than this is another face
 
