@@ -169,7 +169,7 @@ def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
     within = results["identity"]["within_same_person"]
     assert within["overall"][1] == 2 * 3 * (1 + JITTER)
     assert results["identity"]["matched_ratio"]["overall"][1] == 6
-    manifest = tmp_path / "out/synthetic/controlled/metadata.csv"
+    manifest = tmp_path / "out/synthetic/controlled/images/metadata.csv"
     with open(manifest) as fh:
         yaws = {float(r["yaw"]) for r in csv.DictReader(fh) if r["identity"] == "ann"}
     assert {-20.0, 20.0, 40.0} <= yaws
