@@ -33,13 +33,13 @@ def pointing04_rows(series: tuple[int, ...] = (1,), max_pan: float = 45.0) -> li
 def add_landmarker_argument(parser, anchors: str) -> None:
     """``--landmarker NAME ...``: faceset's fast path with each of its landmarkers (the
     ``anchors``, named in the help, keep dlib's)."""
-    from faceset.fitting.pipeline import LANDMARKERS
+    from faceset.image.registry import landmarker_names
 
     parser.add_argument(
         "--landmarker",
         nargs="+",
         default=["dlib"],
-        choices=LANDMARKERS,
+        choices=landmarker_names(),
         help=f"faceset's fast path with each ({anchors}: dlib's)",
     )
 

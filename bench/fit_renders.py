@@ -38,7 +38,7 @@ from faceset.fitting.pipeline import FitOptions
 from faceset.image.detect import find_face
 from faceset.image.io import read_image
 from faceset.image.landmarks import predict_landmarks
-from faceset.image.mesh import mesh_landmarks
+from faceset.image.registry import landmarker
 from faceset.model import load_model
 
 
@@ -79,17 +79,17 @@ def main() -> None:
     yaws = []
     for photo in photos:
         out = work / photo.stem
-        if not (out / "metadata.csv").is_file():
+        if not (out / "images/metadata.csv").is_file():
             render_views(photo, out, model)
-        for row in csv.DictReader((out / "metadata.csv").read_text().splitlines()):
-            rgb = read_image(out / row["file_name"])
+        for row in csv.DictReader((out / "images/metadata.csv").read_text().splitlines()):
+            rgb = read_image(out / "images" / row["file_name"])
             h, w = rgb.shape[:2]
             box = find_face(rgb).box
             landmarks = predict_landmarks(rgb, box)
             truth = np.array([float(row["yaw"]), float(row["pitch"])])
             yaws.append(truth[0])
             for source, name in names.items():
-                marks = landmarks if source == "dlib" else mesh_landmarks(rgb, box)
+                marks = landmarks if source == "dlib" else landmarker(source).landmarks(rgb, box)
                 if marks is None:
                     print(f"{row['file_name']}: no {source} landmarks, dlib's instead")
                     marks, source = landmarks, "dlib"

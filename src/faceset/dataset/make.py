@@ -18,6 +18,7 @@ Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -30,6 +31,7 @@ from ..model.morphable import MorphableModel
 from ..reconstruct import store
 from .asset import ASSET_FILE, FaceAsset
 from .background import folder_images
+from .card import write_card
 from .chunk import RenderSettings
 from .engines import Task, asset_key, run
 from .inputs import Identity, find_identities
@@ -37,7 +39,7 @@ from .plot import plot_views, write_contact_sheets
 from .reader import fit_folder, open_dataset
 from .spec import DatasetSpec
 from .views import View
-from .writer import DatasetWriter
+from .writer import DatasetWriter, check_folder_size
 
 CHUNK_SIZE = 64  # views per task; fixed, so that every engine and worker count agree
 
@@ -251,6 +253,7 @@ def make_dataset(
         expression.check(model.expression_names)
     blendshapes = sorted({k for v in views for k, _ in v.expression.weights})
     photographed = any(v.expression.photographed for v in views)
+    check_folder_size(spec, len(views))
     writer = DatasetWriter(out, spec)
     report = MakeReport(out)
     fits = spec.data["fits"]
@@ -301,6 +304,10 @@ def make_dataset(
         report.render_seconds = time.perf_counter() - render_start
     first = FaceAsset.load(next(iter(assets.values())))
     plot_views(out / "views.png", views, first.neutral[first.keep])
-    write_contact_sheets(open_dataset(out))
+    chunks = [(t.identity, t.chunk) for t in all_tasks]
+    read = None if writer.layout == "files" else functools.partial(writer.image_bytes, chunks)
+    write_contact_sheets(open_dataset(out), read=read)
+    landmarker = spec.fit_options()[0].landmarker
+    write_card(out, spec, report.identities, report.images, model.name, landmarker)
     report.seconds = time.perf_counter() - start
     return report

@@ -43,7 +43,7 @@ class FitResult:
     image_size: tuple[int, int]  # (width, height)
     face_box: FaceBox
     landmarks: np.ndarray  # (68, 2) detected or given
-    landmarks_source: str  # "dlib", "mediapipe" or "file"
+    landmarks_source: str  # "dlib", "file" or a surface landmarker ("mediapipe", "facemesh")
     scene: Scene  # at the photo's resolution
     vertices: np.ndarray  # (N, 3) fitted vertices of the full model (model space)
     reprojected: np.ndarray  # (68, 2) the fitted model's landmarks in the photo

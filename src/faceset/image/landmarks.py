@@ -20,6 +20,7 @@ from ..atomic import write_text
 from ..errors import FacesetError
 from .box import FaceBox
 from .dlib_models import models_folder
+from .registry import landmarker_markup, landmarker_names
 
 __all__ = [
     "DlibLandmarker",
@@ -130,8 +131,9 @@ def read_landmarks(path: str | os.PathLike) -> np.ndarray:
 
 def read_marked_landmarks(path: str | os.PathLike) -> tuple[np.ndarray, str]:
     """The landmarks of a file (as :func:`read_landmarks`) and whose markup they are:
-    ``"mediapipe"`` for a ``landmarks.json`` written by a fit with ``--landmarker mediapipe``
-    (its ``source``; the fit then uses that markup's vertices and fixed jaw), else ``"file"``
+    the landmarker's name for a ``landmarks.json`` written by a fit with a face mesh landmarker
+    (``--landmarker mediapipe|facemesh``: its ``source``; the fit then uses the mesh markup's
+    vertices and fixed jaw), else ``"file"``
     (the iBUG markup as dlib and annotators draw it)."""
     path = Path(path)
     suffix = path.suffix.lower()
@@ -146,8 +148,9 @@ def read_marked_landmarks(path: str | os.PathLike) -> tuple[np.ndarray, str]:
         if suffix == ".json":
             data = json.loads(text)
             points = data["landmarks"] if isinstance(data, dict) else data
-            if isinstance(data, dict) and data.get("source") == "mediapipe":
-                markup = "mediapipe"
+            source = data.get("source") if isinstance(data, dict) else None
+            if source in landmarker_names() and landmarker_markup(source) != "ibug":
+                markup = source
         elif suffix == ".csv":
             rows = [r for r in csv.reader(io.StringIO(text)) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):

@@ -9,8 +9,15 @@ import numpy as np
 
 from .box import FaceBox
 from .io import check_image
+from .registry import landmarker_markup, landmarker_names
 
-__all__ = ["Observation"]
+__all__ = ["Observation", "markup_of"]
+
+
+def markup_of(source: str) -> str:
+    """The markup of points marked by ``source``: a registered landmarker's own (a surface
+    markup such as MediaPipe's face mesh), else (dlib, a file) the iBUG markup."""
+    return landmarker_markup(source) if source in landmarker_names() else "ibug"
 
 
 @dataclass(frozen=True)
@@ -33,20 +40,16 @@ class Observation:
     @classmethod
     def given(cls, photo: np.ndarray, landmarks, source: str = "file") -> Observation:
         """A photo with landmarks someone gave (a file, the web page's editor): the box is
-        their bounds; ``source="mediapipe"`` marks MediaPipe's points (its surface
-        markup), anything else the iBUG markup."""
+        their bounds; ``source`` the name of a landmarker with a surface markup (MediaPipe's
+        face mesh: ``"mediapipe"``, ``"facemesh"``) marks its points, anything else the iBUG
+        markup."""
         rgb = check_image(photo)
         points = np.asarray(landmarks, dtype=np.float64)
         lo, hi = points.min(axis=0), points.max(axis=0)
         box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
-        mediapipe = source == "mediapipe"
+        markup = markup_of(source)
         return cls(
-            rgb,
-            box,
-            points,
-            "mediapipe" if mediapipe else "file",
-            "mediapipe" if mediapipe else "ibug",
-            candidates=(box,),
+            rgb, box, points, "file" if markup == "ibug" else source, markup, candidates=(box,)
         )
 
     @property

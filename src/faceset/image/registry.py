@@ -41,6 +41,7 @@ __all__ = [
     "detector",
     "detector_names",
     "landmarker",
+    "landmarker_markup",
     "landmarker_names",
     "register_detector",
     "register_landmarker",
@@ -71,6 +72,7 @@ _DETECTORS: dict[str, type | str] = {
 _LANDMARKERS: dict[str, type | str] = {
     "dlib": "faceset.image.landmarks:DlibLandmarker",
     "mediapipe": "faceset.image.mesh:MediaPipeLandmarker",
+    "facemesh": "faceset.image.facemesh:FaceMeshLandmarker",
 }
 
 
@@ -138,6 +140,12 @@ def check_landmarker(name: str) -> str:
 def detector(name: str) -> Detector:
     """The detector registered as ``name`` (one instance per name)."""
     return _instance("detector", check_detector(name))
+
+
+def landmarker_markup(name: str) -> str:
+    """The markup of the landmarker registered as ``name`` (``"ibug"`` or a surface markup),
+    read from its class: nothing is loaded."""
+    return _resolve(_LANDMARKERS[check_landmarker(name)]).markup
 
 
 def landmarker(name: str) -> Landmarker:

@@ -34,7 +34,7 @@ from ..fitting.report import learning_curves, overlay, stages_image
 from ..fitting.result import FIT_JSON, FIT_NPZ, FitResult
 from ..image.io import write_image
 from ..image.landmarks import FORMATS, write_landmarks
-from ..image.observation import Observation
+from ..image.observation import Observation, markup_of
 from ..model.morphable import MorphableModel
 from ..model.obj import write_obj
 from ..scene import scene_to_dict
@@ -138,13 +138,12 @@ def load(fit_dir: str | os.PathLike, model: MorphableModel, photo: np.ndarray) -
     from . import Reconstruction
 
     result = FitResult.load(fit_dir)
-    mediapipe = result.landmarks_source == "mediapipe"
     observation = Observation(
         photo,
         result.face_box,
         result.landmarks,
         result.landmarks_source,
-        "mediapipe" if mediapipe else "ibug",
+        markup_of(result.landmarks_source),
         candidates=(result.face_box,),
     )
     asset_path = Path(fit_dir) / ASSET_FILE
