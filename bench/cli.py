@@ -1,0 +1,147 @@
+"""The command line as a user runs it: wall time and peak memory of ``faceset fit PHOTO``
+(default optimizer and ``--optimizer lm``) and ``faceset make PHOTO -o OUT`` (default spec),
+a fresh process per call, for this checkout and a base source tree side by side.
+
+Each call is a new ``python -m faceset.cli -q ...`` process with ``PYTHONPATH`` set to the
+tree's ``src`` (start-up, imports, model load, detection, fit, texture and every output file
+included). The trees alternate call by call (base, this, base, this, ...), so that the load of
+a shared machine falls on both alike; the table gives the median and the range over the
+rounds. Peak memory is the process's own maximum resident set size (``wait4``); worker
+processes of ``make`` (none at the default 315 images, which render in process) are not in it.
+
+Before the timed rounds each tree runs every command once untimed (``--warm``, the default),
+so that numba's kernels are compiled and the model's precomputations are cached on disk, as
+they are for a user from the second photo on; each tree has its own ``$FACESET_CACHE``.
+``--cold`` instead times the first call with an empty cache (numba's kernels still compiled).
+
+    python bench/cli.py [--base DIR] [--rounds 3] [--photos dev,astronaut]
+                        [--commands fit,fit-lm,make] [--cold]
+
+``--base``: a source tree to compare against (``git worktree add /tmp/speed-base COMMIT``);
+without it only this checkout is measured. ``--photos``: ``dev`` (a 2048 x 1364 press photo
+of photos-dev), ``12mp`` (a 4352 x 2903 photo of photos-dev), ``astronaut`` (skimage's
+512 x 512 demo photo) or a path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from common import REPO, shared_dir
+
+COMMANDS = {
+    "fit": lambda photo, out: ["fit", str(photo), "-o", str(out)],
+    "fit-lm": lambda photo, out: ["fit", str(photo), "-o", str(out), "--optimizer", "lm"],
+    "make": lambda photo, out: ["make", str(photo), "-o", str(out)],
+}
+DEV_PHOTOS = {"dev": "person03/img13.jpg", "12mp": "person13/img49.jpg"}
+
+
+def photo_path(name: str, work: Path) -> Path:
+    if name == "astronaut":
+        import skimage.data
+        from PIL import Image
+
+        path = work / "astronaut.png"
+        Image.fromarray(skimage.data.astronaut()).save(path)
+        return path
+    if name in DEV_PHOTOS:
+        return shared_dir() / "data" / "photos-dev" / DEV_PHOTOS[name]
+    return Path(name).resolve()
+
+
+def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float]:
+    """(wall seconds, peak resident MB) of one ``faceset`` process from ``tree``'s sources."""
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"), FACESET_CACHE=str(cache))
+    start = time.perf_counter()
+    # the working directory is this checkout, so both trees find ../shared/models alike
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "faceset.cli", "-q", *argv],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    stderr = proc.stderr.read().decode(errors="replace")
+    proc.stderr.close()
+    if os.waitstatus_to_exitcode(status) != 0:
+        sys.exit(f"{' '.join(argv)} failed in {tree}:\n{stderr}")
+    return wall, usage.ru_maxrss / 1024
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", type=Path, help="a source tree to compare against")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--photos", default="dev,astronaut")
+    parser.add_argument("--commands", default="fit,fit-lm,make")
+    parser.add_argument(
+        "--cold", action="store_true", help="time the first call (empty model cache)"
+    )
+    args = parser.parse_args()
+    commands = [c for c in args.commands.split(",") if c]
+    unknown = [c for c in commands if c not in COMMANDS]
+    if unknown:
+        sys.exit(f"unknown command {unknown[0]!r} (known: {', '.join(COMMANDS)})")
+    work = Path(tempfile.mkdtemp(prefix="bench-cli-"))
+    trees = {"this": REPO}
+    if args.base is not None:
+        if not (args.base / "src" / "faceset").is_dir():
+            sys.exit(f"--base {args.base} is not a faceset source tree")
+        trees = {"base": args.base.resolve(), "this": REPO}
+    caches = {name: work / f"cache-{name}" for name in trees}
+    photos = {name: photo_path(name, work) for name in args.photos.split(",") if name}
+    cases = [(p, c) for p in photos for c in commands]
+    if not args.cold:
+        print("warming up (numba kernels, model caches) ...", flush=True)
+        for name, tree in trees.items():
+            for photo, command in cases:
+                out = work / f"warm-{name}-{command}"
+                run_once(tree, COMMANDS[command](photos[photo], out), caches[name])
+                shutil.rmtree(out)
+    samples = {(p, c, t): [] for p, c in cases for t in trees}
+    for _ in range(args.rounds):
+        for photo, command in cases:
+            for name, tree in trees.items():
+                if args.cold:
+                    shutil.rmtree(caches[name], ignore_errors=True)
+                out = work / f"out-{name}"
+                samples[photo, command, name].append(
+                    run_once(tree, COMMANDS[command](photos[photo], out), caches[name])
+                )
+                shutil.rmtree(out)
+    load = os.getloadavg()
+    print(
+        f"{args.rounds} rounds, {'cold' if args.cold else 'warm'} model cache, "
+        f"{os.cpu_count()} CPUs, load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}"
+    )
+    header = f"{'photo':>10} {'command':>8}"
+    for name in trees:
+        header += f" {name + ' s':>8} {'range':>13} {name + ' MB':>8}"
+    print(header + (f" {'this/base':>9}" if "base" in trees else ""))
+    for photo, command in cases:
+        line = f"{photo:>10} {command:>8}"
+        medians = {}
+        for name in trees:
+            walls = [w for w, _ in samples[photo, command, name]]
+            peak = max(m for _, m in samples[photo, command, name])
+            medians[name] = statistics.median(walls)
+            line += f" {medians[name]:>8.2f} {min(walls):>6.2f}-{max(walls):<6.2f} {peak:>8.0f}"
+        if "base" in trees:
+            line += f" {medians['this'] / medians['base']:>9.2f}"
+        print(line, flush=True)
+    shutil.rmtree(work)
+
+
+if __name__ == "__main__":
+    main()
