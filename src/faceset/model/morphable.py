@@ -174,11 +174,14 @@ class MorphableModel:
 
     def surfaces(self) -> MorphableModel:
         """The model without the transparent overlay shells (ICT's tear film, eye blend and
-        occlusion meshes), for rendering; unchanged when it has none."""
+        occlusion meshes), for rendering; unchanged when it has none. Made once per model
+        object (the model is immutable)."""
         keep = [r for r in self.regions if not r.startswith(OVERLAY_PREFIXES)]
         if len(keep) == len(self.regions):
             return self
-        return self.restrict(keep)
+        if "_surfaces" not in self.__dict__:
+            self.__dict__["_surfaces"] = self.restrict(keep)
+        return self.__dict__["_surfaces"]
 
     def instance(self, alpha=None, expression=None, beta=None) -> tuple[np.ndarray, np.ndarray]:
         """(vertices, colours) of one face: eq 3.4 for shape and colour, plus expressions."""

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..image.io import to_uint8
 from ..model.morphable import DEFAULT_SKIN, MorphableModel
+from ..model.precomputed import cached_arrays, code_digest
 from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
@@ -74,9 +75,46 @@ class PreparedAtlas:
     opaque: np.ndarray  # the face proper and the inner parts: never the frame's (opacity.py)
 
 
+# the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
+ATLAS_MODULES = (
+    __name__,
+    "faceset.texture.atlas",
+    "faceset.texture.fill",
+    "faceset.texture.hair",
+    "faceset.texture.clothing",
+    "faceset.texture.opacity",
+    "faceset.render.lod",
+    "faceset.render.raster",
+)
+
+
 @functools.lru_cache(maxsize=4)
 def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
+    """The model's atlas at tile ``size`` with its model-only masks: computed once per model
+    and kept on disk (model/precomputed.py)."""
     surfaces = model.surfaces()
+    params = {"size": size, "code": code_digest(ATLAS_MODULES)}
+    arrays = cached_arrays(model, "atlas", params, lambda: _atlas_arrays(surfaces, size))
+    texels = TexelMap(
+        size=int(arrays["size"]),
+        tiles=int(arrays["tiles"]),
+        triangle=arrays["triangle"],
+        barycentric=arrays["barycentric"],
+        corner_uv=arrays["corner_uv"],
+    )
+    return PreparedAtlas(
+        surfaces,
+        model.surface_indices(),
+        texels,
+        *(arrays[name] for name in PREPARED_MASKS),
+    )
+
+
+PREPARED_MASKS = ("mirror", "part", "painted", "scalp", "cheeks", "neck", "opaque")
+
+
+def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
+    """The arrays of a prepared atlas of the model's ``surfaces`` (PreparedAtlas)."""
     texels = texel_map(surfaces, size)
     points = texels.surface_points(surfaces.mean, surfaces.triangles)  # on the mean head
     mirror = mirror_texels(texels, points)
@@ -84,18 +122,20 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     scalp, cheeks = scalp_and_cheeks(texels, surfaces, points)
     neck = neck_texels(texels, surfaces, points) & ~scalp & ~part
     opaque = (face_texels(texels, surfaces, points) & ~neck) | part
-    return PreparedAtlas(
-        surfaces,
-        model.surface_indices(),
-        texels,
-        mirror,
-        part,
-        painted,
-        scalp & ~part,
-        cheeks & ~part,
-        neck,
-        opaque,
-    )
+    return {
+        "size": np.int64(texels.size),
+        "tiles": np.int64(texels.tiles),
+        "triangle": texels.triangle,
+        "barycentric": texels.barycentric,
+        "corner_uv": texels.corner_uv,
+        "mirror": mirror,
+        "part": part,
+        "painted": painted,
+        "scalp": scalp & ~part,
+        "cheeks": cheeks & ~part,
+        "neck": neck,
+        "opaque": opaque,
+    }
 
 
 def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray, np.ndarray]:
