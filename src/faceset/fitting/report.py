@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
@@ -29,9 +29,13 @@ FIT_NPZ = "fit.npz"
 GREEN, RED = (40, 220, 40), (235, 40, 40)
 
 
+DISPLAY_SIZE = 1024  # px: the long side of overlay.png (a larger photo is shown downscaled)
+PANEL_SIZE = 192  # px: the side of each panel of stages.png
+
+
 def render_fit(model: MorphableModel, result: FitResult, scene=None, vertices=None):
-    """The fitted model (its surfaces, coloured and lit as fitted) at the photo's resolution:
-    (premultiplied RGB in [0, 1], alpha)."""
+    """The fitted model (its surfaces, coloured and lit as fitted) under ``scene`` (default:
+    the fit's, at the photo's resolution): (premultiplied RGB in [0, 1], alpha)."""
     scene = scene or result.scene
     surfaces = model.surfaces()
     if vertices is None:
@@ -50,48 +54,105 @@ def draw_landmarks(image: np.ndarray, points: np.ndarray, colour, radius: int = 
         cv2.circle(image, (int(x), int(y)), radius, colour, -1, lineType=cv2.LINE_AA)
 
 
+@dataclass(frozen=True)
+class DisplayWindow:
+    """A window (x0, y0, x1, y1) of the photo in pixels, drawn ``scale`` times its size.
+
+    A display pixel j covers the photo's [x0 + j / s, x0 + (j + 1) / s), so a photo point x
+    (pixel centres at integers) lands at j = (x - x0 + 0.5) s - 0.5; the camera drawing the
+    window has focal f s and principal point (c - x0 + 0.5) s - 0.5."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    scale: float
+
+    @classmethod
+    def fitting(cls, x0: int, y0: int, x1: int, y1: int, size: int) -> DisplayWindow:
+        """The window shown at most ``size`` px on its long side (never enlarged)."""
+        return cls(x0, y0, x1, y1, min(1.0, size / max(x1 - x0, y1 - y0)))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width) of the drawn window."""
+        height = max(1, int(round((self.y1 - self.y0) * self.scale)))
+        return height, max(1, int(round((self.x1 - self.x0) * self.scale)))
+
+    def points(self, xy: np.ndarray) -> np.ndarray:
+        return (np.asarray(xy, float) - (self.x0, self.y0) + 0.5) * self.scale - 0.5
+
+    def camera(self, camera):
+        cx, cy = camera.center
+        height, width = self.shape
+        return camera.replace(
+            width=width,
+            height=height,
+            focal=camera.focal * self.scale,
+            principal_point=tuple(self.points((cx, cy))),
+        )
+
+    def photo(self, photo: np.ndarray) -> np.ndarray:
+        part = photo[self.y0 : self.y1, self.x0 : self.x1]
+        height, width = self.shape
+        if part.shape[:2] == (height, width):
+            return part
+        return cv2.resize(part, (width, height), interpolation=cv2.INTER_AREA)
+
+
 def overlay(
-    photo: np.ndarray, model: MorphableModel, result: FitResult, scene=None, landmarks=True
+    photo: np.ndarray,
+    model: MorphableModel,
+    result: FitResult,
+    scene=None,
+    landmarks=True,
+    window: DisplayWindow | None = None,
 ) -> np.ndarray:
     """The fitted model blended half over the photo, with the detected (green) and the
-    reprojected (red) landmarks (like Fig 5.13b). uint8 RGB."""
-    render, alpha = render_fit(model, result, scene)
-    base = photo.astype(np.float32) / 255.0
+    reprojected (red) landmarks (like Fig 5.13b), drawn in ``window`` (default: the whole
+    photo at most DISPLAY_SIZE px on its long side; the model is rendered at that size, not
+    at the photo's). uint8 RGB."""
+    height, width = photo.shape[:2]
+    window = window or DisplayWindow.fitting(0, 0, width, height, DISPLAY_SIZE)
+    stage = scene or result.scene
+    render, alpha = render_fit(
+        model, result, stage.replace(camera=window.camera(stage.camera)), None
+    )
+    base = window.photo(photo).astype(np.float32) / 255.0
     mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render
     out = np.clip(mixed * 255, 0, 255).astype(np.uint8)
     if landmarks:
-        r = max(1, int(round(min(photo.shape[:2]) / 200)))
-        draw_landmarks(out, result.landmarks, GREEN, r)
+        r = max(1, int(round(min(height, width) / 200 * window.scale)))
+        draw_landmarks(out, window.points(result.landmarks), GREEN, r)
         if scene is None:
-            draw_landmarks(out, result.reprojected, RED, r)
+            reprojected = result.reprojected
         else:
-            s = scene
-            lm = view(
-                model.shape(s.coefficients.shape, s.coefficients.expression)[
-                    result.landmark_vertices
-                ],
-                s.pose,
-                s.camera,
-            ).xy
-            draw_landmarks(out, lm, RED, r)
+            shape = model.shape(scene.coefficients.shape, scene.coefficients.expression)
+            reprojected = view(shape[result.landmark_vertices], scene.pose, scene.camera).xy
+        draw_landmarks(out, window.points(reprojected), RED, r)
     return out
 
 
-def _crop(image: np.ndarray, box: FaceBox, margin: float = 1.8) -> np.ndarray:
+def _crop_box(shape: tuple[int, int], box: FaceBox, margin: float = 1.8) -> tuple[int, ...]:
+    """(x0, y0, x1, y1): a square ``margin`` times the face box's side, within the photo."""
     side = margin * max(box.width, box.height)
     x0 = int(max(0, box.x + box.width / 2 - side / 2))
     y0 = int(max(0, box.y + box.height / 2 - side / 2))
-    x1 = int(min(image.shape[1], x0 + side))
-    y1 = int(min(image.shape[0], y0 + side))
-    return image[y0:y1, x0:x1]
+    x1 = int(min(shape[1], x0 + side))
+    y1 = int(min(shape[0], y0 + side))
+    return x0, y0, x1, y1
 
 
 def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) -> np.ndarray:
-    """The model over the photo's face at the start and after each stage (like Fig 6.5)."""
+    """The model over the photo's face at the start and after each stage (like Fig 6.5),
+    each panel rendered at PANEL_SIZE px."""
+    x0, y0, x1, y1 = _crop_box(photo.shape[:2], result.face_box)
+    window = DisplayWindow(x0, y0, x1, y1, PANEL_SIZE / max(x1 - x0, y1 - y0))
     panels = []
     for stage in result.stages:
-        panel = _crop(overlay(photo, model, result, scene=stage.scene), result.face_box)
-        panel = cv2.resize(panel, (192, 192), interpolation=cv2.INTER_AREA)
+        panel = overlay(photo, model, result, scene=stage.scene, window=window)
+        if panel.shape[:2] != (PANEL_SIZE, PANEL_SIZE):  # a crop cut by the photo's border
+            panel = cv2.resize(panel, (PANEL_SIZE, PANEL_SIZE), interpolation=cv2.INTER_AREA)
         cv2.putText(
             panel,
             stage.name,

@@ -83,23 +83,24 @@ def write_obj(
 ) -> Path:
     """Write a triangle mesh as OBJ (atomically), with texture coordinates if given."""
     path = Path(path)
-    lines = []
-    if material_library:
-        lines.append(f"mtllib {material_library}")
-    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(vertices, dtype=float)]
+    parts = [f"mtllib {material_library}\n"] if material_library else []
+    parts.append(_rows("v %.6f %.6f %.6f\n", np.asarray(vertices, dtype=float)))
     if uv is not None:
-        lines += [f"vt {u:.6f} {v:.6f}" for u, v in np.asarray(uv, dtype=float)]
+        parts.append(_rows("vt %.6f %.6f\n", np.asarray(uv, dtype=float)))
     if material:
-        lines.append(f"usemtl {material}")
-    t = np.asarray(triangles) + 1
+        parts.append(f"usemtl {material}\n")
+    t = np.asarray(triangles, dtype=np.int64) + 1
     if uv is not None:
-        tu = np.asarray(triangle_uv) + 1
-        lines += [
-            f"f {a}/{ua} {b}/{ub} {c}/{uc}"
-            for (a, b, c), (ua, ub, uc) in zip(t.tolist(), tu.tolist(), strict=True)
-        ]
+        tu = np.asarray(triangle_uv, dtype=np.int64) + 1
+        corners = np.stack([t, tu], axis=2).reshape(len(t), 6)  # a, ua, b, ub, c, uc
+        parts.append(_rows("f %d/%d %d/%d %d/%d\n", corners))
     else:
-        lines += [f"f {a} {b} {c}" for a, b, c in t.tolist()]
+        parts.append(_rows("f %d %d %d\n", t))
     with atomic_path(path) as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
+        tmp.write_text("".join(parts))
     return path
+
+
+def _rows(line_format: str, rows: np.ndarray) -> str:
+    """``line_format`` filled with each row of ``rows`` in turn (one format call for all)."""
+    return (line_format * len(rows)) % tuple(rows.ravel().tolist())

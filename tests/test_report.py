@@ -1,0 +1,113 @@
+"""What ``faceset fit`` draws: the overlay and stages at a display size (the same pixels as at
+the photo's resolution where the photo is no larger), the OBJ writer's exact text."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from faceset.fitting import report
+from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.image.quality import psnr
+from faceset.model.obj import read_obj, write_obj
+
+from .synthetic_faces import synthetic_photo
+
+
+def _fit(model, size: int, seed: int = 4):
+    photo = synthetic_photo(model, np.random.default_rng(seed), size=size)
+    fitter = Fitter(model, FitOptions(optimizer="lm", shape_modes=10))
+    return photo.image, fitter.fit(photo.image, landmarks=photo.landmarks)
+
+
+def _full_resolution_overlay(photo, model, result) -> np.ndarray:
+    """The overlay drawn at the photo's own resolution, without landmarks."""
+    render, alpha = report.render_fit(model, result)
+    base = photo.astype(np.float32) / 255.0
+    mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render
+    return np.clip(mixed * 255, 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def small_fit(synthetic):
+    return _fit(synthetic, 256)
+
+
+def test_overlay_of_a_photo_within_the_display_size_is_the_full_resolution_one(
+    synthetic, small_fit
+):
+    photo, result = small_fit
+    got = report.overlay(photo, synthetic, result, landmarks=False)
+    want = _full_resolution_overlay(photo, synthetic, result)
+    assert got.shape == photo.shape
+    assert np.array_equal(got, want)
+    with_marks = report.overlay(photo, synthetic, result)
+    assert (np.abs(with_marks.astype(int) - want).max(axis=2) > 0).sum() > 68  # drawn marks
+
+
+def test_overlay_of_a_large_photo_is_drawn_at_the_display_size(synthetic):
+    photo, result = _fit(synthetic, 2048)
+    got = report.overlay(photo, synthetic, result, landmarks=False)
+    assert got.shape == (report.DISPLAY_SIZE, report.DISPLAY_SIZE, 3)
+    full = _full_resolution_overlay(photo, synthetic, result)
+    reference = cv2.resize(full, got.shape[1::-1], interpolation=cv2.INTER_AREA)
+    # the same picture: the model drawn where the full-resolution one is, edges aside
+    assert psnr(got / 255.0, reference / 255.0) > 35.0
+    # a window shifted by a pixel of the display is measurably worse: the test can fail
+    shifted = np.roll(reference, 2, axis=1)
+    assert psnr(got / 255.0, shifted / 255.0) < psnr(got / 255.0, reference / 255.0) - 3
+
+
+def test_display_window_maps_points_and_camera_alike(synthetic, small_fit):
+    _, result = small_fit
+    window = report.DisplayWindow(10, 20, 110, 220, 0.5)
+    camera = window.camera(result.scene.camera)
+    assert (camera.height, camera.width) == window.shape == (100, 50)
+    from faceset.geometry.projection import view
+
+    vertices = result.vertices[result.landmark_vertices]
+    in_photo = view(vertices, result.pose, result.scene.camera).xy
+    in_window = view(vertices, result.pose, camera).xy
+    assert np.allclose(window.points(in_photo), in_window, atol=1e-4)
+
+
+def test_stages_are_panels_of_the_panel_size(synthetic, small_fit):
+    photo, result = small_fit
+    stages = report.stages_image(photo, synthetic, result)
+    size = report.PANEL_SIZE
+    assert stages.shape == (size, size * len(result.stages), 3)
+    first, last = stages[:, :size], stages[:, -size:]
+    assert np.abs(first.astype(int) - last).mean() > 0.5  # the stages differ
+
+
+def _reference_obj(vertices, triangles, uv, triangle_uv, material_library, material) -> str:
+    """The OBJ text written one row at a time (the format the vectorised writer keeps)."""
+    lines = [f"mtllib {material_library}"] if material_library else []
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(vertices, dtype=float)]
+    if uv is not None:
+        lines += [f"vt {u:.6f} {v:.6f}" for u, v in np.asarray(uv, dtype=float)]
+    if material:
+        lines.append(f"usemtl {material}")
+    t = np.asarray(triangles) + 1
+    if uv is not None:
+        tu = np.asarray(triangle_uv) + 1
+        lines += [f"f {a}/{p} {b}/{q} {c}/{r}" for (a, b, c), (p, q, r) in zip(t, tu, strict=True)]
+    else:
+        lines += [f"f {a} {b} {c}" for a, b, c in t]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("textured", [False, True])
+def test_obj_writer_writes_the_row_by_row_text(tmp_path, synthetic, textured):
+    rng = np.random.default_rng(0)
+    vertices = synthetic.mean + rng.normal(0, 1e-3, synthetic.mean.shape).astype(np.float32)
+    uv = synthetic.uv if textured else None
+    tuv = synthetic.triangle_uv if textured else None
+    lib, mat = ("m.mtl", "face") if textured else (None, None)
+    path = write_obj(tmp_path / "m.obj", vertices, synthetic.triangles, uv, tuv, lib, mat)
+    want = _reference_obj(vertices, synthetic.triangles, uv, tuv, lib, mat)
+    assert path.read_text() == want
+    mesh = read_obj(path)
+    assert np.allclose(mesh.vertices, vertices, atol=1e-6)
+    assert np.array_equal(mesh.polygons[:, :3], synthetic.triangles)  # (padded to quads)
