@@ -9,6 +9,7 @@ import pytest
 
 from faceset.fitting import report
 from faceset.fitting.pipeline import FitOptions, Fitter
+from faceset.geometry.window import ImageWindow
 from faceset.image.quality import psnr
 from faceset.model.obj import read_obj, write_obj
 
@@ -61,7 +62,7 @@ def test_overlay_of_a_large_photo_is_drawn_at_the_display_size(synthetic):
 
 def test_display_window_maps_points_and_camera_alike(synthetic, small_fit):
     _, result = small_fit
-    window = report.DisplayWindow(10, 20, 110, 220, 0.5)
+    window = ImageWindow(10, 20, 110, 220, 0.5)
     camera = window.camera(result.scene.camera)
     assert (camera.height, camera.width) == window.shape == (100, 50)
     from faceset.geometry.projection import view
@@ -111,3 +112,24 @@ def test_obj_writer_writes_the_row_by_row_text(tmp_path, synthetic, textured):
     mesh = read_obj(path)
     assert np.allclose(mesh.vertices, vertices, atol=1e-6)
     assert np.array_equal(mesh.polygons[:, :3], synthetic.triangles)  # (padded to quads)
+
+
+def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(synthetic, small_fit):
+    from faceset.render import MeshRenderer
+    from faceset.texture.extract import extract_texture
+    from faceset.texture.fidelity import rerender
+
+    photo, result = small_fit
+    maps = extract_texture(photo, synthetic, result.vertices, result.scene, size=128)
+    base = photo.astype(np.float32) / 255.0
+    got = rerender(synthetic, result.vertices, result.scene, maps, base)
+    whole = MeshRenderer(synthetic.surfaces().triangles, maps.texels.corner_uv).render(
+        result.vertices[synthetic.surface_indices()],
+        result.scene.replace(lighting=maps.lighting),
+        texture=maps.albedo,
+        supersample=2,
+        background=base,
+    )
+    assert got.shape == whole.image.shape
+    assert np.abs(got - base).max() > 0.1  # the face is drawn
+    assert np.abs(got - whole.image).max() < 1e-4

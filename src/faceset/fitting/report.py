@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import cv2
@@ -14,6 +14,7 @@ import numpy as np
 from ..atomic import atomic_path, write_text
 from ..figures import pyplot, save_figure
 from ..geometry.projection import view
+from ..geometry.window import ImageWindow
 from ..image.detect import FaceBox
 from ..image.io import write_image
 from ..image.landmarks import write_landmarks
@@ -54,66 +55,20 @@ def draw_landmarks(image: np.ndarray, points: np.ndarray, colour, radius: int = 
         cv2.circle(image, (int(x), int(y)), radius, colour, -1, lineType=cv2.LINE_AA)
 
 
-@dataclass(frozen=True)
-class DisplayWindow:
-    """A window (x0, y0, x1, y1) of the photo in pixels, drawn ``scale`` times its size.
-
-    A display pixel j covers the photo's [x0 + j / s, x0 + (j + 1) / s), so a photo point x
-    (pixel centres at integers) lands at j = (x - x0 + 0.5) s - 0.5; the camera drawing the
-    window has focal f s and principal point (c - x0 + 0.5) s - 0.5."""
-
-    x0: int
-    y0: int
-    x1: int
-    y1: int
-    scale: float
-
-    @classmethod
-    def fitting(cls, x0: int, y0: int, x1: int, y1: int, size: int) -> DisplayWindow:
-        """The window shown at most ``size`` px on its long side (never enlarged)."""
-        return cls(x0, y0, x1, y1, min(1.0, size / max(x1 - x0, y1 - y0)))
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(height, width) of the drawn window."""
-        height = max(1, int(round((self.y1 - self.y0) * self.scale)))
-        return height, max(1, int(round((self.x1 - self.x0) * self.scale)))
-
-    def points(self, xy: np.ndarray) -> np.ndarray:
-        return (np.asarray(xy, float) - (self.x0, self.y0) + 0.5) * self.scale - 0.5
-
-    def camera(self, camera):
-        cx, cy = camera.center
-        height, width = self.shape
-        return camera.replace(
-            width=width,
-            height=height,
-            focal=camera.focal * self.scale,
-            principal_point=tuple(self.points((cx, cy))),
-        )
-
-    def photo(self, photo: np.ndarray) -> np.ndarray:
-        part = photo[self.y0 : self.y1, self.x0 : self.x1]
-        height, width = self.shape
-        if part.shape[:2] == (height, width):
-            return part
-        return cv2.resize(part, (width, height), interpolation=cv2.INTER_AREA)
-
-
 def overlay(
     photo: np.ndarray,
     model: MorphableModel,
     result: FitResult,
     scene=None,
     landmarks=True,
-    window: DisplayWindow | None = None,
+    window: ImageWindow | None = None,
 ) -> np.ndarray:
     """The fitted model blended half over the photo, with the detected (green) and the
     reprojected (red) landmarks (like Fig 5.13b), drawn in ``window`` (default: the whole
     photo at most DISPLAY_SIZE px on its long side; the model is rendered at that size, not
     at the photo's). uint8 RGB."""
     height, width = photo.shape[:2]
-    window = window or DisplayWindow.fitting(0, 0, width, height, DISPLAY_SIZE)
+    window = window or ImageWindow.fitting(0, 0, width, height, DISPLAY_SIZE)
     stage = scene or result.scene
     render, alpha = render_fit(
         model, result, stage.replace(camera=window.camera(stage.camera)), None
@@ -147,7 +102,7 @@ def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) ->
     """The model over the photo's face at the start and after each stage (like Fig 6.5),
     each panel rendered at PANEL_SIZE px."""
     x0, y0, x1, y1 = _crop_box(photo.shape[:2], result.face_box)
-    window = DisplayWindow(x0, y0, x1, y1, PANEL_SIZE / max(x1 - x0, y1 - y0))
+    window = ImageWindow(x0, y0, x1, y1, PANEL_SIZE / max(x1 - x0, y1 - y0))
     panels = []
     for stage in result.stages:
         panel = overlay(photo, model, result, scene=stage.scene, window=window)

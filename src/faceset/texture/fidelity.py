@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..fitting.appearance import face_mask
+from ..geometry.projection import view
+from ..geometry.window import ImageWindow
 from ..image.detect import NoFaceError, find_face
 from ..image.identity import descriptor_distance, face_descriptor
 from ..image.io import to_uint8
@@ -17,21 +19,29 @@ from ..render import MeshRenderer
 from ..scene import Scene
 from .extract import FaceTexture
 
+RENDER_MARGIN = 2  # px around the projected vertices: the re-rendered window holds every edge
+
 
 def rerender(
     model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture, photo: np.ndarray
 ) -> np.ndarray:
     """The albedo-textured face under the fitted scene (with the texture's light scale),
-    composited over the photo."""
+    composited over the photo. Only the window of the photo that the face covers is rendered
+    (its camera's principal point moved to the window); the rest is the photo."""
     surfaces = model.surfaces()
+    keep = vertices[model.surface_indices()]
+    xy = view(keep, scene.pose, scene.camera).xy
+    window = ImageWindow.around(xy, photo.shape[:2], RENDER_MARGIN)
     out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
-        vertices[model.surface_indices()],
-        scene.replace(lighting=maps.lighting),
+        keep,
+        scene.replace(lighting=maps.lighting, camera=window.camera(scene.camera)),
         texture=maps.albedo,
         supersample=2,
-        background=photo,
+        background=window.photo(photo),
     )
-    return out.image
+    image = np.array(photo, dtype=out.image.dtype)
+    image[window.y0 : window.y1, window.x0 : window.x1] = out.image
+    return image
 
 
 def fidelity(
