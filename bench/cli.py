@@ -6,8 +6,10 @@ Each call is a new ``python -m faceset.cli -q ...`` process with ``PYTHONPATH`` 
 tree's ``src`` (start-up, imports, model load, detection, fit, texture and every output file
 included). The trees alternate call by call (base, this, base, this, ...), so that the load of
 a shared machine falls on both alike; the table gives the median and the range over the
-rounds. Peak memory is the process's own maximum resident set size (``wait4``); worker
-processes of ``make`` (none at the default 315 images, which render in process) are not in it.
+rounds. CPU time (user + system, ``wait4``) is printed beside the wall time: on a machine
+shared with other work it moves far less than the wall time does. Peak memory is the
+process's own maximum resident set size; worker processes of ``make`` (none at the default
+315 images, which render in process) are not in it.
 
 Before the timed rounds each tree runs every command once untimed (``--warm``, the default),
 so that numba's kernels are compiled and the model's precomputations are cached on disk, as
@@ -58,8 +60,9 @@ def photo_path(name: str, work: Path) -> Path:
     return Path(name).resolve()
 
 
-def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float]:
-    """(wall seconds, peak resident MB) of one ``faceset`` process from ``tree``'s sources."""
+def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float, float]:
+    """(wall seconds, CPU seconds, peak resident MB) of one ``faceset`` process from
+    ``tree``'s sources."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), FACESET_CACHE=str(cache))
     start = time.perf_counter()
     # the working directory is this checkout, so both trees find ../shared/models alike
@@ -76,7 +79,7 @@ def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float]:
     proc.stderr.close()
     if os.waitstatus_to_exitcode(status) != 0:
         sys.exit(f"{' '.join(argv)} failed in {tree}:\n{stderr}")
-    return wall, usage.ru_maxrss / 1024
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
 def main() -> None:
@@ -127,18 +130,21 @@ def main() -> None:
     )
     header = f"{'photo':>10} {'command':>8}"
     for name in trees:
-        header += f" {name + ' s':>8} {'range':>13} {name + ' MB':>8}"
-    print(header + (f" {'this/base':>9}" if "base" in trees else ""))
+        header += f" {name + ' s':>8} {'range':>13} {'cpu s':>7} {name + ' MB':>8}"
+    print(header + (f" {'this/base':>9} {'cpu':>5}" if "base" in trees else ""))
     for photo, command in cases:
         line = f"{photo:>10} {command:>8}"
-        medians = {}
+        wall, cpu = {}, {}
         for name in trees:
-            walls = [w for w, _ in samples[photo, command, name]]
-            peak = max(m for _, m in samples[photo, command, name])
-            medians[name] = statistics.median(walls)
-            line += f" {medians[name]:>8.2f} {min(walls):>6.2f}-{max(walls):<6.2f} {peak:>8.0f}"
+            runs = samples[photo, command, name]
+            walls = [w for w, _, _ in runs]
+            wall[name] = statistics.median(walls)
+            cpu[name] = statistics.median(c for _, c, _ in runs)
+            peak = max(m for _, _, m in runs)
+            line += f" {wall[name]:>8.2f} {min(walls):>6.2f}-{max(walls):<6.2f}"
+            line += f" {cpu[name]:>7.2f} {peak:>8.0f}"
         if "base" in trees:
-            line += f" {medians['this'] / medians['base']:>9.2f}"
+            line += f" {wall['this'] / wall['base']:>9.2f} {cpu['this'] / cpu['base']:>5.2f}"
         print(line, flush=True)
     shutil.rmtree(work)
 

@@ -64,6 +64,20 @@ def test_cached_atlas_equals_fresh_exactly(synthetic, prepared, monkeypatch):
     _assert_equal(_as_arrays(prepared(synthetic)), fresh)
 
 
+def test_model_key_sees_every_array_and_region(synthetic):
+    from dataclasses import replace
+
+    key = precomputed.model_key(synthetic)
+    assert precomputed.model_key(replace(synthetic)) == key  # a copy: the same key
+    regions = dict(synthetic.regions)
+    name = sorted(regions)[0]
+    regions[name] = regions[name][1:]
+    assert precomputed.model_key(replace(synthetic, regions=regions)) != key
+    mean = synthetic.mean.copy()
+    mean[0, 0] = np.nextafter(mean[0, 0], np.float32(np.inf))
+    assert precomputed.model_key(replace(synthetic, mean=mean)) != key
+
+
 def test_cache_of_another_model_is_rebuilt(synthetic, prepared):
     other = synthetic_model(shape_modes=8)
     assert precomputed.model_key(other) != precomputed.model_key(synthetic)

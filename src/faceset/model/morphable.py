@@ -258,14 +258,17 @@ class MorphableModel:
             mapped = mapped[mapped >= 0]
             if len(mapped):
                 regions[region] = mapped.astype(np.int32)
+        index = np.flatnonzero(keep)  # (np.take by index: 3x faster than a mask on axis 1)
         return replace(
             self,
             name=name or self.name,
-            mean=self.mean[keep],
-            shape_basis=self.shape_basis[:, keep],
-            expression_basis=self.expression_basis[:, keep],
-            colour_mean=None if self.colour_mean is None else self.colour_mean[keep],
-            colour_basis=None if self.colour_basis is None else self.colour_basis[:, keep],
+            mean=self.mean[index],
+            shape_basis=np.take(self.shape_basis, index, axis=1),
+            expression_basis=np.take(self.expression_basis, index, axis=1),
+            colour_mean=None if self.colour_mean is None else self.colour_mean[index],
+            colour_basis=None
+            if self.colour_basis is None
+            else np.take(self.colour_basis, index, axis=1),
             triangles=triangles,
             triangle_uv=None if self.triangle_uv is None else self.triangle_uv[tri_keep],
             landmarks=landmarks,

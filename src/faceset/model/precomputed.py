@@ -3,8 +3,9 @@
 A precomputation (the texture atlas with its mirror map, scalp, cheeks and opaque parts, ...)
 is a set of named numpy arrays that depends only on the model and a few parameters. It is
 stored as one ``.npz`` in ``<user cache>/precomputed/`` (beside the installed models,
-``store.cache_dir``), named by its key: the SHA-256 of the model's fingerprint
-(fingerprint.py), the precomputation's name, its parameters and ``FORMAT_VERSION``. The file
+``store.cache_dir``), named by its key: the SHA-256 of the model's exact fingerprint (its
+arrays and regions, ``model_key``), the precomputation's name, its parameters and
+``FORMAT_VERSION``. The file
 holds its key, and is used only when the stored key equals the wanted one and every array is
 readable: a file of another model, of an older format or a corrupt one is recomputed and
 replaced (written atomically), never used. Arrays round-trip exactly.
@@ -28,20 +29,42 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
-from .fingerprint import fingerprint
 from .morphable import MorphableModel
 
 FORMAT_VERSION = 1
 KEY_ENTRY = "__key__"
+MODEL_ARRAYS = (
+    "mean",
+    "shape_basis",
+    "triangles",
+    "expression_basis",
+    "colour_mean",
+    "colour_basis",
+    "uv",
+    "triangle_uv",
+    "landmarks",
+)
 _FINGERPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def model_key(model: MorphableModel) -> str:
-    """The SHA-256 of the model's fingerprint (computed once per model object)."""
+    """The SHA-256 of every array of the model, its regions included (once per model object).
+
+    Exact, unlike ``fingerprint.fingerprint`` (which summarises the bases within a tolerance,
+    to recognise a re-conversion of a published model, and leaves the regions out), and
+    cheaper: the arrays' bytes are hashed as they are, without a float64 copy."""
     key = _FINGERPRINTS.get(model)
     if key is None:
-        text = json.dumps(fingerprint(model), sort_keys=True)
-        key = _FINGERPRINTS[model] = hashlib.sha256(text.encode()).hexdigest()
+        digest = hashlib.sha256()
+        arrays = [(name, getattr(model, name)) for name in MODEL_ARRAYS]
+        arrays += [(f"region:{name}", index) for name, index in sorted(model.regions.items())]
+        for name, value in arrays:
+            if value is None:
+                continue
+            value = np.ascontiguousarray(value)
+            digest.update(f"{name}:{value.dtype.str}:{value.shape};".encode())
+            digest.update(memoryview(value).cast("B"))
+        key = _FINGERPRINTS[model] = digest.hexdigest()
     return key
 
 
