@@ -119,6 +119,7 @@ def _cmd_fit(args) -> int:
     from .image.io import read_image
     from .image.landmarks import read_marked_landmarks
     from .model.store import load_model
+    from .progress import PhotoProgress
 
     options = FitOptions(
         detector=args.detector,
@@ -141,37 +142,28 @@ def _cmd_fit(args) -> int:
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
     photo = read_image(args.photo)
     model = load_model(args.model)
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(desc="fitting", unit="step", leave=False)
-
-    def progress(stage, step, cost):
-        if bar is not None:
-            bar.set_postfix_str(f"{stage} {step}: {cost:.4f}")
-            bar.update(1)
-
-    try:
-        result = Fitter(model, options).fit(photo, landmarks, progress, landmarks_source=markup)
-    finally:
-        if bar is not None:
-            bar.close()
-    maps = None
-    if args.texture != "none":
-        from .texture.extract import extract_texture
-
-        maps = extract_texture(
-            photo,
-            model,
-            result.vertices,
-            result.scene,
-            result.landmarks,
-            result.landmark_vertices,
-            args.texture_size,
-            args.texture,
+    with PhotoProgress(args.quiet) as progress:
+        progress.step("fitting")
+        result = Fitter(model, options).fit(
+            photo, landmarks, progress.fit_step, landmarks_source=markup
         )
-    save_fit(result, model, photo, args.output, maps)
+        maps = None
+        if args.texture != "none":
+            from .texture.extract import extract_texture
+
+            progress.step("texture")
+            maps = extract_texture(
+                photo,
+                model,
+                result.vertices,
+                result.scene,
+                result.landmarks,
+                result.landmark_vertices,
+                args.texture_size,
+                args.texture,
+            )
+        progress.step("writing")
+        save_fit(result, model, photo, args.output, maps)
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose

@@ -193,18 +193,24 @@ def _fit_asset(
     ``fit_dir``."""
     from ..fitting.pipeline import Fitter
     from ..fitting.report import load_fit, save_fit
+    from ..progress import PhotoProgress
     from ..texture.extract import extract_texture
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
     photo = read_image(photo_path)
+    progress = PhotoProgress(quiet, identity.name)
     if refit:
         marks, markup = sidecar_landmarks(photo_path)
-        result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
+        progress.step("fitting")
+        result = Fitter(model, options).fit(
+            photo, marks, progress.fit_step, landmarks_source=markup
+        )
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
     else:
         result = load_fit(fit_dir)
+    progress.step("texture")
     maps = extract_texture(
         photo,
         model,
@@ -226,7 +232,9 @@ def _fit_asset(
             ),
             quiet,
         )
+    progress.step("writing")
     save_fit(result, model, photo, fit_dir, maps)
+    progress.close()
     asset = build_asset(
         model,
         result,
