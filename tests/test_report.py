@@ -133,3 +133,35 @@ def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(syntheti
     assert got.shape == whole.image.shape
     assert np.abs(got - base).max() > 0.1  # the face is drawn
     assert np.abs(got - whole.image).max() < 1e-4
+
+
+def test_ssim_in_a_mask_is_that_of_the_whole_image():
+    from faceset.image.quality import ssim
+
+    rng = np.random.default_rng(2)
+    a = rng.random((120, 160, 3))
+    b = np.clip(a + rng.normal(0, 0.1, a.shape), 0, 1)
+    mask = np.zeros(a.shape[:2], bool)
+    mask[40:70, 30:100] = True
+    mask[10, 150] = True  # near the border: the crop is cut there
+    whole = np.mean([_whole_image_ssim_map(a[..., k], b[..., k]) for k in range(3)], axis=0)[
+        mask
+    ].mean()
+    assert ssim(a, b, mask) == pytest.approx(whole, abs=1e-12)
+    # without the window's margin the crop's border would change the values (the test bites)
+    tight = np.mean(
+        [_whole_image_ssim_map(a[40:70, 30:100, k], b[40:70, 30:100, k]) for k in range(3)],
+        axis=0,
+    ).mean()
+    inner = np.mean([_whole_image_ssim_map(a[..., k], b[..., k]) for k in range(3)], axis=0)
+    assert abs(tight - inner[40:70, 30:100].mean()) > 1e-4
+
+
+def _whole_image_ssim_map(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def blur(v):
+        return cv2.GaussianBlur(v, (11, 11), 1.5)
+
+    c1, c2 = 0.01**2, 0.03**2
+    mx, my = blur(x), blur(y)
+    vx, vy, cxy = blur(x * x) - mx * mx, blur(y * y) - my * my, blur(x * y) - mx * my
+    return ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx**2 + my**2 + c1) * (vx + vy + c2))

@@ -4,13 +4,17 @@
     SSIM = ((2 mu_x mu_y + C1)(2 s_xy + C2)) / ((mu_x^2 + mu_y^2 + C1)(s_x^2 + s_y^2 + C2))
 
 with local means, variances and covariance from a Gaussian window (sigma 1.5), C1 = 0.01^2,
-C2 = 0.03^2, averaged over the colour channels and the mask.
+C2 = 0.03^2, averaged over the colour channels and the mask. With a mask, only the mask's
+bounding box and the window's radius around it are filtered: the same values at the mask's
+pixels as over the whole image.
 """
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
+
+WINDOW_RADIUS = 5  # px: the 11 x 11 Gaussian window's
 
 
 def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
@@ -24,12 +28,17 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
 
 def ssim(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
     """Mean SSIM of two float images in [0, 1] over ``mask``."""
+    if mask is not None and mask.any():
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        y0, x0 = max(0, rows[0] - WINDOW_RADIUS), max(0, cols[0] - WINDOW_RADIUS)
+        y1, x1 = rows[-1] + WINDOW_RADIUS + 1, cols[-1] + WINDOW_RADIUS + 1
+        a, b, mask = a[y0:y1, x0:x1], b[y0:y1, x0:x1], mask[y0:y1, x0:x1]
     a = np.atleast_3d(np.asarray(a, np.float64))
     b = np.atleast_3d(np.asarray(b, np.float64))
     c1, c2 = 0.01**2, 0.03**2
 
     def blur(x):
-        return cv2.GaussianBlur(x, (11, 11), 1.5)
+        return cv2.GaussianBlur(x, (2 * WINDOW_RADIUS + 1,) * 2, 1.5)
 
     maps = []
     for k in range(a.shape[2]):
