@@ -172,6 +172,18 @@ def test_compositing_over_a_background(sphere):
     assert downsample(np.ones((4, 4)), 2).shape == (2, 2)
 
 
+@pytest.mark.parametrize("shape", [(256, 256, 3), (256, 256), (255, 259, 4), (9, 9)])
+@pytest.mark.parametrize("factor", [2, 3])
+def test_downsample_is_the_block_mean(shape, factor):
+    image = np.random.default_rng(1).random(shape).astype(np.float32)
+    h, w = shape[0] // factor, shape[1] // factor
+    blocks = image[: h * factor, : w * factor].reshape((h, factor, w, factor) + shape[2:])
+    want = blocks.mean(axis=(1, 3), dtype=np.float64)
+    got = downsample(image, factor)
+    assert got.shape == want.shape and got.dtype == np.float32
+    assert np.abs(got - want).max() < 1e-7  # the float64 mean, rounded to float32
+
+
 def test_back_face_culling_hides_the_inside():
     vertices, triangles, _ = grid_plane(6.0, 4)
     renderer = MeshRenderer(triangles, cull_back=True)

@@ -9,13 +9,30 @@ import numpy as np
 from ..kernels import KERNEL_OPTIONS
 
 
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _box_mean_into(image, factor, out):
+    """out[r, c] = the mean of image's factor x factor block at (r, c), summed in float64."""
+    inv = 1.0 / (factor * factor)
+    for row in range(out.shape[0]):
+        for col in range(out.shape[1]):
+            for k in range(out.shape[2]):
+                total = 0.0
+                for i in range(factor):
+                    for j in range(factor):
+                        total += image[row * factor + i, col * factor + j, k]
+                out[row, col, k] = total * inv
+
+
 def downsample(image: np.ndarray, factor: int) -> np.ndarray:
-    """Box-filter an (H*f, W*f, ...) array down to (H, W, ...): the mean of each f x f block."""
+    """Box-filter an (H*f, W*f, ...) array down to (H, W, ...): the mean of each f x f block
+    (float32; one numba pass, since the dataset filters every image)."""
     if factor == 1:
         return image
     h, w = image.shape[0] // factor, image.shape[1] // factor
-    blocks = image[: h * factor, : w * factor].reshape((h, factor, w, factor) + image.shape[2:])
-    return blocks.mean(axis=(1, 3), dtype=np.float32)
+    flat = np.ascontiguousarray(image, dtype=np.float32).reshape(image.shape[:2] + (-1,))
+    out = np.empty((h, w, flat.shape[2]), np.float32)
+    _box_mean_into(flat, factor, out)
+    return out.reshape((h, w) + image.shape[2:])
 
 
 def background_image(background, height: int, width: int) -> np.ndarray:
