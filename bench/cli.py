@@ -82,6 +82,23 @@ def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float, fl
     return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
+def print_row(photo: str, command: str, samples: dict[str, list]) -> None:
+    """One case: per tree the median wall time, its range, the median CPU time and the peak
+    memory; with a base, the ratios this / base."""
+    line = f"{photo:>10} {command:>8}"
+    wall, cpu = {}, {}
+    for name, runs in samples.items():
+        walls = [w for w, _, _ in runs]
+        wall[name] = statistics.median(walls)
+        cpu[name] = statistics.median(c for _, c, _ in runs)
+        peak = max(m for _, _, m in runs)
+        line += f" {wall[name]:>8.2f} {min(walls):>6.2f}-{max(walls):<6.2f}"
+        line += f" {cpu[name]:>7.2f} {peak:>8.0f}"
+    if "base" in samples:
+        line += f" {wall['this'] / wall['base']:>9.2f} {cpu['this'] / cpu['base']:>5.2f}"
+    print(line, flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", type=Path, help="a source tree to compare against")
@@ -106,14 +123,29 @@ def main() -> None:
     photos = {name: photo_path(name, work) for name in args.photos.split(",") if name}
     cases = [(p, c) for p in photos for c in commands]
     if not args.cold:
+        # numba's kernels and the model caches do not depend on the photo: the small demo
+        # photo warms them; make at 32 px (its fit, texture and renderer) compiles what every
+        # command runs
         print("warming up (numba kernels, model caches) ...", flush=True)
+        small = photo_path("astronaut", work)
         for name, tree in trees.items():
-            for photo, command in cases:
+            for command in ["make"] if "make" in commands else commands:
                 out = work / f"warm-{name}-{command}"
-                run_once(tree, COMMANDS[command](photos[photo], out), caches[name])
+                extra = ["--size", "32"] if command == "make" else []
+                run_once(tree, COMMANDS[command](small, out) + extra, caches[name])
                 shutil.rmtree(out)
+    load = os.getloadavg()
+    print(
+        f"{args.rounds} rounds, {'cold' if args.cold else 'warm'} model cache, "
+        f"{os.cpu_count()} CPUs, load average at the start {load[0]:.1f} {load[1]:.1f} "
+        f"{load[2]:.1f}"
+    )
+    header = f"{'photo':>10} {'command':>8}"
+    for name in trees:
+        header += f" {name + ' s':>8} {'range':>13} {'cpu s':>7} {name + ' MB':>8}"
+    print(header + (f" {'this/base':>9} {'cpu':>5}" if "base" in trees else ""), flush=True)
     samples = {(p, c, t): [] for p, c in cases for t in trees}
-    for _ in range(args.rounds):
+    for round_ in range(args.rounds):
         for photo, command in cases:
             for name, tree in trees.items():
                 if args.cold:
@@ -123,29 +155,10 @@ def main() -> None:
                     run_once(tree, COMMANDS[command](photos[photo], out), caches[name])
                 )
                 shutil.rmtree(out)
+            if round_ == args.rounds - 1:
+                print_row(photo, command, {t: samples[photo, command, t] for t in trees})
     load = os.getloadavg()
-    print(
-        f"{args.rounds} rounds, {'cold' if args.cold else 'warm'} model cache, "
-        f"{os.cpu_count()} CPUs, load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}"
-    )
-    header = f"{'photo':>10} {'command':>8}"
-    for name in trees:
-        header += f" {name + ' s':>8} {'range':>13} {'cpu s':>7} {name + ' MB':>8}"
-    print(header + (f" {'this/base':>9} {'cpu':>5}" if "base" in trees else ""))
-    for photo, command in cases:
-        line = f"{photo:>10} {command:>8}"
-        wall, cpu = {}, {}
-        for name in trees:
-            runs = samples[photo, command, name]
-            walls = [w for w, _, _ in runs]
-            wall[name] = statistics.median(walls)
-            cpu[name] = statistics.median(c for _, c, _ in runs)
-            peak = max(m for _, _, m in runs)
-            line += f" {wall[name]:>8.2f} {min(walls):>6.2f}-{max(walls):<6.2f}"
-            line += f" {cpu[name]:>7.2f} {peak:>8.0f}"
-        if "base" in trees:
-            line += f" {wall['this'] / wall['base']:>9.2f} {cpu['this'] / cpu['base']:>5.2f}"
-        print(line, flush=True)
+    print(f"load average at the end {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     shutil.rmtree(work)
 
 

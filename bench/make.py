@@ -4,12 +4,14 @@ and the peak memory of runs of growing size (streamed writes keep it flat).
 
 The photo is the demo photo (skimage's astronaut), fitted once; every run reuses that fit.
 Prints a table: images/s over the whole run (start-up of the engine included) and in the
-steady state (from a quarter of the chunks on), and the time a 100,000-image run would take
-(start-up plus 100,000 images at the steady rate).
+steady state (from a quarter of the chunks on), the CPU milliseconds an image takes in the
+steady state (in process: on a machine shared with other work, far steadier than the rates),
+and the time a 100,000-image run would take (start-up plus 100,000 images at the steady rate).
+``--base DIR`` runs every setting from that source tree too, right before this checkout's.
 
     python bench/make.py [--images 4096] [--engines inprocess,local2,ray]
                          [--settings 128:1:png,128:1:jpg,128:2:png,256:2:png] [--no-memory]
-                         [--backgrounds photo,original,original+relit]
+                         [--backgrounds photo,original,original+relit] [--base DIR]
 
 ``--backgrounds``: the background types to measure side by side (``+relit``: relit by each
 view's light; every random view has its own pose, the worst case for a relit original's one
@@ -20,12 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
@@ -34,13 +38,14 @@ from faceset.dataset.spec import DatasetSpec
 from faceset.model.store import load_model
 args = json.loads(sys.argv[1])
 spec = DatasetSpec.parse(args["spec"])
-marks = []  # (seconds, images done) as chunks arrive: the steady rate leaves start-up out
-progress = lambda done, total: marks.append((time.perf_counter(), done))
+marks = []  # (seconds, CPU seconds, images done) as chunks arrive: steady leaves start-up out
+progress = lambda done, total: marks.append((time.perf_counter(), time.process_time(), done))
 report = make_dataset(args["photo"], args["out"], spec, load_model(), engine=args["engine"],
                       workers=args["workers"], quiet=True, progress=progress)
-(t0, n0), (t1, n1) = marks[len(marks) // 4], marks[-1]
+(t0, c0, n0), (t1, c1, n1) = marks[len(marks) // 4], marks[-1]
 print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
                   "steady": (n1 - n0) / max(t1 - t0, 1e-9),
+                  "steady_cpu_ms": 1e3 * (c1 - c0) / max(n1 - n0, 1),
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -62,7 +67,7 @@ def spec_for(
     }
 
 
-def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
+def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int, tree: Path = REPO) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out"
         shutil.copytree(fits, out / "fits")
@@ -78,6 +83,7 @@ def run(photo: Path, fits: Path, spec: dict, engine: str, workers: int) -> dict:
             check=True,
             capture_output=True,
             text=True,
+            env=dict(os.environ, PYTHONPATH=str(tree / "src")),
         )
         return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -97,6 +103,11 @@ def main() -> None:
         help="background types, comma-separated (photo, original, +relit)",
     )
     parser.add_argument(
+        "--base",
+        type=Path,
+        help="also run every setting from this source tree, alternating with this checkout",
+    )
+    parser.add_argument(
         "--memory",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -113,9 +124,10 @@ def main() -> None:
     first = run_fit(photo, work)
     engines = {"inprocess": ("local", 1), "local2": ("local", 2), "ray": ("ray", 2)}
     chosen = [e for e in args.engines.split(",") if e]
+    trees = [("this", REPO)] if args.base is None else [("base", args.base), ("this", REPO)]
     print(
-        f"{'size':>5} {'ss':>3} {'format':>6} {'background':>15} {'engine':>10} "
-        f"{'images':>7} {'img/s':>8} {'steady':>8} {'peak MB':>8} "
+        f"{'size':>5} {'ss':>3} {'format':>6} {'background':>15} {'engine':>10} {'tree':>5} "
+        f"{'images':>7} {'img/s':>8} {'steady':>8} {'cpu ms':>7} {'peak MB':>8} "
         f"{'100k images':>12}"
     )
     runs = [
@@ -128,16 +140,19 @@ def main() -> None:
         size, supersample, fmt = setting.split(":")
         spec = spec_for(int(size), args.images, int(supersample), fmt, background)
         engine, workers = engines[name]
-        r = run(photo, first, spec, engine, workers)
-        rate, steady = r["images"] / r["seconds"], r["steady"]
-        startup = max(r["seconds"] - r["images"] / steady, 0.0)
-        hundred_k = (startup + 100_000 / steady) / 60
-        print(
-            f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
-            f"{r['images']:>7} {rate:>8.0f} {steady:>8.0f} {r['peak_mb']:>8.0f} "
-            f"{hundred_k:>9.1f} min",
-            flush=True,
-        )
+        for tree_name, tree in trees:
+            r = run(photo, first, spec, engine, workers, tree)
+            rate, steady = r["images"] / r["seconds"], r["steady"]
+            startup = max(r["seconds"] - r["images"] / steady, 0.0)
+            hundred_k = (startup + 100_000 / steady) / 60
+            # CPU time an image in the steady state: this process's, so in process only
+            cpu = f"{r['steady_cpu_ms']:>7.2f}" if workers == 1 and engine == "local" else "      -"
+            print(
+                f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
+                f"{tree_name:>5} {r['images']:>7} {rate:>8.0f} {steady:>8.0f} {cpu} "
+                f"{r['peak_mb']:>8.0f} {hundred_k:>9.1f} min",
+                flush=True,
+            )
     if not args.memory:
         shutil.rmtree(work)
         return
