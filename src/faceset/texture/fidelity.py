@@ -20,6 +20,7 @@ from ..scene import Scene
 from .extract import FaceTexture
 
 RENDER_MARGIN = 2  # px around the projected vertices: the re-rendered window holds every edge
+DETECT_MARGIN = 0.25  # of the head's extent: the window the re-render's face is detected in
 
 
 def rerender(
@@ -29,11 +30,9 @@ def rerender(
     composited over the photo. Only the window of the photo that the face covers is rendered
     (its camera's principal point moved to the window); the rest is the photo."""
     surfaces = model.surfaces()
-    keep = vertices[model.surface_indices()]
-    xy = view(keep, scene.pose, scene.camera).xy
-    window = ImageWindow.around(xy, photo.shape[:2], RENDER_MARGIN)
+    window = _head_window(model, vertices, scene, photo.shape[:2], 0.0)
     out = MeshRenderer(surfaces.triangles, maps.texels.corner_uv).render(
-        keep,
+        vertices[model.surface_indices()],
         scene.replace(lighting=maps.lighting, camera=window.camera(scene.camera)),
         texture=maps.albedo,
         supersample=2,
@@ -42,6 +41,27 @@ def rerender(
     image = np.array(photo, dtype=out.image.dtype)
     image[window.y0 : window.y1, window.x0 : window.x1] = out.image
     return image
+
+
+def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWindow:
+    """The window of the photo the fitted head covers, with ``margin_share`` of its extent
+    around it (at least RENDER_MARGIN px)."""
+    xy = view(vertices[model.surface_indices()], scene.pose, scene.camera).xy
+    extent = float(np.nanmax(np.ptp(xy, axis=0))) if len(xy) else 0.0
+    return ImageWindow.around(xy, shape, max(RENDER_MARGIN, int(margin_share * extent)))
+
+
+def _rerendered_landmarks(image8, model, vertices, scene) -> np.ndarray | None:
+    """dlib's landmarks of the re-rendered face, detected in the window around the head (not
+    in the whole photo: faster, and never another face of the photo); None when none is
+    found."""
+    window = _head_window(model, vertices, scene, image8.shape[:2], DETECT_MARGIN)
+    crop = np.ascontiguousarray(image8[window.y0 : window.y1, window.x0 : window.x1])
+    try:
+        found = predict_landmarks(crop, find_face(crop).box)
+    except NoFaceError:
+        return None
+    return found + (window.x0, window.y0)
 
 
 def fidelity(
@@ -53,8 +73,8 @@ def fidelity(
     landmarks: np.ndarray,
 ) -> dict:
     """PSNR (dB) and SSIM of the re-render against the photo inside the face mask, and the
-    round-trip identity distance: dlib's descriptor of the re-render (its own landmarks, or
-    the photo's where none are found) against the photo's.
+    round-trip identity distance: dlib's descriptor of the re-render (its own landmarks,
+    found around the head, or the photo's where none are found) against the photo's.
 
     Where glasses were found, their frame's pixels are left out of the PSNR and SSIM mask (the
     texture keeps them off the skin on purpose); the identity distance sees the whole face, so
@@ -66,9 +86,8 @@ def fidelity(
     if frames is not None and frames.detected:
         mask = mask & ~frames.mask
     photo8, image8 = to_uint8(photo), to_uint8(image)
-    try:
-        render_landmarks = predict_landmarks(image8, find_face(image8).box)
-    except NoFaceError:
+    render_landmarks = _rerendered_landmarks(image8, model, vertices, scene)
+    if render_landmarks is None:
         render_landmarks = landmarks
     identity = descriptor_distance(
         face_descriptor(photo8, landmarks), face_descriptor(image8, render_landmarks)
