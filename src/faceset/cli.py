@@ -113,11 +113,12 @@ def _cmd_sample(args) -> int:
 
 
 def _cmd_fit(args) -> int:
+    from . import reconstruct as rc
     from .fitting.pipeline import FitOptions
     from .image.detect import parse_face_box
     from .image.landmarks import read_marked_landmarks
     from .model.store import load_model
-    from .reconstruct import read_photo, reconstruct
+    from .progress import PhotoProgress
 
     options = FitOptions(
         detector=args.detector,
@@ -138,34 +139,17 @@ def _cmd_fit(args) -> int:
         seed=args.seed,
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
-    photo = read_photo(args.photo)
+    photo = rc.read_photo(args.photo)
     model = load_model(args.model)
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(desc="fitting", unit="step", leave=False)
-
-    def progress(stage, step, cost):
-        if bar is not None:
-            bar.set_postfix_str(f"{stage} {step}: {cost:.4f}")
-            bar.update(1)
-
-    try:
-        result = reconstruct(
-            photo,
-            model,
-            options,
-            landmarks=landmarks,
-            source=markup,
-            texture_method=args.texture,
-            texture_size=args.texture_size,
-            progress=progress,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-    result.save(args.output)
+    with PhotoProgress(args.quiet) as progress:
+        progress.step("fitting")
+        observation = rc.observe_with(photo, options, landmarks, markup)
+        result = rc.fit(observation, model, options, progress=progress.fit_step)
+        if args.texture != "none":
+            progress.step("texture")
+            result = rc.texture(result, size=args.texture_size, method=args.texture)
+        progress.step("writing")
+        result.save(args.output)
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose

@@ -172,15 +172,19 @@ def _fit_asset(
     the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
     ``fit_dir``."""
     from .. import reconstruct as rc
+    from ..progress import PhotoProgress
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
+    progress = PhotoProgress(quiet, identity.name)
     if refit:
-        result = rc.fit(_observe(photo_path, options), model, options)
+        progress.step("fitting")
+        result = rc.fit(_observe(photo_path, options), model, options, progress=progress.fit_step)
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
     else:
         result = rc.store.load(fit_dir, model, rc.read_photo(photo_path))
+    progress.step("texture")
     result = rc.texture(result, size=texture_size, method=method)
     maps = result.texture
     if maps.glasses is not None and maps.glasses.detected and not fit:
@@ -194,6 +198,7 @@ def _fit_asset(
             ),
             quiet,
         )
+    progress.step("writing")
     result = rc.bake(
         result,
         identity=identity.name,
@@ -204,6 +209,7 @@ def _fit_asset(
         photographed=photographed,
     )
     result.save(fit_dir)
+    progress.close()
     if not refit:
         _note(
             f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "

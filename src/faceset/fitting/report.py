@@ -10,6 +10,7 @@ import numpy as np
 
 from ..figures import pyplot, save_figure
 from ..geometry.projection import view
+from ..geometry.window import ImageWindow
 from ..image.box import FaceBox
 from ..model.morphable import MorphableModel
 from ..render import make_renderer
@@ -21,9 +22,13 @@ __all__ = ["learning_curves", "overlay", "render_fit", "stages_image"]
 GREEN, RED = (40, 220, 40), (235, 40, 40)
 
 
+DISPLAY_SIZE = 1024  # px: the long side of overlay.png (a larger photo is shown downscaled)
+PANEL_SIZE = 192  # px: the side of each panel of stages.png
+
+
 def render_fit(model: MorphableModel, result: FitResult, scene=None, vertices=None):
-    """The fitted model (its surfaces, coloured and lit as fitted) at the photo's resolution:
-    (premultiplied RGB in [0, 1], alpha)."""
+    """The fitted model (its surfaces, coloured and lit as fitted) under ``scene`` (default:
+    the fit's, at the photo's resolution): (premultiplied RGB in [0, 1], alpha)."""
     scene = scene or result.scene
     surfaces = model.surfaces()
     if vertices is None:
@@ -75,49 +80,60 @@ def draw_legend(image: np.ndarray, radius: int) -> None:
 
 
 def overlay(
-    photo: np.ndarray, model: MorphableModel, result: FitResult, scene=None, landmarks=True
+    photo: np.ndarray,
+    model: MorphableModel,
+    result: FitResult,
+    scene=None,
+    landmarks=True,
+    window: ImageWindow | None = None,
 ) -> np.ndarray:
     """The fitted model blended half over the photo, with the detected (green) and the
-    reprojected (red) landmarks (like Fig 5.13b) and, for the final fit, their legend.
-    uint8 RGB."""
-    render, alpha = render_fit(model, result, scene)
-    base = photo.astype(np.float32) / 255.0
+    reprojected (red) landmarks (like Fig 5.13b) and, for the final fit, their legend, drawn
+    in ``window`` (default: the whole photo at most DISPLAY_SIZE px on its long side; the
+    model is rendered at that size, not at the photo's). uint8 RGB."""
+    height, width = photo.shape[:2]
+    window = window or ImageWindow.fitting(0, 0, width, height, DISPLAY_SIZE)
+    stage = scene or result.scene
+    render, alpha = render_fit(
+        model, result, stage.replace(camera=window.camera(stage.camera)), None
+    )
+    base = window.photo(photo).astype(np.float32) / 255.0
     mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render
     out = np.clip(mixed * 255, 0, 255).astype(np.uint8)
     if landmarks:
-        r = max(1, int(round(min(photo.shape[:2]) / 200)))
-        draw_landmarks(out, result.landmarks, GREEN, r)
+        r = max(1, int(round(min(height, width) / 200 * window.scale)))
+        draw_landmarks(out, window.points(result.landmarks), GREEN, r)
         if scene is None:
-            draw_landmarks(out, result.reprojected, RED, r)
-            draw_legend(out, r)
+            reprojected = result.reprojected
         else:
-            s = scene
-            lm = view(
-                model.shape(s.coefficients.shape, s.coefficients.expression)[
-                    result.landmark_vertices
-                ],
-                s.pose,
-                s.camera,
-            ).xy
-            draw_landmarks(out, lm, RED, r)
+            shape = model.shape(scene.coefficients.shape, scene.coefficients.expression)
+            reprojected = view(shape[result.landmark_vertices], scene.pose, scene.camera).xy
+        draw_landmarks(out, window.points(reprojected), RED, r)
+        if scene is None:
+            draw_legend(out, r)
     return out
 
 
-def _crop(image: np.ndarray, box: FaceBox, margin: float = 1.8) -> np.ndarray:
+def _crop_box(shape: tuple[int, int], box: FaceBox, margin: float = 1.8) -> tuple[int, ...]:
+    """(x0, y0, x1, y1): a square ``margin`` times the face box's side, within the photo."""
     side = margin * max(box.width, box.height)
     x0 = int(max(0, box.x + box.width / 2 - side / 2))
     y0 = int(max(0, box.y + box.height / 2 - side / 2))
-    x1 = int(min(image.shape[1], x0 + side))
-    y1 = int(min(image.shape[0], y0 + side))
-    return image[y0:y1, x0:x1]
+    x1 = int(min(shape[1], x0 + side))
+    y1 = int(min(shape[0], y0 + side))
+    return x0, y0, x1, y1
 
 
 def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) -> np.ndarray:
-    """The model over the photo's face at the start and after each stage (like Fig 6.5)."""
+    """The model over the photo's face at the start and after each stage (like Fig 6.5),
+    each panel rendered at PANEL_SIZE px."""
+    x0, y0, x1, y1 = _crop_box(photo.shape[:2], result.face_box)
+    window = ImageWindow(x0, y0, x1, y1, PANEL_SIZE / max(x1 - x0, y1 - y0))
     panels = []
     for stage in result.stages:
-        panel = _crop(overlay(photo, model, result, scene=stage.scene), result.face_box)
-        panel = cv2.resize(panel, (192, 192), interpolation=cv2.INTER_AREA)
+        panel = overlay(photo, model, result, scene=stage.scene, window=window)
+        if panel.shape[:2] != (PANEL_SIZE, PANEL_SIZE):  # a crop cut by the photo's border
+            panel = cv2.resize(panel, (PANEL_SIZE, PANEL_SIZE), interpolation=cv2.INTER_AREA)
         outlined_text(panel, stage.name, (6, 18), 0.55)
         panels.append(panel)
     return np.concatenate(panels, axis=1)
