@@ -1,4 +1,7 @@
 import csv
+import subprocess
+import sys
+import textwrap
 
 import cv2
 import numpy as np
@@ -8,10 +11,22 @@ from PIL import Image
 from faceset.errors import FacesetError
 from faceset.image.detect import find_face, parse_face_box
 from faceset.image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi
-from faceset.image.io import ImageError, read_image
-from faceset.image.landmarks import eye_alignment, read_landmarks, write_landmarks
+from faceset.image.io import MAX_PIXELS, DownscaledWarning, ImageError, read_image
+from faceset.image.landmarks import (
+    eye_alignment,
+    inter_ocular,
+    predict_landmarks,
+    read_landmarks,
+    write_landmarks,
+)
 from faceset.image.preprocess import anisotropic_diffusion
 from faceset.image.sheet import contact_sheet
+from faceset.image.working import (
+    WORKING_SIDE,
+    find_face_working,
+    landmarks_working,
+    working_copy,
+)
 from faceset.scene import ColourTransform
 
 from .conftest import shared_dir
@@ -55,6 +70,119 @@ def test_unreadable_files(tmp_path, content, message):
         read_image(path)
 
 
+def test_a_folder_named_like_a_photo_says_it_is_a_folder(tmp_path):
+    (tmp_path / "photo.jpg").mkdir()
+    with pytest.raises(ImageError, match="is a folder"):
+        read_image(tmp_path / "photo.jpg")
+
+
+def test_photos_above_the_kept_size_are_downscaled_with_a_warning(tmp_path):
+    side = int((MAX_PIXELS * 1.5) ** 0.5)  # 1.5 times the pixels kept
+    image = np.zeros((side, side // 2 * 2, 3), np.uint8)
+    image[:, : side // 2] = 200  # left half bright: the layout survives the downscale
+    Image.fromarray(image).save(tmp_path / "big.png")
+    with pytest.warns(DownscaledWarning, match="downscaled to"):
+        out = read_image(tmp_path / "big.png")
+    assert out.shape[0] * out.shape[1] <= MAX_PIXELS
+    assert abs(out.shape[1] / out.shape[0] - image.shape[1] / image.shape[0]) < 1e-3
+    half = out.shape[1] // 2
+    assert out[:, : half - 2].min() == 200 and out[:, half + 2 :].max() == 0
+
+
+def _astronaut_canvas(width: int, height: int, face_side: int) -> np.ndarray:
+    """A mostly flat canvas with skimage's astronaut (a frontal face) scaled to face_side."""
+    from skimage import data
+
+    canvas = np.full((height, width, 3), 128, np.uint8)
+    face = cv2.resize(data.astronaut(), (face_side, face_side), interpolation=cv2.INTER_CUBIC)
+    y, x = (height - face_side) // 2, (width - face_side) // 2
+    canvas[y : y + face_side, x : x + face_side] = face
+    return canvas
+
+
+MEMORY_PROBE = textwrap.dedent(
+    """
+    import resource, sys
+    limit = int(sys.argv[2])
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    import warnings
+    from faceset.errors import FacesetError
+    from faceset.image.io import read_image
+    from faceset.image.working import find_face_working, landmarks_working
+    warnings.simplefilter("ignore")
+    try:
+        rgb = read_image(sys.argv[1])
+        box = find_face_working(rgb).box
+        marks = landmarks_working(rgb, box)
+        print(f"ok {rgb.shape[1]}x{rgb.shape[0]} {box.x:.0f} {box.y:.0f} {box.width:.0f}")
+    except FacesetError as exc:
+        print(f"error: {exc}")
+        sys.exit(1)
+    """
+)
+
+
+@pytest.mark.parametrize("width, height, fmt", [(4000, 3000, "jpg"), (7000, 7000, "png")])
+def test_large_photos_read_and_detect_within_two_gigabytes(tmp_path, width, height, fmt):
+    """12 MP and 49 MP photos are read and searched in a process whose address space is
+    limited to 2 GB (the detector on the full 12 MP photo alone needed more than 10 GB)."""
+    face_side = height // 3
+    path = tmp_path / f"big.{fmt}"
+    Image.fromarray(_astronaut_canvas(width, height, face_side)).save(path)
+    run = subprocess.run(
+        [sys.executable, "-c", MEMORY_PROBE, str(path), str(2 * 2**30)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    lines = run.stdout.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ok "), run.stdout + run.stderr
+    kept_w, kept_h, x, y, box_w = [int(v) for v in lines[0].split()[1].split("x")] + [
+        float(v) for v in lines[0].split()[2:]
+    ]
+    scale = kept_w / width
+    assert kept_w * kept_h <= MAX_PIXELS and abs(kept_h - height * scale) < 2
+    # the box lies on the astronaut's face, in the (kept) photo's pixels
+    face_x0, face_y0 = (width - face_side) // 2 * scale, (height - face_side) // 2 * scale
+    assert face_x0 < x < face_x0 + face_side * scale
+    assert face_y0 < y < face_y0 + face_side * scale
+    assert 0.15 * face_side * scale < box_w < face_side * scale
+
+
+def test_working_copy_bounds_the_longest_side():
+    small, scale = working_copy(np.zeros((3000, 4000, 3), np.uint8))
+    assert small.shape == (768, 1024, 3) and scale == WORKING_SIDE / 4000
+    same, one = working_copy(np.zeros((300, 400, 3), np.uint8))
+    assert same.shape == (300, 400, 3) and one == 1.0
+
+
+def _iou(a, b) -> float:
+    x0, y0 = max(a.x, b.x), max(a.y, b.y)
+    x1, y1 = min(a.x + a.width, b.x + b.width), min(a.y + a.height, b.y + b.height)
+    inter = max(x1 - x0, 0) * max(y1 - y0, 0)
+    return inter / (a.area + b.area - inter)
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared/data/photos-dev")
+@pytest.mark.parametrize("name", ["person01/img2.jpg", "person01/img7.jpg", "person02/img54.jpg"])
+def test_working_size_detection_matches_full_resolution(name):
+    """Photos larger than the working size: the box found on the working copy overlaps the
+    full-resolution one, the landmarks from one box are the full-resolution landmarks
+    exactly (they are predicted on a crop at full resolution), and those from the working
+    box differ from the full-resolution ones by a small fraction of the eye distance."""
+    rgb = read_image(shared_dir() / "data/photos-dev" / name)
+    assert max(rgb.shape[:2]) > WORKING_SIDE
+    full_box = find_face(rgb).box
+    full_marks = predict_landmarks(rgb, full_box)
+    np.testing.assert_allclose(landmarks_working(rgb, full_box), full_marks, atol=1e-9)
+    box = find_face_working(rgb).box
+    assert _iou(box, full_box) > 0.75
+    marks = landmarks_working(rgb, box)
+    difference = np.linalg.norm(marks - full_marks, axis=1).mean() / inter_ocular(full_marks)
+    assert difference < 0.015
+
+
 def test_tiny_and_huge_images(tmp_path):
     Image.fromarray(np.zeros((1, 1, 3), np.uint8)).save(tmp_path / "one.png")
     with pytest.raises(ImageError, match="at least 32"):
@@ -73,7 +201,7 @@ def test_bad_inputs_behave_as_expected():
         path = folder / row["file"]
         try:
             rgb = read_image(path)
-            find_face(rgb)
+            find_face_working(rgb)
             outcome = "ok"
         except FacesetError as exc:
             assert "\n" not in str(exc)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -550,9 +551,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _print_note(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings meant for the user (a photo downscaled on reading, an implausible fit) as
+    one ``faceset: note:`` line each; others as Python prints them."""
+    from .errors import FacesetWarning
+
+    if issubclass(category, FacesetWarning):
+        print(f"faceset: note: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.showwarning = _print_note
     try:
         return args.func(args)
     except (FacesetError, ParameterError) as exc:

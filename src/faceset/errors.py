@@ -19,3 +19,7 @@ class ModelFormatError(FacesetError):
 
 class ParameterError(FacesetError):
     """A parameter value is outside its allowed range."""
+
+
+class FacesetWarning(UserWarning):
+    """Something the user should know about a run that still goes on (printed as a note)."""

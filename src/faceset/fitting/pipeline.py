@@ -34,11 +34,11 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.projection import default_focal, view
-from ..image.detect import FaceBox, find_face
+from ..image.detect import FaceBox
 from ..image.io import check_image, read_image
-from ..image.landmarks import inter_ocular, predict_landmarks
-from ..image.mesh import mesh_landmarks
+from ..image.landmarks import inter_ocular
 from ..image.preprocess import DEFAULT_ITERATIONS
+from ..image.working import find_face_working, landmarks_working, mesh_landmarks_working
 from ..model.morphable import MorphableModel
 from ..scene import Camera, Coefficients, ColourTransform, Lighting, Pose, Scene
 from . import appearance as ap
@@ -315,20 +315,22 @@ class Fitter:
             box = FaceBox(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], "landmarks")
             source = "mediapipe" if landmarks_source == "mediapipe" else "file"
         else:
-            detection = find_face(rgb, options.detector, options.face_index, options.face_box)
+            detection = find_face_working(
+                rgb, options.detector, options.face_index, options.face_box
+            )
             if detection.message:
                 messages.append(detection.message)
             box = detection.box
             landmarks, source = None, "dlib"
             if options.landmarker == "mediapipe":
-                landmarks, source = mesh_landmarks(rgb, box), "mediapipe"
+                landmarks, source = mesh_landmarks_working(rgb, box), "mediapipe"
                 if landmarks is None:
                     messages.append(
                         "MediaPipe's face mesh found no face in the box: dlib's landmarks instead"
                     )
                     source = "dlib"
             if landmarks is None:
-                landmarks = predict_landmarks(rgb, box)
+                landmarks = landmarks_working(rgb, box)
         matcher = self.mesh_markup if source == "mediapipe" else self.matcher
         detect_seconds = time.perf_counter() - t0
 

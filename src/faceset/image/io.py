@@ -1,10 +1,12 @@
 """Reading and writing images: RGB uint8 at the edges, atomic writes.
 
 Reading goes through Pillow, which reads the header before decoding: an image that declares
-more than ``MAX_PIXELS`` is refused before any memory is spent on it (decompression bombs),
-EXIF orientation is applied (a sideways phone photo comes out upright), and grayscale, 16-bit,
-palette, CMYK and alpha images all become 8-bit RGB (alpha composited over white). OpenCV's
-BGR order is converted once, here, when writing.
+more than ``MAX_DECODE_PIXELS`` is refused before any memory is spent on it (decompression
+bombs); one above ``MAX_PIXELS`` is decoded (a JPEG at a reduced scale straight from its DCT
+coefficients, Pillow's ``draft``) and downscaled to ``MAX_PIXELS`` with a
+:class:`DownscaledWarning`, not refused. EXIF orientation is applied (a sideways phone photo
+comes out upright), and grayscale, 16-bit, palette, CMYK and alpha images all become 8-bit RGB
+(alpha composited over white). OpenCV's BGR order is converted once, here, when writing.
 """
 
 from __future__ import annotations
@@ -15,17 +17,41 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from PIL import Image, ImageOps, UnidentifiedImageError
+from PIL import Image, UnidentifiedImageError
 
 from ..atomic import atomic_path
-from ..errors import FacesetError
+from ..errors import FacesetError, FacesetWarning
 
-MAX_PIXELS = 50_000_000
+MAX_PIXELS = 24_000_000  # kept at most (6000 x 4000); larger photos are downscaled to it
+MAX_DECODE_PIXELS = 120_000_000  # declared by the header at most; larger ones are refused
 MIN_SIDE = 32
+# EXIF Orientation -> the transpose that makes the image upright (as ImageOps.exif_transpose)
+_UPRIGHT = {
+    2: Image.Transpose.FLIP_LEFT_RIGHT,
+    3: Image.Transpose.ROTATE_180,
+    4: Image.Transpose.FLIP_TOP_BOTTOM,
+    5: Image.Transpose.TRANSPOSE,
+    6: Image.Transpose.ROTATE_270,
+    7: Image.Transpose.TRANSVERSE,
+    8: Image.Transpose.ROTATE_90,
+}
 
 
 class ImageError(FacesetError):
     """An input image cannot be used (unreadable, not an image, too small or too large)."""
+
+
+class DownscaledWarning(FacesetWarning):
+    """A photo above ``MAX_PIXELS`` was downscaled on reading (the message says from what)."""
+
+
+def kept_size(width: int, height: int) -> tuple[int, int]:
+    """The size a ``width`` x ``height`` image is kept at: itself up to ``MAX_PIXELS``, else
+    scaled by sqrt(MAX_PIXELS / (width height)), the aspect ratio kept."""
+    if width * height <= MAX_PIXELS:
+        return width, height
+    scale = (MAX_PIXELS / (width * height)) ** 0.5
+    return max(1, int(width * scale)), max(1, int(height * scale))
 
 
 def _to_rgb(image: Image.Image) -> np.ndarray:
@@ -47,36 +73,67 @@ def _to_rgb(image: Image.Image) -> np.ndarray:
     return np.asarray(image.convert("RGB"))
 
 
+def _decode_bounded(image: Image.Image, path: Path) -> Image.Image:
+    """Decode an opened image whose header declares at most ``MAX_DECODE_PIXELS``, upright
+    and no larger than ``MAX_PIXELS`` (with a :class:`DownscaledWarning` when shrunk)."""
+    width, height = image.size
+    orientation = image.getexif().get(0x0112, 1)
+    target = kept_size(width, height)
+    if target != (width, height):
+        if image.format == "JPEG":
+            image.draft("RGB", target)  # decodes at 1/2, 1/4 or 1/8 scale, no smaller
+        image.load()
+        if image.mode.startswith("I;16"):
+            image = image.convert("I")
+        image = image.resize(target, Image.Resampling.BOX, reducing_gap=2.0)
+        warnings.warn(
+            f"{path.name}: {width}x{height} pixels ({width * height / 1e6:.0f} MP) is above "
+            f"the {MAX_PIXELS / 1e6:.0f} MP kept; downscaled to {target[0]}x{target[1]}",
+            DownscaledWarning,
+            stacklevel=3,
+        )
+    else:
+        image.load()
+    if orientation in _UPRIGHT:
+        image = image.transpose(_UPRIGHT[orientation])
+    return image
+
+
 def read_image(path: str | os.PathLike) -> np.ndarray:
-    """An image file as upright RGB uint8 (H, W, 3); a clear :class:`ImageError` otherwise."""
+    """An image file as upright RGB uint8 (H, W, 3), at most ``MAX_PIXELS``; a clear
+    :class:`ImageError` otherwise. The header's size is checked before anything is decoded."""
     path = Path(path)
+    if path.is_dir():
+        raise ImageError(f"{path}: is a folder, not an image file")
     if not path.is_file():
         raise ImageError(f"{path}: no such file")
     if path.stat().st_size == 0:
         raise ImageError(f"{path}: the file is empty")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            # the size is checked below against MAX_DECODE_PIXELS; Pillow's own bound (an
+            # error at twice Image.MAX_IMAGE_PIXELS) stays as a second guard
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             with Image.open(path) as image:
                 width, height = image.size
-                if width * height > MAX_PIXELS:
+                if width * height > MAX_DECODE_PIXELS:
                     raise ImageError(
                         f"{path}: the image declares {width}x{height} pixels "
                         f"({width * height / 1e6:.0f} MP), more than the "
-                        f"{MAX_PIXELS / 1e6:.0f} MP limit; downscale it first"
+                        f"{MAX_DECODE_PIXELS / 1e6:.0f} MP faceset decodes; downscale it first"
                     )
-                image.load()
-                upright = ImageOps.exif_transpose(image)
-                rgb = _to_rgb(upright)
+                rgb = _to_rgb(_decode_bounded(image, path))
     except ImageError:
         raise
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+    except Image.DecompressionBombError:
         raise ImageError(
             f"{path}: the image declares too many pixels to decode safely (over "
-            f"{MAX_PIXELS / 1e6:.0f} MP); downscale it first"
+            f"{MAX_DECODE_PIXELS / 1e6:.0f} MP); downscale it first"
         ) from None
     except UnidentifiedImageError:
         raise ImageError(f"{path}: not an image in a format faceset can read") from None
+    except MemoryError:
+        raise ImageError(f"{path}: not enough memory to decode the image") from None
     except (OSError, ValueError, SyntaxError) as exc:
         raise ImageError(f"{path}: cannot decode the image ({exc}); is it truncated?") from None
     return check_image(rgb, str(path))

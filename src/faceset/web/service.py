@@ -18,9 +18,10 @@ from ..dataset.chunk import meshed_photo, view_scene
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import PRESETS, View
 from ..errors import FacesetError, ParameterError
-from ..image.detect import FaceBox, NoFaceError, find_face
+from ..image.detect import FaceBox, NoFaceError
 from ..image.io import encode_image, read_image, write_image
-from ..image.landmarks import predict_landmarks, read_landmarks, write_landmarks
+from ..image.landmarks import read_landmarks, write_landmarks
+from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
 from ..render import MeshRenderer
 from .store import DataStore, NotFoundError, new_id
@@ -88,7 +89,7 @@ class Service:
         if not 0 <= index < len(record["faces"]):
             raise ParameterError(f"face {index}: the photo has {len(record['faces'])} face(s)")
         box = FaceBox(**record["faces"][index])
-        marks = predict_landmarks(read_image(self.image_path(photo_id)), box)
+        marks = landmarks_working(read_image(self.image_path(photo_id)), box)
         record.update(face=index, landmarks=np.round(marks, 2).tolist(), message=None)
         if len(record["faces"]) > 1:
             record["message"] = (
@@ -381,6 +382,6 @@ class Service:
 def _faces(rgb: np.ndarray):
     """Every face found (largest first), with the fit's fallbacks for tight crops."""
     try:
-        return list(find_face(rgb).candidates)
+        return list(find_face_working(rgb).candidates)
     except NoFaceError:
         return []
