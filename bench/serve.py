@@ -25,8 +25,10 @@ def main() -> None:
     from faceset.image.io import encode_image
     from faceset.model.store import load_model
     from faceset.web.app import create_app
+    from faceset.web.guard import TOKEN_HEADER
 
-    client = TestClient(create_app(tempfile.mkdtemp(), load_model()))
+    app = create_app(tempfile.mkdtemp(), load_model())
+    client = TestClient(app, base_url="http://127.0.0.1", headers={TOKEN_HEADER: app.state.token})
     photo = client.post(
         "/api/photos", files={"file": ("astronaut.png", encode_image(skimage.data.astronaut()))}
     )

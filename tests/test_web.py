@@ -22,6 +22,7 @@ from faceset.image.landmarks import write_landmarks  # noqa: E402
 from faceset.scene import Pose  # noqa: E402
 from faceset.web import service as service_module  # noqa: E402
 from faceset.web.app import create_app  # noqa: E402
+from faceset.web.guard import TOKEN_HEADER  # noqa: E402
 
 from .synthetic_faces import synthetic_photo  # noqa: E402
 
@@ -40,9 +41,16 @@ def photo(synthetic):
     )
 
 
+def api_client(app, **headers) -> TestClient:
+    """A client as the page is one: at the served address, with the session token."""
+    return TestClient(
+        app, base_url="http://127.0.0.1:8000", headers={TOKEN_HEADER: app.state.token, **headers}
+    )
+
+
 @pytest.fixture()
 def client(tmp_path, synthetic):
-    return TestClient(create_app(tmp_path / "data", synthetic))
+    return api_client(create_app(tmp_path / "data", synthetic))
 
 
 def wait(client, job_id, timeout=120):
@@ -172,7 +180,7 @@ def test_no_route_serves_a_path_from_the_request(client, tmp_path):
 
 def test_a_restart_keeps_finished_work_and_marks_running_jobs(tmp_path, synthetic, photo):
     data = tmp_path / "data"
-    first = TestClient(create_app(data, synthetic))
+    first = api_client(create_app(data, synthetic))
     record = upload(first, photo, tmp_path)
     store = first.app.state.service.store
     from faceset.dataset.spec import DatasetSpec
@@ -190,7 +198,7 @@ def test_a_restart_keeps_finished_work_and_marks_running_jobs(tmp_path, syntheti
             "spec": DatasetSpec.parse(SMALL_SPEC).data,
         }
     )
-    second = TestClient(create_app(data, synthetic))
+    second = api_client(create_app(data, synthetic))
     assert second.get(f"/api/photos/{record['id']}").json()["landmarks"] is not None
     job = second.get("/api/jobs/" + "f" * 32).json()
     assert job["status"] == "interrupted" and "resume" in job["error"]

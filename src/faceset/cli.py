@@ -295,7 +295,7 @@ def _cmd_serve(args) -> int:
         print(
             f"faceset: note: serving on {args.host}: reachable from other machines", file=sys.stderr
         )
-    app = create_app(args.data, load_model(args.model))
+    app = create_app(args.data, load_model(args.model), host=args.host)
     print(f"faceset: open http://{args.host}:{args.port}/ (data in {args.data})")
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +38,32 @@ EXTRA_OUTPUTS = ("mask", "depth", "normals")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
 MAX_FITS = 16
+# Bounds on the work a spec asks for, checked before any view is made or any work starts.
+MAX_SPEC_BYTES = 1_000_000  # a spec file
+MAX_SPEC_NODES = 100_000  # values in a spec, YAML aliases expanded (an alias bomb is refused)
+MAX_IMAGES = 200_000  # images per identity (views x jitter x expressions)
+MAX_RENDER_SIDE = 4096  # size x supersample: the side of the image rendered before shrinking
+MAX_TOTAL_PIXELS = 40_000_000_000  # images x size^2 of one identity
+MAX_SHOWN = 40  # characters of a user's value shown in a message
+# The ranges of the numeric options of the spec's fit mapping (FitOptions' fields): (low,
+# high, whole number, null allowed). Every other key is handed to FitOptions, which checks it.
+FIT_RANGES = {
+    "diffusion": (0, 200, True, False),
+    "shape_modes": (0, 1000, True, False),
+    "population": (4, 1000, True, False),
+    "generations": (1, 10_000, True, False),
+    "f": (0.0, 2.0, False, False),
+    "cr": (0.0, 1.0, False, False),
+    "time_budget": (0.001, 86_400.0, False, True),
+    "contour_iterations": (0, 200, True, False),
+    "focal": (0.001, 1e6, False, True),
+    "work_size": (32, 512, True, False),
+    "seed": (0, 2**32 - 1, True, False),
+    "face_index": (0, 1000, True, True),
+    "ambient_share": (0.0, 1.0, False, True),
+}
+FIT_STRINGS = ("detector", "landmarker", "optimizer", "projection", "strategy", "texture")
+DEGRADE_RANGES = {"blur": (0.0, 64.0), "noise": (0.0, 1.0), "downscale": (1.0, 64.0)}
 
 DEFAULTS: dict = {
     "size": 128,
@@ -86,29 +113,109 @@ DEFAULTS: dict = {
 }
 
 
+def show(value) -> str:
+    """A user's value for a message: its repr, cut to ``MAX_SHOWN`` characters (a huge
+    value is never echoed, nor walked: containers are shown by their type and length)."""
+    if isinstance(value, dict | list | tuple):
+        return f"a {type(value).__name__} of {len(value)} items"
+    if isinstance(value, str) and len(value) > MAX_SHOWN:
+        return repr(value[:MAX_SHOWN]) + f"... ({len(value)} characters)"
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN] + "..."
+
+
+class _SpecLoader(yaml.SafeLoader):
+    """YAML's safe loader refusing duplicate keys (which would silently take the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+            except TypeError:
+                raise ParameterError("spec: a key that is not a plain value") from None
+            if duplicate:
+                line = key_node.start_mark.line + 1
+                raise ParameterError(f"spec: duplicate key {show(key)} (line {line})")
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def _no_duplicate_keys(pairs):
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise ParameterError(f"spec: duplicate key {show(key)}")
+        out[key] = value
+    return out
+
+
+def count_nodes(data, limit: int = MAX_SPEC_NODES) -> int:
+    """The values in ``data`` counted as if every shared reference (a YAML alias) were
+    written out, stopping past ``limit``: an alias bomb is a few hundred bytes that expand
+    to billions of values, and walking it whole is the attack."""
+    count, stack = 0, [data]
+    while stack:
+        item = stack.pop()
+        count += 1
+        if count > limit:
+            return count
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
+    return count
+
+
+def parse_spec_text(text: str, suffix: str = ".yaml"):
+    """What a YAML (or, for ``suffix`` .json, JSON) spec text holds, not yet validated:
+    bounded in size and in expanded values, duplicate keys refused."""
+    if len(text) > MAX_SPEC_BYTES:
+        raise ParameterError(f"spec: the file is larger than {MAX_SPEC_BYTES // 1000} kB")
+    text = text.removeprefix("\ufeff")  # a byte-order mark, as some editors save
+    try:
+        if suffix.lower() == ".json":
+            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
+        else:
+            data = yaml.load(text, Loader=_SpecLoader)  # noqa: S506  (a safe loader)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ParameterError(f"spec does not parse: {first[:200]}") from None
+    except RecursionError:
+        raise ParameterError("spec: nested too deeply") from None
+    if count_nodes(data) > MAX_SPEC_NODES:
+        raise ParameterError(
+            f"spec: more than {MAX_SPEC_NODES} values once its YAML aliases are expanded"
+        )
+    return data
+
+
 def read_spec_file(path: str | Path) -> dict | None:
     """The mapping a YAML or JSON spec file holds, as written (not yet validated)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        if path.stat().st_size > MAX_SPEC_BYTES:
+            raise ParameterError(f"spec {path}: larger than {MAX_SPEC_BYTES // 1000} kB")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ParameterError(f"cannot read spec {path}: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise ParameterError(f"spec {path} is not a text file") from None
     try:
-        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        first = str(exc).splitlines()[0]
-        raise ParameterError(f"spec {path} does not parse: {first}") from None
+        return parse_spec_text(text, path.suffix)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
 
 
 def _check_keys(data, defaults: dict, where: str) -> dict:
     if not isinstance(data, dict):
         raise ParameterError(f"spec: {where or 'the spec'} must be a mapping")
-    unknown = sorted(set(data) - set(defaults))
+    unknown = sorted((k for k in data if k not in defaults), key=str)
     if unknown:
         raise ParameterError(
-            f"spec: unknown key {(where + '.' if where else '') + unknown[0]!r}"
+            f"spec: unknown key {show((where + '.' if where else '') + str(unknown[0]))}"
             f" (expected one of {', '.join(defaults)})"
         )
     return data
@@ -131,29 +238,128 @@ def _is_range(value) -> bool:
     return isinstance(value, dict) and {"min", "max"} <= set(value)
 
 
+def _is_number(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+
+
 def _int(value, what: str, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
-        raise ParameterError(f"spec: {what} must be a whole number, got {value!r}")
+    if not _is_number(value) or value != int(value):
+        raise ParameterError(f"spec: {what} must be a whole number, got {show(value)}")
     if not lo <= value <= hi:
-        raise ParameterError(f"spec: {what} must be in [{lo}, {hi}], got {value}")
+        raise ParameterError(f"spec: {what} must be in [{lo}, {hi}], got {show(value)}")
     return int(value)
 
 
 def _number_or(value, what: str, lo: float, hi: float, keyword: str | None) -> None:
     """Refuse ``value`` unless it is a number in [lo, hi] or ``keyword`` (None: null)."""
-    if (value is None) if keyword is None else (value == keyword):
+    if (value is None) if keyword is None else (isinstance(value, str) and value == keyword):
         return
-    if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
+    if not _is_number(value) or not lo <= value <= hi:
         other = "null" if keyword is None else repr(keyword)
         raise ParameterError(
-            f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, got {value!r}"
+            f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, got {show(value)}"
         )
 
 
 def _choice(value, what: str, choices) -> str:
-    if value not in choices:
-        raise ParameterError(f"spec: {what} must be one of {', '.join(choices)}, got {value!r}")
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(f"spec: {what} must be one of {', '.join(choices)}, got {show(value)}")
     return value
+
+
+def _range(item, what: str, lo: float, hi: float) -> None:
+    """Refuse a fixed value or a [low, high] range (a degradation, a random range) that
+    leaves [lo, hi]."""
+    parts = (
+        [item.get("min"), item.get("max")]
+        if isinstance(item, dict)
+        else (item if isinstance(item, list | tuple) else [item])
+    )
+    for part in parts:
+        if not _is_number(part):
+            raise ParameterError(f"spec: {what} must be finite numbers, got {show(part)}")
+        if not lo <= part <= hi:
+            raise ParameterError(f"spec: {what} must lie within [{lo:g}, {hi:g}], got {part:g}")
+
+
+def _count_values(item, what: str) -> int:
+    """How many grid values ``item`` (see views.values) gives, without making them."""
+    if isinstance(item, dict):
+        lo, hi = item.get("min"), item.get("max")
+        step = item.get("step", 1.0 if lo == hi else None)
+        if step is None and _is_number(lo) and _is_number(hi):
+            step = hi - lo
+        for name, value in (("min", lo), ("max", hi), ("step", step)):
+            if not _is_number(value):
+                raise ParameterError(f"spec: {what} {name} must be a finite number")
+        _range([lo, hi], what, -360.0, 360.0)
+        if step <= 0 or hi < lo:
+            return 1  # views.values says what is wrong
+        return int(math.floor((hi - lo) / step + 1e-9)) + 1
+    if isinstance(item, list | tuple):
+        return max(1, len(item))
+    return 1
+
+
+def _check_work(merged: dict) -> None:
+    """The images, pixels and memory a spec asks for, within bounds (before any view is
+    made): one line naming the keys and the limit."""
+    poses, lights, rnd, jitter = (
+        merged["poses"],
+        merged["lights"],
+        merged["random"],
+        merged["jitter"],
+    )
+    expressions = merged["expressions"]
+    n_expressions = len(expressions) if isinstance(expressions, list) else 1
+    n_jitter = 1 + _int(jitter["count"], "jitter.count", 0, 1000)
+    views = merged["views"]
+    if views is not None:
+        if not isinstance(views, list) or not views:
+            raise ParameterError("spec: views must be a non-empty list of rows")
+        for i, row in enumerate(views):
+            if not isinstance(row, dict):
+                raise ParameterError(
+                    f"spec: views[{i}] must be a mapping of column: value, got {show(row)}"
+                )
+        base, keys = len(views), "views"
+    else:
+        grid = 1
+        for key, item in (
+            ("poses.yaw", poses["yaw"]),
+            ("poses.pitch", poses["pitch"]),
+            ("poses.roll", poses["roll"]),
+            ("lights.azimuth", lights["azimuth"]),
+            ("lights.elevation", lights["elevation"]),
+        ):
+            grid *= _count_values(item, key)
+            if grid > MAX_IMAGES:
+                raise ParameterError(
+                    f"spec: the pose and light grid (up to {key}) has more than {MAX_IMAGES} "
+                    "views; use larger steps"
+                )
+        count = _int(rnd["count"], "random.count", 0, MAX_IMAGES)
+        for key in ("yaw", "pitch", "roll", "azimuth", "elevation"):
+            _range(rnd[key], f"random.{key}", -360.0, 360.0)
+        base, keys = grid + count, "the grid and random.count"
+    images = base * n_jitter * n_expressions
+    if images > MAX_IMAGES:
+        raise ParameterError(
+            f"spec: {keys} x jitter.count x expressions make {images} images per identity, "
+            f"more than the {MAX_IMAGES} limit"
+        )
+    size = _int(merged["size"], "size", 16, MAX_RENDER_SIDE)
+    supersample = _int(merged["supersample"], "supersample", 1, 4)
+    if size * supersample > MAX_RENDER_SIDE:
+        raise ParameterError(
+            f"spec: size x supersample is {size * supersample} pixels a side, more than the "
+            f"{MAX_RENDER_SIDE} limit (lower supersample)"
+        )
+    if images * size * size > MAX_TOTAL_PIXELS:
+        raise ParameterError(
+            f"spec: {images} images of size {size} are more than {MAX_TOTAL_PIXELS:.0e} "
+            "pixels per identity"
+        )
 
 
 @dataclass(frozen=True)
@@ -169,6 +375,10 @@ class Degradation:
 
     @classmethod
     def parse(cls, data: dict) -> Degradation:
+        for key, (lo, hi) in DEGRADE_RANGES.items():
+            _range(data[key], f"degrade.{key}", lo, hi)
+        if data["jpeg"] is not None:
+            _range(data["jpeg"], "degrade.jpeg", 1, 100)
         blur, noise = span(data["blur"], "degrade.blur"), span(data["noise"], "degrade.noise")
         jpeg = None if data["jpeg"] is None else span(data["jpeg"], "degrade.jpeg")
         downscale = span(data["downscale"], "degrade.downscale")
@@ -199,8 +409,11 @@ class DatasetSpec:
     @classmethod
     def parse(cls, data: dict | None = None) -> DatasetSpec:
         """Validate ``data`` (a partial spec) and complete it with the defaults."""
+        if data is not None and count_nodes(data) > MAX_SPEC_NODES:
+            raise ParameterError(f"spec: more than {MAX_SPEC_NODES} values")
         merged = _merge(data or {}, DEFAULTS)
         spec = cls(merged)
+        _check_work(merged)  # the amount of work first, before any view is made
         spec.views()  # every view-making key is checked here
         spec.degradation  # noqa: B018  (validates)
         _int(merged["size"], "size", 16, 4096)
@@ -229,15 +442,14 @@ class DatasetSpec:
         if camera["projection"] is not None:
             _choice(camera["projection"], "camera.projection", PROJECTIONS)
         distance = camera["distance"]
-        if distance is not None and not (isinstance(distance, int | float) and distance > 0):
-            raise ParameterError(f"spec: camera.distance must be positive cm, got {distance!r}")
+        _number_or(distance, "camera.distance (cm)", 1, 100_000, None)
         background = merged["background"]
         _choice(background["type"], "background.type", BACKGROUNDS)
         colour = background["colour"]
         if not (
             isinstance(colour, list | tuple)
             and len(colour) == 3
-            and all(isinstance(c, int | float) and 0 <= c <= 1 for c in colour)
+            and all(_is_number(c) and 0 <= c <= 1 for c in colour)
         ):
             raise ParameterError("spec: background.colour must be [r, g, b] within [0, 1]")
         if not isinstance(background["relit"], bool):
@@ -252,8 +464,8 @@ class DatasetSpec:
             )
         if background["type"] == "folder":
             folder = background["folder"]
-            if not folder or not Path(folder).is_dir():
-                raise ParameterError(f"spec: background.folder {folder!r} is not a folder")
+            if not isinstance(folder, str) or not folder or not Path(folder).is_dir():
+                raise ParameterError(f"spec: background.folder {show(folder)} is not a folder")
         outputs = merged["outputs"]
         if not isinstance(outputs, list):
             raise ParameterError("spec: outputs must be a list (mask, depth, normals)")
@@ -298,9 +510,11 @@ class DatasetSpec:
         if d["views"] is not None:
             if not isinstance(d["views"], list) or not d["views"]:
                 raise ParameterError("spec: views must be a non-empty list of rows")
+            for i, row in enumerate(d["views"]):
+                if not isinstance(row, dict):
+                    raise ParameterError(f"spec: views[{i}] must be a mapping, got {show(row)}")
             return [
-                view_from_row(dict(row) if isinstance(row, dict) else {}, f"spec views[{i}]")
-                for i, row in enumerate(d["views"])
+                view_from_row(dict(row), f"spec views[{i}]") for i, row in enumerate(d["views"])
             ]
         poses, lights, rnd = d["poses"], d["lights"], d["random"]
         views = grid_views(
@@ -310,7 +524,7 @@ class DatasetSpec:
             values(lights["azimuth"], "lights.azimuth"),
             values(lights["elevation"], "lights.elevation"),
         )
-        count = _int(rnd["count"], "random.count", 0, 10_000_000)
+        count = _int(rnd["count"], "random.count", 0, MAX_IMAGES)
         if count:
             ranges = {
                 "yaw": span(rnd["yaw"], "random.yaw"),
@@ -327,8 +541,8 @@ class DatasetSpec:
         jitter = self.data["jitter"]
         count = _int(jitter["count"], "jitter.count", 0, 1000)
         degrees = jitter["degrees"]
-        if not isinstance(degrees, int | float) or not 0 <= degrees <= 45:
-            raise ParameterError(f"spec: jitter.degrees must be in [0, 45], got {degrees!r}")
+        if not _is_number(degrees) or not 0 <= degrees <= 45:
+            raise ParameterError(f"spec: jitter.degrees must be in [0, 45], got {show(degrees)}")
         views = jittered(self.base_views(), count, float(degrees), self.data["seed"])
         return with_expressions(views, self.expressions)
 
@@ -338,10 +552,31 @@ class DatasetSpec:
         from ..fitting.pipeline import FitOptions
 
         fit = dict(self.data["fit"])
+        _check_fit_values(fit)
         method = _choice(fit.pop("texture", "projection"), "fit.texture", ("projection", "mls"))
         size = _int(fit.pop("texture_size", 512), "fit.texture_size", 64, 4096)
         try:
             options = FitOptions(**fit)
-        except TypeError as exc:
-            raise ParameterError(f"spec: fit: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"spec: fit: {str(exc)[:200]}") from None
         return options, method, size
+
+
+def _check_fit_values(fit: dict) -> None:
+    """The spec's fit mapping: every numeric option within ``FIT_RANGES``, every named one a
+    short string, before FitOptions sees them."""
+    for key, value in fit.items():
+        if not isinstance(key, str):
+            raise ParameterError(f"spec: fit: an option name must be text, got {show(key)}")
+        if key in FIT_RANGES:
+            lo, hi, whole, nullable = FIT_RANGES[key]
+            if value is None and nullable:
+                continue
+            if whole:
+                _int(value, f"fit.{key}", lo, hi)
+            elif not _is_number(value) or not lo <= value <= hi:
+                raise ParameterError(
+                    f"spec: fit.{key} must be a number in [{lo:g}, {hi:g}], got {show(value)}"
+                )
+        elif key in FIT_STRINGS and not (isinstance(value, str) and len(value) <= MAX_SHOWN):
+            raise ParameterError(f"spec: fit.{key} must be a name, got {show(value)}")

@@ -27,8 +27,13 @@ from ..render import MeshRenderer
 from .store import DataStore, NotFoundError, new_id
 
 MAX_UPLOAD = 25 * 1024 * 1024
+MAX_JOBS_WAITING = 4  # jobs queued or running at once; more are refused (429)
 PREVIEW_SIZE = 256
 PREVIEW_EXPRESSIONS = ("smile", "open_mouth", "blink", "raised_brows")
+
+
+class BusyError(FacesetError):
+    """The job queue is full (the server answers 429)."""
 
 
 class Service:
@@ -39,6 +44,8 @@ class Service:
         # per fitted photo: its asset, renderer, and the photo's frame at the preview's size
         self._renderers: dict[str, tuple[FaceAsset, MeshRenderer, np.ndarray]] = {}
         self._lock = threading.Lock()
+        self._queue_lock = threading.Lock()
+        self._waiting = 0  # jobs submitted and not finished
         store.mark_interrupted()
 
     # -- photos and landmarks ------------------------------------------------------------------
@@ -61,6 +68,7 @@ class Service:
             raise FacesetError(str(exc).replace(str(raw), repr(filename))) from None
         raw.unlink()
         write_image(folder / "photo.png", rgb)
+        self.store.prune_unused_photos()
         faces = [{"x": b.x, "y": b.y, "width": b.width, "height": b.height} for b in _faces(rgb)]
         record = {
             "id": photo_id,
@@ -133,7 +141,7 @@ class Service:
     # -- jobs ----------------------------------------------------------------------------------
 
     def _new_job(self, kind: str, photo_id: str, **extra) -> dict:
-        job = {
+        return {
             "id": new_id(),
             "kind": kind,
             "photo": photo_id,
@@ -144,10 +152,27 @@ class Service:
             "result": None,
             **extra,
         }
+
+    def _submit(self, job: dict, work) -> None:
+        """Queue ``job``, or refuse it when ``MAX_JOBS_WAITING`` are queued or running."""
+        with self._queue_lock:
+            if self._waiting >= MAX_JOBS_WAITING:
+                raise BusyError(
+                    f"{self._waiting} jobs are queued or running (at most {MAX_JOBS_WAITING}); "
+                    "try again when one has finished"
+                )
+            self._waiting += 1
         self.store.save_job(job)
-        return job
+        self.pool.submit(self._run, job, work)
 
     def _run(self, job: dict, work) -> None:
+        try:
+            self._work(job, work)
+        finally:
+            with self._queue_lock:
+                self._waiting -= 1
+
+    def _work(self, job: dict, work) -> None:
         job["status"] = "running"
         self.store.save_job(job)
         try:
@@ -165,7 +190,7 @@ class Service:
         if record["landmarks"] is None:
             raise ParameterError("place the landmarks first (no face was found)")
         job = self._new_job("fit", photo_id, optimizer=optimizer)
-        self.pool.submit(self._run, job, self._fit)
+        self._submit(job, self._fit)
         return job
 
     def _fit(self, job: dict) -> dict:
@@ -286,7 +311,7 @@ class Service:
         for expression in parsed.expressions:
             expression.check(self.model.expression_names)
         job = self._new_job("dataset", photo_id, spec=parsed.data)
-        self.pool.submit(self._run, job, self._dataset)
+        self._submit(job, self._dataset)
         return job
 
     def resume(self, job_id: str) -> dict:
@@ -294,8 +319,7 @@ class Service:
         if job["kind"] != "dataset" or job["status"] not in ("interrupted", "failed"):
             raise ParameterError("only an interrupted or failed dataset job can be resumed")
         job.update(status="queued", error=None)
-        self.store.save_job(job)
-        self.pool.submit(self._run, job, self._dataset)
+        self._submit(job, self._dataset)
         return job
 
     def _dataset(self, job: dict) -> dict:
@@ -372,9 +396,9 @@ class Service:
             from ..atomic import atomic_path
 
             with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED) as z:
-                for file in sorted(out.rglob("*")):
+                for file in self.store.regular_files(out):
                     relative = file.relative_to(out)
-                    if file.is_file() and not relative.parts[0].startswith("."):
+                    if not relative.parts[0].startswith("."):
                         z.write(file, Path("dataset") / relative)
         return path
 

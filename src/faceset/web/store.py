@@ -7,13 +7,19 @@
     jobs/<id>/dataset/             a dataset job's output (faceset make's layout)
 
 Ids are made by the server (uuid4 hex) and checked against that form before any path is
-built from them, so no request can name a path.
+built from them, so no request can name a path. What is served is a regular file inside the
+data directory, resolved (:meth:`DataStore.served`): a symbolic link placed in the directory is
+never followed. Photos that no fit and no job uses are removed once there are more than
+``KEEP_UNUSED_PHOTOS`` of them (the oldest first).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
+import stat
 import threading
 import uuid
 from pathlib import Path
@@ -22,6 +28,7 @@ from ..atomic import write_text
 from ..errors import FacesetError
 
 ID = re.compile(r"^[0-9a-f]{32}$")
+KEEP_UNUSED_PHOTOS = 20
 
 
 class NotFoundError(FacesetError):
@@ -62,6 +69,47 @@ class DataStore:
         if not (path / "job.json").is_file():
             raise NotFoundError("no such job")
         return path
+
+    def served(self, path: Path) -> Path:
+        """``path`` if it is a regular file (not a link) inside the data directory, every
+        folder on the way included; else :class:`NotFoundError`."""
+        root = self.root.resolve()
+        try:
+            resolved = path.resolve(strict=True)
+            mode = os.lstat(path).st_mode
+        except (OSError, RuntimeError):
+            raise NotFoundError("no such file") from None
+        absolute = Path(os.path.abspath(path))
+        if resolved != absolute or not resolved.is_relative_to(root) or not stat.S_ISREG(mode):
+            raise NotFoundError("no such file")
+        return resolved
+
+    def regular_files(self, folder: Path):
+        """The regular files under ``folder`` (sorted), links to files or folders skipped."""
+        for top, dirs, files in os.walk(folder, followlinks=False):
+            dirs[:] = sorted(d for d in dirs if not os.path.islink(os.path.join(top, d)))
+            for name in sorted(files):
+                path = Path(top) / name
+                if stat.S_ISREG(os.lstat(path).st_mode):
+                    yield path
+
+    def prune_unused_photos(self, keep: int = KEEP_UNUSED_PHOTOS) -> list[str]:
+        """Remove the oldest photos that have no fit and no job, beyond the newest ``keep``."""
+        used = {job.get("photo") for job in self.jobs()}
+        unused = []
+        for folder in (self.root / "photos").iterdir():
+            if folder.name in used or not ID.fullmatch(folder.name) or (folder / "fit").exists():
+                continue
+            try:
+                unused.append((folder.stat().st_mtime, folder))
+            except OSError:
+                continue
+        unused.sort(reverse=True)
+        removed = []
+        for _, folder in unused[keep:]:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder.name)
+        return removed
 
     def read(self, path: Path) -> dict:
         return json.loads(path.read_text())

@@ -11,7 +11,22 @@ function showError(message) {
   box.hidden = !message;
 }
 
+// Every text from the server (names, spec values, file names, errors) goes into the page as
+// text (textContent, option.text), never as HTML.
+function el(tag, props = {}, ...children) {
+  const node = Object.assign(document.createElement(tag), props);
+  node.append(...children);
+  return node;
+}
+
+// State-changing requests carry the server's per-session token (the server refuses them
+// without it, and a page of another site cannot read it).
 async function api(path, options = {}) {
+  const method = (options.method || "GET").toUpperCase();
+  if (method !== "GET" && !state.info) state.info = await (await fetch("/api/info")).json();
+  if (method !== "GET") {
+    options = { ...options, headers: { ...(options.headers || {}), "x-faceset-token": state.info.token } };
+  }
   const response = await fetch(path, options);
   const type = response.headers.get("content-type") || "";
   if (!response.ok) {
@@ -44,7 +59,7 @@ function showPhoto(record) {
   state.history = [];
   $("photo-message").textContent = record.message || `${record.name}: ${record.width} x ${record.height}`;
   const faces = $("faces");
-  faces.innerHTML = "";
+  faces.replaceChildren();
   if (record.faces.length > 1) {
     record.faces.forEach((f, i) => {
       const b = document.createElement("button");
@@ -67,7 +82,7 @@ function drawLandmarks() {
   const { width, height, id } = state.photo;
   svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
   svg.setAttribute("width", Math.min(width, 640));
-  svg.innerHTML = "";
+  svg.replaceChildren();
   const image = document.createElementNS("http://www.w3.org/2000/svg", "image");
   image.setAttribute("href", `/api/photos/${id}/image`);
   image.setAttribute("width", width);
@@ -214,7 +229,7 @@ function buildSliders() {
   const box = $("sliders");
   const add = (name, lo, hi, step, value) => {
     const label = document.createElement("label");
-    label.innerHTML = `<span>${name.replace("_", " ")}</span>`;
+    label.append(el("span", { textContent: name.replace("_", " ") }));
     const input = document.createElement("input");
     Object.assign(input, { type: "range", min: lo, max: hi, step, value, id: `slider-${name}` });
     const out = document.createElement("output");
@@ -228,9 +243,8 @@ function buildSliders() {
   state.info.expressions.forEach((e) => add(e, 0, 1, 0.05, 0));
   const boxes = $("expression-boxes");
   ["neutral", "photo", ...state.info.expressions].forEach((e) => {
-    const l = document.createElement("label");
-    l.innerHTML = `<input type="checkbox" name="expression" value="${e}" ${e === "neutral" ? "checked" : ""}> ${e}`;
-    boxes.appendChild(l);
+    const box = el("input", { type: "checkbox", name: "expression", value: e, checked: e === "neutral" });
+    boxes.appendChild(el("label", {}, box, ` ${e}`));
   });
 }
 
@@ -280,7 +294,7 @@ async function runDataset(job) {
   const bar = $("dataset-progress");
   bar.hidden = false;
   $("gallery-tools").hidden = true;
-  $("gallery").innerHTML = "";
+  $("gallery").replaceChildren();
   const done = await waitForJob(job.id, (j) => {
     const p = j.progress || {};
     bar.max = p.total || 1;
@@ -311,8 +325,8 @@ $("spec-file").onchange = guarded(async (event) => {
 });
 
 function fillFilter(select, values) {
-  select.innerHTML = `<option value="">all</option>` +
-    values.map((v) => `<option value="${v}">${v}</option>`).join("");
+  select.replaceChildren(el("option", { value: "", text: "all" }),
+    ...values.map((v) => el("option", { value: String(v), text: String(v) })));
 }
 
 async function showGallery(rebuildFilters) {
@@ -329,12 +343,13 @@ async function showGallery(rebuildFilters) {
   $("gallery-tools").hidden = false;
   $("zip").href = `/api/jobs/${id}/dataset.zip`;
   const gallery = $("gallery");
-  gallery.innerHTML = "";
+  gallery.replaceChildren();
   rows.slice(0, 200).forEach((r) => {
-    const fig = document.createElement("figure");
-    fig.innerHTML = `<img loading="lazy" src="/api/jobs/${id}/images/${r.index}.png" alt="">` +
-      `<figcaption>yaw ${r.yaw} pitch ${r.pitch} light ${r.light_azimuth}/${r.light_elevation} ${r.expression}</figcaption>`;
-    gallery.appendChild(fig);
+    const img = el("img", { loading: "lazy", src: `/api/jobs/${encodeURIComponent(id)}/images/${Number(r.index)}.png`, alt: "" });
+    const caption = el("figcaption", {
+      textContent: `yaw ${r.yaw} pitch ${r.pitch} light ${r.light_azimuth}/${r.light_elevation} ${r.expression}`,
+    });
+    gallery.appendChild(el("figure", {}, img, caption));
   });
 }
 $("filter-yaw").onchange = guarded(() => showGallery(false));
@@ -345,7 +360,7 @@ $("filter-az").onchange = guarded(() => showGallery(false));
 async function refreshJobs() {
   const jobs = await api("/api/jobs");
   const list = $("jobs");
-  list.innerHTML = "";
+  list.replaceChildren();
   jobs.slice(-20).reverse().forEach((j) => {
     const li = document.createElement("li");
     li.textContent = `${j.kind} ${j.id.slice(0, 8)}: ${j.status}` + (j.error ? ` (${j.error})` : "");
