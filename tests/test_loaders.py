@@ -210,3 +210,227 @@ def test_obj_round_trip_and_negative_indices(tmp_path):
     (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
     with pytest.raises(ModelFormatError, match="missing vertex"):
         read_obj(tmp_path / "bad.obj")
+
+
+# -- hostile and damaged model files: one line naming the file and the problem ----------------
+
+
+def tiny_arrays() -> dict:
+    """The arrays of a small valid npz model (a 4 x 4 quad grid, 2 identity modes)."""
+    vertices, quads, uv = quad_grid()
+    rng = np.random.default_rng(3)
+    return {
+        "neutral": vertices,
+        "identity": rng.normal(0, 0.1, (2,) + vertices.shape).astype(np.float32),
+        "faces": quads.astype(np.int32),
+        "face_uv": quads.astype(np.int32),
+        "uv": uv.astype(np.float32),
+        "landmarks68": (np.arange(68) % 16).astype(np.int32),
+    }
+
+
+def _npz(path, **arrays):
+    np.savez(path, **arrays)
+    return path
+
+
+def _one_line_error(call, match):
+    with pytest.raises(ModelFormatError, match=match) as info:
+        call()
+    assert "\n" not in str(info.value)
+    return str(info.value)
+
+
+def test_a_valid_tiny_npz_loads(tmp_path):
+    model = load_npz(_npz(tmp_path / "ok.npz", **tiny_arrays()))
+    assert model.n_vertices == 16 and len(model.landmarks) == 68
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"identity": np.array([{"a": 1}], dtype=object)}, "Python objects"),
+        ({"faces": np.array([[0, 1, 2]] * 9, np.int32)}, "faces must be \\(P, 4\\)"),
+        ({"identity": np.zeros((2, 15, 3), np.float32)}, "identity has 15 along axis 1"),
+        ({"neutral": np.full((16, 3), np.nan, np.float32)}, "NaN or infinite"),
+        ({"identity": np.full((2, 16, 3), np.inf, np.float32)}, "NaN or infinite"),
+        ({"face_uv": np.full((9, 4), 99, np.int32)}, "texture coordinate index \\(99\\)"),
+        ({"landmarks68": np.arange(10, dtype=np.int32)}, "10 vertices, 68 needed"),
+        ({"neutral": np.zeros((16, 2), np.float32)}, "neutral must be \\(N, 3\\)"),
+        ({"faces": np.full((9, 4), 500, np.int32)}, "out of range"),
+    ],
+)
+def test_damaged_npz_models_are_refused_at_load(tmp_path, change, match):
+    arrays = {**tiny_arrays(), **change}
+    if change.get("identity") is not None and change["identity"].dtype == object:
+        path = tmp_path / "m.npz"
+        np.savez(path, **{k: v for k, v in arrays.items()}, allow_pickle=True)
+    else:
+        path = _npz(tmp_path / "m.npz", **arrays)
+    message = _one_line_error(lambda: load_npz(path), match)
+    assert str(path) in message
+
+
+def test_an_empty_npz_and_a_folder_are_refused(tmp_path):
+    _npz(tmp_path / "empty.npz")
+    _one_line_error(lambda: load_npz(tmp_path / "empty.npz"), "no arrays")
+    (tmp_path / "dir.npz").mkdir()
+    _one_line_error(lambda: load_npz(tmp_path / "dir.npz"), "is a folder")
+
+
+def test_an_array_header_declaring_gigabytes_is_refused_before_loading(tmp_path):
+    """An .npy header says (10^9, 3) float64 (24 GB); the data is not there at all."""
+    import io
+    import zipfile
+
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": (10**9, 3)}
+    )
+    path = tmp_path / "huge.npz"
+    with zipfile.ZipFile(path, "w") as z:
+        for name, value in tiny_arrays().items():
+            if name == "identity":
+                continue
+            buffer = io.BytesIO()
+            np.save(buffer, value)
+            z.writestr(f"{name}.npy", buffer.getvalue())
+        z.writestr("identity.npy", header.getvalue())  # the header alone, no data
+    _one_line_error(lambda: load_npz(path), "declares shape \\(1000000000, 3\\)")
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf a/b 2 3\n", "line 4: a face corner"),
+        ("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "NaN or infinite"),
+        ("v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n", "NaN or infinite"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/7 3/1\n", "missing texture coordinate"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 1 2\n", "triangles and quads"),
+        ("v 0 0\n", "malformed vertex"),
+    ],
+)
+def test_damaged_obj_files_are_refused(tmp_path, text, match):
+    (tmp_path / "m.obj").write_text(text)
+    _one_line_error(lambda: read_obj(tmp_path / "m.obj"), match)
+
+
+def test_wrong_mat_and_h5_layouts_are_refused(tmp_path):
+    vertices, triangles = octahedron_mm()
+    good = {
+        "shapeMU": vertices.reshape(-1, 1),
+        "shapePC": np.eye(18)[:, :3],
+        "shapeEV": np.ones((3, 1)),
+        "texMU": np.full((18, 1), 127.5),
+        "texPC": np.eye(18)[:, :3],
+        "texEV": np.ones((3, 1)),
+        "tl": triangles + 1,
+    }
+    for key, value in (
+        ("shapeMU", np.zeros((17, 1))),
+        ("shapePC", np.zeros((5, 3))),
+        ("tl", np.full((8, 3), 99)),
+        ("shapeMU", np.full((18, 1), np.nan)),
+        ("tl", np.array([["a"]])),
+    ):
+        scipy.io.savemat(tmp_path / "bad.mat", {**good, key: value})
+        _one_line_error(lambda: load_bfm2009(tmp_path / "bad.mat"), str(tmp_path / "bad.mat"))
+    with h5py.File(tmp_path / "bad.h5", "w") as fh:
+        fh["shape/model"] = np.zeros(3)  # a dataset where a group belongs
+    _one_line_error(lambda: load_bfm_h5(tmp_path / "bad.h5"), "bad.h5")
+    (tmp_path / "text.h5").write_text("not hdf5")
+    _one_line_error(lambda: load_bfm_h5(tmp_path / "text.h5"), "cannot read")
+
+
+# -- fuzz ----------------------------------------------------------------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+ARRAYS = hnp.arrays(
+    dtype=st.sampled_from([np.float32, np.float64, np.int32, np.int64, np.float16, np.bool_]),
+    shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=20),
+)
+FUZZ = settings(
+    max_examples=120,
+    deadline=3000,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+
+
+@FUZZ
+@given(replaced=st.dictionaries(st.sampled_from(sorted(tiny_arrays())), ARRAYS, max_size=3))
+def test_fuzzed_npz_models_load_or_fail_in_one_line(tmp_path, replaced):
+    path = _npz(tmp_path / "f.npz", **{**tiny_arrays(), **replaced})
+    try:
+        model = load_npz(path)
+    except ModelFormatError as exc:
+        assert "\n" not in str(exc) and str(path) in str(exc)
+    else:
+        assert np.isfinite(model.mean).all() and len(model.triangles)
+
+
+OBJ_LINES = st.lists(
+    st.one_of(
+        st.builds(
+            lambda xs: "v " + " ".join(xs),
+            st.lists(st.sampled_from(["0", "1", "-1", "nan", "inf", "x", "1e40"]), max_size=4),
+        ),
+        st.builds(
+            lambda xs: "vt " + " ".join(xs), st.lists(st.sampled_from(["0", "1"]), max_size=3)
+        ),
+        st.builds(
+            lambda xs: "f " + " ".join(xs),
+            st.lists(
+                st.sampled_from(["1", "2", "3", "-1", "0", "9", "1/1", "2/2", "a/b", "1//1", "/"]),
+                max_size=5,
+            ),
+        ),
+        st.text(max_size=10),
+    ),
+    max_size=12,
+)
+
+
+@FUZZ
+@given(lines=OBJ_LINES)
+def test_fuzzed_obj_files_load_or_fail_in_one_line(tmp_path, lines):
+    path = tmp_path / "f.obj"
+    path.write_text("\n".join(lines), errors="replace")
+    try:
+        mesh = read_obj(path)
+    except ModelFormatError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert np.isfinite(mesh.vertices).all()
+
+
+@FUZZ
+@given(
+    replaced=st.dictionaries(
+        st.sampled_from(["shapeMU", "shapePC", "shapeEV", "texMU", "texPC", "texEV", "tl"]),
+        hnp.arrays(
+            dtype=st.sampled_from([np.float64, np.int32]),
+            shape=hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=20),
+        ),
+        max_size=2,
+    )
+)
+def test_fuzzed_bfm2009_files_load_or_fail_in_one_line(tmp_path, replaced):
+    vertices, triangles = octahedron_mm()
+    good = {
+        "shapeMU": vertices.reshape(-1, 1),
+        "shapePC": np.eye(18)[:, :3],
+        "shapeEV": np.ones((3, 1)),
+        "texMU": np.full((18, 1), 127.5),
+        "texPC": np.eye(18)[:, :3],
+        "texEV": np.ones((3, 1)),
+        "tl": triangles + 1,
+    }
+    scipy.io.savemat(tmp_path / "f.mat", {**good, **replaced})
+    try:
+        load_bfm2009(tmp_path / "f.mat")
+    except ModelFormatError as exc:
+        assert "\n" not in str(exc)

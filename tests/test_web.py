@@ -307,3 +307,176 @@ def test_the_page_end_to_end_in_chromium(tmp_path, synthetic):
 def _photo_id(app) -> str:
     root = app.state.service.store.root / "photos"
     return next(p.name for p in root.iterdir())
+
+
+# -- hostile requests -------------------------------------------------------------------------
+
+XSS = '<img src=x onerror="window.__xss = 1">'
+
+
+def test_a_foreign_host_or_origin_or_a_missing_token_is_refused(tmp_path, synthetic, photo):
+    app = create_app(tmp_path / "data", synthetic)
+    good = api_client(app)
+    record = upload(good, photo, tmp_path)
+    assert good.get("/api/jobs").status_code == 200
+    # DNS rebinding: a foreign name resolving to 127.0.0.1 reads nothing
+    rebound = TestClient(app, base_url="http://attacker.example:8000")
+    r = rebound.get("/api/jobs")
+    assert r.status_code == 421 and "host name" in r.json()["error"]
+    assert record["id"] not in rebound.get(f"/api/photos/{record['id']}").text
+    # cross-site: a foreign Origin on a state-changing request, with or without the token
+    for headers in ({"origin": "http://attacker.example"}, {"origin": "null"}):
+        r = good.post("/api/photos", files={"file": ("a.png", b"x")}, headers=headers)
+        assert r.status_code == 403 and "cross-site" in r.json()["error"]
+        r = good.post(f"/api/photos/{record['id']}/fit", json={}, headers=headers)
+        assert r.status_code == 403
+    # no token (what a form on another site can send): refused, and nothing was queued
+    tokenless = TestClient(app, base_url="http://127.0.0.1:8000")
+    r = tokenless.post(f"/api/photos/{record['id']}/fit", json={"optimizer": "lm"})
+    assert r.status_code == 403 and "token" in r.json()["error"]
+    assert good.get("/api/jobs").json() == []
+    # the page's own origin with the token is admitted; reading needs no token
+    same = {"origin": "http://127.0.0.1:8000"}
+    r = good.post("/api/photos", files={"file": ("a.png", b"x")}, headers=same)
+    assert r.status_code == 400 and "not an image" in r.json()["error"]
+    assert tokenless.get("/api/info").json()["token"] == app.state.token
+    # localhost names the same loopback server
+    assert TestClient(app, base_url="http://localhost:8000").get("/api/jobs").status_code == 200
+
+
+def test_bodies_are_bounded_per_route(client, photo, tmp_path):
+    record = upload(client, photo, tmp_path)
+    url = f"/api/photos/{record['id']}/landmarks"
+    big = b'{"landmarks": [' + b"[1.0, 2.0], " * 200_000 + b"[1, 2]]}"  # 2.4 MB of JSON
+    r = client.put(url, content=big, headers={"content-type": "application/json"})
+    assert r.status_code == 413 and r.json()["error"] == "the request body is larger than 1 MB"
+
+    def chunks():  # no Content-Length: cut off while it streams
+        for _ in range(40):
+            yield b" " * 65536
+
+    r = client.put(url, content=chunks(), headers={"content-type": "application/json"})
+    assert r.status_code == 413 and "larger than 1 MB" in r.json()["error"]
+    r = client.post(
+        f"/api/photos/{record['id']}/datasets/spec",
+        files={"file": ("spec.yaml", b"size: 64\n" + b"#" * (2 * 2**20))},
+    )
+    assert r.status_code == 413
+    assert client.get(f"/api/photos/{record['id']}").status_code == 200  # still serving
+
+
+def test_hostile_spec_files_are_refused_in_one_line(client, photo, tmp_path):
+    from .test_spec_bounds import ALIAS_BOMB
+
+    record = upload(client, photo, tmp_path)
+    url = f"/api/photos/{record['id']}/datasets/spec"
+    for name, text, expected in (
+        ("bomb.yaml", ALIAS_BOMB, "aliases"),
+        ("twice.yaml", "size: 64\nsize: 96\n", "duplicate key"),
+        ("views.yaml", "views: [1, 2, x]\n", "views[0]"),
+        ("many.yaml", "random: {count: 10000000}\n", "random.count"),
+        ("bom.json", '\ufeff{"size": 1e400}', "size"),
+    ):
+        r = client.post(url, files={"file": (name, text.encode())})
+        assert r.status_code == 400, (name, r.text)
+        assert expected in r.json()["error"] and "\n" not in r.json()["error"], name
+    assert client.get("/api/jobs").json() == []
+
+
+def test_the_job_queue_is_capped(client, photo, tmp_path, monkeypatch):
+    release = threading.Event()
+    monkeypatch.setattr(service_module.Service, "_fit", lambda self, job: release.wait(30))
+    record = upload(client, photo, tmp_path)
+    url = f"/api/photos/{record['id']}/fit"
+    codes = [client.post(url, json={"optimizer": "lm"}).status_code for _ in range(7)]
+    assert codes == [200] * service_module.MAX_JOBS_WAITING + [429] * (
+        7 - service_module.MAX_JOBS_WAITING
+    )
+    r = client.post(url, json={"optimizer": "lm"})
+    assert "at most" in r.json()["error"]
+    release.set()
+    end = time.time() + 30
+    while time.time() < end and client.post(url, json={}).status_code == 429:
+        time.sleep(0.1)
+    assert client.post(url, json={}).status_code in (200, 429)  # admitted again once drained
+    assert len(client.get("/api/jobs").json()) > service_module.MAX_JOBS_WAITING
+
+
+def test_uploads_no_job_uses_are_pruned(client, photo, tmp_path, monkeypatch):
+    monkeypatch.setattr("faceset.web.store.KEEP_UNUSED_PHOTOS", 2)
+    ids = [upload(client, photo, tmp_path)["id"] for _ in range(4)]
+    kept = {p.name for p in (client.app.state.service.store.root / "photos").iterdir()}
+    assert kept == set(ids[-2:])
+    assert client.get(f"/api/photos/{ids[0]}").status_code == 404
+
+
+def test_symbolic_links_in_the_data_folder_are_not_followed(client, photo, tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the secret")
+    record = upload(client, photo, tmp_path)
+    store = client.app.state.service.store
+    image = store.photo_dir(record["id"]) / "photo.png"
+    image.unlink()
+    image.symlink_to(secret)
+    r = client.get(f"/api/photos/{record['id']}/image")
+    assert r.status_code == 404 and "secret" not in r.text and "error" in r.json()
+    # a folder linked into a dataset and a linked file are left out of what is listed
+    out = tmp_path / "out"
+    (out / "images").mkdir(parents=True)
+    (out / "images" / "0.png").write_bytes(b"png")
+    (out / "leak.txt").symlink_to(secret)
+    (out / "etc").symlink_to(tmp_path, target_is_directory=True)
+    assert [p.name for p in store.regular_files(out)] == ["0.png"]
+
+
+def test_routing_errors_answer_in_the_documented_form(client):
+    r = client.get("/no/such/page")
+    assert r.status_code == 404 and r.json() == {"error": "no such page or API route"}
+    r = client.delete("/api/jobs")
+    assert r.status_code == 405 and "error" in r.json()
+
+
+def test_spec_text_is_shown_as_text_in_the_gallery_in_chromium(tmp_path, synthetic, photo):
+    """Stored XSS: an expression named like an HTML tag is shown as those characters."""
+    if not CHROMIUM.exists():
+        pytest.skip("needs Debian's chromium at /usr/bin/chromium (apt install chromium)")
+    playwright = pytest.importorskip("playwright.sync_api", reason="needs playwright")
+    import uvicorn
+
+    app = create_app(tmp_path / "data", synthetic)
+    client = api_client(app)
+    record = upload(client, photo, tmp_path)
+    spec = {
+        **SMALL_SPEC,
+        "poses": {"yaw": 0, "pitch": 0},
+        "lights": {"azimuth": 0, "elevation": 0},
+        "expressions": [{"name": XSS, "weights": {"jawOpen": 0.3}}],
+    }
+    job = wait(
+        client,
+        client.post(f"/api/photos/{record['id']}/datasets", json={"spec": spec}).json()["id"],
+    )
+    assert job["status"] == "done", job["error"]
+    port = _free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.05)
+    try:
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
+            page = browser.new_page()
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.wait_for_function("state.info !== null")
+            page.evaluate(f"state.datasetJob = '{job['id']}'; showGallery(true)")
+            page.wait_for_selector("#gallery figcaption")
+            caption = page.inner_text("#gallery figcaption")
+            assert XSS in caption  # the characters, shown
+            assert page.locator("#gallery figure img").count() == 1  # no injected element
+            page.wait_for_timeout(300)
+            assert page.evaluate("window.__xss") is None
+            browser.close()
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)

@@ -158,9 +158,9 @@ def _number(value, what: str) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{what}: expected a number, got {value!r}") from None
+        raise ParameterError(f"{what}: expected a number, got {repr(value)[:40]}") from None
     if not math.isfinite(number):
-        raise ParameterError(f"{what}: expected a finite number, got {value!r}")
+        raise ParameterError(f"{what}: expected a finite number, got {repr(value)[:40]}")
     return number
 
 
@@ -272,8 +272,13 @@ def read_views_csv(path: str | Path) -> list[View]:
     blendshapes (weights)."""
     path = Path(path)
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.DictReader(fh))
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # -sig: a spreadsheet's BOM
+            reader = csv.DictReader(fh)
+            header = [str(name).strip() for name in reader.fieldnames or ()]
+            twice = next((name for name in header if header.count(name) > 1), None)
+            if twice is not None:
+                raise ParameterError(f"{path}: the column {twice[:40]!r} appears twice")
+            rows = list(reader)
     except OSError as exc:
         raise ParameterError(f"cannot read views file {path}: {exc.strerror}") from None
     except (csv.Error, UnicodeDecodeError) as exc:

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ModelFormatError
+from .checks import check_model
 from .mesh import orient_outward
 from .morphable import MorphableModel
 
@@ -81,16 +82,24 @@ def load_bfm2009(path: str | os.PathLike, landmarks=None, name: str = "bfm2009")
     missing = [k for k in needed if k not in data]
     if missing:
         raise ModelFormatError(f"{path} is not a BFM 2009 model: missing {', '.join(missing)}")
-    mean = data["shapeMU"].reshape(-1, 3) / MM_PER_CM
-    return _assemble(
-        name,
-        mean,
-        _modes(data["shapePC"], data["shapeEV"].ravel(), MM_PER_CM),
-        data["tl"].astype(np.int64) - 1,
-        data["texMU"].reshape(-1, 3) / 255.0,
-        _modes(data["texPC"], data["texEV"].ravel(), 255.0),
-        landmarks,
-    )
+    try:
+        arrays = {k: np.asarray(data[k], dtype=np.float64) for k in needed}
+        mean = arrays["shapeMU"].reshape(-1, 3) / MM_PER_CM
+        model = _assemble(
+            name,
+            mean,
+            _modes(arrays["shapePC"], arrays["shapeEV"].ravel(), MM_PER_CM),
+            arrays["tl"].astype(np.int64) - 1,
+            arrays["texMU"].reshape(-1, 3) / 255.0,
+            _modes(arrays["texPC"], arrays["texEV"].ravel(), 255.0),
+            landmarks,
+        )
+    except ModelFormatError as exc:
+        raise ModelFormatError(f"{path}: {exc}") from None
+    except (ValueError, TypeError, IndexError) as exc:
+        raise ModelFormatError(f"{path}: not a BFM 2009 layout ({exc})") from None
+    check_model(model, path)
+    return model
 
 
 def load_bfm_h5(path: str | os.PathLike, landmarks=None, name: str | None = None):
@@ -100,7 +109,7 @@ def load_bfm_h5(path: str | os.PathLike, landmarks=None, name: str | None = None
     path = Path(path)
     try:
         fh = h5py.File(path, "r")
-    except OSError as exc:
+    except (OSError, ValueError) as exc:
         raise ModelFormatError(f"cannot read {path} as an HDF5 model: {exc}") from None
     with fh:
 
@@ -124,13 +133,22 @@ def load_bfm_h5(path: str | os.PathLike, landmarks=None, name: str | None = None
                 }
         except KeyError as exc:
             raise ModelFormatError(f"{path} is not a BFM 2017/2019 model: {exc}") from None
-    return _assemble(
-        name or path.stem,
-        mean,
-        shape_basis,
-        cells,
-        colour_mean,
-        colour_basis,
-        landmarks,
-        **expression,
-    )
+        except (ValueError, TypeError, IndexError, AttributeError, OSError) as exc:
+            raise ModelFormatError(f"{path}: not a BFM 2017/2019 layout ({exc})") from None
+    try:
+        model = _assemble(
+            name or path.stem,
+            mean,
+            shape_basis,
+            cells,
+            colour_mean,
+            colour_basis,
+            landmarks,
+            **expression,
+        )
+    except ModelFormatError as exc:
+        raise ModelFormatError(f"{path}: {exc}") from None
+    except (ValueError, TypeError, IndexError) as exc:
+        raise ModelFormatError(f"{path}: not a BFM 2017/2019 layout ({exc})") from None
+    check_model(model, path)
+    return model

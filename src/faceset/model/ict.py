@@ -19,6 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..errors import ModelFormatError
+from .checks import check_model
 from .mesh import triangulate
 from .morphable import MorphableModel
 from .npz import ICT_NARROW_FACE_VERTICES, ICT_VERTEX_COUNT
@@ -172,7 +173,7 @@ def load_ict_folder(root: str | os.PathLike, name: str = "ict", progress: bool =
         regions = {part: np.arange(*vr, dtype=np.int32) for part, vr, _ in ICT_PARTS}
         regions["narrow_face"] = np.arange(ICT_NARROW_FACE_VERTICES, dtype=np.int32)
     k = len(identity_files)
-    return MorphableModel(
+    model = MorphableModel(
         name=name,
         mean=neutral.vertices.astype(np.float32),
         shape_basis=deltas[:k],
@@ -184,3 +185,5 @@ def load_ict_folder(root: str | os.PathLike, name: str = "ict", progress: bool =
         landmarks=landmarks,
         regions=regions,
     )
+    check_model(model, folder)
+    return model

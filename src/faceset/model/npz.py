@@ -26,6 +26,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import ModelFormatError
+from .checks import check_layout, check_model, npz_members
 from .mesh import pad_triangles, triangulate
 from .morphable import MorphableModel
 
@@ -58,17 +59,47 @@ def _regions(data) -> dict[str, np.ndarray]:
     return regions
 
 
+# The layout of each array (letters: sizes that must agree across arrays; digits: fixed).
+LAYOUT = {
+    "neutral": "N3",
+    "identity": "KN3",
+    "expression": "EN3",
+    "expression_names": "E",
+    "faces": "P4",
+    "face_uv": "P4",
+    "uv": "U2",
+    "colour_mean": "N3",
+    "colour_basis": "CN3",
+    "landmarks68": "L",
+}
+
+
 def load_npz(path: str | os.PathLike, name: str | None = None) -> MorphableModel:
-    """Load a faceset / ICT npz model (float16 deltas become float32 once, here)."""
+    """Load a faceset / ICT npz model (float16 deltas become float32 once, here), validated
+    completely first (:mod:`faceset.model.checks`): one line naming the file and the problem."""
     path = Path(path)
+    if path.is_dir():
+        raise ModelFormatError(f"{path} is a folder, not an .npz model file")
+    members = npz_members(path)
+    missing = [k for k in REQUIRED if k not in members]
+    if missing:
+        raise ModelFormatError(f"{path} is not a faceset model: missing {', '.join(missing)}")
+    check_layout(path, members, LAYOUT)
     try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise ModelFormatError(f"cannot read model file {path}: {exc}") from None
+        model = _read_npz(path, name)
+    except ModelFormatError as exc:
+        raise ModelFormatError(f"{path}: {exc}") from None
+    except (OSError, ValueError, TypeError, IndexError, KeyError, EOFError) as exc:
+        raise ModelFormatError(f"{path}: not a valid faceset model ({exc})") from None
+    except zipfile.BadZipFile as exc:
+        raise ModelFormatError(f"{path}: a damaged .npz ({exc})") from None
+    check_model(model, path)
+    return model
+
+
+def _read_npz(path: Path, name: str | None) -> MorphableModel:
+    data = np.load(path, allow_pickle=False)
     with data:
-        missing = [k for k in REQUIRED if k not in data.files]
-        if missing:
-            raise ModelFormatError(f"{path} is not a faceset model: missing {', '.join(missing)}")
         n = len(data["neutral"])
         faces = data["faces"]
         triangles, _ = triangulate(faces)

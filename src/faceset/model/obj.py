@@ -32,38 +32,55 @@ def read_obj(path: str | os.PathLike, vertices_only: bool = False) -> ObjMesh:
         text = path.read_text(errors="replace")
     except OSError as exc:
         raise ModelFormatError(f"cannot read {path}: {exc.strerror or exc}") from None
-    v_rows, vt_rows, f_rows = [], [], []
-    for line in text.splitlines():
+    v_rows, vt_rows, f_rows, f_lines = [], [], [], []
+    for number, line in enumerate(text.splitlines(), 1):
         if line.startswith("v "):
             v_rows.append(line[2:])
         elif line.startswith("vt "):
             vt_rows.append(line[3:])
         elif line.startswith("f ") and not vertices_only:
             f_rows.append(line[2:].split())
+            f_lines.append(number)
     if not v_rows:
         raise ModelFormatError(f"{path} has no vertices")
     try:
-        vertices = np.array([r.split()[:3] for r in v_rows], dtype=np.float32)
+        vertices = np.array([r.split()[:3] for r in v_rows], dtype=np.float32).reshape(-1, 3)
         uv = np.array([r.split()[:2] for r in vt_rows], dtype=np.float32).reshape(-1, 2)
     except ValueError:
         raise ModelFormatError(f"{path}: malformed vertex line") from None
+    if not (np.isfinite(vertices).all() and np.isfinite(uv).all()):
+        raise ModelFormatError(f"{path}: a vertex or texture coordinate is NaN or infinite")
     n, n_uv = len(vertices), len(uv)
     polygons = np.zeros((len(f_rows), 4), dtype=np.int64)
     polygon_uv = np.zeros((len(f_rows), 4), dtype=np.int64) if n_uv else None
     for i, corners in enumerate(f_rows):
         if len(corners) not in (3, 4):
-            raise ModelFormatError(f"{path}: only triangles and quads are supported")
+            raise ModelFormatError(
+                f"{path} line {f_lines[i]}: only triangles and quads are supported"
+            )
         parts = [c.split("/") for c in corners]
         if len(parts) == 3:
             parts.append(parts[2])
-        for k, p in enumerate(parts):
-            vi = int(p[0])
-            polygons[i, k] = vi - 1 if vi > 0 else n + vi
-            if polygon_uv is not None:
-                ti = int(p[1]) if len(p) > 1 and p[1] else vi
-                polygon_uv[i, k] = ti - 1 if ti > 0 else n_uv + ti
+        try:
+            for k, p in enumerate(parts):
+                vi = int(p[0])
+                polygons[i, k] = vi - 1 if vi > 0 else n + vi
+                if polygon_uv is not None:
+                    ti = int(p[1]) if len(p) > 1 and p[1] else vi
+                    polygon_uv[i, k] = ti - 1 if ti > 0 else n_uv + ti
+        except (ValueError, OverflowError):
+            raise ModelFormatError(
+                f"{path} line {f_lines[i]}: a face corner must be v, v/vt or v/vt/vn "
+                f"(whole numbers), got {' '.join(corners)[:60]!r}"
+            ) from None
     if len(polygons) and (polygons.min() < 0 or polygons.max() >= n):
         raise ModelFormatError(f"{path}: a face refers to a missing vertex")
+    if (
+        polygon_uv is not None
+        and len(polygon_uv)
+        and (polygon_uv.min() < 0 or polygon_uv.max() >= n_uv)
+    ):
+        raise ModelFormatError(f"{path}: a face refers to a missing texture coordinate")
     return ObjMesh(
         vertices=vertices,
         uv=uv,

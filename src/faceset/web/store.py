@@ -93,8 +93,10 @@ class DataStore:
                 if stat.S_ISREG(os.lstat(path).st_mode):
                     yield path
 
-    def prune_unused_photos(self, keep: int = KEEP_UNUSED_PHOTOS) -> list[str]:
-        """Remove the oldest photos that have no fit and no job, beyond the newest ``keep``."""
+    def prune_unused_photos(self, keep: int | None = None) -> list[str]:
+        """Remove the oldest photos that have no fit and no job, beyond the newest ``keep``
+        (default ``KEEP_UNUSED_PHOTOS``)."""
+        keep = KEEP_UNUSED_PHOTOS if keep is None else keep
         used = {job.get("photo") for job in self.jobs()}
         unused = []
         for folder in (self.root / "photos").iterdir():
