@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -114,6 +115,7 @@ def _cmd_sample(args) -> int:
 
 
 def _cmd_fit(args) -> int:
+    from .fitting import plausibility
     from .fitting.pipeline import FitOptions, Fitter
     from .fitting.report import save_fit
     from .image.detect import parse_face_box
@@ -173,6 +175,7 @@ def _cmd_fit(args) -> int:
             args.texture,
         )
     save_fit(result, model, photo, args.output, maps)
+    plausibility.warn(photo, result, str(args.photo))
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
@@ -209,22 +212,24 @@ def _make_spec(args):
 def _cmd_make(args) -> int:
     from .dataset.inputs import find_identities
     from .dataset.make import make_dataset
+    from .fitting import plausibility
     from .model.store import load_model
 
     spec = _make_spec(args)
     find_identities(args.input, args.identity)  # a bad input fails before the model loads
     model = load_model(spec.data["model"])
-    report = make_dataset(
-        args.input,
-        args.output,
-        spec,
-        model,
-        identity=args.identity,
-        engine=args.engine,
-        workers=args.workers,
-        address=args.address,
-        quiet=args.quiet,
-    )
+    with plausibility.allowed(args.allow_implausible):
+        report = make_dataset(
+            args.input,
+            args.output,
+            spec,
+            model,
+            identity=args.identity,
+            engine=args.engine,
+            workers=args.workers,
+            address=args.address,
+            quiet=args.quiet,
+        )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
     rate = report.rendered / report.seconds if report.seconds else 0.0
@@ -496,6 +501,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes (local; 1: this process) or CPUs of a local Ray; "
         "auto (default): every CPU for runs of 512 images or more",
     )
+    p.add_argument(
+        "--allow-implausible",
+        action="store_true",
+        help="make the dataset of a fit that does not look like a face (a warning instead "
+        "of a refusal)",
+    )
     p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
     _model_option(p)
     p.set_defaults(func=_cmd_make)
@@ -557,7 +568,7 @@ def _print_note(message, category, filename, lineno, file=None, line=None) -> No
     from .errors import FacesetWarning
 
     if issubclass(category, FacesetWarning):
-        print(f"faceset: note: {message}", file=sys.stderr)
+        print(f"faceset: {category.label}: {message}", file=sys.stderr)
     else:
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
@@ -566,6 +577,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.showwarning = _print_note
+    if getattr(args, "quiet", False):
+        os.environ["TQDM_DISABLE"] = "1"  # every progress bar, a model folder's reading too
     try:
         return args.func(args)
     except (FacesetError, ParameterError) as exc:

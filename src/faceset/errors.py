@@ -22,4 +22,7 @@ class ParameterError(FacesetError):
 
 
 class FacesetWarning(UserWarning):
-    """Something the user should know about a run that still goes on (printed as a note)."""
+    """Something the user should know about a run that still goes on; the command line
+    prints it as one ``faceset: LABEL: message`` line."""
+
+    label = "note"

@@ -191,6 +191,7 @@ def _fit_asset(
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or, without ``refit``, read
     the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
     ``fit_dir``."""
+    from ..fitting import plausibility
     from ..fitting.pipeline import Fitter
     from ..fitting.report import load_fit, save_fit
     from ..texture.extract import extract_texture
@@ -203,6 +204,7 @@ def _fit_asset(
         result = Fitter(model, options).fit(photo, marks, landmarks_source=markup)
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
+        plausibility.enforce(photo, result, f"{identity.name}: the fit of {photo_path.name}")
     else:
         result = load_fit(fit_dir)
     maps = extract_texture(

@@ -56,7 +56,7 @@ def body_limit(method: str, path: str) -> int:
     """The largest request body a route takes, in bytes."""
     if method not in ("POST", "PUT", "PATCH"):
         return 0
-    if path == "/api/photos" or path.endswith("/landmarks"):
+    if method == "POST" and (path == "/api/photos" or path.endswith("/landmarks")):
         return MAX_UPLOAD + 64 * 1024  # the file and its multipart envelope
     if path.endswith("/datasets/spec"):
         return MAX_SPEC_FILE + 64 * 1024
