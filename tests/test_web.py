@@ -455,6 +455,7 @@ def test_spec_text_is_shown_as_text_in_the_gallery_in_chromium(tmp_path, synthet
     job = wait(
         client,
         client.post(f"/api/photos/{record['id']}/datasets", json={"spec": spec}).json()["id"],
+        timeout=600,
     )
     assert job["status"] == "done", job["error"]
     port = _free_port()

@@ -17,6 +17,7 @@ import os
 from collections import OrderedDict
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -69,8 +70,26 @@ def in_process(tasks, assets: dict[str, Path], settings) -> Iterator[tuple[Task,
         yield task, _render_task(str(assets[task.asset]), task, settings)
 
 
+class WorkerDiedError(FacesetError):
+    """A worker process ended without an answer (killed, or out of memory)."""
+
+
+def _lost(task: Task, in_flight) -> WorkerDiedError:
+    """The one-line error of a dead worker: the chunk whose result was lost and the others
+    that were in flight (a dead worker breaks the whole pool)."""
+    others = sorted(f"{t.identity} {t.chunk}" for t in in_flight if t != task)
+    also = f" (also in flight, not written: chunks {', '.join(others)})" if others else ""
+    return WorkerDiedError(
+        f"a worker process died (killed, or out of memory) while rendering chunk {task.chunk} "
+        f"of {task.identity}{also}; the chunks written are kept: run the same command again "
+        "to render the rest"
+    )
+
+
 def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
-    """``workers`` spawned processes (spawn, not fork: numba's thread pool is not fork-safe)."""
+    """``workers`` spawned processes (spawn, not fork: numba's thread pool is not fork-safe).
+    A worker that dies stops the run with :class:`WorkerDiedError` naming the lost chunks;
+    the chunks already handed back stay written, so the run resumes from them."""
     tasks = list(tasks)
     with ProcessPoolExecutor(
         workers, mp_context=get_context("spawn"), initializer=_one_thread
@@ -86,7 +105,11 @@ def local_processes(tasks, assets: dict[str, Path], settings, workers: int):
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
                     task = pending.pop(future)
-                    yield task, future.result()
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        raise _lost(task, pending.values()) from None
+                    yield task, result
                     nxt = next(queue, None)
                     if nxt is not None:
                         pending[
