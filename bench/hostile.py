@@ -53,23 +53,28 @@ class Outcome:
 
 
 def run_command(group: str, case: str, argv: list[str], timeout: float = 600) -> Outcome:
-    """One command in a child process; its peak memory from wait4."""
+    """One command in a child process; its peak memory (maximum resident set) as GNU time
+    measures it for the command alone."""
     started = time.perf_counter()
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        child = subprocess.Popen(CLI + argv, env=ENV, stdout=out, stderr=err)
-        timer = threading.Timer(timeout, lambda: child.kill())
-        timer.start()
-        _, status, usage = os.wait4(child.pid, 0)
-        timer.cancel()
-        child.returncode = os.waitstatus_to_exitcode(status)
+    with tempfile.NamedTemporaryFile() as peak_file, tempfile.TemporaryFile() as err:
+        command = ["/usr/bin/time", "-q", "-f", "%M", "-o", peak_file.name, *CLI, *argv]
+        child = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            child.wait(timeout)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
         err.seek(0)
         stderr = err.read().decode(errors="replace")
+        text = Path(peak_file.name).read_text().split()
     seconds = time.perf_counter() - started
-    peak = usage.ru_maxrss / 1024
+    peak = int(text[-1]) / 1024 if text and text[-1].isdigit() else float("nan")
     lines = [line for line in stderr.splitlines() if line.strip()]
+    signalled = any(line.startswith("Command terminated by signal") for line in lines)
+    lines = [line for line in lines if not line.startswith("Command ")]
     if "Traceback" in stderr:
         kind = "traceback"
-    elif child.returncode < 0 or child.returncode in (137, 139):
+    elif signalled or child.returncode < 0 or child.returncode in (137, 139):
         kind = "crash"
     elif child.returncode == 0:
         kind = "ok"
@@ -407,10 +412,11 @@ def main() -> None:
     outcomes: list[Outcome] = []
     print(f"{'group':7} {'case':30} {'outcome':9} {'peak MB':>7} {'s':>6} {'p99 ms':>6}  detail")
     try:
-        fit = ["--model", "synthetic", "--optimizer", "lm", "--texture", "none", "-q"]
+        fit = ["--model", "synthetic", "--optimizer", "lm", "--texture", "none"]
         if not args.skip_photos:
             for name, path in photo_cases(work):
-                o = run_command("photo", name, ["fit", str(path), "-o", str(work / "fit"), *fit])
+                argv = ["-q", "fit", str(path), "-o", str(work / "fit"), *fit]
+                o = run_command("photo", name, argv)
                 outcomes.append(o)
                 print(_row(o), flush=True)
         photo = work / "in" / "astronaut.png"
@@ -426,7 +432,7 @@ def main() -> None:
             o = run_command(
                 "spec",
                 name,
-                ["make", str(photo), "-o", str(work / "ds"), "--spec", str(spec), "-q"],
+                ["-q", "make", str(photo), "-o", str(work / "ds"), "--spec", str(spec)],
             )
             outcomes.append(o)
             print(_row(o), flush=True)

@@ -45,7 +45,7 @@ def test_a_killed_worker_stops_make_with_one_line_and_the_run_resumes(tmp_path, 
     model = save_npz(synthetic, tmp_path / "synthetic.npz")
     spec = tmp_path / "spec.yaml"
     spec.write_text(  # 8 chunks of 64 views: enough work for a worker to be killed in it
-        f"size: 24\nsupersample: 1\nmodel: {model}\n"
+        f"size: 32\nsupersample: 1\nmodel: {model}\n"
         "poses: {yaw: {min: -30, max: 33, step: 1}, pitch: [-5, 0, 5, 10], roll: 0}\n"
         "lights: {azimuth: [0, 30], elevation: 0}\n"
         "fit: {optimizer: lm, shape_modes: 10, texture_size: 64}\n"

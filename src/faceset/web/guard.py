@@ -13,8 +13,9 @@
   another site's page cannot read (no CORS headers are ever sent), and a custom header makes
   the browser ask first (a CORS preflight, which is refused).
 - **Body size**: every request body is bounded by its route's limit (``body_limit``): a
-  ``Content-Length`` above it is refused with 413 before the body is read, and a body sent in
-  chunks is cut off at the limit.
+  ``Content-Length`` above it is refused with 413 without keeping any of the body (read and
+  dropped up to ``DRAIN_LIMIT``, so that the client sees the answer; beyond, the connection
+  is closed), and a body sent in chunks is cut off at the limit.
 
 Every refusal is ``{"error": "one line"}``.
 """
@@ -33,6 +34,7 @@ TOKEN_HEADER = "x-faceset-token"
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 ALL_INTERFACES = frozenset({"0.0.0.0", "::", ""})
 MB = 2**20
+DRAIN_LIMIT = 64 * MB  # a refused body up to this size is read (and dropped) before the answer
 
 
 def new_token() -> str:
@@ -104,6 +106,8 @@ class Guard:
         limit = self.body_limit(method, scope["path"])
         declared = headers.get("content-length", "")
         if declared.isdigit() and int(declared) > limit:
+            if int(declared) <= DRAIN_LIMIT:  # read and drop it, so the client sees the 413
+                await _drain(receive)
             return await _too_large(limit)(scope, receive, send)
         seen = 0
 
@@ -144,6 +148,14 @@ class Guard:
         if not secrets.compare_digest(headers.get(TOKEN_HEADER, ""), self.token):
             return 403, "missing or wrong session token: reload the page"
         return None
+
+
+async def _drain(receive) -> None:
+    """Read a request's body to its end, keeping none of it."""
+    while True:
+        message = await receive()
+        if message["type"] != "http.request" or not message.get("more_body", False):
+            return
 
 
 def _too_large_message(limit: int) -> str:
