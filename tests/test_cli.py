@@ -324,3 +324,24 @@ def test_outputs_are_written_atomically_with_normal_permissions(tmp_path):
         raise RuntimeError("interrupted")
     assert (tmp_path / "a.txt").read_text() == "hello"  # the old file is intact
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]  # no temporary left behind
+
+
+def test_quiet_silences_the_progress_bar_of_a_model_folder(tmp_path, capsys):
+    from .test_loaders import make_facex_folder
+
+    make_facex_folder(tmp_path / "model")
+    code, _, err = run(capsys, "-q", "models", "info", str(tmp_path / "model"))
+    assert code == 0 and "morph targets" not in err, err
+    code, _, err = run(capsys, "models", "info", str(tmp_path / "model"))
+    assert code == 0 and "reading ICT morph targets" in err
+
+
+def test_a_folder_named_like_a_photo_is_a_clear_error(tmp_path, capsys):
+    (tmp_path / "photo.jpg").mkdir()
+    argv = ["fit", str(tmp_path / "photo.jpg"), "-o", str(tmp_path / "fit"), "--model", "synthetic"]
+    code, _, err = run(capsys, *argv)
+    assert (
+        code == 1
+        and err.strip()
+        == f"faceset: error: {tmp_path / 'photo.jpg'}: is a folder, not an image file"
+    )

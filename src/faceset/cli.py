@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import warnings
 from pathlib import Path
@@ -61,7 +60,7 @@ def _cmd_models_info(args) -> int:
     from .model.store import describe, load_model, locate
 
     location = locate(args.name)
-    info = describe(load_model(args.name))
+    info = describe(load_model(args.name, progress=not args.quiet))
     info["location"] = str(location.path) if location.path else "built-in"
     info["source"] = location.source
     if args.json:
@@ -100,7 +99,7 @@ def _cmd_sample(args) -> int:
     from .samples import parse_modes, render_samples
 
     modes = parse_modes(args.modes) if args.modes else None
-    model = load_model(args.model)
+    model = load_model(args.model, progress=not args.quiet)
     rows = render_samples(
         model,
         args.output,
@@ -143,7 +142,7 @@ def _cmd_fit(args) -> int:
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
     photo = read_image(args.photo)
-    model = load_model(args.model)
+    model = load_model(args.model, progress=not args.quiet)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -217,7 +216,7 @@ def _cmd_make(args) -> int:
 
     spec = _make_spec(args)
     find_identities(args.input, args.identity)  # a bad input fails before the model loads
-    model = load_model(spec.data["model"])
+    model = load_model(spec.data["model"], progress=not args.quiet)
     with plausibility.allowed(args.allow_implausible):
         report = make_dataset(
             args.input,
@@ -253,7 +252,7 @@ def _cmd_validate(args) -> int:
 
         spec = read_spec_file(args.spec) or {}
         DatasetSpec.parse(spec)  # validates; run_validation keeps what is not the protocol's
-    model = load_model(args.model or spec.get("model"))
+    model = load_model(args.model or spec.get("model"), progress=not args.quiet)
     chosen = {}  # run_validation's default: every recogniser
     if args.recognisers is not None:
         chosen["recognisers"] = tuple(dict.fromkeys(args.recognisers.split(",")))  # each once
@@ -300,7 +299,7 @@ def _cmd_serve(args) -> int:
         print(
             f"faceset: note: serving on {args.host}: reachable from other machines", file=sys.stderr
         )
-    app = create_app(args.data, load_model(args.model), host=args.host)
+    app = create_app(args.data, load_model(args.model, progress=not args.quiet), host=args.host)
     print(f"faceset: open http://{args.host}:{args.port}/ (data in {args.data})")
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return 0
@@ -329,7 +328,7 @@ def _cmd_demo(args) -> int:
             raise
         print(f"model {DEFAULT_MODEL} is not installed; installing it first")
         install(DEFAULT_MODEL, progress=not args.quiet)
-    model = load_model(spec)
+    model = load_model(spec, progress=not args.quiet)
     import skimage.data
 
     out = Path(args.output)
@@ -577,8 +576,6 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.showwarning = _print_note
-    if getattr(args, "quiet", False):
-        os.environ["TQDM_DISABLE"] = "1"  # every progress bar, a model folder's reading too
     try:
         return args.func(args)
     except (FacesetError, ParameterError) as exc:

@@ -155,13 +155,14 @@ def locate(spec: str | os.PathLike | None = None) -> ModelLocation:
     raise _not_found(text)
 
 
-def load_path(path: Path, name: str | None = None) -> MorphableModel:
-    """Load a model file or folder by its kind."""
+def load_path(path: Path, name: str | None = None, progress: bool = True) -> MorphableModel:
+    """Load a model file or folder by its kind (``progress``: the bar of a FaceXModel
+    folder's morph targets)."""
     if path.is_dir():
         npz_files = sorted(path.glob("*.npz"))
         if len(npz_files) == 1:
             return load_npz(npz_files[0], name=name)
-        return load_ict_folder(path, name=name or path.name)
+        return load_ict_folder(path, name=name or path.name, progress=progress)
     suffix = path.suffix.lower()
     if suffix == ".npz":
         return load_npz(path, name=name)
@@ -173,17 +174,19 @@ def load_path(path: Path, name: str | None = None) -> MorphableModel:
 
 
 @functools.lru_cache(maxsize=4)
-def _load_cached(name: str, path: str | None, mtime: float) -> MorphableModel:
+def _load_cached(name: str, path: str | None, mtime: float, progress: bool) -> MorphableModel:
     if path is None:
         return synthetic_model()
-    return load_path(Path(path), name=name)
+    return load_path(Path(path), name=name, progress=progress)
 
 
-def load_model(spec: str | os.PathLike | None = None) -> MorphableModel:
-    """Find and load a model (cached in the process while its file is unchanged)."""
+def load_model(spec: str | os.PathLike | None = None, progress: bool = True) -> MorphableModel:
+    """Find and load a model (cached in the process while its file is unchanged);
+    ``progress`` False: no progress bar (``faceset -q``)."""
     loc = locate(spec)
     mtime = loc.path.stat().st_mtime if loc.path is not None else 0.0
-    return _load_cached(loc.name, None if loc.path is None else str(loc.path), mtime)
+    path = None if loc.path is None else str(loc.path)
+    return _load_cached(loc.name, path, mtime, progress)
 
 
 def list_models() -> list[dict]:
