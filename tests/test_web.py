@@ -471,8 +471,8 @@ def test_spec_text_is_shown_as_text_in_the_gallery_in_chromium(tmp_path, synthet
             page.goto(f"http://127.0.0.1:{port}/")
             page.wait_for_function("state.info !== null")
             page.evaluate(f"state.datasetJob = '{job['id']}'; showGallery(true)")
-            page.wait_for_selector("#gallery figcaption")
-            caption = page.inner_text("#gallery figcaption")
+            page.wait_for_selector("#gallery figcaption", state="attached")
+            caption = page.text_content("#gallery figcaption")
             assert XSS in caption  # the characters, shown
             assert page.locator("#gallery figure img").count() == 1  # no injected element
             page.wait_for_timeout(300)
