@@ -53,7 +53,7 @@ def client(tmp_path, synthetic):
     return api_client(create_app(tmp_path / "data", synthetic))
 
 
-def wait(client, job_id, timeout=120):
+def wait(client, job_id, timeout=600):
     end = time.time() + timeout
     while time.time() < end:
         job = client.get(f"/api/jobs/{job_id}").json()

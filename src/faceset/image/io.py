@@ -22,7 +22,7 @@ from PIL import Image, UnidentifiedImageError
 from ..atomic import atomic_path
 from ..errors import FacesetError, FacesetWarning
 
-MAX_PIXELS = 24_000_000  # kept at most (6000 x 4000); larger photos are downscaled to it
+MAX_PIXELS = 12_000_000  # kept at most (4000 x 3000); larger photos are downscaled to it
 MAX_DECODE_PIXELS = 120_000_000  # declared by the header at most; larger ones are refused
 MIN_SIDE = 32
 # EXIF Orientation -> the transpose that makes the image upright (as ImageOps.exif_transpose)
