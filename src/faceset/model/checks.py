@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ModelFormatError
 
-MAX_ARRAY_BYTES = 2**31  # one array of a model file, decoded (the ICT model's largest: 0.3 GB)
+MAX_ARRAY_BYTES = 2**31  # one array of a model file, decoded
 N_LANDMARKS = 68
 
 
