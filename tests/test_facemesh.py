@@ -122,9 +122,11 @@ def test_a_rolled_photo_gives_the_rolled_landmarks(runtime):
 
 @pytest.mark.parametrize("pan", [-30, 0, 30])
 def test_the_pose_of_a_photo_is_recovered(ict, runtime, pan):
-    from faceset.fitting.pipeline import FitOptions, Fitter
+    from faceset import reconstruct as rc
+    from faceset.fitting.pipeline import FitOptions
 
-    result = Fitter(ict, FitOptions(optimizer="lm", landmarker="facemesh")).fit(_pointing04(pan))
+    options = FitOptions(optimizer="lm", landmarker="facemesh")
+    result = rc.fit(rc.observe_with(_pointing04(pan), options), ict, options).fit
     assert result.landmarks_source == "facemesh"
     # the nominal labels are several degrees off for some subjects (docs/fitting.md)
     assert abs(result.pose.yaw - pan) < 10.0, result.pose.yaw

@@ -10,6 +10,7 @@ import pytest
 from faceset.fitting import report
 from faceset.fitting.pipeline import FitOptions, Fitter
 from faceset.geometry.window import ImageWindow
+from faceset.image.observation import Observation
 from faceset.image.quality import psnr
 from faceset.model.obj import read_obj, write_obj
 
@@ -19,7 +20,7 @@ from .synthetic_faces import synthetic_photo
 def _fit(model, size: int, seed: int = 4):
     photo = synthetic_photo(model, np.random.default_rng(seed), size=size)
     fitter = Fitter(model, FitOptions(optimizer="lm", shape_modes=10))
-    return photo.image, fitter.fit(photo.image, landmarks=photo.landmarks)
+    return photo.image, fitter.fit(Observation.given(photo.image, photo.landmarks))
 
 
 def _full_resolution_overlay(photo, model, result) -> np.ndarray:

@@ -33,11 +33,11 @@ __all__ = ["__version__", "fit", "make", "validate"]
 PathLike = str | os.PathLike
 
 
-def _model(model) -> MorphableModel:
+def _model(model, quiet: bool = False) -> MorphableModel:
     from .model.morphable import MorphableModel
     from .model.store import load_model
 
-    return model if isinstance(model, MorphableModel) else load_model(model)
+    return model if isinstance(model, MorphableModel) else load_model(model, progress=not quiet)
 
 
 def fit(
@@ -150,7 +150,7 @@ def make(
     if views is not None:
         parsed = parsed.with_views(read_views_csv(Path(views)))
     find_identities(source, identity)  # a bad input fails before the model loads
-    chosen = _model(model if model is not None else parsed.data["model"])
+    chosen = _model(model if model is not None else parsed.data["model"], quiet)
     return make_dataset(
         source,
         out,
@@ -196,7 +196,7 @@ def validate(
         real,
         labels,
         out,
-        _model(model if model is not None else data.get("model")),
+        _model(model if model is not None else data.get("model"), quiet),
         data,
         max_yaw=max_yaw,
         quiet=quiet,

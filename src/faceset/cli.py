@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -59,7 +60,7 @@ def _cmd_models_info(args) -> int:
     from .model.store import describe, load_model, locate
 
     location = locate(args.name)
-    info = describe(load_model(args.name))
+    info = describe(load_model(args.name, progress=not args.quiet))
     info["location"] = str(location.path) if location.path else "built-in"
     info["source"] = location.source
     if args.json:
@@ -98,7 +99,7 @@ def _cmd_sample(args) -> int:
     from .samples import parse_modes, render_samples
 
     modes = parse_modes(args.modes) if args.modes else None
-    model = load_model(args.model)
+    model = load_model(args.model, progress=not args.quiet)
     rows = render_samples(
         model,
         args.output,
@@ -114,6 +115,7 @@ def _cmd_sample(args) -> int:
 
 def _cmd_fit(args) -> int:
     from . import reconstruct as rc
+    from .fitting import plausibility
     from .fitting.pipeline import FitOptions
     from .image.detect import parse_face_box
     from .image.landmarks import read_marked_landmarks
@@ -140,7 +142,7 @@ def _cmd_fit(args) -> int:
     )
     landmarks, markup = read_marked_landmarks(args.landmarks) if args.landmarks else (None, "file")
     photo = rc.read_photo(args.photo)
-    model = load_model(args.model)
+    model = load_model(args.model, progress=not args.quiet)
     with PhotoProgress(args.quiet) as progress:
         progress.step("fitting")
         observation = rc.observe_with(photo, options, landmarks, markup)
@@ -150,6 +152,7 @@ def _cmd_fit(args) -> int:
             result = rc.texture(result, size=args.texture_size, method=args.texture)
         progress.step("writing")
         result.save(args.output)
+    plausibility.warn(photo, result.fit, str(args.photo))
     for message in result.messages:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
@@ -185,17 +188,19 @@ def _make_spec(args):
 
 def _cmd_make(args) -> int:
     from . import make
+    from .fitting import plausibility
 
-    report = make(
-        args.input,
-        args.output,
-        spec=_make_spec(args),
-        identity=args.identity,
-        engine=args.engine,
-        workers=args.workers,
-        address=args.address,
-        quiet=args.quiet,
-    )
+    with plausibility.allowed(args.allow_implausible):
+        report = make(
+            args.input,
+            args.output,
+            spec=_make_spec(args),
+            identity=args.identity,
+            engine=args.engine,
+            workers=args.workers,
+            address=args.address,
+            quiet=args.quiet,
+        )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
     if report.rendered:
@@ -264,7 +269,7 @@ def _cmd_serve(args) -> int:
         print(
             f"faceset: note: serving on {args.host}: reachable from other machines", file=sys.stderr
         )
-    app = create_app(args.data, load_model(args.model))
+    app = create_app(args.data, load_model(args.model, progress=not args.quiet), host=args.host)
     print(f"faceset: open http://{args.host}:{args.port}/ (data in {args.data})")
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return 0
@@ -300,7 +305,7 @@ def _cmd_demo(args) -> int:
             raise
         print(f"model {DEFAULT_MODEL} is not installed; installing it first")
         install(DEFAULT_MODEL, progress=not args.quiet)
-    model = load_model(spec)
+    model = load_model(spec, progress=not args.quiet)
     out = Path(args.output)
     photo = write_image(out / "input" / "astronaut.png", skimage.data.astronaut())
     dataset = DatasetSpec.parse({**DEMO_SPEC, "seed": args.seed})
@@ -521,6 +526,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes (local; 1: this process) or CPUs of a local Ray; "
         "auto (default): every CPU for runs of 512 images or more",
     )
+    p.add_argument(
+        "--allow-implausible",
+        action="store_true",
+        help="make the dataset of a fit that does not look like a face (a warning instead "
+        "of a refusal)",
+    )
     p.add_argument("--address", metavar="ADDR", help="a running Ray cluster (--engine ray)")
     _model_option(p)
     p.set_defaults(func=_cmd_make)
@@ -607,9 +618,21 @@ def _every_parser_shows_defaults(parser: argparse.ArgumentParser) -> None:
                 _every_parser_shows_defaults(child)
 
 
+def _print_note(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings meant for the user (a photo downscaled on reading, an implausible fit) as
+    one ``faceset: note:`` line each; others as Python prints them."""
+    from .errors import FacesetWarning
+
+    if issubclass(category, FacesetWarning):
+        print(f"faceset: {category.label}: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.showwarning = _print_note
     try:
         return args.func(args)
     except (FacesetError, ParameterError) as exc:

@@ -172,6 +172,7 @@ def _fit_asset(
     the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
     ``fit_dir``."""
     from .. import reconstruct as rc
+    from ..fitting import plausibility
     from ..progress import PhotoProgress
 
     options, method, texture_size = spec.fit_options()
@@ -182,6 +183,9 @@ def _fit_asset(
         result = rc.fit(_observe(photo_path, options), model, options, progress=progress.fit_step)
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
+        plausibility.enforce(
+            result.observation.photo, result.fit, f"{identity.name}: the fit of {photo_path.name}"
+        )
     else:
         result = rc.store.load(fit_dir, model, rc.read_photo(photo_path))
     progress.step("texture")

@@ -1,7 +1,8 @@
 """Observe: a photo to its face box and 68 landmarks (an :class:`Observation`).
 
-The detector finds the face (image/detect.py's fallbacks for tight crops and turned heads, or
-the box the user gives), the landmarker marks it (image/registry.py: dlib's shape predictor,
+The detector finds the face on the photo's working copy (image/working.py; image/detect.py's
+fallbacks for tight crops and turned heads, or the box the user gives), the landmarker marks
+it on a full-resolution crop around the box (image/registry.py: dlib's shape predictor,
 MediaPipe's face mesh, or a registered plug-in); landmarks the user gives skip both. A
 landmarker that finds no face in the box hands over to dlib's, with a note.
 """
@@ -13,10 +14,10 @@ import time
 
 import numpy as np
 
-from ..image.detect import find_face
 from ..image.io import check_image, read_image
 from ..image.observation import Observation
 from ..image.registry import landmarker as get_landmarker
+from ..image.working import find_face_working, landmarks_working
 
 __all__ = ["Observation", "observe", "read_photo"]
 
@@ -56,14 +57,14 @@ def observe(
             candidates=given.candidates,
         )
     marker = get_landmarker(landmarker)  # an unknown name fails before the detector runs
-    detection = find_face(rgb, detector, face_index, face_box)
+    detection = find_face_working(rgb, detector, face_index, face_box)
     messages = [detection.message] if detection.message else []
-    points = marker.landmarks(rgb, detection.box)
+    points = landmarks_working(rgb, detection.box, marker)
     if points is None:
         fallback = get_landmarker(FALLBACK_LANDMARKER)
         title = getattr(marker, "title", f"the {marker.name} landmarker")
         messages.append(f"{title} found no face in the box: dlib's landmarks instead")
-        marker, points = fallback, fallback.landmarks(rgb, detection.box)
+        marker, points = fallback, landmarks_working(rgb, detection.box, fallback)
     return Observation(
         rgb,
         detection.box,

@@ -18,18 +18,24 @@ from ..dataset.reader import open_dataset
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import View
 from ..errors import FacesetError, ParameterError
-from ..image.detect import FaceBox, NoFaceError, find_face
+from ..image.detect import FaceBox, NoFaceError
 from ..image.io import encode_image, read_image, write_image
 from ..image.landmarks import read_landmarks, write_landmarks
 from ..image.registry import landmarker
+from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
 from ..render import Renderer, make_renderer
 from .store import DataStore, NotFoundError, new_id
 
 MAX_UPLOAD = 25 * 1024 * 1024
+MAX_JOBS_WAITING = 4  # jobs queued or running at once; more are refused (429)
 PREVIEW_SIZE = 256
 PREVIEW_EXPRESSIONS = ("smile", "open_mouth", "blink", "raised_brows")
 DETECTOR, LANDMARKER = "hog", "dlib"  # the page's first landmarks (the user drags them after)
+
+
+class BusyError(FacesetError):
+    """The job queue is full (the server answers 429)."""
 
 
 class Service:
@@ -40,6 +46,8 @@ class Service:
         # per fitted photo: its asset, renderer, and the photo's frame at the preview's size
         self._renderers: dict[str, tuple[FaceAsset, Renderer, np.ndarray]] = {}
         self._lock = threading.Lock()
+        self._queue_lock = threading.Lock()
+        self._waiting = 0  # jobs submitted and not finished
         store.mark_interrupted()
 
     # -- photos and landmarks ------------------------------------------------------------------
@@ -62,6 +70,7 @@ class Service:
             raise FacesetError(str(exc).replace(str(raw), repr(filename))) from None
         raw.unlink()
         write_image(folder / "photo.png", rgb)
+        self.store.prune_unused_photos()
         faces = [{"x": b.x, "y": b.y, "width": b.width, "height": b.height} for b in _faces(rgb)]
         record = {
             "id": photo_id,
@@ -90,7 +99,9 @@ class Service:
         if not 0 <= index < len(record["faces"]):
             raise ParameterError(f"face {index}: the photo has {len(record['faces'])} face(s)")
         box = FaceBox(**record["faces"][index])
-        marks = landmarker(LANDMARKER).landmarks(read_image(self.image_path(photo_id)), box)
+        marks = landmarks_working(
+            read_image(self.image_path(photo_id)), box, landmarker(LANDMARKER)
+        )
         record.update(face=index, landmarks=np.round(marks, 2).tolist(), message=None)
         if len(record["faces"]) > 1:
             record["message"] = (
@@ -134,7 +145,7 @@ class Service:
     # -- jobs ----------------------------------------------------------------------------------
 
     def _new_job(self, kind: str, photo_id: str, **extra) -> dict:
-        job = {
+        return {
             "id": new_id(),
             "kind": kind,
             "photo": photo_id,
@@ -145,10 +156,27 @@ class Service:
             "result": None,
             **extra,
         }
+
+    def _submit(self, job: dict, work) -> None:
+        """Queue ``job``, or refuse it when ``MAX_JOBS_WAITING`` are queued or running."""
+        with self._queue_lock:
+            if self._waiting >= MAX_JOBS_WAITING:
+                raise BusyError(
+                    f"{self._waiting} jobs are queued or running (at most {MAX_JOBS_WAITING}); "
+                    "try again when one has finished"
+                )
+            self._waiting += 1
         self.store.save_job(job)
-        return job
+        self.pool.submit(self._run, job, work)
 
     def _run(self, job: dict, work) -> None:
+        try:
+            self._work(job, work)
+        finally:
+            with self._queue_lock:
+                self._waiting -= 1
+
+    def _work(self, job: dict, work) -> None:
         job["status"] = "running"
         self.store.save_job(job)
         try:
@@ -166,7 +194,7 @@ class Service:
         if record["landmarks"] is None:
             raise ParameterError("place the landmarks first (no face was found)")
         job = self._new_job("fit", photo_id, optimizer=optimizer)
-        self.pool.submit(self._run, job, self._fit)
+        self._submit(job, self._fit)
         return job
 
     def _fit(self, job: dict) -> dict:
@@ -274,7 +302,7 @@ class Service:
         for expression in parsed.expressions:
             expression.check(self.model.expression_names)
         job = self._new_job("dataset", photo_id, spec=parsed.data)
-        self.pool.submit(self._run, job, self._dataset)
+        self._submit(job, self._dataset)
         return job
 
     def resume(self, job_id: str) -> dict:
@@ -282,8 +310,7 @@ class Service:
         if job["kind"] != "dataset" or job["status"] not in ("interrupted", "failed"):
             raise ParameterError("only an interrupted or failed dataset job can be resumed")
         job.update(status="queued", error=None)
-        self.store.save_job(job)
-        self.pool.submit(self._run, job, self._dataset)
+        self._submit(job, self._dataset)
         return job
 
     def _dataset(self, job: dict) -> dict:
@@ -353,9 +380,9 @@ class Service:
             from ..atomic import atomic_path
 
             with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED) as z:
-                for file in sorted(out.rglob("*")):
+                for file in self.store.regular_files(out):
                     relative = file.relative_to(out)
-                    if file.is_file() and not relative.parts[0].startswith("."):
+                    if not relative.parts[0].startswith("."):
                         z.write(file, Path("dataset") / relative)
         return path
 
@@ -363,6 +390,6 @@ class Service:
 def _faces(rgb: np.ndarray):
     """Every face found (largest first), with the fit's fallbacks for tight crops."""
     try:
-        return list(find_face(rgb, DETECTOR).candidates)
+        return list(find_face_working(rgb, DETECTOR).candidates)
     except NoFaceError:
         return []
