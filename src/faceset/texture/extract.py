@@ -26,7 +26,7 @@ from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, neck_texels
-from .fill import mirror_texels, push_pull, symmetric_merge
+from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
@@ -41,6 +41,8 @@ MIN_SHADING = 0.08  # de-lighting divides by at least this
 SHADING_TRUST = 0.5
 ALBEDO_CLIP_PERCENT = 0.01  # of the seen texels' albedo values, at most this share clips at 1
 MIN_SEEN_PART_TEXELS = 50  # fewer seen eye/mouth texels than this: use the painted colours
+FRAME_GROW = 1  # texels of a 512 px tile: a glasses frame's texels grown by this (its halo)
+INPAINT_RADIUS = 4.0  # texels of a 512 px tile: the neighbourhood a frame texel is painted from
 
 
 @dataclass(frozen=True)
@@ -205,6 +207,13 @@ def extract_texture(
         maps[unseen_part] = push_pull(maps, part_known)[unseen_part]
     else:
         maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
+    if sample.excluded is not None and sample.excluded.any():
+        # the glasses frame: painted in from the texels around it, so that a brow crossed by
+        # the frame's top bar carries on across it (fill.inpaint)
+        scale = texels.size / 512
+        grow = 2 * max(1, round(FRAME_GROW * scale)) + 1
+        frame = cv2.dilate(sample.excluded.astype(np.uint8), np.ones((grow, grow), np.uint8))
+        maps = inpaint(maps, frame.astype(bool) & covered & ~part, INPAINT_RADIUS * scale)
     texture, albedo = maps[..., :3], maps[..., 3:]
     return FaceTexture(
         texture=np.clip(texture, 0, 1),

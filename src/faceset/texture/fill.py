@@ -86,3 +86,28 @@ def push_pull(colour: np.ndarray, known: np.ndarray, levels: int = 10) -> np.nda
         own = c / np.maximum(w, 1e-6)[..., None]
         filled = alpha * own + (1 - alpha) * up
     return filled.astype(np.float32)
+
+
+def inpaint(maps: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
+    """``maps`` (H, W, C) float with the texels of ``mask`` (H, W bool) painted in from the
+    texels around them by Telea's fast marching method (Telea 2004, "An image inpainting
+    technique based on the fast marching method"): each masked texel, taken from the edge
+    inward, is the weighted mean of the known texels within ``radius`` extrapolated along
+    their gradients, so that an edge crossing the mask (a brow under a frame's bar) carries
+    on across it where a smooth fill would blur it away. Works on the bounding box of the
+    mask only, on each channel quantised to 16 bits (OpenCV's float variant extrapolates the
+    gradients far beyond the known range); ``maps`` must lie in [0, 1]."""
+    if not mask.any():
+        return maps
+    rows, cols = np.nonzero(mask)
+    pad = int(np.ceil(2 * radius)) + 2
+    r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, mask.shape[0])
+    c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, mask.shape[1])
+    hole = mask[r0:r1, c0:c1].astype(np.uint8)
+    out = maps.copy()
+    top = np.float32(np.iinfo(np.uint16).max)
+    for c in range(maps.shape[2]):
+        window = np.rint(np.clip(maps[r0:r1, c0:c1, c], 0.0, 1.0) * top).astype(np.uint16)
+        painted = cv2.inpaint(window, hole, radius, cv2.INPAINT_TELEA).astype(np.float32) / top
+        out[r0:r1, c0:c1, c] = np.where(hole > 0, painted, maps[r0:r1, c0:c1, c])
+    return out

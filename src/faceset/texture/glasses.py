@@ -46,12 +46,16 @@ of the eye distance D.
    faint stretches, which the response threshold misses, are not painted into the skin. Each
    outline point's strength is the largest line response within a pixel of it over the frame
    threshold of step 3, clipped to 1 and smoothed along the outline: 1 where a rim shows, near
-   0 along a rimless lens's edge. The outline is what `dataset/worn_glasses.py` puts on the
+   0 along a rimless lens's edge. The band counts over the brows too (only the eyes are kept
+   out of it): a frame's top bar often runs along the brows, where step 3 leaves the brows'
+   own dark line alone. The outline is what `dataset/worn_glasses.py` puts on the
    rendered head.
 5. **Reduction** (in ``extract``): texels whose photo position falls on the frame mask are
-   not sampled and count as unseen; they fill by push-pull from the surrounding seen skin
-   (fill.py), not from the mirrored side, which a symmetric frame covers too (taking the
-   mirror painted the other lens's tint and reflections into the gaps). The eyes' own texels
+   not sampled and count as unseen; they are inpainted in texture space from the texels
+   around them (fill.inpaint: Telea's fast marching, which carries a brow's edge across a
+   frame's top bar where a smooth fill would blur brow and skin into a grey band), not from
+   the mirrored side, which a symmetric frame covers too (taking the mirror painted the
+   other lens's tint and reflections into the gaps). The eyes' own texels
    (eyeballs, and the lids and lashes, which the mask leaves out) keep the photo.
 """
 
@@ -253,6 +257,7 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
         for eye in (lm[36:42], lm[42:48]):
             cv2.fillPoly(keep_out, [np.round(eye).astype(np.int32)], 1)
         keep_out = cv2.dilate(keep_out, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8))
+        eyes_out = keep_out.copy()  # the traced outline may cross the brows, never the eyes
         for brow in (lm[17:22], lm[22:27]):
             cv2.polylines(
                 keep_out, [np.round(brow).astype(np.int32)], False, 1, thickness=2 * pad + 1
@@ -274,7 +279,10 @@ def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
             band, [np.round(lens).astype(np.int32) for lens in lenses], True, 1, thickness=thickness
         )
         cv2.polylines(band, [np.round(bridge).astype(np.int32)], False, 1, thickness=thickness)
-        frame = (frame | band.astype(bool)) & ~keep_out.astype(bool)
+        # the response alone stays off the brows (a brow is a dark line too); the traced
+        # outline's band is the frame wherever it runs, over the brows as well: a top bar
+        # left on the brows is a half-removed frame
+        frame = (frame & ~keep_out.astype(bool)) | (band.astype(bool) & ~eyes_out.astype(bool))
         frame = cv2.dilate(frame.astype(np.uint8), np.ones((3, 3), np.uint8))
         back = cv2.warpAffine(frame, a, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
         mask = back.astype(bool)
