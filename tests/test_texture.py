@@ -423,7 +423,7 @@ def test_opacity_leaves_to_the_photo_what_it_did_not_see_of_the_head(synthetic):
     turned photo: the hidden cheek (the face) stays opaque, and so does what the photo saw of
     the other side through the mirror."""
     from faceset.texture.fill import mirror_texels
-    from faceset.texture.opacity import FACING_FROM, face_texels
+    from faceset.texture.opacity import FACING_FROM, face_texels, neck_fade
 
     texels = texel_map(synthetic, SIZE)
     points = texels.surface_points(synthetic.mean, synthetic.triangles)
@@ -434,20 +434,26 @@ def test_opacity_leaves_to_the_photo_what_it_did_not_see_of_the_head(synthetic):
     maps = _extracted_from_a_photo(synthetic, texels, texture, Pose())
     outside = texels.covered & (cv2.dilate(face.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0)
     unseen = outside & (maps.visibility == 0)
+    fade = neck_fade(texels, synthetic, points)
     squarely = outside & (maps.visibility > 0) & (facing > 0.5)
+    low_neck = outside & (maps.visibility > 0) & (fade < 0.2)  # seen, near the neck's border
+    squarely &= fade > 0.999  # above the chin
     edge_on = outside & (maps.visibility > 0) & (facing > 0.0) & (facing < FACING_FROM)
     assert core.sum() > 1000 and unseen.sum() > 1000 and squarely.sum() > 300
-    assert edge_on.sum() > 50
+    assert edge_on.sum() > 50 and low_neck.sum() > 50
     assert maps.opacity[core].min() > 0.999
     assert np.percentile(maps.opacity[unseen], 95) < 0.05
     assert np.percentile(maps.opacity[squarely], 5) > 0.95
+    # the neck fades out toward its border: the photo's neck and collar show there
+    assert np.percentile(maps.opacity[low_neck], 95) < 0.2
+    assert np.all(maps.opacity[texels.covered] <= fade[texels.covered] + 1e-6)
     assert np.median(maps.opacity[edge_on]) < 0.3
     turned = _extracted_from_a_photo(synthetic, texels, texture, Pose(yaw=60))
     assert turned.opacity[core].min() > 0.999  # the hidden cheek too
     mirror = mirror_texels(texels, points)
     turned_facing = _facing(synthetic, texels, Pose(yaw=60)).ravel()
     mirror_facing = np.where(mirror >= 0, turned_facing[np.maximum(mirror, 0)], 0.0)
-    through_mirror = outside & (turned.visibility == 0) & (mirror_facing > 0.5)
+    through_mirror = outside & (turned.visibility == 0) & (mirror_facing > 0.5) & (fade > 0.999)
     assert through_mirror.sum() > 200
     assert np.percentile(turned.opacity[through_mirror], 10) > 0.9
 

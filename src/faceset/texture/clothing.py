@@ -13,6 +13,15 @@ skin.
 2. **Clothing**: a seen neck texel whose albedo lies farther than ``CLOTHING_DISTANCE`` robust
    standard deviations from the cheeks' skin colour (the skin model of hair.py; more lenient
    than the hair test, since a neck is often darker than the cheeks).
+3. **Under the jaw** (once per model): the covered texels whose mean-head point, seen from the
+   front, lies below the jaw line (landmarks 2 to 14, the chin between) or less than
+   ``JAW_BAND`` brow-to-nose-tip heights above it, in front of the neck's back: the jaw's
+   lower edge, its underside and the throat, where a fitted jaw a little wider or lower than
+   the person's samples the collar, the shirt or the wall below the chin (a bright ribbon
+   round the lower face in every turned view). There a texel counts as clothing when it is
+   not skin (``CLOTHING_DISTANCE``) and not darker than the skin by more than
+   ``DARK_KEEP`` of its spread in lightness: a white or coloured collar goes, a beard or the
+   jaw's shadow stays.
 """
 
 from __future__ import annotations
@@ -21,9 +30,11 @@ import numpy as np
 
 from ..model.morphable import MorphableModel
 from .atlas import TexelMap
-from .hair import skin_distance
+from .hair import lab, skin_distance
 
 CLOTHING_DISTANCE = 6.0
+JAW_BAND = 0.2  # brow-to-nose-tip heights above the jaw line (step 3)
+DARK_KEEP = 2.0  # robust spreads of lightness below the skin's median: kept (step 3)
 
 
 def neck_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
@@ -50,3 +61,40 @@ def clothing_texels(
         distance = skin_distance(albedo[seen & cheeks], albedo[candidates])
         clothing[candidates] = np.isfinite(distance) & (distance > CLOTHING_DISTANCE)
     return clothing
+
+
+def under_jaw_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the covered texels under the jaw line (step 3), from the texels' ``points``
+    on the mean head; none without landmarks."""
+    if model.landmarks is None:
+        return np.zeros(texels.shape, bool)
+    marks = model.mean[model.landmarks].astype(np.float64)
+    height = marks[17:27, 1].mean() - marks[30, 1]
+    jaw = marks[2:15]
+    order = np.argsort(jaw[:, 0])
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    with np.errstate(invalid="ignore"):
+        line = np.interp(x, jaw[order, 0], jaw[order, 1])
+        within = (x >= jaw[:, 0].min()) & (x <= jaw[:, 0].max())
+        below = within & (y < line + JAW_BAND * height) & (z > marks[[4, 12], 2].mean())
+    return texels.covered & below
+
+
+def collar_texels(
+    albedo: np.ndarray, seen: np.ndarray, under_jaw: np.ndarray, cheeks: np.ndarray
+) -> np.ndarray:
+    """(H, W) bool: the seen texels under the jaw that are not skin and not darker than it
+    (step 3)."""
+    candidates = seen & under_jaw
+    collar = np.zeros(seen.shape, bool)
+    skin = albedo[seen & cheeks]
+    if not candidates.any() or len(skin) == 0:
+        return collar
+    distance = skin_distance(skin, albedo[candidates])
+    lightness = lab(albedo[candidates])[:, 0]
+    skin_l = lab(skin)[:, 0]
+    median = np.median(skin_l)
+    spread = max(1.4826 * float(np.median(np.abs(skin_l - median))), 1.0)
+    dark = lightness < median - DARK_KEEP * spread
+    collar[candidates] = np.isfinite(distance) & (distance > CLOTHING_DISTANCE) & ~dark
+    return collar

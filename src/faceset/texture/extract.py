@@ -25,14 +25,15 @@ from ..model.morphable import DEFAULT_SKIN, MorphableModel
 from ..render import MeshRenderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
-from .clothing import clothing_texels, neck_texels
+from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
-from .opacity import face_texels, texture_opacity
+from .opacity import face_texels, neck_fade, texture_opacity
+from .person import FALLBACK, NETWORK, person_probability
 from .projection import sample_photo
-from .segment import head_region
+from .segment import head_region, trusted_person
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
@@ -58,6 +59,8 @@ class FaceTexture:
     glasses: Glasses | None = None  # what the photo showed of glasses (None: not looked for)
     opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the photo's
     # own frame (opacity.py); None: opaque everywhere
+    segmentation: str | None = None  # what found the head region: person.NETWORK (with the
+    # colour model) or person.FALLBACK (the colour model alone); None: not segmented
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,8 @@ class PreparedAtlas:
     cheeks: np.ndarray
     neck: np.ndarray
     opaque: np.ndarray  # the face proper and the inner parts: never the frame's (opacity.py)
+    fade: np.ndarray  # the neck's fade toward its border (opacity.py)
+    under_jaw: np.ndarray  # the jaw's lower edge, its underside and the throat (clothing.py)
 
 
 @functools.lru_cache(maxsize=4)
@@ -97,6 +102,8 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
         cheeks & ~part,
         neck,
         opaque,
+        neck_fade(texels, surfaces, points),
+        under_jaw_texels(texels, surfaces, points) & ~part,
     )
 
 
@@ -144,9 +151,12 @@ def extract_texture(
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
     raster = MeshRenderer(surfaces.triangles).render(verts, scene).raster
-    region = None
+    region, segmentation = None, None
     if segment and landmarks is not None:
-        region = head_region(to_uint8(photo), np.asarray(landmarks, float), raster.mask)
+        marks = np.asarray(landmarks, float)
+        person = trusted_person(person_probability(to_uint8(photo)), marks)
+        segmentation = FALLBACK if person is None else NETWORK
+        region = head_region(to_uint8(photo), marks, raster.mask, person)
     frames = None
     if glasses and landmarks is not None:
         frames = find_glasses(photo, np.asarray(landmarks, float))
@@ -183,13 +193,14 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
+    unknown |= collar_texels(maps[..., 3:], known & ~part, atlas.under_jaw, atlas.cheeks)
     if sample.excluded is not None:
         # a glasses frame: its mirror lies under the other half of the frame (or behind the
         # other lens), so it fills from the skin around it
         unknown |= sample.excluded & ~part
     known &= ~unknown
     opacity = texture_opacity(
-        texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque
+        texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque, atlas.fade
     )
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
@@ -224,6 +235,7 @@ def extract_texture(
         lighting=lighting,
         glasses=frames,
         opacity=opacity,
+        segmentation=segmentation,
     )
 
 

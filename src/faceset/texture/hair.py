@@ -83,7 +83,8 @@ def _inside_any(polygons, xy: np.ndarray) -> np.ndarray:
     return np.any([in_hull(p[:, :2], xy) for p in polygons], axis=0)
 
 
-def _lab(rgb: np.ndarray) -> np.ndarray:
+def lab(rgb: np.ndarray) -> np.ndarray:
+    """CIE Lab (M, 3), L in 0-100, of RGB colours in [0, 1] (..., 3)."""
     rgb = np.clip(np.ascontiguousarray(rgb, np.float32), 0.0, 1.0).reshape(-1, 1, 3)
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float64)
 
@@ -94,10 +95,10 @@ def skin_distance(skin: np.ndarray, colours: np.ndarray) -> np.ndarray:
     +inf when there are too few samples to model."""
     if len(skin) < MIN_SKIN_SAMPLES:
         return np.full(len(colours), np.inf)
-    skin = _lab(skin)
+    skin = lab(skin)
     median = np.median(skin, axis=0)
     sigma = np.maximum(1.4826 * np.median(np.abs(skin - median), axis=0), MIN_SIGMA)
-    return np.sqrt((((_lab(colours) - median) / sigma) ** 2).sum(axis=1))
+    return np.sqrt((((lab(colours) - median) / sigma) ** 2).sum(axis=1))
 
 
 def hair_texels(

@@ -25,6 +25,15 @@ the face and the frame behind it another view of the same face. The map is softe
 normalised Gaussian over the covered texels (a texel's neighbours on its own UV chart), so
 that a depth test's hard edge does not show as a stair-stepped outline.
 
+Below the chin the map fades out toward the mesh's open border at the bottom of the neck:
+
+    o_t <- o_t * clamp((y_t - y_border) / (y_chin - y_border), 0, 1)^FADE_POWER,
+
+with y_t the texel's height on the mean head, y_chin the chin's (landmark 8) and y_border the
+neck's lowest point. The photo's neck and collar below the chin are the body's, which turns
+less than the head (dataset/meshing.py); an opaque model neck cut off at its border showed as
+a tear across the throat where the turned neck met the photo's.
+
 Used only over the meshed photo: over another background the whole head is drawn
 (``FaceAsset.opacity``).
 """
@@ -42,6 +51,7 @@ from .hair import in_hull
 FACING_FROM = 0.1  # cos 84 degrees: seen more edge-on than this, a texel is the frame's
 FACING_FULL = 0.3  # cos 73 degrees: seen at least this squarely, it is fully the model's
 SOFTEN_SIGMA = 1.5  # texels of a 512 px tile (scaled with the tile size)
+FADE_POWER = 1.0  # the neck's fade toward its border (module docstring)
 
 
 def face_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
@@ -57,12 +67,35 @@ def face_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> 
     return texels.covered & inside & front
 
 
+def neck_fade(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
+    """(H, W) float32 factor of the neck's fade (module docstring) from the texels' ``points``
+    on the mean head: 1 above the chin, falling to 0 at the neck's lowest point; 1 everywhere
+    without landmarks."""
+    fade = np.ones(texels.shape, np.float32)
+    if model.landmarks is None:
+        return fade
+    chin = float(model.mean[model.landmarks[8], 1])
+    border = float(model.mean[:, 1].min())
+    if chin - border <= 0:
+        return fade
+    with np.errstate(invalid="ignore"):
+        t = np.clip((points[..., 1] - border) / (chin - border), 0.0, 1.0) ** FADE_POWER
+    fade[texels.covered] = np.nan_to_num(t[texels.covered], nan=1.0)
+    return fade
+
+
 def texture_opacity(
-    texels: TexelMap, facing: np.ndarray, seen: np.ndarray, mirror: np.ndarray, opaque: np.ndarray
+    texels: TexelMap,
+    facing: np.ndarray,
+    seen: np.ndarray,
+    mirror: np.ndarray,
+    opaque: np.ndarray,
+    fade: np.ndarray | None = None,
 ) -> np.ndarray:
     """(H, W) float32 opacity o of the module docstring, from each texel's ``facing`` cosine
     c (H, W), whether the photo ``seen`` it (H, W bool), its ``mirror`` texel (H, W flat
-    index, -1: none) and the texels that are always ``opaque`` (H, W bool: F)."""
+    index, -1: none), the texels that are always ``opaque`` (H, W bool: F) and the neck's
+    ``fade`` (H, W, :func:`neck_fade`; None: none)."""
     covered = texels.covered
     sight = np.where(
         seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1), 0.0
@@ -73,4 +106,6 @@ def texture_opacity(
     soft = cv2.GaussianBlur(opacity * weight, (0, 0), sigma) / np.maximum(
         cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6
     )
+    if fade is not None:
+        soft = soft * fade
     return np.where(covered, np.clip(soft, 0.0, 1.0), 0.0).astype(np.float32)
