@@ -1,0 +1,562 @@
+"""Do the default ``faceset make`` views look like real photos of the person? Figures on
+every person of ``../shared/data/photos-dev`` (their most frontal photo as input, the default
+spec with a fixed set of random views), and a contact sheet per person.
+
+    python bench/realism.py --out bench-out/realism/NAME [--views 12] [--persons person01,...]
+
+The fits are kept in ``--fits`` (default ``bench-out/realism/fits``) and reused: every run
+re-textures them and builds the face assets again, so a run measures the texture and
+rendering code of the checkout, not a new fit. Per person, then over all images:
+
+- **detected**: the share of views in which dlib's HOG detector finds the face (target >= 0.98);
+- **label NME**: dlib's 68 landmarks predicted on the view against the view's own landmark
+  labels, mean distance over the labels' inter-ocular (outer eye corners) distance (target:
+  median <= 0.05);
+- **identity ratio**: per view, the mean dlib descriptor distance to the person's *other*
+  photos over the same mean for the input photo (references within ``NEAR_COPY`` of the input
+  are near copies and dropped); targets <= 1.05 over all views, <= 1.0 within 10 degrees of
+  frontal;
+- the **artefact audit**, one figure per artefact class where one can be defined:
+  ``glasses`` (views of persons whose glasses were found: the share of the band from the brows
+  to the lower eyelids that is not skin), ``ears`` (the CIE Lab distance Delta E between the
+  ears' and the cheeks' albedo texels, weighted by how much the views draw of each),
+  ``collar`` (the share of the rendered head's pixels within half an inter-ocular distance
+  under the jaw line that are off the skin's hue or lighter than it: a collar, not the jaw's
+  shadow), ``ghost`` (MediaPipe's person mask on the view,
+  above the chin and more than half an inter-ocular distance away from the rendered head,
+  over the rendered head's area: a second head beside the turned one; only with mediapipe),
+  ``skin`` (the share of the face inside the jaw and under the brows, eyes and mouth left
+  out, that is not skin; at |yaw| >= 20, where the unseen cheek shows) and ``edge`` (the mean
+  Delta E across the rendered head's outline, two pixels inside against two outside: a hard
+  cut shows as a large step). "Not skin": farther than ``SKIN_SIGMAS`` robust standard
+  deviations in Lab chroma (a, b) from the view's own cheeks, or darker by more than
+  ``DARK_SIGMAS`` in lightness; the cheeks are lit as the rest of the face, so shading is
+  mostly normalised away.
+
+Figures are printed and written to ``OUT/realism.json``; sheets to ``OUT/sheets/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from common import REPO, shared_dir
+
+NEAR_COPY = 0.25  # dlib distance under which a reference counts as a copy of the input
+SKIN_SIGMAS = 4.0
+DARK_SIGMAS = 4.0
+MIN_SIGMA = 1.5  # Lab units
+FRONTAL = 10.0  # degrees: "within 10 degrees of frontal" (yaw and pitch combined)
+TURNED = 20.0  # |yaw| from which the unseen cheek shows
+SEED = 27
+CHOSEN = "chosen.txt"  # beside a kept fit: the photo make chose
+
+
+def person_folders(data: Path, persons: list[str] | None) -> list[Path]:
+    folders = sorted(p for p in data.iterdir() if p.is_dir() and p.name.startswith("person"))
+    return [p for p in folders if persons is None or p.name in persons]
+
+
+def view_rows(count: int) -> list[dict]:
+    """``count`` random views within the default spec's random ranges (a fixed draw)."""
+    from faceset.dataset.spec import DEFAULTS
+    from faceset.dataset.views import random_views
+
+    rnd = DEFAULTS["random"]
+    ranges = {
+        "yaw": tuple(rnd["yaw"]),
+        "pitch": tuple(rnd["pitch"]),
+        "roll": tuple(rnd["roll"]),
+        "light_azimuth": tuple(rnd["azimuth"]),
+        "light_elevation": tuple(rnd["elevation"]),
+    }
+    rows = []
+    for v in random_views(count, ranges, SEED):
+        rows.append(
+            {
+                "yaw": v.yaw,
+                "pitch": v.pitch,
+                "roll": v.roll,
+                "light_azimuth": v.light_azimuth,
+                "light_elevation": v.light_elevation,
+            }
+        )
+    return rows
+
+
+def make(out: Path, fits: Path, folders: list[Path], count: int) -> None:
+    """The dataset of every person in ``out/dataset``, from the fits kept in ``fits``: a kept
+    fit is copied in without its face asset, so that make re-textures it."""
+    from faceset.dataset.asset import ASSET_FILE
+    from faceset.dataset.make import make_dataset
+    from faceset.dataset.spec import DatasetSpec
+    from faceset.model import load_model
+
+    inputs = out / "inputs"
+    dataset = out / "dataset"
+    for path in (inputs, dataset):
+        if path.exists():
+            shutil.rmtree(path)
+    inputs.mkdir(parents=True)
+    for folder in folders:
+        (inputs / folder.name).symlink_to(folder)
+        kept = fits / folder.name
+        if kept.is_dir():
+            shutil.copytree(kept, dataset / "fits" / folder.name)
+            (dataset / "fits" / folder.name / ASSET_FILE).unlink(missing_ok=True)
+    chosen = {f.name: fits / f.name / CHOSEN for f in folders}
+    if all(c.exists() for c in chosen.values()):
+        # the photo make chose before (its quick fits of every photo cost more than the
+        # re-texturing): make.choose_photo answers from the kept choice
+        import faceset.dataset.make as make_module
+
+        def kept_choice(model, identity, options, quiet):
+            return next(p for p in identity.photos if p.name == chosen[identity.name].read_text())
+
+        make_module.choose_photo = kept_choice
+    spec = DatasetSpec.parse({"views": view_rows(count), "outputs": ["mask"]})
+    start = time.perf_counter()
+    make_dataset(inputs, dataset, spec, load_model("ict"), workers=1)
+    print(f"make: {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    import pyarrow.parquet as pq
+
+    sources = {
+        r["identity"]: r["source"] for r in pq.read_table(dataset / "manifest.parquet").to_pylist()
+    }
+    for folder in folders:
+        made = dataset / "fits" / folder.name
+        if not (fits / folder.name).is_dir() and made.is_dir():
+            shutil.copytree(made, fits / folder.name, ignore=shutil.ignore_patterns(ASSET_FILE))
+        if folder.name in sources:
+            (fits / folder.name / CHOSEN).write_text(sources[folder.name])
+
+
+def face_of(rgb: np.ndarray, max_side: int = 1000):
+    """dlib's face (box, 68 landmarks, descriptor) of the largest HOG face in an RGB photo
+    (scaled to at most ``max_side``), or None."""
+    from faceset.image.detect import _detect_hog
+    from faceset.image.identity import face_descriptor
+    from faceset.image.landmarks import predict_landmarks
+
+    scale = min(1.0, max_side / max(rgb.shape[:2]))
+    if scale < 1:
+        rgb = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    boxes = _detect_hog(np.ascontiguousarray(rgb))
+    if not boxes:
+        return None
+    box = max(boxes, key=lambda b: b.area)
+    marks = predict_landmarks(rgb, box)
+    return box, marks, face_descriptor(rgb, marks, box)
+
+
+def references(cache: Path, folders: list[Path]) -> dict[str, dict[str, np.ndarray]]:
+    """Every photo's dlib descriptor, per person (cached in ``cache``)."""
+    from faceset.image.io import read_image
+
+    known = {}
+    if cache.exists():
+        known = {k: v for k, v in np.load(cache).items()}
+    out: dict[str, dict[str, np.ndarray]] = {}
+    changed = False
+    for folder in folders:
+        out[folder.name] = {}
+        for photo in sorted(folder.iterdir()):
+            key = f"{folder.name}/{photo.name}"
+            if key not in known:
+                face = face_of(read_image(photo))
+                known[key] = np.full(128, np.nan) if face is None else face[2]
+                changed = True
+            if np.isfinite(known[key]).all():
+                out[folder.name][photo.name] = known[key]
+    if changed:
+        np.savez(cache, **known)
+    return out
+
+
+def _lab(rgb: np.ndarray) -> np.ndarray:
+    """CIE Lab (L in 0-100) of RGB in [0, 1] (..., 3)."""
+    shape = rgb.shape
+    flat = np.clip(rgb.reshape(-1, 1, 3).astype(np.float32), 0, 1)
+    return cv2.cvtColor(flat, cv2.COLOR_RGB2LAB).reshape(shape)
+
+
+def _poly(shape, points, closed=True) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillPoly(mask, [np.round(points).astype(np.int32)], 1)
+    return mask.astype(bool)
+
+
+def _hull(shape, points) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(mask, cv2.convexHull(np.round(points).astype(np.int32)), 1)
+    return mask.astype(bool)
+
+
+class SkinModel:
+    """Robust skin colour of one view's cheeks: median and MAD of Lab."""
+
+    def __init__(self, lab: np.ndarray, cheeks: np.ndarray):
+        samples = lab[cheeks]
+        self.ok = len(samples) >= 20
+        if self.ok:
+            self.median = np.median(samples, axis=0)
+            self.sigma = np.maximum(1.4826 * np.median(np.abs(samples - self.median), 0), MIN_SIGMA)
+
+    def not_skin(self, lab: np.ndarray, dark: bool = True) -> np.ndarray:
+        """Off the skin's chroma, or darker than it (``dark``) / lighter than it (not)."""
+        z = (lab - self.median) / self.sigma
+        chroma = np.sqrt(z[..., 1] ** 2 + z[..., 2] ** 2)
+        if dark:
+            return (chroma > SKIN_SIGMAS) | (z[..., 0] < -DARK_SIGMAS)
+        return (chroma > SKIN_SIGMAS) | (z[..., 0] > DARK_SIGMAS)
+
+
+def view_regions(shape, marks: np.ndarray) -> dict[str, np.ndarray]:
+    """Masks of a view's face parts from its 68 landmark labels."""
+    iod = float(np.linalg.norm(marks[36] - marks[45]))
+    eyes = _hull(shape, marks[36:42]) | _hull(shape, marks[42:48])
+    eyes = cv2.dilate(eyes.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    mouth = _hull(shape, marks[48:60])
+    brows = np.zeros(shape, np.uint8)
+    for part in (marks[17:22], marks[22:27]):
+        cv2.polylines(brows, [np.round(part).astype(np.int32)], False, 1, max(1, round(0.08 * iod)))
+    jaw = marks[0:17]
+    top = np.concatenate([jaw, marks[26:16:-1]])
+    face = _poly(shape, top) & ~eyes & ~mouth & ~brows.astype(bool)
+    pairs = ((1, 30), (2, 30), (15, 30), (14, 30))
+    cheek_hull = np.concatenate(
+        [marks[36:48], marks[31:36], [(marks[a] + marks[b]) / 2 for a, b in pairs]]
+    )
+    cheeks = _hull(shape, cheek_hull) & ~eyes & ~mouth
+    # from the brows down to the lower eyelids, between the outer brow ends
+    band_top = np.concatenate([marks[17:27], marks[[45, 46, 47, 42, 39, 40, 41, 36]]])
+    band = _poly(shape, band_top) & ~eyes
+    # under the jaw line: the band of half an iod below landmarks 3..13
+    under = np.zeros(shape, np.uint8)
+    low = marks[3:14]
+    below = np.concatenate([low, (low + np.array([0.0, 0.5 * iod]))[::-1]])
+    cv2.fillPoly(under, [np.round(below).astype(np.int32)], 1)
+    return {
+        "face": face,
+        "cheeks": cheeks,
+        "brow_band": band,
+        "under_jaw": under.astype(bool),
+        "iod": iod,
+    }
+
+
+def _selfie():
+    try:
+        with _Quiet():
+            from mediapipe.python.solutions import selfie_segmentation
+
+            return selfie_segmentation.SelfieSegmentation(model_selection=0)
+    except ImportError:
+        return None
+
+
+class _Quiet:
+    def __enter__(self):
+        import os
+
+        sys.stderr.flush()
+        self.saved = os.dup(2)
+        self.null = open(os.devnull, "w")
+        os.dup2(self.null.fileno(), 2)
+
+    def __exit__(self, *exc):
+        import os
+
+        os.dup2(self.saved, 2)
+        os.close(self.saved)
+        self.null.close()
+
+
+def outline_step(lab: np.ndarray, alpha: np.ndarray) -> float:
+    """Mean Delta E between the image two pixels inside and two outside the rendered outline,
+    along its normal (the gradient of the smoothed coverage)."""
+    a = cv2.GaussianBlur(alpha.astype(np.float32), (0, 0), 1.0)
+    gy, gx = np.gradient(a)
+    norm = np.hypot(gx, gy)
+    edge = (alpha > 0.3) & (alpha < 0.7) | (
+        (alpha > 0.5)
+        & ~cv2.erode((alpha > 0.5).astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    )
+    ys, xs = np.nonzero(edge & (norm > 1e-3))
+    if not len(ys):
+        return float("nan")
+    nx, ny = gx[ys, xs] / norm[ys, xs], gy[ys, xs] / norm[ys, xs]  # toward the inside
+    h, w = alpha.shape
+    inside = np.stack([np.clip(ys + 2 * ny, 0, h - 1), np.clip(xs + 2 * nx, 0, w - 1)], 1)
+    outside = np.stack([np.clip(ys - 2 * ny, 0, h - 1), np.clip(xs - 2 * nx, 0, w - 1)], 1)
+    li = lab[np.round(inside[:, 0]).astype(int), np.round(inside[:, 1]).astype(int)]
+    lo = lab[np.round(outside[:, 0]).astype(int), np.round(outside[:, 1]).astype(int)]
+    return float(np.linalg.norm(li - lo, axis=1).mean())
+
+
+def ear_and_cheek_texels(asset):
+    """(H, W) bool masks of the ears' and the cheeks' texels of an asset's atlas (ICT)."""
+    from faceset.model import load_model
+    from faceset.texture.extract import prepared_atlas
+
+    model = load_model("ict")
+    atlas = prepared_atlas(model, asset.albedo.shape[0])
+    surfaces = atlas.surfaces
+    points = atlas.texels.surface_points(surfaces.mean, surfaces.triangles)
+    marks = surfaces.mean[surfaces.landmarks].astype(np.float64)
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    jaw_x = np.abs(marks[[0, 16], 0]).mean()
+    brow_y, base_y = marks[17:27, 1].mean(), marks[33, 1]
+    with np.errstate(invalid="ignore"):
+        ears = (
+            atlas.texels.covered
+            & (np.abs(x) > 1.05 * jaw_x)
+            & (y < brow_y + 0.3 * (brow_y - base_y))
+            & (y > base_y - 0.3 * (brow_y - base_y))
+            & (z < marks[[0, 16], 2].mean() + 1.0)
+            & (z > marks[[0, 16], 2].mean() - 4.0)
+        )
+    return ears & ~atlas.part, atlas.cheeks
+
+
+def ear_delta(asset, ears, cheeks) -> float:
+    """Delta E (Lab) of the opacity-weighted mean albedo of the ears against the cheeks'."""
+    lab = _lab(asset.albedo)
+    weight = np.ones(asset.albedo.shape[:2], np.float32) if asset.opacity is None else asset.opacity
+    e = (lab[ears] * weight[ears][:, None]).sum(0) / max(weight[ears].sum(), 1e-6)
+    c = lab[cheeks].mean(0)
+    return float(np.linalg.norm(e - c))
+
+
+def measure(out: Path, folders: list[Path], refs) -> dict:
+    import pyarrow.parquet as pq
+
+    from faceset.dataset.asset import ASSET_FILE, FaceAsset
+    from faceset.image.identity import descriptor_distance, face_descriptor
+    from faceset.image.io import read_image
+    from faceset.image.landmarks import predict_landmarks
+
+    dataset = out / "dataset"
+    table = pq.read_table(dataset / "manifest.parquet").to_pylist()
+    selfie = _selfie()
+    sheets = out / "sheets"
+    sheets.mkdir(exist_ok=True)
+    persons = {}
+    ears = cheeks = None
+    for folder in folders:
+        name = folder.name
+        rows = [r for r in table if r["identity"] == name]
+        if not rows:
+            print(f"{name}: no views (skipped)", file=sys.stderr)
+            continue
+        asset = FaceAsset.load(dataset / "fits" / name / ASSET_FILE)
+        if ears is None:
+            ears, cheeks = ear_and_cheek_texels(asset)
+        source = rows[0]["source"]
+        own = refs[name]
+        base = own.get(source)
+        others = {k: v for k, v in own.items() if k != source}
+        if base is not None:
+            others = {k: v for k, v in others.items() if descriptor_distance(v, base) >= NEAR_COPY}
+        base_mean = (
+            np.mean([descriptor_distance(base, v) for v in others.values()])
+            if base is not None and others
+            else float("nan")
+        )
+        fit_json = json.loads((dataset / "fits" / name / "fit.json").read_text())
+        glasses = bool(((fit_json.get("fidelity") or {}).get("glasses") or {}).get("detected"))
+        per = {
+            k: []
+            for k in (
+                "detected",
+                "nme",
+                "ratio",
+                "ratio_frontal",
+                "skin",
+                "skin_turned",
+                "collar",
+                "glasses",
+                "ghost",
+                "edge",
+            )
+        }
+        tiles = []
+        for r in rows:
+            img = read_image(dataset / r["file_name"])
+            alpha = read_image(dataset / r["mask_file"]).astype(np.float32) / 255.0
+            alpha = alpha[..., 0] if alpha.ndim == 3 else alpha
+            marks = np.asarray(r["landmarks"], float).reshape(68, 2)
+            rgb = img.astype(np.float32) / 255.0
+            lab = _lab(rgb)
+            regions = view_regions(img.shape[:2], marks)
+            skin = SkinModel(lab, regions["cheeks"] & (alpha > 0.5))
+            if skin.ok:
+                bad = skin.not_skin(lab)
+                face = regions["face"] & (alpha > 0.5)
+                if face.any():
+                    per["skin"].append(float(bad[face].mean()))
+                    if abs(r["yaw"]) >= TURNED:
+                        per["skin_turned"].append(float(bad[face].mean()))
+                under = regions["under_jaw"] & (alpha > 0.5)
+                if under.sum() > 10:  # a collar is lighter or of another hue; shadow is not
+                    per["collar"].append(float(skin.not_skin(lab[under], dark=False).mean()))
+                band = regions["brow_band"] & (alpha > 0.5)
+                if glasses and band.any():
+                    per["glasses"].append(float(bad[band].mean()))
+            per["edge"].append(outline_step(lab, alpha))
+            if selfie is not None:
+                with _Quiet():
+                    seg = selfie.process(np.ascontiguousarray(img)).segmentation_mask
+                person = seg > 0.5
+                grow = max(3, int(regions["iod"]))
+                near = cv2.dilate((alpha > 0.5).astype(np.uint8), np.ones((grow, grow), np.uint8))
+                above = np.arange(img.shape[0])[:, None] < marks[8, 1]
+                ghost = person & ~near.astype(bool) & above
+                per["ghost"].append(float(ghost.sum() / max((alpha > 0.5).sum(), 1)))
+            from faceset.image.detect import _detect_hog
+
+            boxes = _detect_hog(np.ascontiguousarray(img))
+            lo, hi = marks.min(0), marks.max(0)
+            centre = (lo + hi) / 2
+            box = None
+            for b in boxes:
+                if b.x <= centre[0] <= b.x + b.width and b.y <= centre[1] <= b.y + b.height:
+                    box = b
+            per["detected"].append(box is not None)
+            if box is not None:
+                found = predict_landmarks(img, box)
+                iod = np.linalg.norm(marks[36] - marks[45])
+                per["nme"].append(float(np.linalg.norm(found - marks, axis=1).mean() / iod))
+                if others and np.isfinite(base_mean):
+                    d = face_descriptor(img, found, box)
+                    mean = np.mean([descriptor_distance(d, v) for v in others.values()])
+                    per["ratio"].append(float(mean / base_mean))
+                    if np.hypot(r["yaw"], r["pitch"]) <= FRONTAL:
+                        per["ratio_frontal"].append(float(mean / base_mean))
+            tile = img.copy()
+            cv2.putText(
+                tile,
+                f"{r['yaw']:+.0f}/{r['pitch']:+.0f}",
+                (2, 10),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.3,
+                (255, 255, 0),
+                1,
+            )
+            tiles.append(tile)
+        per["ears"] = [ear_delta(asset, ears, cheeks)]
+        per["glasses_found"] = [glasses]
+        persons[name] = {"source": source, "references": len(others), **per}
+        _sheet(sheets / f"{name}.png", read_image(folder / source), tiles)
+        print(_line(name, per), flush=True)
+    return persons
+
+
+def _sheet(path: Path, photo: np.ndarray, tiles: list[np.ndarray]) -> None:
+    from faceset.atomic import write_bytes
+    from faceset.image.io import encode_image
+
+    h, w = tiles[0].shape[:2]
+    s = h / photo.shape[0]
+    first = cv2.resize(photo, (max(1, round(photo.shape[1] * s)), h), interpolation=cv2.INTER_AREA)
+    row_len = 6
+    rows = []
+    cells = [first[:, : 2 * w] if first.shape[1] > 2 * w else first] + tiles
+    cells = [np.pad(c, ((0, 0), (0, max(0, w - c.shape[1])), (0, 0))) for c in cells]
+    for i in range(0, len(cells), row_len):
+        row = cells[i : i + row_len]
+        width = sum(c.shape[1] for c in row)
+        line = np.concatenate(row, 1)
+        full = (row_len + 1) * w
+        rows.append(np.pad(line, ((0, 0), (0, max(0, full - width)), (0, 0))))
+    write_bytes(path, encode_image(np.concatenate(rows, 0), ".png"))
+
+
+def _mean(values) -> float:
+    values = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _line(name: str, per: dict) -> str:
+    nme = np.median(per["nme"]) if per["nme"] else float("nan")
+    m = {k: _mean(v) for k, v in per.items()}
+    return (
+        f"{name:9s} detected {m['detected']:.2f}  NME med {nme:.3f}"
+        f"  identity {m['ratio']:.3f} (frontal {m['ratio_frontal']:.3f})"
+        f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
+        f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
+        f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  edge dE {m['edge']:.1f}"
+    )
+
+
+def summary(persons: dict) -> dict:
+    """Over all images, and mean +- standard deviation of the per-person means."""
+    keys = (
+        "detected",
+        "nme",
+        "ratio",
+        "ratio_frontal",
+        "skin",
+        "skin_turned",
+        "collar",
+        "glasses",
+        "ears",
+        "ghost",
+        "edge",
+    )
+    out = {}
+    for k in keys:
+        pooled = [v for p in persons.values() for v in p[k]]
+        means = [_mean(p[k]) for p in persons.values() if p[k]]
+        out[k] = {
+            "all": _mean(pooled)
+            if k != "nme"
+            else (float(np.median(pooled)) if pooled else float("nan")),
+            "person_mean": _mean(means),
+            "person_sd": float(np.std([m for m in means if np.isfinite(m)]))
+            if means
+            else float("nan"),
+            "n": len(pooled),
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--fits", type=Path, default=REPO / "bench-out" / "realism" / "fits")
+    parser.add_argument("--views", type=int, default=12)
+    parser.add_argument("--persons", help="comma-separated person folders (default: all)")
+    parser.add_argument("--measure-only", action="store_true", help="measure OUT/dataset as it is")
+    args = parser.parse_args()
+    data = shared_dir() / "data" / "photos-dev"
+    folders = person_folders(data, args.persons.split(",") if args.persons else None)
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.fits.mkdir(parents=True, exist_ok=True)
+    if not args.measure_only:
+        make(args.out, args.fits, folders, args.views)
+    refs = references(args.fits.parent / "references.npz", folders)
+    persons = measure(args.out, folders, refs)
+    figures = summary(persons)
+    for k, f in figures.items():
+        spread = f"{f['person_mean']:.3f} +- {f['person_sd']:.3f}"
+        print(f"{k:14s} all {f['all']:.3f}  per person {spread}  (n {f['n']})")
+    segmenter = "mediapipe selfie" if _selfie() is not None else "none (ghost not measured)"
+    (args.out / "realism.json").write_text(
+        json.dumps(
+            {"persons": persons, "summary": figures, "ghost_segmenter": segmenter},
+            indent=1,
+            default=float,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
