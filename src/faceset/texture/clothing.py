@@ -21,7 +21,9 @@ skin.
    round the lower face in every turned view). There a texel counts as clothing when it is
    not skin (``CLOTHING_DISTANCE``) and not darker than the skin by more than
    ``DARK_KEEP`` of its spread in lightness: a white or coloured collar goes, a beard or the
-   jaw's shadow stays.
+   jaw's shadow stays. This test takes the photo's own colours (the texture, not the
+   albedo): where the fitted light barely reaches the jaw's underside, the de-lit albedo
+   comes out lighter than the cheeks' although the photo shows it darker.
 """
 
 from __future__ import annotations
@@ -81,17 +83,17 @@ def under_jaw_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray
 
 
 def collar_texels(
-    albedo: np.ndarray, seen: np.ndarray, under_jaw: np.ndarray, cheeks: np.ndarray
+    colour: np.ndarray, seen: np.ndarray, under_jaw: np.ndarray, cheeks: np.ndarray
 ) -> np.ndarray:
-    """(H, W) bool: the seen texels under the jaw that are not skin and not darker than it
-    (step 3)."""
+    """(H, W) bool: the seen texels under the jaw whose ``colour`` (H, W, 3: the photo's, as
+    lit) is not skin and not darker than the cheeks' (step 3)."""
     candidates = seen & under_jaw
     collar = np.zeros(seen.shape, bool)
-    skin = albedo[seen & cheeks]
+    skin = colour[seen & cheeks]
     if not candidates.any() or len(skin) == 0:
         return collar
-    distance = skin_distance(skin, albedo[candidates])
-    lightness = lab(albedo[candidates])[:, 0]
+    distance = skin_distance(skin, colour[candidates])
+    lightness = lab(colour[candidates])[:, 0]
     skin_l = lab(skin)[:, 0]
     median = np.median(skin_l)
     spread = max(1.4826 * float(np.median(np.abs(skin_l - median))), 1.0)

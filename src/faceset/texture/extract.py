@@ -193,7 +193,9 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
-    unknown |= collar_texels(maps[..., 3:], known & ~part, atlas.under_jaw, atlas.cheeks)
+    # the collar test on the photo's own colours: a jaw's underside the fitted light barely
+    # reaches de-lights lighter than the cheeks, yet it is darker than them in the photo
+    unknown |= collar_texels(maps[..., :3], known & ~part, atlas.under_jaw, atlas.cheeks)
     if sample.excluded is not None:
         # a glasses frame: its mirror lies under the other half of the frame (or behind the
         # other lens), so it fills from the skin around it
