@@ -192,6 +192,7 @@ def save_fit(
             "method": texture.method,
             "tile_size": texture.texels.size,
             "tiles": texture.texels.tiles,
+            "segmentation": texture.segmentation,  # what found the head region (person.py)
             # the fitted light rescaled so that albedo.png times its shading is the photo
             "lighting": scene_to_dict(result.scene.replace(lighting=texture.lighting))["lighting"],
         }
