@@ -142,11 +142,17 @@ def test_a_frame_across_the_brows_is_removed_whole(browed):
     assert before > 0.15 and after < 0.3 * before
 
 
-def test_a_second_person_beside_the_head_leaves_no_trace_on_it(synthetic):
+@pytest.mark.parametrize("segmenter", ["installed", "without mediapipe"])
+def test_a_second_person_beside_the_head_leaves_no_trace_on_it(synthetic, segmenter, monkeypatch):
     """Two people side by side, the second one's head a dark blue beside the first's cheek and
     ear, and a fitted head a little wider than the person's (its outline over the second
     head): the first head's texture holds little of that colour, a fraction of what it holds
     when sampled without the head region."""
+    import faceset.texture.extract as extract
+    from faceset.texture.person import FALLBACK, NETWORK
+
+    if segmenter == "without mediapipe":  # the colour model alone
+        monkeypatch.setattr(extract, "person_probability", lambda photo: None)
     texture = _skin_texture(1)
     photo, mask, scene, landmarks = _photo(synthetic, texture, Pose(yaw=-15))
     other, other_mask, _, _ = _photo(
@@ -170,6 +176,15 @@ def test_a_second_person_beside_the_head_leaves_no_trace_on_it(synthetic):
     unsegmented = _extract(synthetic, photo, scene, landmarks, wide, glasses=False, segment=False)
     maps = _extract(synthetic, photo, scene, landmarks, wide, glasses=False)
     covered = int(maps.texels.covered.sum())
+    assert (
+        maps.segmentation == FALLBACK
+        if segmenter != "installed"
+        else maps.segmentation
+        in (
+            NETWORK,
+            FALLBACK,
+        )
+    )
     assert blue(unsegmented) > 0.01 * covered  # sampled blindly, the other head is on this one
     # the head region keeps most of the other head off (a sliver along the boundary between
     # the two heads, where both are a person and GrabCut's colours overlap, is left)
