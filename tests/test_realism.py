@@ -176,15 +176,8 @@ def test_a_second_person_beside_the_head_leaves_no_trace_on_it(synthetic, segmen
     unsegmented = _extract(synthetic, photo, scene, landmarks, wide, glasses=False, segment=False)
     maps = _extract(synthetic, photo, scene, landmarks, wide, glasses=False)
     covered = int(maps.texels.covered.sum())
-    assert (
-        maps.segmentation == FALLBACK
-        if segmenter != "installed"
-        else maps.segmentation
-        in (
-            NETWORK,
-            FALLBACK,
-        )
-    )
+    expected = (FALLBACK,) if segmenter == "without mediapipe" else (NETWORK, FALLBACK)
+    assert maps.segmentation in expected
     assert blue(unsegmented) > 0.01 * covered  # sampled blindly, the other head is on this one
     # the head region keeps most of the other head off (a sliver along the boundary between
     # the two heads, where both are a person and GrabCut's colours overlap, is left)
