@@ -6,7 +6,9 @@ spec with a fixed set of random views), and a contact sheet per person.
 
 The fits are kept in ``--fits`` (default ``bench-out/realism/fits``) and reused: every run
 re-textures them and builds the face assets again, so a run measures the texture and
-rendering code of the checkout, not a new fit. Per person, then over all images:
+rendering code of the checkout, not a new fit (the photo make chose is kept beside the fit,
+``chosen.txt``, and given back to make instead of its quick fits of every photo). Per person,
+then over all images:
 
 - **detected**: the share of views in which dlib's HOG detector finds the face (target >= 0.98);
 - **label NME**: dlib's 68 landmarks predicted on the view against the view's own landmark
