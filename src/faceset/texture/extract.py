@@ -26,14 +26,15 @@ from ..model.precomputed import cached_arrays, code_digest
 from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
-from .clothing import clothing_texels, neck_texels
-from .fill import mirror_texels, push_pull, symmetric_merge
+from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
+from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
-from .opacity import face_texels, texture_opacity
+from .opacity import face_texels, neck_fade, texture_opacity
+from .person import FALLBACK, NETWORK, person_probability
 from .projection import sample_photo
-from .segment import head_region
+from .segment import head_region, trusted_person
 
 METHODS = ("projection", "mls")
 MIN_SHADING = 0.08  # de-lighting divides by at least this
@@ -42,6 +43,8 @@ MIN_SHADING = 0.08  # de-lighting divides by at least this
 SHADING_TRUST = 0.5
 ALBEDO_CLIP_PERCENT = 0.01  # of the seen texels' albedo values, at most this share clips at 1
 MIN_SEEN_PART_TEXELS = 50  # fewer seen eye/mouth texels than this: use the painted colours
+FRAME_GROW = 1  # texels of a 512 px tile: a glasses frame's texels grown by this (its halo)
+INPAINT_RADIUS = 4.0  # texels of a 512 px tile: the neighbourhood a frame texel is painted from
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,8 @@ class FaceTexture:
     glasses: Glasses | None = None  # what the photo showed of glasses (None: not looked for)
     opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the photo's
     # own frame (opacity.py); None: opaque everywhere
+    segmentation: str | None = None  # what found the head region: person.NETWORK (with the
+    # colour model) or person.FALLBACK (the colour model alone); None: not segmented
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,8 @@ class PreparedAtlas:
     cheeks: np.ndarray
     neck: np.ndarray
     opaque: np.ndarray  # the face proper and the inner parts: never the frame's (opacity.py)
+    fade: np.ndarray  # the neck's fade toward its border (opacity.py)
+    under_jaw: np.ndarray  # the jaw's lower edge, its underside and the throat (clothing.py)
 
 
 # the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
@@ -110,7 +117,17 @@ def prepared_atlas(model: MorphableModel, size: int) -> PreparedAtlas:
     )
 
 
-PREPARED_MASKS = ("mirror", "part", "painted", "scalp", "cheeks", "neck", "opaque")
+PREPARED_MASKS = (
+    "mirror",
+    "part",
+    "painted",
+    "scalp",
+    "cheeks",
+    "neck",
+    "opaque",
+    "fade",
+    "under_jaw",
+)
 
 
 def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
@@ -135,6 +152,8 @@ def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
         "cheeks": cheeks & ~part,
         "neck": neck,
         "opaque": opaque,
+        "fade": neck_fade(texels, surfaces, points),
+        "under_jaw": under_jaw_texels(texels, surfaces, points) & ~part,
     }
 
 
@@ -183,9 +202,12 @@ def extract_texture(
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
     raster = make_renderer(surfaces.triangles).render(verts, scene).raster
-    region = None
+    region, segmentation = None, None
     if segment and landmarks is not None:
-        region = head_region(to_uint8(photo), np.asarray(landmarks, float), raster.mask)
+        marks = np.asarray(landmarks, float)
+        person = trusted_person(person_probability(to_uint8(photo)), marks)
+        segmentation = FALLBACK if person is None else NETWORK
+        region = head_region(to_uint8(photo), marks, raster.mask, person)
     frames = None
     if glasses and landmarks is not None:
         frames = find_glasses(photo, np.asarray(landmarks, float))
@@ -222,13 +244,16 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
+    # the collar test on the photo's own colours: a jaw's underside the fitted light barely
+    # reaches de-lights lighter than the cheeks, yet it is darker than them in the photo
+    unknown |= collar_texels(maps[..., :3], known & ~part, atlas.under_jaw, atlas.cheeks)
     if sample.excluded is not None:
         # a glasses frame: its mirror lies under the other half of the frame (or behind the
         # other lens), so it fills from the skin around it
         unknown |= sample.excluded & ~part
     known &= ~unknown
     opacity = texture_opacity(
-        texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque
+        texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque, atlas.fade
     )
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
@@ -246,6 +271,13 @@ def extract_texture(
         maps[unseen_part] = push_pull(maps, part_known)[unseen_part]
     else:
         maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
+    if sample.excluded is not None and sample.excluded.any():
+        # the glasses frame: painted in from the texels around it, so that a brow crossed by
+        # the frame's top bar carries on across it (fill.inpaint)
+        scale = texels.size / 512
+        grow = 2 * max(1, round(FRAME_GROW * scale)) + 1
+        frame = cv2.dilate(sample.excluded.astype(np.uint8), np.ones((grow, grow), np.uint8))
+        maps = inpaint(maps, frame.astype(bool) & covered & ~part, INPAINT_RADIUS * scale)
     texture, albedo = maps[..., :3], maps[..., 3:]
     return FaceTexture(
         texture=np.clip(texture, 0, 1),
@@ -256,6 +288,7 @@ def extract_texture(
         lighting=lighting,
         glasses=frames,
         opacity=opacity,
+        segmentation=segmentation,
     )
 
 
