@@ -38,6 +38,7 @@ SMALL = {
     "expressions": ["neutral", "smile"],
     "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
     "model": "synthetic",
+    "fits": 1,
 }
 
 
@@ -52,6 +53,28 @@ def test_default_spec_follows_the_paper():
     assert sorted({v.light_azimuth for v in views}) == [-60, -30, 0, 30, 60]
     assert sorted({v.light_elevation for v in views}) == [-30, 0, 30]
     assert {v.expression.name for v in views} == {"neutral"}
+
+
+def test_the_defaults_carry_what_makes_good_images_of_a_photo():
+    """What validate used to set for itself is the default (docs/dataset.md, "Defaults"):
+    the frame decided from the photo, the glasses as the photo shows them, three fits, and
+    shadows and a relit frame only under a light the spec gives."""
+    d = DatasetSpec.parse().data
+    assert d["framing"] == "auto" and d["glasses"] == "worn" and d["fits"] == 3
+    assert d["lights"]["shadows"] == "auto" and d["background"]["relit"] == "auto"
+    assert d["poses"]["relative"] is False and d["lights"]["relative"] is False
+    settings = RenderSettings.of(DatasetSpec.parse())
+    photographed, given = View(yaw=20.0), View(yaw=20.0, light_azimuth=30.0, light_elevation=0.0)
+    assert photographed.as_photographed and not given.as_photographed
+    assert not settings.shadows_for(photographed) and settings.shadows_for(given)
+    assert not settings.relit_for(photographed) and settings.relit_for(given)
+    # a grid or random range of null lights: every view lit as photographed
+    spec = DatasetSpec.parse(
+        {"lights": {"azimuth": None, "elevation": None}, "random": {"count": 3, "azimuth": None}}
+    )
+    assert all(v.as_photographed for v in spec.views()) and len(spec.views()) == 21 + 3
+    one = DatasetSpec.parse({"lights": {"azimuth": None, "elevation": 20}}).views()
+    assert {(v.light_azimuth, v.light_elevation) for v in one} == {(0.0, 20.0)}  # a given light
 
 
 @pytest.mark.parametrize(
@@ -75,13 +98,14 @@ def test_default_spec_follows_the_paper():
         ({"outputs": ["depth", "albedo"]}, "outputs must be one of"),
         ({"fit": {"optimiser": "lm"}}, "spec: fit"),
         ({"fit": {"optimizer": "sgd"}}, "--optimizer"),
-        ({"lights": {"shadows": "yes"}}, "lights.shadows must be true or false"),
+        ({"lights": {"shadows": "yes"}}, "lights.shadows must be true, false or auto"),
         ({"lights": {"ambient_share": 1.5}}, "lights.ambient_share must be a number in"),
         ({"lights": {"relative": 1}}, "lights.relative must be true or false"),
         ({"lights": {"specular": "shiny"}}, "lights.specular must be a number in"),
         ({"lights": {"specular": -0.1}}, "lights.specular must be a number in"),
         ({"lights": {"specular": True}}, "lights.specular must be a number in"),
-        ({"background": {"relit": "yes"}}, "background.relit must be true or false"),
+        ({"background": {"relit": "yes"}}, "background.relit must be true, false or auto"),
+        ({"framing": "tight"}, "framing must be a number in .1, 10., 'photo' or 'auto'"),
         ({"background": {"type": "colour", "relit": True}}, "needs background.type photo"),
     ],
 )
@@ -442,8 +466,37 @@ def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(m
         base, View(yaw=20.0, light_azimuth=fitted.azimuth, light_elevation=fitted.elevation - 5.0)
     )
     assert image == same
-    frontal, row = render(base, View(yaw=20.0))
+    frontal, row = render(base, View(yaw=20.0, light_azimuth=0.0, light_elevation=0.0))
     assert row["light_azimuth"] == 0.0 and frontal != image
+
+
+def test_a_view_without_a_light_is_lit_by_the_fitted_light(made, tmp_path):
+    """A controlled row without light columns renders as the fitted light, given explicitly,
+    renders it (and is labelled with its direction), not as the camera direction does; under
+    the defaults it casts no shadow map of its own (the photo's are in the texture)."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    fitted = asset.lighting.lights[0]
+    assert abs(fitted.azimuth) + abs(fitted.elevation) > 5  # the camera direction differs
+    (tmp_path / "views.csv").write_text("yaw,pitch\n20,0\n")
+    (row_view,) = read_views_csv(tmp_path / "views.csv")
+    assert row_view.as_photographed
+    settings = RenderSettings.of(DatasetSpec.parse({**SMALL, "background": {"type": "colour"}}))
+    unlit = dataclasses.replace(settings, shadows=False)
+
+    def render(settings, view):
+        result = render_chunk(asset, [(0, view)], settings)
+        data = next(iter(result.files.values()))
+        return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR), result.rows[0]
+
+    default, row = render(settings, row_view)
+    given = View(yaw=20.0, light_azimuth=fitted.azimuth, light_elevation=fitted.elevation)
+    explicit, _ = render(unlit, given)
+    assert row["light_azimuth"] == pytest.approx(fitted.azimuth)
+    assert row["light_elevation"] == pytest.approx(fitted.elevation)
+    np.testing.assert_array_equal(default, explicit)
+    camera, _ = render(unlit, View(yaw=20.0, light_azimuth=0.0, light_elevation=0.0))
+    assert np.abs(camera.astype(int) - default.astype(int)).mean() > 1.0
 
 
 def test_relative_pose_offsets_the_fitted_pose_and_labels_the_pose_used(made):
@@ -928,8 +981,22 @@ def test_photo_framing_ends_every_view_where_the_photo_ends(tmp_path, photo_dir,
     expected_marks = (marks[17:] - lo + 0.5) * scale - 0.5  # pixel centres, scaled
     error = np.linalg.norm(rendered[17:] - expected_marks, axis=1)
     assert np.median(error) < 0.5, np.median(error)
-    with pytest.raises(ParameterError, match="framing must be a number in .1, 10. or 'photo'"):
-        DatasetSpec.parse({"framing": "tight"})
+
+
+def test_framing_auto_takes_a_tight_crops_frame_and_a_square_for_a_wide_photo():
+    """``framing: auto``: a photo the square of twice the face's box reaches past by more
+    than a tenth of its side is framed by itself; the same face in a photo with room round it
+    gets that square."""
+    from faceset.dataset.asset import SQUARE_FRAMING, face_frame, tight_crop
+
+    marks = np.array([[30, 30], [90, 30], [90, 100], [30, 100]] * 17, float)  # 60 x 70 box
+    tight, wide = (120, 110), (300, 300)  # (H, W): the face filling it, the face with room
+    assert tight_crop(marks, tight) and not tight_crop(marks + 90, wide)
+    assert face_frame(marks, "auto", tight) == ((55.0, 60.0), (110.0, 120.0))
+    assert face_frame(marks + 90, "auto", wide) == ((150.0, 155.0), (140.0, 140.0))
+    assert face_frame(marks + 90, "auto", wide) == face_frame(marks + 90, SQUARE_FRAMING, wide)
+    # the 140 px square past the left edge by 7 px (a twentieth): not tight; by 21: tight
+    assert not tight_crop(marks + [3, 100], wide) and tight_crop(marks + [-11, 100], wide)
 
 
 def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):

@@ -37,6 +37,8 @@ ASSET_FORMAT = 2  # what a saved asset holds (make's key); 2: the texture's opac
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
+SQUARE_FRAMING = 2.0  # framing auto, a photo that is not a tight crop: twice the face's box
+TIGHT_MARGIN = 0.1  # that square past the photo's edge by more of its side: a tight crop
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,11 +263,28 @@ def _frame_size(meta: dict) -> tuple[float, float]:
 Frame = tuple[tuple[float, float], tuple[float, float]]  # centre, (width, height)
 
 
+def tight_crop(landmarks: np.ndarray, photo_shape: tuple[int, int]) -> bool:
+    """Is the photo a tight crop of the face: does the square frame of ``SQUARE_FRAMING``
+    times the landmarks' bounding box reach past the photo's edge (``photo_shape`` (H, W)),
+    on any side, by more than ``TIGHT_MARGIN`` of its side? A photo that shows the head with
+    room round it is not (Pointing'04's 384 x 288 photos); a face cropped at the chin and the
+    hairline is (Extended Yale B's 168 x 192 crops)."""
+    h, w = photo_shape
+    (cx, cy), (side, _) = face_frame(landmarks, SQUARE_FRAMING, photo_shape)
+    overshoot = max(side / 2 - cx, cx + side / 2 - w, side / 2 - cy, cy + side / 2 - h)
+    return overshoot > TIGHT_MARGIN * side
+
+
 def face_frame(landmarks: np.ndarray, framing: float | str, photo_shape: tuple[int, int]) -> Frame:
     """The output frame, (centre, (width, height)) in photo pixels: a square about the centre
     of the landmarks' bounding box, ``framing`` times its larger side, or with ``framing ==
     "photo"`` the photo's own rectangle (``photo_shape`` (H, W)): every view then ends where
-    the photo ends, as the images of a tight-cropped database do."""
+    the photo ends, as the images of a tight-cropped database do. ``"auto"``: the photo's
+    rectangle for a :func:`tight_crop`, else the ``SQUARE_FRAMING`` square. A square framed
+    past a tight crop's edge shows what the photo never held (its border pixels repeated, or
+    ears and background the model invents) where the database's own images end."""
+    if framing == "auto":
+        framing = "photo" if tight_crop(landmarks, photo_shape) else SQUARE_FRAMING
     if framing == "photo":
         h, w = photo_shape
         return (w / 2, h / 2), (float(w), float(h))  # the frame's corner at (0, 0): x0 = 0

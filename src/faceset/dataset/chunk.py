@@ -28,7 +28,7 @@ from .asset import FaceAsset
 from .background import background, outline_normals, relit
 from .degrade import Applied, degrade, draw
 from .meshing import ImageMesh
-from .spec import DatasetSpec, Degradation
+from .spec import AUTO, DatasetSpec, Degradation
 from .views import View
 from .worn_glasses import Layer
 
@@ -49,16 +49,29 @@ class RenderSettings:
     background: str = "original"
     colour: tuple[float, float, float] = (0.5, 0.5, 0.5)
     background_images: tuple[str, ...] = ()
-    background_relit: bool = False
+    background_relit: bool | str = False  # "auto": for views with a given light
     degradation: Degradation = field(default_factory=Degradation)
     outputs: tuple[str, ...] = ()
     seed: int = 0
-    shadows: bool = False
+    shadows: bool | str = False  # "auto": for views with a given light
     ambient_share: float | None = None
     specular: float | None = 0.0  # None: the fitted K_s
     relative_light: bool = False
     relative_pose: bool = False
     glasses_worn: bool = False
+
+    def shadows_for(self, view: View) -> bool:
+        """Does ``view`` cast shadows? ``auto``: where its light is given. A view lit as
+        photographed keeps the photo's own shadows in its texture: a shadow map of the fitted
+        light would darken them twice."""
+        return (not view.as_photographed) if self.shadows == AUTO else bool(self.shadows)
+
+    def relit_for(self, view: View) -> bool:
+        """Is the photo's frame behind ``view`` relit by its light? ``auto``: where its
+        light is given; under the photo's own light the frame is as photographed."""
+        if self.background_relit == AUTO:
+            return self.background in ("photo", "original") and not view.as_photographed
+        return bool(self.background_relit)
 
     @property
     def random(self) -> bool:
@@ -163,11 +176,13 @@ def view_scene(
     """The asset's fitted scene turned to the view's pose and lit from its light (casting
     shadows with ``shadows``).
 
-    ``relative_light``: the view's light azimuth and elevation are offsets from the fitted
-    light's (0, 0: the photo's own light, which stays put in the room while the head turns, as
-    a studio's lamps do); the label records the direction used. ``relative_pose``: the view's
-    yaw, pitch and roll are added to the fitted pose's (0, 0, 0: the photo's own pose, as a
-    light experiment's images keep it); the label records the pose used.
+    A view without a light direction (``View.as_photographed``) is lit from the fitted light's
+    direction: the photo's own light, which stays put in the room while the head turns, as a
+    studio's lamps do. ``relative_light``: the view's light azimuth and elevation are offsets
+    from the fitted light's (none given: 0); the label records the direction used.
+    ``relative_pose``: the view's yaw, pitch and roll are added to the fitted pose's (0, 0, 0:
+    the photo's own pose, as a light experiment's images keep it); the label records the pose
+    used.
 
     ``ambient_share`` s re-divides the fitted light: per channel, with T = I_a + I_dir the
     fitted ambient plus directional intensity (the brightness of a surface facing the light in
@@ -194,7 +209,9 @@ def view_scene(
     intensity = intensity if view.intensity is None else (view.intensity,) * 3
     ambient = ambient if view.ambient is None else (view.ambient,) * 3
     azimuth, elevation = view.light_azimuth, view.light_elevation
-    if relative_light:
+    if view.as_photographed:
+        azimuth, elevation = light.azimuth, light.elevation
+    elif relative_light:
         azimuth = (light.azimuth + azimuth + 180.0) % 360.0 - 180.0
         elevation = float(np.clip(light.elevation + elevation, -90.0, 90.0))
     lighting = fitted.replace(
@@ -258,7 +275,6 @@ def render_chunk(
     elif settings.background == "original":
         plate = asset.original_at(size)
     wants_maps = "depth" in settings.outputs or "normals" in settings.outputs
-    relit_original = settings.background_relit and settings.background == "original"
     fitted_light = asset.lighting.lights[0] if asset.lighting.lights else DirectionalLight()
     photo_direction = (fitted_light.azimuth, fitted_light.elevation)  # where relit starts from
     glasses = asset.glasses if settings.glasses_worn else None
@@ -268,8 +284,10 @@ def render_chunk(
     groups: dict[tuple, list[tuple[int, View]]] = {}
     for item in views:
         expression = item[1].expression
-        groups.setdefault((expression.photographed, expression.weights), []).append(item)
-    for (photographed, weights), members in groups.items():
+        key = (expression.photographed, expression.weights, settings.relit_for(item[1]))
+        groups.setdefault(key, []).append(item)
+    for (photographed, weights, background_relit), members in groups.items():
+        relit_original = background_relit and settings.background == "original"
         vertices = asset.vertices(weights, photographed)
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
@@ -282,7 +300,7 @@ def render_chunk(
                 asset,
                 v,
                 camera,
-                settings.shadows,
+                settings.shadows_for(v),
                 settings.ambient_share,
                 settings.relative_light,
                 settings.relative_pose,
@@ -296,7 +314,7 @@ def render_chunk(
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=asset.texture_over(settings.background, settings.background_relit),
+            texture=asset.texture_over(settings.background, background_relit),
             with_depth=True,
         )
         for (index, v), scene, image, alpha, depth in zip(
@@ -331,7 +349,7 @@ def render_chunk(
                 back = meshed_of_pose[pose_key]
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
-            if settings.background_relit:
+            if background_relit:
                 normals = None  # the plate: a wall facing the camera
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:

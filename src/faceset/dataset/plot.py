@@ -46,7 +46,8 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
     centre = points.mean(axis=0)
     radius = float(np.linalg.norm(points - centre, axis=1).max())
     poses = sorted({(v.yaw, v.pitch, v.roll) for v in views})
-    lights = sorted({(v.light_azimuth, v.light_elevation) for v in views})
+    lights = sorted({(v.light_azimuth, v.light_elevation) for v in views if not v.as_photographed})
+    photographed = " + as photographed" if any(v.as_photographed for v in views) else ""
     fig = plt.figure(figsize=(11, 5.5))
     for i, (title, what) in enumerate(
         (("camera positions", "cameras"), ("light directions", "lights"))
@@ -62,18 +63,21 @@ def plot_views(path: Path, views: list[View], head: np.ndarray) -> None:
             ax.set_title(f"{title} ({len(poses)} poses" + _shown(shown, poses) + ")")
         else:
             shown = _spread(lights, MAX_MARKERS)
-            d = np.array([light_vector(az, el) for az, el in shown]) * 2.0 * radius
-            ax.quiver(
-                d[:, 0],
-                d[:, 2],
-                d[:, 1],
-                -0.5 * d[:, 0],
-                -0.5 * d[:, 2],
-                -0.5 * d[:, 1],
-                color="tab:orange",
-                arrow_length_ratio=0.15,
+            d = np.array([light_vector(az, el) for az, el in shown]).reshape(-1, 3) * 2.0 * radius
+            if len(d):  # none where every view is lit as photographed
+                ax.quiver(
+                    d[:, 0],
+                    d[:, 2],
+                    d[:, 1],
+                    -0.5 * d[:, 0],
+                    -0.5 * d[:, 2],
+                    -0.5 * d[:, 1],
+                    color="tab:orange",
+                    arrow_length_ratio=0.15,
+                )
+            ax.set_title(
+                f"{title} ({len(lights)} lights" + _shown(shown, lights) + photographed + ")"
             )
-            ax.set_title(f"{title} ({len(lights)} lights" + _shown(shown, lights) + ")")
         lim = 2.4 * radius
         ax.set(
             xlim=(-lim, lim),

@@ -36,6 +36,7 @@ BACKGROUNDS = ("photo", "original", "colour", "random", "folder")
 EXTRA_OUTPUTS = ("mask", "depth", "normals")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
+AUTO = "auto"  # shadows, background.relit, framing: decided per view or per photo
 MAX_FITS = 16
 
 DEFAULTS: dict = {
@@ -43,15 +44,16 @@ DEFAULTS: dict = {
     "format": "png",
     "jpeg_quality": 95,
     "supersample": 2,
-    "framing": 2.0,  # the image side over the landmarks' bounding box, or "photo": its frame
+    "framing": "auto",  # a tight crop: "photo" (its frame); else 2.0 (asset.face_frame)
     "camera": {"projection": None, "distance": None},  # None: as fitted
     "background": {
         "type": "original",  # the photo meshed on the head (dataset/meshing.py)
         "colour": [0.5, 0.5, 0.5],
         "folder": None,
-        "relit": False,  # true: the photo's frame is relit with each view's light
+        "relit": "auto",  # true: the photo's frame relit by each view's light; auto: by a
+        # view's given light (not one lit as photographed)
     },
-    "glasses": "removed",  # worn: the photo's glasses frame on the head (dataset/worn_glasses.py)
+    "glasses": "worn",  # the photo's glasses on the head as it shows them (worn_glasses.py)
     "poses": {
         "yaw": {"min": -30, "max": 30, "step": 10},
         "pitch": {"min": -10, "max": 10, "step": 10},
@@ -61,7 +63,7 @@ DEFAULTS: dict = {
     "lights": {
         "azimuth": {"min": -60, "max": 60, "step": 30},
         "elevation": {"min": -30, "max": 30, "step": 30},
-        "shadows": False,  # cast shadows (render/shadow.py); eq 3.7 alone has none
+        "shadows": "auto",  # cast shadows (render/shadow.py); auto: under a given light
         "ambient_share": None,  # None: the fitted split of ambient and directional light
         "specular": 0.0,  # K_s of the views (eq 3.7); "fitted": the fit's K_s (chunk.view_scene)
         "relative": False,  # true: azimuth and elevation are offsets from the fitted light
@@ -82,7 +84,7 @@ DEFAULTS: dict = {
     "seed": 0,
     "model": None,  # None: the model store's default
     "fit": {"optimizer": "de+lm", "texture": "projection", "texture_size": 512},
-    "fits": 1,  # n > 1: n fits of the photo (seeds fit.seed + 0 .. n - 1), view i from fit i mod n
+    "fits": 3,  # n fits of the photo (seeds fit.seed + 0 .. n - 1), view i from fit i mod n
 }
 
 
@@ -210,9 +212,12 @@ class DatasetSpec:
         _int(merged["supersample"], "supersample", 1, 4)
         _int(merged["seed"], "seed", 0, 2**32 - 1)
         _int(merged["fits"], "fits", 1, MAX_FITS)
-        if not isinstance(merged["lights"]["shadows"], bool):
+        if not (
+            isinstance(merged["lights"]["shadows"], bool) or merged["lights"]["shadows"] == AUTO
+        ):
             raise ParameterError(
-                f"spec: lights.shadows must be true or false, got {merged['lights']['shadows']!r}"
+                "spec: lights.shadows must be true, false or auto, got "
+                f"{merged['lights']['shadows']!r}"
             )
         if not isinstance(merged["poses"]["relative"], bool):
             raise ParameterError(
@@ -224,7 +229,15 @@ class DatasetSpec:
             )
         _number_or(merged["lights"]["ambient_share"], "lights.ambient_share", 0, 1, None)
         _number_or(merged["lights"]["specular"], "lights.specular", 0, 1, "fitted")
-        _number_or(merged["framing"], "framing", 1, 10, "photo")
+        framing = merged["framing"]
+        if framing not in (AUTO, "photo") and (
+            isinstance(framing, bool)
+            or not isinstance(framing, int | float)
+            or not 1 <= framing <= 10
+        ):
+            raise ParameterError(
+                f"spec: framing must be a number in [1, 10], 'photo' or 'auto', got {framing!r}"
+            )
         camera = merged["camera"]
         if camera["projection"] is not None:
             _choice(camera["projection"], "camera.projection", PROJECTIONS)
@@ -240,11 +253,11 @@ class DatasetSpec:
             and all(isinstance(c, int | float) and 0 <= c <= 1 for c in colour)
         ):
             raise ParameterError("spec: background.colour must be [r, g, b] within [0, 1]")
-        if not isinstance(background["relit"], bool):
+        if not (isinstance(background["relit"], bool) or background["relit"] == AUTO):
             raise ParameterError(
-                f"spec: background.relit must be true or false, got {background['relit']!r}"
+                f"spec: background.relit must be true, false or auto, got {background['relit']!r}"
             )
-        if background["relit"] and background["type"] not in ("photo", "original"):
+        if background["relit"] is True and background["type"] not in ("photo", "original"):
             raise ParameterError(
                 "spec: background.relit relights the photo's frame; it needs "
                 "background.type photo or original, not "

@@ -12,6 +12,11 @@ Four ways to make views, as in the dissertation's experiments:
 and each of them under every expression of the spec (neutral, presets such as ``smile``,
 explicit blendshape weights, or ``photo``: the expression fitted to the photo). Angles are
 degrees with the signs of docs/design.md.
+
+A view that gives no light direction (a controlled row without light columns, a grid or random
+range of ``null`` lights) is lit **as photographed**: by the light fitted to its identity's
+photo (dataset/chunk.py ``view_scene``), the studio's lamp staying where it was while the head
+turns.
 """
 
 from __future__ import annotations
@@ -119,16 +124,18 @@ class Expression:
 
 @dataclass(frozen=True)
 class View:
-    """One image to render: absolute head pose and light direction (degrees), optional
-    ambient and directional intensity (None: the fitted light's), an expression, and where
-    the view came from (``kind``: grid, controlled, random, jitter; ``group``: the index of
-    the base view a jitter view surrounds)."""
+    """One image to render: absolute head pose and light direction (degrees; a light of
+    None, both angles: the photo's fitted light, ``as_photographed``; one angle given, the
+    other is 0), optional ambient and
+    directional intensity (None: the fitted light's), an expression, and where the view came
+    from (``kind``: grid, controlled, random, jitter; ``group``: the index of the base view a
+    jitter view surrounds)."""
 
     yaw: float = 0.0
     pitch: float = 0.0
     roll: float = 0.0
-    light_azimuth: float = 0.0
-    light_elevation: float = 0.0
+    light_azimuth: float | None = None
+    light_elevation: float | None = None
     ambient: float | None = None
     intensity: float | None = None
     expression: Expression = field(default_factory=Expression)
@@ -136,15 +143,19 @@ class View:
     group: int = -1
 
     def __post_init__(self):
+        if (self.light_azimuth is None) != (self.light_elevation is None):  # one angle given:
+            for name in LIGHT_COLUMNS:  # a light is given, the other angle 0
+                if getattr(self, name) is None:
+                    object.__setattr__(self, name, 0.0)
         for name in POSE_COLUMNS + LIGHT_COLUMNS:
-            if not math.isfinite(getattr(self, name)):
+            if getattr(self, name) is not None and not math.isfinite(getattr(self, name)):
                 raise ParameterError(f"view {name} must be a finite number")
         if abs(self.yaw) > 90 or abs(self.pitch) > 90:
             raise ParameterError(
                 f"view yaw and pitch must be within +-90 degrees, got "
                 f"yaw {self.yaw:g}, pitch {self.pitch:g}"
             )
-        if abs(self.light_elevation) > 90:
+        if self.light_elevation is not None and abs(self.light_elevation) > 90:
             raise ParameterError(
                 f"light elevation must be within +-90, got {self.light_elevation:g}"
             )
@@ -152,6 +163,11 @@ class View:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0):
                 raise ParameterError(f"view {name} must be >= 0, got {value}")
+
+    @property
+    def as_photographed(self) -> bool:
+        """Is the view lit by its photo's fitted light (no light direction given)?"""
+        return self.light_azimuth is None
 
 
 def _number(value, what: str) -> float:
@@ -164,9 +180,12 @@ def _number(value, what: str) -> float:
     return number
 
 
-def values(item, what: str) -> list[float]:
+def values(item, what: str) -> list[float | None]:
     """Grid values from a number, a list of numbers or ``{min, max, step}`` (both ends
-    included when the step divides the range)."""
+    included when the step divides the range); ``None`` (a light's: as photographed) is the
+    one value None."""
+    if item is None:
+        return [None]
     if isinstance(item, dict):
         unknown = set(item) - {"min", "max", "step"}
         if unknown or not {"min", "max"} <= set(item):
@@ -186,8 +205,11 @@ def values(item, what: str) -> list[float]:
     return [_number(item, what)]
 
 
-def span(item, what: str) -> tuple[float, float]:
-    """A random range from ``[lo, hi]``, ``{min, max}`` or a single number (fixed)."""
+def span(item, what: str) -> tuple[float, float] | None:
+    """A random range from ``[lo, hi]``, ``{min, max}`` or a single number (fixed); ``None``
+    (a light's: as photographed) stays None."""
+    if item is None:
+        return None
     if isinstance(item, dict):
         item = [item.get("min"), item.get("max")]
     if isinstance(item, list | tuple):
@@ -221,12 +243,18 @@ def grid_views(
 
 def random_views(count: int, ranges: dict[str, tuple[float, float]], seed: int) -> list[View]:
     """``count`` views uniform within ``ranges`` (keys yaw, pitch, roll, light_azimuth,
-    light_elevation; missing keys stay 0), reproducible from ``seed``."""
+    light_elevation; missing pose keys stay 0; light ranges missing or None: lit as
+    photographed), reproducible from ``seed``."""
     rng = np.random.default_rng([seed, 0x5EED])
     columns = POSE_COLUMNS + LIGHT_COLUMNS
-    draws = {c: rng.uniform(*ranges.get(c, (0.0, 0.0)), size=count) for c in columns}
+    lit = all(ranges.get(c) is not None for c in LIGHT_COLUMNS)
+    draws = {
+        c: rng.uniform(*(ranges.get(c) or (0.0, 0.0)), size=count)
+        for c in columns  # every column drawn: a seed gives the same poses either way
+    }
+    drawn = columns if lit else POSE_COLUMNS
     return [
-        View(**{c: round(float(draws[c][i]), 3) for c in columns}, kind="random")
+        View(**{c: round(float(draws[c][i]), 3) for c in drawn}, kind="random")
         for i in range(count)
     ]
 
@@ -267,7 +295,8 @@ def with_expressions(views: Sequence[View], expressions: Sequence[Expression]) -
 
 def read_views_csv(path: str | Path) -> list[View]:
     """Controlled views from a CSV with columns yaw, pitch, roll, light_azimuth,
-    light_elevation (missing columns are 0), optional ambient and intensity, an optional
+    light_elevation (missing pose columns are 0; a row with neither light column is lit as
+    photographed, one with either the missing one 0), optional ambient and intensity, an optional
     ``expression`` (a preset or ``blendshape:weight``) and further columns named after
     blendshapes (weights)."""
     path = Path(path)
@@ -307,7 +336,9 @@ def view_from_row(row: dict, where: str = "view") -> View:
 
 def view_to_row(view: View) -> dict:
     """The inverse of :func:`view_from_row` (for the saved spec)."""
-    row = {c: getattr(view, c) for c in POSE_COLUMNS + LIGHT_COLUMNS}
+    row = {c: getattr(view, c) for c in POSE_COLUMNS}
+    if not view.as_photographed:
+        row.update({c: getattr(view, c) for c in LIGHT_COLUMNS})
     row.update({c: getattr(view, c) for c in OPTIONAL_COLUMNS if getattr(view, c) is not None})
     if view.expression.photographed:
         row["expression"] = PHOTOGRAPHED
