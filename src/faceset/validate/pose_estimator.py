@@ -1,0 +1,124 @@
+"""A downstream check of a pose dataset: one fixed, simple head-pose estimator trained on real
+photos (R), on synthetic images made from one frontal photo of each identity (S) and on both
+(S+R), each tested on the real photos of identities it was not trained on.
+
+The estimator: the face cropped square about its landmarks' bounding box (``CROP_SCALE``
+times its larger side, the landmarks a detector-and-predictor pipeline gives; the rendered
+ones for a synthetic image), grey, ``CROP`` pixels, histogram-equalised; its histogram of
+oriented gradients (Dalal & Triggs 2005: 16-pixel blocks of 8-pixel cells, 9 orientations);
+ridge regression of the yaw on the standardised features (Hoerl & Kennard 1970),
+
+    w = argmin ||X w - y||^2 + RIDGE ||w||^2.
+
+Nothing of it is tuned to the data: the same estimator trains on every training set, so the
+mean absolute yaw error of S against R tells how well the synthetic images stand in for real
+photos of a pose, which is what a user of a pose dataset cares about.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow.parquet as pq
+from sklearn.linear_model import Ridge
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from ..image.io import read_image
+
+CROP = 64  # pixels of the grey crop
+CROP_SCALE = 1.2  # the crop's side over the landmarks' bounding box's larger side
+RIDGE = 100.0  # the ridge penalty, on standardised features
+TRAINING_SETS = ("R", "S", "S+R")
+_HOG = cv2.HOGDescriptor((CROP, CROP), (16, 16), (8, 8), (8, 8), 9)
+
+
+def features(rgb: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+    """The HOG of the face's grey crop about its ``landmarks`` (68, 2), as float32."""
+    lo, hi = landmarks.min(axis=0), landmarks.max(axis=0)
+    centre, side = (lo + hi) / 2, CROP_SCALE * float(max(hi - lo))
+    s = CROP / max(side, 1.0)
+    M = np.array([[s, 0, CROP / 2 - s * centre[0]], [0, s, CROP / 2 - s * centre[1]]])
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    crop = cv2.warpAffine(
+        grey, M, (CROP, CROP), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+    )
+    return _HOG.compute(cv2.equalizeHist(crop)).ravel().astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Sample:
+    identity: str
+    yaw: float
+    x: np.ndarray  # features()
+
+
+def train(samples: Sequence[Sample]):
+    """The fixed estimator fitted to ``samples``."""
+    model = make_pipeline(StandardScaler(), Ridge(alpha=RIDGE))
+    return model.fit(np.stack([s.x for s in samples]), [s.yaw for s in samples])
+
+
+def held_out_mae(train_sets: dict[str, list[Sample]], tests: list[Sample]) -> dict:
+    """Per training set, the mean absolute yaw error on ``tests`` of the estimator trained on
+    that set's samples of the *other* identities (leave one identity out: each identity's
+    real photos are predicted by an estimator that never saw the identity), and the errors
+    per test sample."""
+    out = {}
+    identities = sorted({t.identity for t in tests})
+    for name, samples in train_sets.items():
+        errors = []
+        for identity in identities:
+            others = [s for s in samples if s.identity != identity]
+            own = [t for t in tests if t.identity == identity]
+            if not others or not own:
+                continue
+            predicted = train(others).predict(np.stack([t.x for t in own]))
+            errors += [abs(float(p) - t.yaw) for p, t in zip(predicted, own, strict=True)]
+        out[name] = float(np.mean(errors)) if errors else float("nan")
+    return out
+
+
+def real_samples(splits: dict, real: dict) -> list[Sample]:
+    """Every real photo of the experiment (input and test images) with its labelled yaw,
+    cropped about the landmarks found for it."""
+    out = []
+    for frontal, tests in splits.values():
+        for im in [frontal, *tests]:
+            out.append(
+                Sample(im.identity, im.yaw, features(read_image(im.path), real[im.path].landmarks))
+            )
+    return out
+
+
+def synthetic_samples(folder: Path, identities) -> list[Sample]:
+    """The images of the dataset in ``folder`` of ``identities``, labelled with the yaw they
+    were rendered at, cropped about their rendered landmarks."""
+    rows = pq.read_table(folder / "manifest.parquet").to_pylist()
+    return [
+        Sample(
+            r["identity"],
+            float(r["yaw"]),
+            features(read_image(folder / r["file_name"]), np.reshape(r["landmarks"], (68, 2))),
+        )
+        for r in rows
+        if r["identity"] in identities
+    ]
+
+
+def downstream_pose(splits: dict, real: dict, synthetic: Path, quiet: bool = True) -> dict:
+    """The estimator's held-out yaw MAE (degrees) trained on R, S and S+R
+    (:func:`held_out_mae`), the test photos every identity's real photos, and the ratio
+    MAE(S) / MAE(R) (the target: at most 1.1)."""
+    r = real_samples(splits, real)
+    s = synthetic_samples(synthetic, set(splits))
+    mae = held_out_mae({"R": r, "S": s, "S+R": s + r}, r)
+    return {
+        "mae": mae,
+        "ratio_s_over_r": mae["S"] / mae["R"] if mae["R"] > 0 else float("nan"),
+        "samples": {"R": len(r), "S": len(s)},
+    }

@@ -1,0 +1,54 @@
+"""The downstream head-pose estimator of faceset validate (validate/pose_estimator.py), on
+synthetic-model faces rendered at known yaws: trained on some identities it predicts the yaw
+of others; trained on shuffled labels it cannot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from faceset.scene import DirectionalLight, Pose
+from faceset.validate.pose_estimator import Sample, features, held_out_mae
+
+from .synthetic_faces import synthetic_photo
+
+YAWS = (-40, -30, -20, -10, 0, 10, 20, 30, 40)
+
+
+@pytest.fixture(scope="module")
+def rendered(synthetic):
+    """Six synthetic identities, each rendered at every yaw of ``YAWS`` under one lamp."""
+    samples = []
+    for person in range(6):
+        for yaw in YAWS:
+            rng = np.random.default_rng(person)  # the same face at every yaw
+            photo = synthetic_photo(
+                synthetic,
+                rng,
+                size=128,
+                noise=0.0,
+                pose=Pose(yaw=float(yaw), pitch=0.0),
+                light=DirectionalLight(azimuth=20.0, elevation=10.0, intensity=(0.6,) * 3),
+            )
+            samples.append(Sample(f"p{person}", float(yaw), features(photo.image, photo.landmarks)))
+    return samples
+
+
+def test_trained_on_other_identities_it_finds_the_yaw_and_shuffled_labels_do_not(rendered):
+    shuffled = np.random.default_rng(0).permutation([s.yaw for s in rendered])
+    noise = [Sample(s.identity, float(y), s.x) for s, y in zip(rendered, shuffled, strict=True)]
+    mae = held_out_mae({"R": rendered, "shuffled": noise}, rendered)
+    chance = float(np.mean(np.abs(YAWS)))  # always answering 0: 22.2 degrees
+    assert mae["R"] < 6.0, mae
+    assert mae["shuffled"] > 0.6 * chance, mae
+
+
+def test_the_crop_follows_the_landmarks(synthetic):
+    """The features of a face depend on the face, not on where it sits in the image."""
+    rng = np.random.default_rng(4)
+    photo = synthetic_photo(synthetic, rng, size=160, noise=0.0, pose=Pose(yaw=15.0))
+    moved = np.roll(photo.image, (6, -9), axis=(0, 1))
+    here = features(photo.image, photo.landmarks)
+    there = features(moved, photo.landmarks + [-9, 6])
+    other = features(photo.image, photo.landmarks + [-9, 6])
+    assert np.abs(here - there).mean() < 0.2 * np.abs(here - other).mean()
