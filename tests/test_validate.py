@@ -18,9 +18,10 @@ from faceset.errors import FacesetError
 from faceset.image.io import write_image
 from faceset.image.landmarks import write_landmarks
 from faceset.scene import Pose
+from faceset.validate.experiment import gap_closed
 from faceset.validate.labels import RealImage, condition_bin, read_labels, split
 from faceset.validate.recognition import accuracy_by_bin, eigenfaces, leave_one_out, nearest
-from faceset.validate.report import ambient_line, gap_closed, write_report
+from faceset.validate.report import ambient_line, write_report
 
 from .synthetic_faces import synthetic_photo
 
@@ -137,65 +138,172 @@ def synthetic_set(tmp_path_factory, synthetic):
     )
 
 
-def test_the_experiment_end_to_end(tmp_path, synthetic_set, synthetic):
-    from faceset.validate.experiment import JITTER, run_validation
+DRAWN_SPEC = {
+    "size": 64,
+    "fits": 1,
+    # a short Differential Evolution: the seed decides its start, so each draw its own fit
+    "fit": {"optimizer": "de+lm", "population": 6, "generations": 2, "shape_modes": 10},
+    "poses": {"yaw": [60]},  # the protocol's: ignored
+    "lights": {"azimuth": [30], "specular": "fitted"},  # the light grid ignored, the rest kept
+}
 
-    # the spec's view-making keys are the protocol's (ignored); its light options stay
-    spec = {
-        "size": 64,
-        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
-        "poses": {"yaw": [60]},
-        "lights": {"azimuth": [30], "shadows": True},
-    }
-    results = run_validation(
-        synthetic_set, synthetic_set / "labels.csv", tmp_path / "out", synthetic, spec, quiet=True
-    )
+
+@pytest.fixture(scope="module")
+def drawn(tmp_path_factory, synthetic_set, synthetic):
+    """A pose experiment of three draws on the synthetic set, every image file read recorded
+    (PIL's open, which image/io.read_image goes through) with whether the synthetic sets were
+    being made then."""
+    from PIL import Image
+
+    from faceset.image import io
+    from faceset.validate import experiment
+
+    out = tmp_path_factory.mktemp("drawn") / "out"
+    reads, making = [], []
+    mp = pytest.MonkeyPatch()
+    original_open, original_make = io.Image.open, experiment.make_dataset
+
+    def recording_open(path, *args, **kwargs):
+        reads.append((Path(path).resolve(), bool(making)))
+        return original_open(path, *args, **kwargs)
+
+    def recording_make(*args, **kwargs):
+        making.append(True)
+        try:
+            return original_make(*args, **kwargs)
+        finally:
+            making.pop()
+
+    mp.setattr(io.Image, "open", recording_open)
+    mp.setattr(experiment, "make_dataset", recording_make)
+    try:
+        results = experiment.run_validation(
+            synthetic_set,
+            synthetic_set / "labels.csv",
+            out,
+            synthetic,
+            DRAWN_SPEC,
+            quiet=True,
+            draws=3,
+        )
+    finally:
+        mp.undo()
+    assert Image.open is original_open
+    return results, out, reads
+
+
+def test_the_experiment_end_to_end(drawn):
+    from faceset.validate.experiment import JITTER
+
+    results, out, _ = drawn
     assert results["factor"] == "pose" and results["identities"] == ["ann", "bea"]
-    assert results["spec"]["lights"] == {"relative": True, "shadows": True}
-    assert "framing" not in results["spec"]  # the photos show the whole head: not tight crops
+    # the product defaults: nothing about the light but the user's own option
+    assert results["spec"]["lights"] == {"specular": "fitted"}
+    made = yaml.safe_load((out / "draw0/synthetic/controlled/spec.yaml").read_text())
+    assert made["lights"]["shadows"] == "auto" and made["lights"]["relative"] is False
+    assert made["framing"] == "auto" and made["glasses"] == "worn"
+    assert all("light_azimuth" not in row for row in made["views"])  # lit as photographed
+    changes = {key: why for key, _, why in results["changes"]}
+    assert changes["lights.specular"] == "--spec" and changes["fits"] == "--spec"
+    assert changes["views"].startswith("the protocol")
+    assert changes["fit.seed"].startswith("the draw")  # draw 0: view seed 0, the default's
+    assert "seed" not in changes
+    assert not {"framing", "glasses", "lights.shadows", "background.relit"} & set(changes)
     # every real image's face: by its labelled box, a detector or (none found) the whole image
     assert sum(results["real_faces_found_by"].values()) == 2 * 4
-    made = yaml.safe_load((tmp_path / "out/synthetic/controlled/spec.yaml").read_text())
-    assert made["lights"]["shadows"] is True and made["lights"]["relative"] is True
-    for rec in ("eigenfaces", "embedding"):
-        table = results["recognition"][rec]
-        for training in ("frontal", "uncontrolled", "controlled", "real"):
-            assert table[training]["overall"][1] == 6  # 2 identities x 3 test images
-            assert "0-15" not in table[training]
-            assert table[training]["15-30"][1] == 4 and table[training]["30-45"][1] == 2
-        per = results["per_identity"][rec]["real"]
-        assert per["ann"][1] == per["bea"][1] == 3
-    # the controlled set: the 3 test poses, each a cluster of 1 + JITTER, per identity
-    within = results["identity"]["within_same_person"]
-    assert within["overall"][1] == 2 * 3 * (1 + JITTER)
-    assert results["identity"]["matched_ratio"]["overall"][1] == 6
-    manifest = tmp_path / "out/synthetic/controlled/metadata.csv"
-    with open(manifest) as fh:
+    for draw in results["draws"]:
+        for rec in ("eigenfaces", "embedding"):
+            table = draw["parts"]["all"]["recognition"][rec]
+            for training in ("frontal", "uncontrolled", "controlled", "real"):
+                assert table[training]["overall"][1] == 6  # 2 identities x 3 test images
+                assert "0-15" not in table[training]
+                assert table[training]["15-30"][1] == 4 and table[training]["30-45"][1] == 2
+            per = draw["parts"]["all"]["per_identity"][rec]["real"]
+            assert per["ann"][1] == per["bea"][1] == 3
+        # the controlled set: the 3 test poses, each a cluster of 1 + JITTER, per identity
+        within = draw["identity"]["within_same_person"]
+        assert within["overall"][1] == 2 * 3 * (1 + JITTER)
+        assert draw["identity"]["matched_ratio"]["overall"][1] == 6
+        pose = draw["pose_estimator"]
+        assert pose["samples"] == {"R": 8, "S": 2 * 3 * (1 + JITTER)}
+        assert set(pose["mae"]) == {"R", "S", "S+R"}
+    assert results["halves"] == {}  # two identities: no half of two
+    labels = out / "draw0/synthetic/controlled/metadata.csv"
+    with open(labels) as fh:
         yaws = {float(r["yaw"]) for r in csv.DictReader(fh) if r["identity"] == "ann"}
     assert {-20.0, 20.0, 40.0} <= yaws
     # no test photo was used as an input
-    inputs = sorted(p.name for p in (tmp_path / "out/inputs").iterdir())
+    inputs = sorted(p.name for p in (out / "inputs").iterdir())
     assert inputs == ["ann.png", "ann.pts", "bea.png", "bea.pts"]
-    report = write_report(results, tmp_path / "out")
+    report = write_report(results, out)
     text = report.read_text()
     assert "gap closed" in text and "(d) real (leave-one-out)" in text
+    assert "mean ± spread of 3 draws" in text and '`lights.specular`: `"fitted"` (--spec)' in text
     assert "How the real images' landmarks were found" in text
     assert "real test photos within 0.6 of the input" in text
-    # what produced the figures: the package versions
+    assert "head-pose estimator" in text
     software = results["software"]
     assert software["numpy"] == np.__version__ and software["faceset"] == faceset.__version__
     assert f"numpy {np.__version__}" in text
-    assert results["identity"]["real_within_same_person"]["overall"][1] == 6
     for plot in ("accuracy_eigenfaces.png", "subjects_embedding.png", "identity.png"):
-        assert (tmp_path / "out" / plot).stat().st_size > 1000
-    assert json.loads((tmp_path / "out/results.json").read_text())["factor"] == "pose"
+        assert (out / plot).stat().st_size > 1000
+    assert json.loads((out / "results.json").read_text())["factor"] == "pose"
+
+
+def test_three_draws_come_from_three_distinct_fits_and_are_averaged(drawn):
+    """Each draw its own fit seed (and view seed), so its own fitted face; the summary's mean
+    and spread are those of the draws' rates."""
+    from faceset.dataset.asset import ASSET_FILE, FaceAsset
+    from faceset.validate.experiment import gap_closed
+
+    results, out, _ = drawn
+    draws = results["draws"]
+    assert [d["fit_seeds"] for d in draws] == [[0], [1], [2]]
+    assert [d["seed"] for d in draws] == [0, 1, 2]
+    fits = [out / f"draw{k}/synthetic/controlled/fits/ann" for k in range(3)]
+    neutral = [FaceAsset.load(f / ASSET_FILE).neutral for f in fits]
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        assert np.abs(neutral[i] - neutral[j]).max() > 1e-3  # three distinct fits
+    assert [json.loads((f / "make.json").read_text())["fit"]["seed"] for f in fits] == [0, 1, 2]
+    jitter = []
+    for k in range(3):
+        rows = pq.read_table(out / f"draw{k}/synthetic/controlled/manifest.parquet").to_pylist()
+        jitter.append([r["yaw"] for r in rows if r["kind"] == "jitter"])
+    assert jitter[0] != jitter[1] and jitter[1] != jitter[2]  # three draws of the views
+    summary = results["summary"]["parts"]["all"]["eigenfaces"]
+    for training in ("controlled", "uncontrolled"):
+        counts = [d["parts"]["all"]["recognition"]["eigenfaces"][training] for d in draws]
+        values = [c["overall"][0] / c["overall"][1] for c in counts]
+        mean, spread, n = summary[training]["overall"]
+        assert n == 3 and mean == pytest.approx(np.mean(values))
+        assert spread == pytest.approx(np.std(values, ddof=1))
+    gaps = [gap_closed(d["parts"]["all"]["recognition"]["eigenfaces"], "overall") for d in draws]
+    np.testing.assert_allclose(summary["gap_closed"]["overall"][0], np.mean(gaps))
+    maes = [d["pose_estimator"]["mae"]["S"] for d in draws]
+    assert results["summary"]["pose_estimator"]["S"][0] == pytest.approx(np.mean(maes))
+
+
+def test_no_test_image_is_read_while_making_the_synthetic_set(drawn, synthetic_set):
+    """The synthetic images come from the input photos alone: while validate makes them,
+    no test image (nor any real image but the input photos' copies) is opened."""
+    _, out, reads = drawn
+    with open(synthetic_set / "labels.csv") as fh:
+        real = {(synthetic_set / r["path"]).resolve() for r in csv.DictReader(fh)}
+    inputs = {p.resolve() for p in (out / "inputs").glob("*.png")}
+    while_making = {path for path, making in reads if making}
+    assert inputs <= while_making  # the reader was instrumented: the inputs were read
+    assert not while_making & real  # no real image, not even an input's original
+    assert all(out.resolve() in path.parents for path in while_making)
+    # outside the making the test images were read (to recognise them), as they must be
+    assert real <= {path for path, making in reads if not making}
 
 
 def test_a_light_experiment_end_to_end(tmp_path, synthetic):
     """Two synthetic identities under a frontal lamp (the input), lamps at -50, 50 and 100
-    degrees (the tests) and one with the lamp off: the test images take the input photo's
-    landmarks, the ambient share comes from the side-lit one, the fit is told the input's
-    lamp, and the synthetic images are lit from the tests' directions."""
+    degrees (the tests) and one with the lamp off, and a stray image of another size: the test
+    images take the input photo's landmarks, the stray one is left out with a note, the
+    synthetic images are lit from the tests' directions at the input's pose, with nothing
+    measured on the test images (no ambient share) and the fit not told the input's lamp."""
     from faceset.scene import DirectionalLight
     from faceset.validate.experiment import INPUT_LANDMARKS, run_validation
 
@@ -211,11 +319,11 @@ def test_a_light_experiment_end_to_end(tmp_path, synthetic):
     _labelled_set(
         tmp_path, synthetic, 160, ["light_azimuth_deg", "light_elevation_deg", "is_ambient"], photos
     )
-    spec = {
-        "size": 64,
-        "fits": 1,
-        "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
-    }
+    write_image(tmp_path / "ann/odd.png", np.full((90, 120, 3), 40, np.uint8))
+    with open(tmp_path / "labels.csv", "a") as fh:
+        fh.write("ann/odd.png,ann,20,0,0,,,,\n")
+    fit = {"optimizer": "lm", "shape_modes": 10, "texture_size": 128}
+    spec = {"size": 64, "fits": 1, "fit": fit}
     results = run_validation(
         tmp_path,
         tmp_path / "labels.csv",
@@ -224,22 +332,25 @@ def test_a_light_experiment_end_to_end(tmp_path, synthetic):
         spec,
         quiet=True,
         recognisers=("eigenfaces",),
+        draws=1,
     )
     assert results["factor"] == "light"
     assert results["real_faces_found_by"] == {INPUT_LANDMARKS: 6, "labelled": 2}
-    table = results["recognition"]["eigenfaces"]
+    assert len(results["skipped"]) == 1 and results["skipped"][0].startswith("odd.png: 120x90")
+    table = results["draws"][0]["parts"]["all"]["recognition"]["eigenfaces"]
     for training in ("frontal", "uncontrolled", "controlled", "real"):
-        assert table[training]["overall"][1] == 6  # 2 identities x 3 lamps
+        assert table[training]["overall"][1] == 6  # 2 identities x 3 lamps, not the odd one
         assert table[training]["40-60"][1] == 4 and table[training]["80-100"][1] == 2
-    assert results["ambient"]["method"] == "unlit side"  # from the lamp at 100 degrees
-    # the unlit cheek keeps the ambient 0.4, over the frontal lamp's 0.4 + 0.6 cos: 0.4-0.7
-    assert 0.4 <= results["ambient"]["share"] < 0.7
+    assert results["ambient"] is None and results["variants"] == {}
     made = results["spec"]
-    assert made["fit"]["light_direction"] == [0.0, 0.0]  # the inputs' lamp, told the fit
-    assert made["lights"]["shadows"] is True and made["poses"] == {"relative": True}
-    rows = pq.read_table(tmp_path / "out/synthetic/controlled/manifest.parquet").to_pylist()
+    assert made["fit"] == spec["fit"] and "lights" not in made  # the fit's own light, as in make
+    assert made["poses"] == {"relative": True}  # the protocol: the input photo's pose
+    rows = pq.read_table(tmp_path / "out/draw0/synthetic/controlled/manifest.parquet").to_pylist()
     lit = {round(r["light_azimuth"]) for r in rows if r["kind"] == "controlled"}  # base views
     assert lit == {-50, 50, 100}
+    text = write_report(results, tmp_path / "out").read_text()
+    assert "Real images left out: odd.png: 120x90" in text
+    assert "`poses.relative`: `true` (the protocol" in text
 
 
 def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synthetic, monkeypatch):
@@ -265,12 +376,15 @@ def test_an_eigenfaces_run_computes_no_descriptor(tmp_path, synthetic_set, synth
         spec,
         quiet=True,
         recognisers=("eigenfaces",),
+        draws=1,
     )
-    assert list(results["recognition"]) == ["eigenfaces"] and "identity" not in results
-    table = results["recognition"]["eigenfaces"]
+    (draw,) = results["draws"]
+    assert list(draw["parts"]["all"]["recognition"]) == ["eigenfaces"] and "identity" not in draw
+    table = draw["parts"]["all"]["recognition"]["eigenfaces"]
     assert table["controlled"]["overall"][1] == 6 and table["real"]["30-45"][1] == 2
     text = write_report(results, tmp_path / "out").read_text()
     assert "## Recognition: eigenfaces" in text and "## Recognition: embedding" not in text
+    assert "mean ± spread of 1 draws" in text
     assert "Not measured: this run used only eigenfaces." in text
     assert (tmp_path / "out/accuracy_eigenfaces.png").is_file()
     assert not (tmp_path / "out/identity.png").exists()
@@ -360,19 +474,24 @@ def test_a_light_experiment_aligns_its_test_images_on_the_input_photo(tmp_path, 
     write_image(tmp_path / "smaller.png", photo[:150])
     frontal = RealImage(tmp_path / "input.png", "p")
     shifted = RealImage(tmp_path / "shifted.png", "p", light_azimuth=50.0)
-    light = real_faces({"p": (frontal, [shifted])}, "light", quiet=True, embed=False)
-    pose = real_faces({"p": (frontal, [shifted])}, "pose", quiet=True, embed=False)
+    light, _ = real_faces({"p": (frontal, [shifted])}, "light", quiet=True, embed=False)
+    pose, _ = real_faces({"p": (frontal, [shifted])}, "pose", quiet=True, embed=False)
     assert light[shifted.path].found_by == INPUT_LANDMARKS
     np.testing.assert_array_equal(light[shifted.path].landmarks, light[frontal.path].landmarks)
     assert pose[shifted.path].found_by != INPUT_LANDMARKS
     moved = pose[shifted.path].landmarks - pose[frontal.path].landmarks
     assert np.median(moved[:, 0]) == pytest.approx(12, abs=2)  # its own face, found
     smaller = RealImage(tmp_path / "smaller.png", "p", light_azimuth=50.0)
-    with pytest.raises(FacesetError, match="holds camera and pose.*160x150.*input.png 160x160"):
-        real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
+    faces, skipped = real_faces({"p": (frontal, [smaller])}, "light", quiet=True, embed=False)
+    assert smaller.path not in faces and frontal.path in faces  # left out, the run goes on
+    assert skipped == [
+        "smaller.png: 160x150, not its input photo input.png's 160x160 (a light experiment "
+        "holds camera and pose)"
+    ]
     dark = RealImage(tmp_path / "smaller.png", "p", ambient_only=True)  # read there too
-    with pytest.raises(FacesetError, match="holds camera and pose.*160x150"):
-        ambient_share({"p": (frontal, [shifted])}, [dark], light)
+    notes = []
+    measured = ambient_share({"p": (frontal, [shifted])}, [dark], light, notes)
+    assert measured is None and notes[0].startswith("smaller.png: 160x150")
 
 
 def test_landmarks_say_how_the_face_was_found():
@@ -382,23 +501,6 @@ def test_landmarks_say_how_the_face_was_found():
     marks, found_by = find_landmarks(blank, None)
     assert found_by == "full image" and marks.shape == (68, 2)
     assert find_landmarks(blank, (10, 20, 60, 70))[1] == "labelled"
-
-
-def test_tight_crops_are_told_from_photos_that_show_the_head(tmp_path):
-    """A photo cropped to the face (the default frame, twice the landmarks' box, reaches
-    past it) is a tight crop; the same face in a wider photo is not; most inputs decide."""
-    from faceset.validate.experiment import tight_crops
-    from faceset.validate.faces import Face
-
-    marks = np.array([[30, 30], [90, 30], [90, 100], [30, 100]] * 17, float)  # a 60 x 70 box
-    real, images = {}, {}
-    for name, shape, shift in (("tight", (120, 110), 0), ("wide", (300, 300), 90)):
-        write_image(tmp_path / f"{name}.png", np.zeros((*shape, 3), np.uint8))
-        images[name] = RealImage(tmp_path / f"{name}.png", name)
-        real[images[name].path] = Face(np.zeros(1), np.zeros(128), marks + shift)
-    tight, wide = images["tight"], images["wide"]
-    assert tight_crops([tight], real) and not tight_crops([wide], real)
-    assert tight_crops([tight, tight, wide], real) and not tight_crops([tight, wide], real)
 
 
 def test_the_light_options_reach_both_synthetic_sets():
@@ -421,13 +523,16 @@ def test_the_light_options_reach_both_synthetic_sets():
     assert all(0 <= v.light_azimuth <= 30 and 0 <= v.light_elevation <= 10 for v in views)
 
 
-def test_each_experiment_renders_what_its_real_images_hold_fixed():
+def test_the_experiment_adds_only_what_the_protocol_fixes_and_labelled_variants():
+    """The headline: the user's partial spec, plus a light experiment's pose (the input
+    photo's); nothing else over the defaults of faceset make. The variants (the input's
+    labelled lamp, the database's ambient share) reach the fit and the views only when given."""
     from faceset.validate.experiment import experiment_rendering
 
+    assert experiment_rendering("pose", {"size": 64}) == {"size": 64}
+    assert experiment_rendering("light", {"size": 64}) == {"size": 64, "poses": {"relative": True}}
     light = experiment_rendering("light", {"size": 64}, {"share": 0.07}, (0, 0))
-    assert light["poses"] == {"relative": True}  # the camera and pose stay, the lamp moves
-    assert light["background"] == {"type": "original", "relit": True}
-    assert light["lights"] == {"shadows": True, "ambient_share": 0.07}
+    assert light["lights"] == {"ambient_share": 0.07}
     # the input photos' light is known: the fit keeps their lamp and the same ambient share
     assert light["fit"]["light_direction"] == [0.0, 0.0]
     assert light["fit"]["ambient_share"] == 0.07 and light["fit"]["optimizer"] == "de+lm"
@@ -441,19 +546,29 @@ def test_each_experiment_renders_what_its_real_images_hold_fixed():
     own = experiment_rendering("light", given, {"share": 0.07}, (0, 0))
     assert own["background"] == {"type": "colour"} and own["lights"]["ambient_share"] == 0.2
     assert own["fit"] == {"optimizer": "lm", "light_direction": [10, 0], "ambient_share": 0.2}
-    unlabelled = experiment_rendering("light", {}, None, None)  # inputs under different lamps
-    assert "light_direction" not in unlabelled["fit"] and "ambient_share" not in unlabelled["fit"]
-    pose = experiment_rendering("pose", {"lights": {"shadows": True}})
-    assert pose["lights"] == {"relative": True, "shadows": True}
-    # the photo meshed on the head: its hair, ears and neck turn with it
-    assert pose["background"] == {"type": "original"} and "poses" not in pose
-    assert "fit" not in pose  # the photo's light is not labelled in a pose experiment
-    # the synthetic views wear the input's glasses, as the real test images do, unless told
-    assert pose["glasses"] == light["glasses"] == "worn"
-    assert experiment_rendering("pose", {"glasses": "removed"})["glasses"] == "removed"
-    # ... and draw from several fits of the input photo
-    assert pose["fits"] == light["fits"] == 3
-    assert experiment_rendering("light", {"fits": 1})["fits"] == 1
+    # the user's own lamp share without the variant: the views' alone, the fit's own split
+    assert "fit" not in experiment_rendering("light", {"lights": {"ambient_share": 0.2}})
+
+
+def test_spec_changes_name_every_value_off_the_defaults_and_why():
+    from faceset.validate.experiment import draw_spec, spec_changes
+
+    given = {"size": 96, "fits": 2, "lights": {"specular": "fitted"}}
+    spec = DatasetSpec.parse({**draw_spec(given, 1), "poses": {"relative": True}}).data
+    changes = {key: (value, why) for key, value, why in spec_changes(spec, given)}
+    assert changes["size"] == (96, "--spec") and changes["fits"] == (2, "--spec")
+    assert changes["lights.specular"] == ("fitted", "--spec")
+    assert changes["seed"] == (1, "the draw: the view seed")
+    assert changes["fit.seed"][0] == 2  # draw 1 of fits 2: seeds 2, 3
+    assert changes["poses.relative"][1].startswith("the protocol")
+    assert set(changes) == {"size", "fits", "lights.specular", "seed", "fit.seed", "poses.relative"}
+
+
+def test_halves_split_the_identities_alternately():
+    from faceset.validate.experiment import halves
+
+    assert halves(["p5", "p1", "p3", "p2", "p4"]) == {"A": ["p1", "p3", "p5"], "B": ["p2", "p4"]}
+    assert halves(["a", "b", "c"]) == {}  # a half of one identity recognises nothing
 
 
 def test_a_light_experiment_refuses_relative_lights_before_any_work(tmp_path, synthetic):
@@ -514,3 +629,22 @@ def test_identity_preservation_counts_synthetic_and_real_views_by_hand():
     assert ratio["20-40"][0] == pytest.approx((0.2 / 0.5 + 0.2 / 0.3) / 2, rel=1e-5)
     assert ratio["60-80"][0] == pytest.approx(0.5, rel=1e-5)
     assert ratio["overall"][1] == 3
+
+
+def test_a_pose_experiment_makes_what_make_views_makes_by_default(tmp_path):
+    """The default is the protocol: validate's controlled set of a pose experiment is the spec
+    `faceset make --views` gives a CSV of the test poses (plus the jitter clusters)."""
+    from faceset.dataset.views import read_views_csv
+    from faceset.validate.experiment import JITTER, synthetic_specs
+
+    conditions = [(-15.0, 0.0), (0.0, 15.0), (30.0, -15.0)]
+    (tmp_path / "views.csv").write_text(
+        "yaw,pitch\n" + "".join(f"{y},{p}\n" for y, p in conditions)
+    )
+    made = DatasetSpec.parse({"jitter": {"count": JITTER, "degrees": 3.0}})
+    made = made.with_views(read_views_csv(tmp_path / "views.csv"))
+    controlled = synthetic_specs("pose", conditions, {})["controlled"]
+    assert {k: v for k, v in controlled.data.items() if k != "views"} == {
+        k: v for k, v in made.data.items() if k != "views"
+    }
+    assert controlled.views() == made.views()

@@ -239,7 +239,7 @@ def _cmd_make(args) -> int:
 def _cmd_validate(args) -> int:
     from .model.store import load_model
     from .validate.experiment import run_validation
-    from .validate.report import gap_closed, write_report
+    from .validate.report import write_report
 
     spec = {}
     if args.spec:
@@ -259,6 +259,9 @@ def _cmd_validate(args) -> int:
         spec,
         max_yaw=args.max_yaw,
         quiet=args.quiet,
+        draws=args.draws,
+        first_draw=args.first_draw,
+        variants=tuple(v for v in (args.variant or "").split(",") if v),
         **chosen,
     )
     report = write_report(results, Path(args.output))
@@ -269,11 +272,15 @@ def _cmd_validate(args) -> int:
             f"were predicted in the whole image (see the report)",
             file=sys.stderr,
         )
-    for rec, table in results["recognition"].items():
-        a, c, d = (table[s]["overall"] for s in ("frontal", "controlled", "real"))
+    n = len(results["draws"])
+    for rec, table in results["summary"]["parts"]["all"].items():
+        a, c, d, gap = (
+            table[s]["overall"] for s in ("frontal", "controlled", "real", "gap_closed")
+        )
         print(
-            f"{rec}: frontal {a[0]}/{a[1]}, + controlled synthetic {c[0]}/{c[1]}, real "
-            f"{d[0]}/{d[1]} (gap closed {100 * gap_closed(table, 'overall'):.1f}%)"
+            f"{rec}, mean ± spread of {n} draws: frontal {100 * a[0]:.1f}%, + controlled "
+            f"synthetic {100 * c[0]:.1f} ± {100 * c[1]:.1f}%, real {100 * d[0]:.1f}% (gap closed "
+            f"{100 * gap[0]:.1f} ± {100 * gap[1]:.1f}%)"
         )
     print(f"report: {report}")
     return 0
@@ -523,6 +530,28 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="LIST",
         help="eigenfaces and/or embedding (dlib's, with the identity checks), "
         "comma-separated; default both (eigenfaces alone: several times faster)",
+    )
+    p.add_argument(
+        "--draws",
+        type=int,
+        default=3,
+        metavar="N",
+        help="independent draws (fit and view seeds) every figure is the mean and spread of "
+        "(default 3)",
+    )
+    p.add_argument(
+        "--first-draw",
+        type=int,
+        default=0,
+        metavar="K",
+        help="the first draw's index (runs of other draws in parallel; bench/validate.py --join)",
+    )
+    p.add_argument(
+        "--variant",
+        metavar="LIST",
+        help="labelled variants that read more than the input photos and the labelled "
+        "conditions: input-light (the fit is told the inputs' labelled lamp), "
+        "database-ambient (the ambient share measured on the database's images)",
     )
     _model_option(p)
     p.set_defaults(func=_cmd_validate)

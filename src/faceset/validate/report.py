@@ -21,17 +21,19 @@ LABELS = {
     "controlled": "(c) + controlled synthetic",
     "real": "(d) real (leave-one-out)",
 }
-
-
-def gap_closed(table: dict, key: str) -> float:
-    """(c - a) / (d - a) for one bin: the share of the gap to real training that the
-    controlled synthetic images close."""
-    a, c, d = (rate(table[s][key]) for s in ("frontal", "controlled", "real"))
-    return (c - a) / (d - a) if d - a > 1e-9 else float("nan")
+PARTS = {"all": "all identities", "A": "half A", "B": "half B"}
 
 
 def _percent(value: float, undefined: str) -> str:
     return undefined if np.isnan(value) else f"{100 * value:.1f}%"  # a target is a threshold
+
+
+def _mean_spread(entry: list[float], undefined: str = "-") -> str:
+    """``mean ± spread`` of a summary entry ([mean, spread, n]) as percentages."""
+    mean, spread, _ = entry
+    if np.isnan(mean):
+        return undefined
+    return f"{100 * mean:.1f} ± {100 * spread:.1f}%"
 
 
 def _bins(table: dict) -> list[str]:
@@ -39,31 +41,42 @@ def _bins(table: dict) -> list[str]:
 
 
 def plot_results(results: dict, out: Path) -> list[str]:
+    """accuracy_<rec>.png: the mean over the draws per bin and training set, the spread as
+    error bars (all identities); subjects_<rec>.png: the mean per identity; identity.png."""
     plt = pyplot()
     factor = results["factor"]
     axis = "|yaw| (degrees)" if factor == "pose" else "|light azimuth| (degrees)"
     written = []
-    for rec, table in results["recognition"].items():
-        bins = _bins(table)
+    summary = results["summary"]["parts"]["all"]
+    draws = results["draws"]
+    for rec, table in summary.items():
+        bins = sorted((k for k in table["frontal"] if k != "overall"), key=bin_order)
         fig, ax = plt.subplots(figsize=(6.5, 4))
         for s in TRAINING_SETS:
-            ax.plot(bins, [100 * rate(table[s][b]) for b in bins], marker="o", label=LABELS[s])
+            ax.errorbar(
+                bins,
+                [100 * table[s][b][0] for b in bins],
+                yerr=[100 * table[s][b][1] for b in bins],
+                marker="o",
+                capsize=3,
+                label=LABELS[s],
+            )
         ax.set(
             xlabel=axis,
             ylabel="recognition rate (%)",
             ylim=(0, 102),
-            title=f"{rec}: accuracy against {factor} (Fig 5.18)",
+            title=f"{rec}: accuracy against {factor}, mean of {len(draws)} draws (Fig 5.18)",
         )
         ax.legend(fontsize=8)
         save_figure(fig, out / f"accuracy_{rec}.png")
-        per = results["per_identity"][rec]
         ids = results["identities"]
+        per = [d["parts"]["all"]["per_identity"][rec] for d in draws]
         fig, ax = plt.subplots(figsize=(max(6.5, 0.8 * len(ids)), 4))
         width = 0.8 / len(TRAINING_SETS)
         for i, s in enumerate(TRAINING_SETS):
             ax.bar(
                 np.arange(len(ids)) + i * width,
-                [100 * rate(per[s][k]) for k in ids],
+                [100 * np.mean([rate(p[s][k]) for p in per]) for k in ids],
                 width,
                 label=LABELS[s],
             )
@@ -71,13 +84,13 @@ def plot_results(results: dict, out: Path) -> list[str]:
         ax.set(
             ylabel="recognition rate (%)",
             ylim=(0, 102),
-            title=f"{rec}: per subject and training set (Fig 6.10)",
+            title=f"{rec}: per subject and training set, mean of {len(draws)} draws (Fig 6.10)",
         )
         ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.22))  # below:
         # inside the axes it hid the first subjects' bars
         save_figure(fig, out / f"subjects_{rec}.png")
         written += [f"accuracy_{rec}.png", f"subjects_{rec}.png"]
-    ident = results.get("identity")
+    ident = draws[0].get("identity")
     if ident is None:  # a run without dlib's recogniser
         return written
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -156,18 +169,91 @@ def _identity_lines(ident: dict, factor: str) -> list[str]:
     return [*lines, "", "![identity](identity.png)", ""]
 
 
+def _recognition_lines(results: dict) -> list[str]:
+    """Per part (all identities, each half) and recogniser: the mean ± spread over the draws
+    of every training set's rate and the gap closed, per bin."""
+    lines = []
+    n = len(results["draws"])
+    for part, recs in results["summary"]["parts"].items():
+        for rec, table in recs.items():
+            bins = [
+                "overall",
+                *sorted((k for k in table["frontal"] if k != "overall"), key=bin_order),
+            ]
+            ids = results["identities"] if part == "all" else results["halves"][part]
+            lines += [
+                f"## Recognition: {rec}, {PARTS[part]} ({', '.join(ids)}), "
+                f"mean ± spread of {n} draws",
+                "",
+                "| training set | "
+                + " | ".join(f"{b} (n={table['probes'][b]})" for b in bins)
+                + " |",
+                "|---" * (len(bins) + 1) + "|",
+            ]
+            for s in TRAINING_SETS:
+                lines.append(
+                    f"| {LABELS[s]} | " + " | ".join(_mean_spread(table[s][b]) for b in bins) + " |"
+                )
+            lines.append(
+                "| gap closed (c-a)/(d-a) | "
+                + " | ".join(_mean_spread(table["gap_closed"][b], "no gap (d <= a)") for b in bins)
+                + " |"
+            )
+            lines.append("")
+            if part == "all":
+                lines += [f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
+    return lines
+
+
+def _pose_estimator_lines(results: dict) -> list[str]:
+    pose = results["summary"].get("pose_estimator")
+    if pose is None:
+        return []
+    n = len(results["draws"])
+    samples = results["draws"][0]["pose_estimator"]["samples"]
+    lines = [
+        f"## Downstream: a head-pose estimator (HOG + ridge on yaw), mean ± spread of {n} draws",
+        "",
+        "Trained on the real photos (R, {R} images), the controlled synthetic images (S, {S}) or "
+        "both (S+R) of the other identities; tested on each identity's real photos (leave one "
+        "identity out). Target: MAE(S) <= 1.1 MAE(R).".format(**samples),
+        "",
+        "| training set | yaw MAE (degrees) |",
+        "|---|---|",
+    ]
+    for k in ("R", "S", "S+R"):
+        lines.append(f"| {k} | {pose[k][0]:.2f} ± {pose[k][1]:.2f} |")
+    lines += [f"| MAE(S) / MAE(R) | {pose['S/R'][0]:.3f} ± {pose['S/R'][1]:.3f} |", ""]
+    return lines
+
+
 def write_report(results: dict, out: Path) -> Path:
     """results.json, the plots and report.md in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "results.json", json.dumps(results, indent=1))
     plots = plot_results(results, out)
     factor = results["factor"]
-    lines = [
-        f"# faceset validate: {len(results['identities'])} identities, factor: {factor}",
+    draws = results["draws"]
+    title = f"# faceset validate: {len(results['identities'])} identities, factor: {factor}"
+    lines = [title, ""]
+    if results.get("variants"):
+        lines += [
+            "**A variant, not the headline**: it reads more than the input photos and the "
+            "labelled conditions:",
+            "",
+        ]
+        lines += [f"- `{k}`: {v}" for k, v in results["variants"].items()] + [""]
+    lines += [
+        f"{len(draws)} draws (each its own fits and views): "
+        + "; ".join(
+            f"{d['folder']}: view seed {d['seed']}, fit seeds {d['fit_seeds']}" for d in draws
+        ),
         "",
-        f"Spec of the synthetic images: `{json.dumps(results['spec'])}`",
+        "The synthetic images' spec: the defaults of `faceset make` except (key: value, why):",
         "",
     ]
+    lines += [f"- `{key}`: `{json.dumps(value)}` ({why})" for key, value, why in results["changes"]]
+    lines.append("")
     found_by = results.get("real_faces_found_by")
     if found_by:
         counts = ", ".join(f"{method} {n}" for method, n in found_by.items())
@@ -177,45 +263,42 @@ def write_report(results: dict, out: Path) -> Path:
             f"their input photo's): {counts}",
             "",
         ]
+    if results.get("skipped"):
+        lines += ["Real images left out: " + "; ".join(results["skipped"]), ""]
     if results.get("ambient"):
         lines += [ambient_line(results["ambient"]), ""]
-    if results.get("software"):  # absent from older results.json
+    if results.get("software"):
         lines += ["Software: " + ", ".join(f"{k} {v}" for k, v in results["software"].items()), ""]
-    for rec, table in results["recognition"].items():
-        bins = ["overall", *_bins(table)]
+    lines += _recognition_lines(results)
+    lines += _pose_estimator_lines(results)
+    if draws[0].get("identity") is not None:
+        within = results["summary"]["identity_within"]
         lines += [
-            f"## Recognition: {rec}",
+            "Identity preservation, synthetic within 0.6 of the input, mean ± spread: "
+            + ", ".join(f"{k} {_mean_spread(v)}" for k, v in within.items()),
             "",
-            "| training set | " + " | ".join(bins) + " |",
-            "|---" * (len(bins) + 1) + "|",
+            f"Draw 0 ({draws[0]['folder']}) in full:",
+            "",
         ]
-        for s in TRAINING_SETS:
-            cells = [
-                f"{100 * rate(table[s][b]):.1f}% ({table[s][b][0]}/{table[s][b][1]})" for b in bins
-            ]
-            lines.append(f"| {LABELS[s]} | " + " | ".join(cells) + " |")
-        lines.append(
-            "| gap closed (c-a)/(d-a) | "
-            + " | ".join(_percent(gap_closed(table, b), "no gap (d <= a)") for b in bins)
-            + " |"
-        )
-        lines += ["", f"![accuracy](accuracy_{rec}.png) ![subjects](subjects_{rec}.png)", ""]
-    if results.get("identity") is not None:
-        lines += _identity_lines(results["identity"], factor)
+        lines += _identity_lines(draws[0]["identity"], factor)
     else:
         lines += [
             "## Identity preservation (dlib)",
             "",
-            "Not measured: this run used only " + ", ".join(results["recognition"]) + ".",
+            "Not measured: this run used only "
+            + ", ".join(results["summary"]["parts"]["all"])
+            + ".",
             "",
         ]
-    lines += ["## Fidelity at the input view", ""]
-    lines += ["| identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|"]
-    for identity, f in results["fidelity"].items():
-        if f:
-            lines.append(
-                f"| {identity} | {f['psnr']:.2f} | {f['ssim']:.3f} | {f['identity_distance']:.3f} |"
-            )
+    lines += ["## Fidelity at the input view (each draw's first fit)", ""]
+    lines += ["| draw | identity | PSNR (dB) | SSIM | identity distance |", "|---|---|---|---|---|"]
+    for d in draws:
+        for identity, f in d["fidelity"].items():
+            if f:
+                lines.append(
+                    f"| {d['folder']} | {identity} | {f['psnr']:.2f} | {f['ssim']:.3f} | "
+                    f"{f['identity_distance']:.3f} |"
+                )
     lines += ["", "Plots: " + ", ".join(plots)]
     write_text(out / "report.md", "\n".join(lines) + "\n")
     return out / "report.md"
