@@ -658,7 +658,7 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
             "background": {"type": "original"},
             "outputs": ["mask"],
             "expressions": ["neutral"],
-            "lights": {"azimuth": 0, "elevation": 0},
+            "lights": {"azimuth": None, "elevation": None},  # as photographed: not relit
             "poses": {"yaw": [0, 25], "pitch": 0, "relative": True},
         }
     )

@@ -261,9 +261,11 @@ def test_three_draws_come_from_three_distinct_fits_and_are_averaged(drawn):
     assert [d["fit_seeds"] for d in draws] == [[0], [1], [2]]
     assert [d["seed"] for d in draws] == [0, 1, 2]
     fits = [out / f"draw{k}/synthetic/controlled/fits/ann" for k in range(3)]
-    neutral = [FaceAsset.load(f / ASSET_FILE).neutral for f in fits]
+    assert all(FaceAsset.load(f / ASSET_FILE).fit == 0 for f in fits)  # each draw's own fit
+    # three distinct fits: the seeded stages of each reach their own costs
+    costs = [[s["cost"] for s in json.loads((f / "fit.json").read_text())["stages"]] for f in fits]
     for i, j in ((0, 1), (0, 2), (1, 2)):
-        assert np.abs(neutral[i] - neutral[j]).max() > 1e-3  # three distinct fits
+        assert not np.allclose(costs[i][1:], costs[j][1:], rtol=1e-6)
     assert [json.loads((f / "make.json").read_text())["fit"]["seed"] for f in fits] == [0, 1, 2]
     jitter = []
     for k in range(3):

@@ -165,8 +165,8 @@ def test_no_frame_without_glasses(photos):  # noqa: F811
 
 
 def test_the_spec_knows_glasses():
-    assert DatasetSpec.parse({}).data["glasses"] == "removed"
-    assert DatasetSpec.parse({"glasses": "worn"}).data["glasses"] == "worn"
+    assert DatasetSpec.parse({}).data["glasses"] == "worn"  # as the photo shows them
+    assert DatasetSpec.parse({"glasses": "removed"}).data["glasses"] == "removed"
     with pytest.raises(ParameterError, match="glasses"):
         DatasetSpec.parse({"glasses": "sunglasses"})
 
