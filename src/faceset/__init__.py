@@ -174,6 +174,9 @@ def validate(
     model: MorphableModel | str | None = None,
     max_yaw: float = 45.0,
     recognisers: tuple[str, ...] | None = None,
+    draws: int | None = None,
+    first_draw: int = 0,
+    variants: tuple[str, ...] = (),
     quiet: bool = True,
 ) -> dict:
     """Run the recognition experiment on the labelled real photos and write its report into
@@ -181,7 +184,10 @@ def validate(
     report's path under ``"report"``.
 
     ``spec``: a partial dataset spec (a mapping or a file) for the synthetic images;
-    ``recognisers``: "eigenfaces" and/or "embedding" (default both)."""
+    ``recognisers``: "eigenfaces" and/or "embedding" (default both). ``draws``: independent
+    draws (fit and view seeds; default validate/experiment.py's ``DRAWS``), from draw
+    ``first_draw`` on; ``variants``: labelled runs that read more than the input photos
+    (validate/experiment.py ``VARIANTS``)."""
     from .dataset.spec import DatasetSpec, read_spec_file
     from .validate.experiment import run_validation
     from .validate.report import write_report
@@ -192,6 +198,8 @@ def validate(
         data = read_spec_file(Path(spec)) or {}
     DatasetSpec.parse(data)  # validates; run_validation keeps what is not the protocol's
     chosen = {} if recognisers is None else {"recognisers": tuple(dict.fromkeys(recognisers))}
+    if draws is not None:
+        chosen["draws"] = draws
     results = run_validation(
         real,
         labels,
@@ -200,6 +208,8 @@ def validate(
         data,
         max_yaw=max_yaw,
         quiet=quiet,
+        first_draw=first_draw,
+        variants=tuple(variants),
         **chosen,
     )
     results["report"] = str(write_report(results, Path(out)))
