@@ -54,7 +54,9 @@ def test_an_unknown_landmarker_is_refused():
 
 
 def test_without_mediapipe_the_error_says_how_to_install_it(monkeypatch):
-    monkeypatch.setitem(sys.modules, "mediapipe", None)  # the import fails
+    # the import fails, also of the submodules an earlier test (the selfie segmentation) loaded
+    for name in [m for m in sys.modules if m.split(".")[0] == "mediapipe"] + ["mediapipe"]:
+        monkeypatch.setitem(sys.modules, name, None)
     mesh._solution.cache_clear()
     try:
         assert not mesh.available()

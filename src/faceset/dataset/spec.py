@@ -346,6 +346,8 @@ def _check_work(merged: dict) -> None:
                 )
         count = _int(rnd["count"], "random.count", 0, MAX_IMAGES)
         for key in ("yaw", "pitch", "roll", "azimuth", "elevation"):
+            if rnd[key] is None and key in ("azimuth", "elevation"):
+                continue  # a light's null: lit as photographed (views.span)
             _range(rnd[key], f"random.{key}", -360.0, 360.0)
         base, keys = grid + count, "the grid and random.count"
     images = base * n_jitter * n_expressions
