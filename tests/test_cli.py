@@ -371,3 +371,56 @@ def test_a_folder_named_like_a_photo_is_a_clear_error(tmp_path, capsys):
         and err.strip()
         == f"faceset: error: {tmp_path / 'photo.jpg'}: is a folder, not an image file"
     )
+
+
+def _small_make_spec(path, model) -> str:
+    """A spec of one view, one fit, the fast optimiser: make's fitting in seconds."""
+    path.write_text(
+        f"size: 32\nmodel: {model}\nfits: 1\nposes: {{yaw: 0, pitch: 0}}\n"
+        "lights: {azimuth: 0, elevation: 0}\n"
+        "fit: {optimizer: lm, shape_modes: 10, texture_size: 64}\n"
+    )
+    return str(path)
+
+
+def test_make_fits_the_face_chosen_with_face_and_its_key_holds_the_choice(
+    tmp_path, capsys, synthetic
+):
+    """Two faces in one photo (the astronaut, and beside her a copy at 3/4 size): make fits
+    the one --face names; the choice is in the fit's key, so another choice fits again."""
+    import json
+
+    import numpy as np
+
+    from faceset.image.io import write_image
+    from faceset.model.npz import save_npz
+    from faceset.reconstruct import store
+
+    data = pytest.importorskip("skimage.data")
+    big = data.astronaut()
+    small = cv2.resize(big, (384, 384), interpolation=cv2.INTER_AREA)
+    photo = np.full((512, 896, 3), 128, np.uint8)
+    photo[:, :512] = big
+    photo[64:448, 512:] = small
+    path = write_image(tmp_path / "two" / "pair.png", photo)
+    spec = _small_make_spec(tmp_path / "spec.yaml", save_npz(synthetic, tmp_path / "s.npz"))
+
+    def make(out, *extra):
+        argv = ["-q", "make", str(path), "-o", str(out), "--spec", spec, *extra]
+        code, made, err = run(capsys, *argv)
+        assert code == 0, err
+        fit_dir = out / "fits" / "pair"
+        box = json.loads((fit_dir / "fit.json").read_text())["face_box"]
+        return made, box["x"] + box["width"] / 2, fit_dir
+
+    made, centre, fit_dir = make(tmp_path / "right", "--face", "1")
+    assert "made 1 images" in made and centre > 512  # the smaller face, on the right
+    key = store.read_key(fit_dir)
+    assert key["fit"]["face_index"] == 1
+    other = {**key, "fit": {**key["fit"], "face_index": 0}}
+    assert store.state(fit_dir, key) == "current" and store.state(fit_dir, other) == "fit"
+    _, centre, _ = make(tmp_path / "left")
+    assert centre < 512  # by default the largest
+    argv = ["-q", "make", str(path), "-o", str(tmp_path / "none"), "--spec", spec, "--face", "5"]
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and err.count("\n") == 1 and "numbered 0 to 1" in err

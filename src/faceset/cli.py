@@ -179,6 +179,8 @@ def _make_spec(args):
         )
         if v is not None
     }
+    if args.face is not None:  # the fit's choice of face: part of the fit's key (a refit)
+        overrides["fit"] = {**spec.data["fit"], "face_index": args.face}
     if overrides:
         spec = DatasetSpec.parse({**spec.data, **overrides})
     if args.views:
@@ -502,6 +504,14 @@ def build_parser() -> argparse.ArgumentParser:
         "...): replace the spec's views",
     )
     p.add_argument("--identity", metavar="NAME", help="the person's name (a single photo)")
+    p.add_argument(
+        "--face",
+        type=int,
+        default=None,
+        metavar="INDEX",
+        help="which face when a photo has several (0 = largest; overrides the spec's "
+        "fit.face_index)",
+    )
     p.add_argument(
         "--size",
         type=_positive_int,
