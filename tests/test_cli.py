@@ -424,3 +424,73 @@ def test_make_fits_the_face_chosen_with_face_and_its_key_holds_the_choice(
     argv = ["-q", "make", str(path), "-o", str(tmp_path / "none"), "--spec", spec, "--face", "5"]
     code, _, err = run(capsys, *argv)
     assert code == 1 and err.count("\n") == 1 and "numbered 0 to 1" in err
+
+
+def test_make_with_fit_uses_the_fit_folder_and_fits_nothing(
+    tmp_path, capsys, synthetic, monkeypatch
+):
+    """make --fit DIR textures and bakes the fit faceset fit wrote (no fit at all), and
+    refuses, in one line, a folder of another photo or another model."""
+    import json
+    import shutil
+
+    import numpy as np
+
+    from faceset.fitting.pipeline import Fitter
+    from faceset.image.io import write_image
+    from faceset.image.landmarks import write_landmarks
+    from faceset.model.npz import save_npz
+
+    from .synthetic_faces import synthetic_photo
+
+    photo = synthetic_photo(synthetic, np.random.default_rng(8))
+    path = write_image(tmp_path / "in" / "face.png", photo.image)
+    write_landmarks(tmp_path / "face.pts", photo.landmarks)
+    model = save_npz(synthetic, tmp_path / "synthetic.npz")
+    fit_dir = tmp_path / "fit"
+    code, _, err = run(
+        capsys,
+        "-q",
+        "fit",
+        str(path),
+        "-o",
+        str(fit_dir),
+        "--landmarks",
+        str(tmp_path / "face.pts"),
+        "--model",
+        str(model),
+        "--optimizer",
+        "lm",
+        "--modes",
+        "10",
+        "--texture",
+        "none",
+    )
+    assert code == 0, err
+    fitted = json.loads((fit_dir / "fit.json").read_text())
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("make fitted the photo again")
+
+    monkeypatch.setattr(Fitter, "fit", no_fit)
+    spec = _small_make_spec(tmp_path / "spec.yaml", model)
+    out = tmp_path / "dataset"
+    argv = ["-q", "make", str(path), "-o", str(out), "--spec", spec, "--fit", str(fit_dir)]
+    code, made, err = run(capsys, *argv)
+    assert code == 0, err
+    assert "made 1 images" in made and len(list((out / "images").rglob("*.png"))) == 1
+    again = json.loads((out / "fits" / "face" / "fit.json").read_text())
+    assert [again[k] for k in ("yaw", "pitch", "roll")] == [
+        fitted[k] for k in ("yaw", "pitch", "roll")
+    ]
+    assert (out / "fits" / "face" / "face_asset.npz").is_file()
+
+    other = write_image(tmp_path / "other" / "face.png", photo.image[::-1].copy())
+    argv[2], argv[4] = str(other), str(tmp_path / "d2")
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and err.count("\n") == 1 and "the fit of another photo" in err
+    moved = shutil.copytree(fit_dir, tmp_path / "fit2")
+    (moved / "fit.json").write_text(json.dumps({**fitted, "model": "bfm"}))
+    argv[2], argv[-1] = str(path), str(moved)
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and err.count("\n") == 1 and "with model bfm" in err

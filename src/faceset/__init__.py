@@ -128,6 +128,7 @@ def make(
     address: str | None = None,
     quiet: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    fit_dir: PathLike | None = None,
 ) -> MakeReport:
     """Make (or resume) the labelled dataset of ``source`` (a photo or a folder) in ``out``,
     as ``faceset make`` does.
@@ -135,7 +136,9 @@ def make(
     ``spec``: a :class:`~faceset.dataset.spec.DatasetSpec`, a mapping in its format, or a
     YAML/JSON file (default: the default spec; docs/dataset.md). ``model``: as in
     :func:`fit` (default: the spec's). ``views``: a CSV of controlled views replacing the
-    spec's. ``progress(done, total)`` is called as chunks finish."""
+    spec's. ``progress(done, total)`` is called as chunks finish. ``fit_dir``: the folder
+    :func:`fit` (``faceset fit``) wrote for the photo, used instead of fitting it again (checked
+    to be of the same photo and model)."""
     from .dataset.inputs import find_identities
     from .dataset.make import make_dataset
     from .dataset.spec import DatasetSpec
@@ -162,6 +165,7 @@ def make(
         address=address,
         quiet=quiet,
         progress=progress,
+        fit_dir=fit_dir,
     )
 
 

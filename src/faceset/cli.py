@@ -202,6 +202,7 @@ def _cmd_make(args) -> int:
             workers=args.workers,
             address=args.address,
             quiet=args.quiet,
+            fit_dir=args.fit,
         )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
@@ -511,6 +512,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="INDEX",
         help="which face when a photo has several (0 = largest; overrides the spec's "
         "fit.face_index)",
+    )
+    p.add_argument(
+        "--fit",
+        type=Path,
+        metavar="DIR",
+        help="the folder faceset fit wrote for this photo (same photo and model): its fit is "
+        "textured and baked instead of fitting the photo again",
     )
     p.add_argument(
         "--size",

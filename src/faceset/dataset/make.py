@@ -7,7 +7,8 @@
    Differential Evolution seeds ``fit.seed`` + 0 .. n - 1 (the others in
    ``OUT/fits/<identity>/fit<k>``): one photo leaves the 3D shape open, and fits that explain
    it within a few percent of each other's image error differ in the cheeks and the nose, so
-   the views sample them (view i from fit i mod n; the labels' ``fit`` column);
+   the views sample them (view i from fit i mod n; the labels' ``fit`` column); a fit
+   folder ``faceset fit`` wrote for the photo (``--fit DIR``) stands for fit 0;
 3. split each identity's views (spec.py, views.py) into chunks (per fit), skip the finished
    ones and render the rest on an engine (engines.py, chunk.py), writing each chunk as it
    arrives (writer.py);
@@ -115,19 +116,23 @@ def prepare_assets(
     blendshapes: list[str],
     quiet: bool,
     photographed: bool = False,
+    given: Path | None = None,
 ) -> tuple[list[Path], bool]:
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths and whether any asset was made
     (rather than reused). The photo (the most frontal of several) is chosen once, and only if
     an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
-    expression ``photo``)."""
+    expression ``photo``). ``given``: a fit folder of the photo (store.check_reuse) that is
+    fit 0, textured and baked here, its key the given fit's digest instead of the spec's fit
+    settings."""
     paths, photo_path, made = [], None, False
     for fit in range(spec.data["fits"]):
         fit_dir = fit_folder(out, identity.name, fit)
+        reused = given if fit == 0 else None
         key = store.make_key(
             identity.photos,
             model.name,
-            spec.data["fit"],
+            {"given": store.fit_digest(reused)} if reused else spec.data["fit"],
             spec.data["framing"],
             blendshapes,
             restart=fit,
@@ -149,6 +154,7 @@ def prepare_assets(
                 quiet,
                 photographed,
                 refit=todo == "fit",
+                given=reused,
             )
             store.write_key(fit_dir, key)
             made = True
@@ -167,10 +173,11 @@ def _fit_asset(
     quiet: bool,
     photographed: bool = False,
     refit: bool = True,
+    given: Path | None = None,
 ) -> None:
-    """Fit ``photo_path`` with the fit options' seed + ``fit`` (or, without ``refit``, read
-    the fit ``fit_dir`` holds) and write the fit, its texture and its face asset into
-    ``fit_dir``."""
+    """Fit ``photo_path`` with the fit options' seed + ``fit`` (or read the fit folder
+    ``given``, or, without ``refit``, the fit ``fit_dir`` holds) and write the fit, its texture
+    and its face asset into ``fit_dir``."""
     from .. import reconstruct as rc
     from ..fitting import plausibility
     from ..progress import PhotoProgress
@@ -178,7 +185,10 @@ def _fit_asset(
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
     progress = PhotoProgress(quiet, identity.name)
-    if refit:
+    if refit and given is not None:
+        result = rc.store.load(given, model, rc.read_photo(photo_path))
+        plausibility.enforce(result.observation.photo, result.fit, f"the fit in {given}")
+    elif refit:
         progress.step("fitting")
         result = rc.fit(_observe(photo_path, options), model, options, progress=progress.fit_step)
         for message in result.messages:
@@ -214,6 +224,9 @@ def _fit_asset(
     )
     result.save(fit_dir)
     progress.close()
+    if given is not None and refit:
+        _note(f"{identity.name}: the fit in {given} textured and made a face asset", quiet)
+        return
     if not refit:
         _note(
             f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "
@@ -227,6 +240,19 @@ def _fit_asset(
         f"NME {result.nme:.3f})",
         quiet,
     )
+
+
+def _given_fit(fit_dir, identities: list[Identity], model: MorphableModel) -> Path | None:
+    """The fit folder make was given, checked to be one of the single input photo with
+    ``model`` (store.check_reuse); None without."""
+    if fit_dir is None:
+        return None
+    from ..reconstruct import read_photo
+
+    if len(identities) != 1 or len(identities[0].photos) != 1:
+        raise FacesetError("--fit DIR takes the fit of a single photo: give that photo as INPUT")
+    store.check_reuse(fit_dir, read_photo(identities[0].photos[0]), model.name)
+    return Path(fit_dir)
 
 
 def chunks_of(identity: str, views: list[View], fits: int = 1) -> list[Task]:
@@ -252,12 +278,15 @@ def make_dataset(
     address: str | None = None,
     quiet: bool = False,
     progress=None,
+    fit_dir: str | Path | None = None,
 ) -> MakeReport:
     """Make (or resume) the dataset of ``source`` in ``out``; ``progress(done, total)`` is
-    called as chunks finish (for a caller's own progress display)."""
+    called as chunks finish (for a caller's own progress display); ``fit_dir``: the folder
+    ``faceset fit`` wrote for the (single) photo, used instead of fitting it again."""
     start = time.perf_counter()
     out = Path(out)
     identities = find_identities(source, identity)
+    given = _given_fit(fit_dir, identities, model)
     views = spec.views()
     for expression in spec.expressions:
         expression.check(model.expression_names)
@@ -272,7 +301,9 @@ def make_dataset(
         identities, desc="fitting", unit="photo", disable=quiet or len(identities) == 1, leave=False
     ):
         try:
-            paths, made = prepare_assets(model, ident, spec, out, blendshapes, quiet, photographed)
+            paths, made = prepare_assets(
+                model, ident, spec, out, blendshapes, quiet, photographed, given
+            )
             if made and writer.forget(ident.name):
                 _note(
                     f"{ident.name}: its face assets were made again, so its images are "

@@ -1,8 +1,9 @@
 """The fit folder: what a reconstruction writes, how it is read back, and the key that says
 what it was made from.
 
-    fit.json            the fit's summary (fitting/result.py) + the texture's method, tiles
-                        and de-lighting light, and the re-render fidelity
+    fit.json            the fit's summary (fitting/result.py) + the photo's digest (its
+                        pixels), the texture's method, tiles and de-lighting light, and the
+                        re-render fidelity
     fit.npz             the fit's arrays (vertices, landmarks, coefficients, learning curves)
     landmarks.json/.pts the landmarks (to correct and pass back with --landmarks)
     overlay.png, stages.png, learning_curve.png   the fit's pictures (fitting/report.py)
@@ -16,6 +17,8 @@ what it was made from.
 ``faceset fit``, ``faceset make``, the web page and the benchmarks all write through
 :func:`save`; :func:`state` compares a folder's key with a new one: everything current, only
 the asset to make again (a changed framing, blendshape list or asset format), or the fit too.
+:func:`check_reuse` says whether a folder ``faceset fit`` wrote is a fit of a given photo with a
+given model (``faceset make --fit DIR``), :func:`fit_digest` names that fit in make's key.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import numpy as np
 
 from ..atomic import atomic_path, write_text
 from ..dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
+from ..errors import FacesetError
 from ..fitting.report import learning_curves, overlay, stages_image
 from ..fitting.result import FIT_JSON, FIT_NPZ, FitResult
 from ..image.io import write_image
@@ -48,7 +52,10 @@ __all__ = [
     "FIT_KEYS",
     "FIT_NPZ",
     "MAKE_KEY",
+    "check_reuse",
+    "fit_digest",
     "input_digest",
+    "photo_digest",
     "load",
     "make_key",
     "read_key",
@@ -100,6 +107,7 @@ def save(reconstruction: Reconstruction, out_dir: str | os.PathLike) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = result.summary()
+    summary["photo"] = photo_digest(photo)
     if texture is not None:
         summary["texture"] = {
             "method": texture.method,
@@ -150,6 +158,37 @@ def load(fit_dir: str | os.PathLike, model: MorphableModel, photo: np.ndarray) -
     asset_path = Path(fit_dir) / ASSET_FILE
     asset = FaceAsset.load(asset_path) if asset_path.is_file() else None
     return Reconstruction(model, observation, result, asset=asset)
+
+
+def photo_digest(photo: np.ndarray) -> str:
+    """A hash of the photo's pixels (as read: the same image in another file is the same)."""
+    digest = hashlib.sha256(str(photo.shape).encode())
+    digest.update(np.ascontiguousarray(photo).tobytes())
+    return digest.hexdigest()
+
+
+def fit_digest(fit_dir: str | os.PathLike) -> str:
+    """A hash of a folder's fit (``fit.npz``): make's key for a fit it was given."""
+    return hashlib.sha256((Path(fit_dir) / FIT_NPZ).read_bytes()).hexdigest()
+
+
+def check_reuse(fit_dir: str | os.PathLike, photo: np.ndarray, model_name: str) -> None:
+    """Raise a one-line error unless ``fit_dir`` holds a fit of ``photo`` (its pixels'
+    digest) with the model named ``model_name``."""
+    path = Path(fit_dir) / FIT_JSON
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        raise FacesetError(f"{fit_dir} holds no fit (no readable {FIT_JSON})") from None
+    if not (Path(fit_dir) / FIT_NPZ).is_file():
+        raise FacesetError(f"{fit_dir} holds no fit (no {FIT_NPZ})")
+    if summary.get("model") != model_name:
+        raise FacesetError(
+            f"{fit_dir} is a fit with model {summary.get('model')}, not {model_name}: pass "
+            "--model to match, or fit again"
+        )
+    if summary.get("photo") != photo_digest(photo):
+        raise FacesetError(f"{fit_dir} is the fit of another photo (its pixels differ)")
 
 
 def input_digest(photos) -> str:
