@@ -218,3 +218,28 @@ def test_a_dataset_wears_the_photos_glasses(tmp_path, photos, synthetic, capsys)
     # turned, the frame is drawn too, and not only where the photo's frame was
     turned = np.abs(images["worn"][1] - images["removed"][1]).max(axis=2) > 30
     assert turned.sum() > 20 and (turned & ~on_frame).sum() > 0.3 * turned.sum()
+
+
+def test_fit_says_it_found_the_glasses_as_make_does(tmp_path, photos, synthetic, capsys):  # noqa: F811
+    """``faceset fit`` on the photo with the painted frame prints make's glasses note; on the
+    clean photo it prints none."""
+    from faceset.cli import main
+    from faceset.model.npz import save_npz
+
+    _, _, landmarks, clean, painted, _ = photos
+    model = save_npz(synthetic, tmp_path / "synthetic.npz")
+    write_landmarks(tmp_path / "ann.pts", landmarks)
+    said = {}
+    for name, image in (("painted", painted), ("clean", clean)):
+        photo = write_image(tmp_path / f"{name}.png", image)
+        argv = ["-q", "fit", str(photo), "-o", str(tmp_path / name), "--model", str(model)]
+        argv += ["--landmarks", str(tmp_path / "ann.pts"), "--optimizer", "lm", "--modes", "10"]
+        code = main([*argv, "--texture-size", "128"])
+        said[name] = capsys.readouterr().err
+        assert code == 0, said[name]
+    note = [line for line in said["painted"].splitlines() if "glasses found" in line]
+    assert note == [
+        "faceset: note: glasses found in painted.png: kept off the skin; the texture shows "
+        "the face without them (faceset make's views wear them)"
+    ]
+    assert "glasses" not in said["clean"]

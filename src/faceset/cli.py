@@ -153,7 +153,8 @@ def _cmd_fit(args) -> int:
         progress.step("writing")
         result.save(args.output)
     plausibility.warn(photo, result.fit, str(args.photo))
-    for message in result.messages:
+    glasses = rc.glasses_note(result, args.photo.name)
+    for message in [*result.messages, *([glasses] if glasses else [])]:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
     print(

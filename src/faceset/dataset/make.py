@@ -200,18 +200,9 @@ def _fit_asset(
         result = rc.store.load(fit_dir, model, rc.read_photo(photo_path))
     progress.step("texture")
     result = rc.texture(result, size=texture_size, method=method)
-    maps = result.texture
-    if maps.glasses is not None and maps.glasses.detected and not fit:
-        worn = spec.data["glasses"] == "worn"
-        _note(
-            f"{identity.name}: glasses found in {photo_path.name}: kept off the skin; the "
-            + (
-                "views wear them"
-                if worn
-                else "views show the face without them (spec glasses: worn draws them)"
-            ),
-            quiet,
-        )
+    note = rc.glasses_note(result, photo_path.name, worn=spec.data["glasses"] == "worn")
+    if note and not fit:
+        _note(f"{identity.name}: {note}", quiet)
     progress.step("writing")
     result = rc.bake(
         result,

@@ -36,6 +36,7 @@ __all__ = [
     "bake",
     "fit",
     "fitter",
+    "glasses_note",
     "observe",
     "observe_with",
     "read_photo",
@@ -164,6 +165,21 @@ def texture(
         glasses=glasses,
     )
     return replace(reconstruction, texture=maps)
+
+
+def glasses_note(reconstruction: Reconstruction, photo_name: str, worn: bool | None = None):
+    """The line that tells the user a frame of glasses was found in ``photo_name`` and kept off
+    the skin (texture/glasses.py), with what the views do with it (``worn``: they wear it;
+    None: no views, ``faceset fit``); None where the texture found no glasses."""
+    maps = reconstruction.texture
+    if maps is None or maps.glasses is None or not maps.glasses.detected:
+        return None
+    said = f"glasses found in {photo_name}: kept off the skin; "
+    if worn is None:
+        return said + "the texture shows the face without them (faceset make's views wear them)"
+    if worn:
+        return said + "the views wear them"
+    return said + "the views show the face without them (spec glasses: worn draws them)"
 
 
 def bake(
