@@ -25,7 +25,7 @@ def _fit(model, size: int, seed: int = 4):
 
 def _full_resolution_overlay(photo, model, result) -> np.ndarray:
     """The overlay drawn at the photo's own resolution, without landmarks."""
-    render, alpha = report.render_fit(model, result)
+    render, alpha = report.render_fit(model.above_chin(), result)
     base = photo.astype(np.float32) / 255.0
     mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render
     return np.clip(mixed * 255, 0, 255).astype(np.uint8)
@@ -46,6 +46,20 @@ def test_overlay_of_a_photo_within_the_display_size_is_the_full_resolution_one(
     assert np.array_equal(got, want)
     with_marks = report.overlay(photo, synthetic, result)
     assert (np.abs(with_marks.astype(int) - want).max(axis=2) > 0).sum() > 68  # drawn marks
+
+
+def test_overlay_leaves_the_photo_under_the_models_neck_as_it_is(synthetic, small_fit):
+    """The model's neck (below the chin) is not drawn over the photo: where only the neck
+    covers a pixel the overlay is the photo; where the head covers it, it is not."""
+    photo, result = small_fit
+    got = report.overlay(photo, synthetic, result, landmarks=False)
+    _, everything = report.render_fit(synthetic, result)
+    _, head = report.render_fit(synthetic.above_chin(), result)
+    neck_only = (everything > 0.99) & (head == 0)
+    assert neck_only.sum() > 200
+    assert np.array_equal(got[neck_only], photo[neck_only])
+    on_head = head > 0.99
+    assert (got != photo)[on_head].any(axis=1).mean() > 0.9  # the model drawn there
 
 
 def test_overlay_of_a_large_photo_is_drawn_at_the_display_size(synthetic):

@@ -87,15 +87,16 @@ def overlay(
     landmarks=True,
     window: ImageWindow | None = None,
 ) -> np.ndarray:
-    """The fitted model blended half over the photo, with the detected (green) and the
-    reprojected (red) landmarks (like Fig 5.13b) and, for the final fit, their legend, drawn
+    """The fitted head above the chin (MorphableModel.above_chin: the model's neck is not
+    drawn over the person's collar) blended half over the photo, with the detected (green)
+    and the reprojected (red) landmarks (like Fig 5.13b) and, for the final fit, their legend, drawn
     in ``window`` (default: the whole photo at most DISPLAY_SIZE px on its long side; the
     model is rendered at that size, not at the photo's). uint8 RGB."""
     height, width = photo.shape[:2]
     window = window or ImageWindow.fitting(0, 0, width, height, DISPLAY_SIZE)
     stage = scene or result.scene
     render, alpha = render_fit(
-        model, result, stage.replace(camera=window.camera(stage.camera)), None
+        model.above_chin(), result, stage.replace(camera=window.camera(stage.camera)), None
     )
     base = window.photo(photo).astype(np.float32) / 255.0
     mixed = base * (1 - 0.6 * alpha[..., None]) + 0.6 * render

@@ -220,6 +220,20 @@ class MorphableModel:
             self.__dict__["_surfaces"] = self.restrict(keep)
         return self.__dict__["_surfaces"]
 
+    def above_chin(self) -> MorphableModel:
+        """The rendered surfaces (:meth:`surfaces`) without the neck: the vertices at or above
+        the chin (landmark 8's height on the mean face), for drawing a fit over its photo,
+        where the model's neck would lie over the person's collar; the surfaces themselves
+        without landmarks. Made once per model object."""
+        surfaces = self.surfaces()
+        if self.landmarks is None:
+            return surfaces
+        if "_above_chin" not in self.__dict__:
+            chin = self.mean[self.landmarks[8], 1]
+            keep = surfaces.mean[:, 1] >= chin
+            self.__dict__["_above_chin"] = surfaces.subset(keep, name=f"{self.name}[above chin]")
+        return self.__dict__["_above_chin"]
+
     def instance(self, alpha=None, expression=None, beta=None) -> tuple[np.ndarray, np.ndarray]:
         """(vertices, colours) of one face: eq 3.4 for shape and colour, plus expressions."""
         return self.shape(alpha, expression), self.colour(beta)
