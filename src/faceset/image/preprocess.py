@@ -8,8 +8,8 @@ Gaussian blur would wash out (Fig 5.6). Perona & Malik (1990), explicit scheme o
 
 with grad_d I the difference to the neighbour in direction d (zero flux at the border) and,
 for colour, |grad_d I| the Euclidean norm over the three channels, so all channels stop at the
-same edges. Stable for lambda <= 0.25. (OpenCV's ``ximgproc.anisotropicDiffusion`` was tried
-first; it overshot at strong edges, e.g. 244 next to a 0/200 step, so it is not used.)
+same edges. Stable for lambda <= 0.25. (OpenCV's ``ximgproc.anisotropicDiffusion`` is
+another filter, unstable at faceset's step: docs/design.md, bench/diffusion.py.)
 """
 
 from __future__ import annotations
