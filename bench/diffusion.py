@@ -51,12 +51,12 @@ def _crop(rgb: np.ndarray) -> np.ndarray:
     return cv2.resize(crop, (WORK_SIZE, WORK_SIZE), interpolation=cv2.INTER_AREA)
 
 
-def _timed(fn) -> tuple[np.ndarray, float]:
-    out = fn()  # compiles (numba) and warms the caches
+def _timed(fn, *args) -> tuple[np.ndarray, float]:
+    out = fn(*args)  # compiles (numba) and warms the caches
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
-        out = fn()
+        out = fn(*args)
         times.append(time.perf_counter() - start)
     return out, float(np.median(times))
 
@@ -67,10 +67,8 @@ def compare(name: str, image: np.ndarray) -> None:
         (0.2, 0.2, DEFAULT_ITERATIONS),
         (0.2, 0.1, 2 * DEFAULT_ITERATIONS),
     ):
-        ours, t_ours = _timed(lambda: anisotropic_diffusion(image, DEFAULT_ITERATIONS, step, K))
-        theirs, t_cv = _timed(
-            lambda: cv2.ximgproc.anisotropicDiffusion(image, cv_step, K, cv_iterations)
-        )
+        ours, t_ours = _timed(anisotropic_diffusion, image, DEFAULT_ITERATIONS, step, K)
+        theirs, t_cv = _timed(cv2.ximgproc.anisotropicDiffusion, image, cv_step, K, cv_iterations)
         diff = np.abs(ours.astype(int) - theirs.astype(int))
         print(
             f"{name}: faceset step {step} x {DEFAULT_ITERATIONS} ({t_ours * 1e3:.1f} ms) vs "
