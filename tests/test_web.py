@@ -480,3 +480,36 @@ def test_spec_text_is_shown_as_text_in_the_gallery_in_chromium(tmp_path, synthet
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+def test_a_dataset_job_says_it_is_fitting_before_its_first_image(
+    client, photo, tmp_path, monkeypatch
+):
+    """While make fits the photo (held here once the fit is done) the job's progress names the
+    step and the fit's stage, not a count of images; once rendering, the count."""
+    from faceset.fitting.pipeline import Fitter
+
+    release = threading.Event()
+    real_fit = Fitter.fit
+
+    def held_fit(self, *args, **kwargs):
+        result = real_fit(self, *args, **kwargs)
+        release.wait(60)
+        return result
+
+    monkeypatch.setattr(Fitter, "fit", held_fit)
+    record = upload(client, photo, tmp_path)
+    spec = {**SMALL_SPEC, "fits": 1}
+    job = client.post(f"/api/photos/{record['id']}/datasets", json={"spec": spec}).json()
+    try:
+        end = time.time() + 60
+        seen = {}
+        while time.time() < end and seen.get("stage") != "fitting":
+            seen = client.get(f"/api/jobs/{job['id']}").json()["progress"]
+            time.sleep(0.05)
+        assert seen["stage"] == "fitting" and seen["step"] and "done" not in seen, seen
+    finally:
+        release.set()
+    job = wait(client, job["id"])
+    assert job["status"] == "done", job["error"]
+    assert job["progress"] == {"stage": "rendering", "done": 6, "total": 6}

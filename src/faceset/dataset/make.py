@@ -117,6 +117,7 @@ def prepare_assets(
     quiet: bool,
     photographed: bool = False,
     given: Path | None = None,
+    steps=None,
 ) -> tuple[list[Path], bool]:
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths and whether any asset was made
@@ -124,7 +125,7 @@ def prepare_assets(
     an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
     expression ``photo``). ``given``: a fit folder of the photo (store.check_reuse) that is
     fit 0, textured and baked here, its key the given fit's digest instead of the spec's fit
-    settings."""
+    settings. ``steps(step, stage)`` hears of each fit's progress (progress.PhotoProgress)."""
     paths, photo_path, made = [], None, False
     for fit in range(spec.data["fits"]):
         fit_dir = fit_folder(out, identity.name, fit)
@@ -155,6 +156,7 @@ def prepare_assets(
                 photographed,
                 refit=todo == "fit",
                 given=reused,
+                steps=steps,
             )
             store.write_key(fit_dir, key)
             made = True
@@ -174,6 +176,7 @@ def _fit_asset(
     photographed: bool = False,
     refit: bool = True,
     given: Path | None = None,
+    steps=None,
 ) -> None:
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or read the fit folder
     ``given``, or, without ``refit``, the fit ``fit_dir`` holds) and write the fit, its texture
@@ -184,7 +187,7 @@ def _fit_asset(
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
-    progress = PhotoProgress(quiet, identity.name)
+    progress = PhotoProgress(quiet, identity.name, report=steps)
     if refit and given is not None:
         result = rc.store.load(given, model, rc.read_photo(photo_path))
         plausibility.enforce(result.observation.photo, result.fit, f"the fit in {given}")
@@ -270,10 +273,12 @@ def make_dataset(
     quiet: bool = False,
     progress=None,
     fit_dir: str | Path | None = None,
+    steps=None,
 ) -> MakeReport:
     """Make (or resume) the dataset of ``source`` in ``out``; ``progress(done, total)`` is
-    called as chunks finish (for a caller's own progress display); ``fit_dir``: the folder
-    ``faceset fit`` wrote for the (single) photo, used instead of fitting it again."""
+    called as chunks finish and ``steps(step, stage)`` as each photo's fit, texture and files
+    progress (for a caller's own progress display); ``fit_dir``: the folder ``faceset fit``
+    wrote for the (single) photo, used instead of fitting it again."""
     start = time.perf_counter()
     out = Path(out)
     identities = find_identities(source, identity)
@@ -293,7 +298,7 @@ def make_dataset(
     ):
         try:
             paths, made = prepare_assets(
-                model, ident, spec, out, blendshapes, quiet, photographed, given
+                model, ident, spec, out, blendshapes, quiet, photographed, given, steps
             )
             if made and writer.forget(ident.name):
                 _note(

@@ -324,9 +324,15 @@ class Service:
         source.write_bytes(self.image_path(photo_id).read_bytes())
         write_landmarks(source.with_suffix(".json"), np.array(record["landmarks"]))
 
-        def progress(done, total):
-            job["progress"] = {"done": done, "total": total}
+        def steps(step, stage):  # before the first image: the fit's step and stage
+            job["progress"] = {"stage": step, "step": stage}
             self.store.save_job(job)
+
+        def progress(done, total):
+            job["progress"] = {"stage": "rendering", "done": done, "total": total}
+            self.store.save_job(job)
+
+        steps("starting", "")
 
         report = make_dataset(
             source,
@@ -336,6 +342,7 @@ class Service:
             identity="person",
             quiet=True,
             progress=progress,
+            steps=steps,
         )
         return {"images": report.images, "seconds": report.seconds}
 

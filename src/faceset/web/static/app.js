@@ -180,18 +180,22 @@ function drawCurve(curve) {
   const g = canvas.getContext("2d");
   g.clearRect(0, 0, canvas.width, canvas.height);
   if (!curve || curve.length < 2) return;
+  // the title in a band of its own above the plot, so that the curve never crosses it
+  const title = 24, margin = 10;
+  g.fillStyle = "#333";
+  g.textBaseline = "middle";
+  g.fillText(`learning curve (log cost), stage ${curve[curve.length - 1][0]}`, 12, title / 2);
   const costs = curve.map((c) => Math.log10(Math.max(c[2], 1e-9)));
   const lo = Math.min(...costs), hi = Math.max(...costs);
+  const height = canvas.height - title - margin;
   g.strokeStyle = "#1565c0";
   g.beginPath();
   costs.forEach((c, i) => {
-    const x = 10 + (i / (costs.length - 1)) * (canvas.width - 20);
-    const y = canvas.height - 10 - ((c - lo) / Math.max(hi - lo, 1e-9)) * (canvas.height - 20);
+    const x = margin + (i / (costs.length - 1)) * (canvas.width - 2 * margin);
+    const y = title + height - ((c - lo) / Math.max(hi - lo, 1e-9)) * height;
     i ? g.lineTo(x, y) : g.moveTo(x, y);
   });
   g.stroke();
-  g.fillStyle = "#333";
-  g.fillText(`learning curve (log cost), stage ${curve[curve.length - 1][0]}`, 12, 14);
 }
 
 $("fit").onclick = guarded(async () => {
@@ -299,7 +303,11 @@ async function runDataset(job) {
     const p = j.progress || {};
     bar.max = p.total || 1;
     bar.value = p.done || 0;
-    $("dataset-status").textContent = `${j.status}: ${p.done || 0} / ${p.total || "?"} images`;
+    // before the first image: the photo's step (fitting, texture, writing) and the fit's stage
+    $("dataset-status").textContent =
+      p.total === undefined
+        ? `${j.status}: ${p.stage || "starting"}${p.step ? ` (${p.step})` : ""}`
+        : `${j.status}: ${p.done || 0} / ${p.total} images`;
   });
   $("dataset-status").textContent = `done: ${done.result.images} images`;
   state.datasetJob = done.id;
