@@ -153,7 +153,8 @@ def _cmd_fit(args) -> int:
         progress.step("writing")
         result.save(args.output)
     plausibility.warn(photo, result.fit, str(args.photo))
-    for message in result.messages:
+    glasses = rc.glasses_note(result, args.photo.name)
+    for message in [*result.messages, *([glasses] if glasses else [])]:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
     print(
@@ -179,6 +180,8 @@ def _make_spec(args):
         )
         if v is not None
     }
+    if args.face is not None:  # the fit's choice of face: part of the fit's key (a refit)
+        overrides["fit"] = {**spec.data["fit"], "face_index": args.face}
     if overrides:
         spec = DatasetSpec.parse({**spec.data, **overrides})
     if args.views:
@@ -200,6 +203,7 @@ def _cmd_make(args) -> int:
             workers=args.workers,
             address=args.address,
             quiet=args.quiet,
+            fit_dir=args.fit,
         )
     for line in report.skipped:
         print(f"faceset: skipped {line}", file=sys.stderr)
@@ -502,6 +506,21 @@ def build_parser() -> argparse.ArgumentParser:
         "...): replace the spec's views",
     )
     p.add_argument("--identity", metavar="NAME", help="the person's name (a single photo)")
+    p.add_argument(
+        "--face",
+        type=int,
+        default=None,
+        metavar="INDEX",
+        help="which face when a photo has several (0 = largest; overrides the spec's "
+        "fit.face_index)",
+    )
+    p.add_argument(
+        "--fit",
+        type=Path,
+        metavar="DIR",
+        help="the folder faceset fit wrote for this photo (same photo and model): its fit is "
+        "textured and baked instead of fitting the photo again",
+    )
     p.add_argument(
         "--size",
         type=_positive_int,
