@@ -28,16 +28,14 @@ fit uses the same model-vertex table and fixed jaw for both (``fitting.landmarks
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import importlib.resources
-import os
-import sys
 
 import cv2
 import numpy as np
 
 from ..errors import FacesetError
+from ..native_stderr import quiet_native_stderr
 from .detect import FaceBox
 from .mesh import choose
 
@@ -75,25 +73,10 @@ def model_path() -> str:
     return str(importlib.resources.files(__package__) / "models" / MODEL_FILE)
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """LiteRT's C++ side prints an INFO line on the process's stderr when it builds its CPU
-    delegate: silence file descriptor 2 meanwhile (Python exceptions still propagate)."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
 @functools.cache
 def _interpreter():
     Interpreter = _interpreter_class()
-    with _quiet_stderr():
+    with quiet_native_stderr():
         interpreter = Interpreter(model_path=model_path(), num_threads=1)
         interpreter.allocate_tensors()
     inputs = interpreter.get_input_details()[0]["index"]

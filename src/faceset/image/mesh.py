@@ -23,14 +23,13 @@ removed): it runs with our protobuf 7 (and numpy 2).
 from __future__ import annotations
 
 import atexit
-import contextlib
 import functools
 import os
-import sys
 
 import numpy as np
 
 from ..errors import FacesetError
+from ..native_stderr import quiet_native_stderr
 from .box import FaceBox
 
 __all__ = ["MediaPipeLandmarker", "available", "face_meshes", "ibug_points", "mesh_landmarks"]
@@ -131,7 +130,7 @@ def available() -> bool:
 
 def _graph_path() -> str:
     try:
-        with _quiet_stderr():
+        with quiet_native_stderr():
             from mediapipe.python.solutions import face_mesh
     except ImportError as exc:
         raise FacesetError(
@@ -150,26 +149,10 @@ def _graph_path() -> str:
     return path
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """mediapipe's C++ side prints to the process's stderr while it is imported, builds the
-    graph and loads the model (absl warnings, and a protobuf AttributeError it swallows
-    itself): silence file descriptor 2 meanwhile. Python exceptions still propagate."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
 @functools.cache
 def _solution():
     graph = _graph_path()  # a clear error first when mediapipe is missing
-    with _quiet_stderr():
+    with quiet_native_stderr():
         from mediapipe.framework.formats import landmark_pb2
         from mediapipe.python._framework_bindings import _packet_getter
         from mediapipe.python.solution_base import SolutionBase
@@ -185,7 +168,7 @@ def _solution():
                 meshes.append(np.array([(p.x, p.y, p.z) for p in points.landmark]))
             return meshes
 
-    with _quiet_stderr():
+    with quiet_native_stderr():
         solution = FaceMesh(
             binary_graph_path=graph,
             side_inputs={
@@ -200,7 +183,7 @@ def _solution():
 
 
 def _close(solution) -> None:
-    with _quiet_stderr():
+    with quiet_native_stderr():
         solution.close()
 
 
@@ -210,7 +193,7 @@ def face_meshes(rgb: np.ndarray) -> list[np.ndarray]:
     h, w = rgb.shape[:2]
     rgb = np.ascontiguousarray(rgb[..., :3], dtype=np.uint8)
     solution = _solution()
-    with _quiet_stderr():
+    with quiet_native_stderr():
         found = solution.process({"image": rgb}).multi_face_landmarks or []
     return [m * np.array([w, h, w]) - np.array([0.5, 0.5, 0.0]) for m in found]
 

@@ -15,11 +15,10 @@ from __future__ import annotations
 import atexit
 import functools
 import importlib.util
-import os
-import sys
-from contextlib import contextmanager
 
 import numpy as np
+
+from ..native_stderr import quiet_native_stderr
 
 NETWORK = "mediapipe-selfie"
 FALLBACK = "colour"  # the GrabCut colour model alone
@@ -30,20 +29,6 @@ def available() -> bool:
     return importlib.util.find_spec("mediapipe") is not None
 
 
-@contextmanager
-def _quiet_stderr():
-    """mediapipe's C++ side prints to file descriptor 2 while it loads: silence it."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
 @functools.cache
 def _segmenter():
     """The selfie segmentation graph (general model), or None where mediapipe is missing or
@@ -51,7 +36,7 @@ def _segmenter():
     if not available():
         return None
     try:
-        with _quiet_stderr():
+        with quiet_native_stderr():
             from mediapipe.python.solutions import selfie_segmentation
 
             segmenter = selfie_segmentation.SelfieSegmentation(model_selection=0)
@@ -62,7 +47,7 @@ def _segmenter():
 
 
 def _close(segmenter) -> None:
-    with _quiet_stderr():
+    with quiet_native_stderr():
         segmenter.close()
 
 
@@ -73,7 +58,7 @@ def person_probability(photo: np.ndarray) -> np.ndarray | None:
     if segmenter is None:
         return None
     rgb = np.ascontiguousarray(photo[..., :3], dtype=np.uint8)
-    with _quiet_stderr():
+    with quiet_native_stderr():
         mask = segmenter.process(rgb).segmentation_mask
     if mask is None:
         return None
