@@ -504,7 +504,8 @@ def test_a_dataset_job_says_it_is_fitting_before_its_first_image(
     try:
         end = time.time() + 60
         seen = {}
-        while time.time() < end and seen.get("stage") != "fitting":
+        # the stage shows at once, its step with the fit's first progress report
+        while time.time() < end and not (seen.get("stage") == "fitting" and seen.get("step")):
             seen = client.get(f"/api/jobs/{job['id']}").json()["progress"]
             time.sleep(0.05)
         assert seen["stage"] == "fitting" and seen["step"] and "done" not in seen, seen

@@ -68,6 +68,9 @@ def head_region(
     if not (mask == cv2.GC_BGD).any() or not face.any():
         return np.ones((h, w), bool)  # nothing to contrast with: the whole photo is the head
     bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
+    # GrabCut starts its colour models by k-means on OpenCV's global random generator: seeded
+    # here, the same photo gets the same region whatever ran in the process before
+    cv2.setRNGSeed(0)
     cv2.grabCut(np.ascontiguousarray(img), mask, None, bgd, fgd, ITERATIONS, cv2.GC_INIT_WITH_MASK)
     fg = ((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)).astype(np.uint8)
     if person_small is not None:
