@@ -24,9 +24,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pyarrow.parquet as pq
-from sklearn.linear_model import Ridge
-from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import StandardScaler
 
 from ..image.io import read_image
 
@@ -57,10 +54,36 @@ class Sample:
     x: np.ndarray  # features()
 
 
-def train(samples: Sequence[Sample]):
-    """The fixed estimator fitted to ``samples``."""
-    model = make_pipeline(StandardScaler(), Ridge(alpha=RIDGE))
-    return model.fit(np.stack([s.x for s in samples]), [s.yaw for s in samples])
+@dataclass(frozen=True)
+class RidgeEstimator:
+    """yaw = ((x - mean) / scale) . w + intercept: ridge regression on standardised features."""
+
+    mean: np.ndarray
+    scale: np.ndarray
+    w: np.ndarray
+    intercept: float
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        return ((np.asarray(x, np.float64) - self.mean) / self.scale) @ self.w + self.intercept
+
+
+def train(samples: Sequence[Sample]) -> RidgeEstimator:
+    """The fixed estimator fitted to ``samples``: the features standardised (a constant one
+    keeps scale 1), the intercept the mean yaw, and the ridge solution of the centred yaw in
+    its dual form when there are fewer samples than features,
+
+        w = Z^T (Z Z^T + RIDGE I)^-1 (y - mean y) = (Z^T Z + RIDGE I)^-1 Z^T (y - mean y)."""
+    x = np.stack([s.x for s in samples]).astype(np.float64)
+    y = np.array([s.yaw for s in samples], np.float64)
+    mean, scale = x.mean(axis=0), x.std(axis=0)
+    scale[scale == 0] = 1.0
+    z, centred = (x - mean) / scale, y - y.mean()
+    n, d = z.shape
+    if n <= d:
+        w = z.T @ np.linalg.solve(z @ z.T + RIDGE * np.eye(n), centred)
+    else:
+        w = np.linalg.solve(z.T @ z + RIDGE * np.eye(d), z.T @ centred)
+    return RidgeEstimator(mean, scale, w, float(y.mean()))
 
 
 def held_out_mae(train_sets: dict[str, list[Sample]], tests: list[Sample]) -> dict:
