@@ -315,9 +315,10 @@ def test_damaged_obj_files_are_refused(tmp_path, text, match):
     _one_line_error(lambda: read_obj(tmp_path / "m.obj"), match)
 
 
-def test_wrong_mat_and_h5_layouts_are_refused(tmp_path):
+def bfm2009_arrays() -> dict:
+    """The arrays of a valid BFM 2009 ``.mat`` (an octahedron, three modes, 1-based faces)."""
     vertices, triangles = octahedron_mm()
-    good = {
+    return {
         "shapeMU": vertices.reshape(-1, 1),
         "shapePC": np.eye(18)[:, :3],
         "shapeEV": np.ones((3, 1)),
@@ -326,6 +327,10 @@ def test_wrong_mat_and_h5_layouts_are_refused(tmp_path):
         "texEV": np.ones((3, 1)),
         "tl": triangles + 1,
     }
+
+
+def test_wrong_mat_and_h5_layouts_are_refused(tmp_path):
+    good = bfm2009_arrays()
     for key, value in (
         ("shapeMU", np.zeros((17, 1))),
         ("shapePC", np.zeros((5, 3))),
@@ -419,16 +424,7 @@ def test_fuzzed_obj_files_load_or_fail_in_one_line(tmp_path, lines):
     )
 )
 def test_fuzzed_bfm2009_files_load_or_fail_in_one_line(tmp_path, replaced):
-    vertices, triangles = octahedron_mm()
-    good = {
-        "shapeMU": vertices.reshape(-1, 1),
-        "shapePC": np.eye(18)[:, :3],
-        "shapeEV": np.ones((3, 1)),
-        "texMU": np.full((18, 1), 127.5),
-        "texPC": np.eye(18)[:, :3],
-        "texEV": np.ones((3, 1)),
-        "tl": triangles + 1,
-    }
+    good = bfm2009_arrays()
     scipy.io.savemat(tmp_path / "f.mat", {**good, **replaced})
     try:
         load_bfm2009(tmp_path / "f.mat")

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from .detect import Detection, FaceBox, find_face
-from .registry import Landmarker
+from .registry import Landmarker, landmarker
 
 WORKING_SIDE = 1024
 CROP_MARGIN = 1.0
@@ -95,8 +95,6 @@ def landmarks_working(rgb: np.ndarray, box: FaceBox, marker: Landmarker | None =
     (``CROP_MARGIN`` box sides on each side, room for the mesh's own re-crops and for
     HOG-like boxes): dlib gives the same landmarks as on the whole photo, for the memory of
     the crop."""
-    from .registry import landmarker
-
     marker = marker or landmarker("dlib")
     h, w = rgb.shape[:2]
     margin = CROP_MARGIN * max(box.width, box.height)

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pyarrow.parquet as pq
 
+from ..dataset.reader import open_dataset
 from ..image.io import read_image
 
 CROP = 64  # pixels of the grey crop
@@ -121,14 +121,16 @@ def real_samples(splits: dict, real: dict) -> list[Sample]:
 def synthetic_samples(folder: Path, identities) -> list[Sample]:
     """The images of the dataset in ``folder`` of ``identities``, labelled with the yaw they
     were rendered at, cropped about their rendered landmarks."""
-    rows = pq.read_table(folder / "manifest.parquet").to_pylist()
+    dataset = open_dataset(folder)
     return [
         Sample(
             r["identity"],
             float(r["yaw"]),
-            features(read_image(folder / r["file_name"]), np.reshape(r["landmarks"], (68, 2))),
+            features(
+                read_image(dataset.image_path(r["file_name"])), np.reshape(r["landmarks"], (68, 2))
+            ),
         )
-        for r in rows
+        for r in dataset.rows(["identity", "yaw", "file_name", "landmarks"])
         if r["identity"] in identities
     ]
 
