@@ -716,19 +716,32 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert np.array_equal(mask("original", legacy), whole)
 
 
+@pytest.mark.parametrize("older", ["unrecorded", "previous"])
 def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
-    tmp_path, photo_dir, synthetic, made, monkeypatch, capsys
+    tmp_path, photo_dir, synthetic, made, monkeypatch, capsys, older
 ):
-    """Fits made for an older face-asset format (or another framing) are re-textured, not
-    fitted again, and the images the old assets rendered are rendered again."""
+    """Fits made for an older face-asset format (the previous one, or one from before the
+    key recorded it; or another framing) are re-textured and baked again, not fitted again,
+    and the images the old assets rendered are rendered again."""
     reference, _ = made
     out = _with_reference_fits(tmp_path, reference)
     spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
     make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
     key_file, fit_npz = out / "fits/ada/make.json", out / "fits/ada/fit.npz"
+    asset_file = out / "fits/ada" / ASSET_FILE
     key = json.loads(key_file.read_text())
     assert key["asset"] == ASSET_FORMAT
-    key_file.write_text(json.dumps({k: v for k, v in key.items() if k != "asset"}))  # before
+    if older == "unrecorded":
+        key_file.write_text(json.dumps({k: v for k, v in key.items() if k != "asset"}))
+    else:  # the fit folder as the previous format's make left it
+        key_file.write_text(json.dumps({**key, "asset": ASSET_FORMAT - 1}))
+        with np.load(asset_file) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("meta")))
+        np.savez_compressed(
+            asset_file, meta=np.array(json.dumps({**meta, "format": ASSET_FORMAT - 1})), **arrays
+        )
+        assert FaceAsset.load(asset_file) is not None  # still readable
     fitted = fit_npz.read_bytes()
 
     def no_fitting(*args, **kwargs):
@@ -739,6 +752,8 @@ def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
     assert "face asset made again" in capsys.readouterr().err
     assert report.rendered == report.images == 12
     assert json.loads(key_file.read_text()) == key and fit_npz.read_bytes() == fitted
+    with np.load(asset_file) as data:
+        assert json.loads(str(data["meta"]))["format"] == ASSET_FORMAT  # baked again
     _assert_same_images(out, reference)  # the same fit, the same texture: the same images
     photo_framing = DatasetSpec.parse({**SMALL, "framing": "photo"})
     other = tmp_path / "photo-framing"

@@ -132,3 +132,76 @@ def test_an_unknown_asset_format_is_refused_in_one_line(dataset_dir, tmp_path, v
     message = str(info.value)
     assert words in message and f"format {version}" in message and "\n" not in message
     assert f"reads formats {', '.join(map(str, sorted(FORMAT_READERS)))}" in message
+
+
+@pytest.fixture(scope="module")
+def baked(synthetic):
+    """A face asset of a synthetic photo with an open mouth, two blendshapes and the face as
+    photographed, and the coefficients it was fitted with."""
+    from faceset import reconstruct as rc
+    from faceset.fitting.pipeline import FitOptions
+
+    jaw = np.zeros(synthetic.n_expressions, np.float32)
+    jaw[synthetic.expression_names.index("jawOpen")] = 0.8
+    photo = synthetic_photo(
+        synthetic, np.random.default_rng(8), size=128, pose=Pose(yaw=10.0), expression=jaw
+    )
+    observation = rc.observe(photo.image, landmarks=photo.landmarks)
+    fitted = rc.fit(observation, synthetic, FitOptions(optimizer="lm", shape_modes=10))
+    blendshapes = ["jawOpen", synthetic.expression_names[-1]]
+    made = rc.bake(
+        rc.texture(fitted, size=64),
+        identity="cy",
+        source="cy.png",
+        blendshapes=blendshapes,
+        framing=2.0,
+        photographed=True,
+    )
+    return made.asset, fitted.fit
+
+
+def test_asset_vertices_are_the_models_shape_to_the_bit(baked, synthetic, tmp_path):
+    """The asset evaluates its faces with eq 3.4's one function: its neutral face under any
+    blendshape weights is the model's shape at the fitted identity and those weights, and its
+    face as photographed is the fit's own, bit for bit, also once saved and read back."""
+    from faceset.model.morphable import evaluate_shape
+
+    asset, fit = baked
+    alpha = fit.scene.coefficients.shape
+    index = [synthetic.expression_names.index(n) for n in asset.blendshapes]
+    weights = {asset.blendshapes[0]: 0.7, asset.blendshapes[1]: 0.35}
+    expected = evaluate_shape(synthetic, alpha, [0.7, 0.35], expressions=index)
+    again = FaceAsset.load(asset.save(tmp_path / ASSET_FILE))
+    for a in (asset, again):
+        assert np.array_equal(a.vertices(weights), expected)
+        assert np.array_equal(a.vertices(), evaluate_shape(synthetic, alpha))
+        assert np.array_equal(a.vertices(photographed=True), fit.vertices)
+        assert np.array_equal(
+            a.vertices(photographed=True), synthetic.shape(alpha, fit.scene.coefficients.expression)
+        )
+    assert not np.allclose(expected, asset.vertices(), atol=1e-3)  # the weights move it
+    with pytest.raises(FacesetError, match="no blendshape 'mouthSmile_X'"):
+        asset.vertices({"mouthSmile_X": 1.0})
+
+
+def test_a_format_2_asset_loads_and_renders_the_faces_it_rendered(baked, tmp_path):
+    """Format 2 stored the face as photographed as offsets from the neutral face: its reader
+    makes the same vertices that format's code rendered (neutral + offsets), and its other
+    faces are the current format's."""
+    asset, _ = baked
+    path = asset.save(tmp_path / ASSET_FILE)
+    offsets = asset.photographed - asset.neutral
+
+    def to_format_2(meta):
+        meta["format"] = 2
+
+    old = _rewrite(path, tmp_path / "format2.npz", to_format_2, ("photographed",))
+    with np.load(old) as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez_compressed(old, **arrays, photographed=offsets)
+    loaded = FaceAsset.load(old)
+    assert np.array_equal(loaded.vertices(photographed=True), asset.neutral + offsets)
+    assert np.allclose(loaded.vertices(photographed=True), asset.photographed, atol=1e-5)
+    weights = {asset.blendshapes[0]: 0.5}
+    assert np.array_equal(loaded.vertices(weights), asset.vertices(weights))
+    assert np.allclose(loaded.photographed_offsets(), offsets, atol=1e-5)

@@ -202,3 +202,49 @@ def test_python_dash_m_runs_the_command():
         [sys.executable, "-m", "faceset", "--version"], capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == f"faceset {faceset.__version__}"
+
+
+def test_the_api_fits_save_writes_the_files_faceset_fit_writes(tmp_path, photos, capsys):
+    """``faceset.fit(photo).save(DIR)`` and ``faceset fit photo -o DIR`` on the same photo,
+    landmarks and seed write the same files: byte for byte, or, where a file records the
+    fit's timings, the same less those."""
+    from faceset.cli import main
+    from faceset.image.landmarks import read_landmarks, write_landmarks
+
+    photo = photos[1]
+    write_image(tmp_path / "face.png", photo.image)
+    write_landmarks(tmp_path / "face.pts", photo.landmarks)
+    settings = {"optimizer": "lm", "shape_modes": 10, "texture_size": 64, "seed": 4}
+    argv = ["-q", "fit", str(tmp_path / "face.png"), "-o", str(tmp_path / "cli")]
+    argv += ["--landmarks", str(tmp_path / "face.pts"), "--model", "synthetic"]
+    argv += ["--optimizer", "lm", "--modes", "10", "--texture-size", "64", "--seed", "4"]
+    assert main(argv) == 0, capsys.readouterr().err
+    result = faceset.fit(
+        tmp_path / "face.png",
+        model="synthetic",
+        landmarks=read_landmarks(tmp_path / "face.pts"),
+        **settings,
+    )
+    result.save(tmp_path / "api")
+    cli = {p.name: p.read_bytes() for p in (tmp_path / "cli").iterdir()}
+    api = {p.name: p.read_bytes() for p in (tmp_path / "api").iterdir()}
+    assert sorted(api) == sorted(cli) and {"texture.png", "face.glb", "fit.npz"} <= set(api)
+    # fit.json and the learning curves' titles say how long each stage took; fit.npz's zip
+    # entries carry the time they were written
+    timed = {"fit.json", "fit.npz", "learning_curve.png"}
+    assert {name for name in api if api[name] != cli[name]} <= timed
+    untimed = [_without_seconds(json.loads(files["fit.json"])) for files in (cli, api)]
+    assert untimed[0] == untimed[1] and "scene" in untimed[0]
+    arrays = [np.load(tmp_path / folder / "fit.npz") for folder in ("cli", "api")]
+    assert sorted(arrays[0].files) == sorted(arrays[1].files)
+    for name in arrays[0].files:
+        assert np.array_equal(arrays[0][name], arrays[1][name]), name
+
+
+def _without_seconds(record):
+    """A JSON record less every entry that is a duration (a key ending in "seconds")."""
+    if isinstance(record, dict):
+        return {k: _without_seconds(v) for k, v in record.items() if not k.endswith("seconds")}
+    if isinstance(record, list):
+        return [_without_seconds(v) for v in record]
+    return record

@@ -3,6 +3,7 @@ installed, the page in a real headless browser."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import shutil
 import socket
@@ -119,7 +120,8 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     left, right = preview(yaw=-30), preview(yaw=30, expressions={"smile": 1.0})
     assert left.shape == (256, 256, 3) and np.abs(left - right).mean() > 3  # speed: bench/serve.py
     side = {"yaw": 20, "light_azimuth": 75}
-    shadowed, plain = preview(**side, shadows=True), preview(**side)
+    shadowed, plain = preview(**side, shadows=True), preview(**side, shadows=False)
+    assert np.array_equal(preview(**side), shadowed)  # as make: shadows under a given light
     assert (shadowed <= plain + 1).all() and (shadowed < plain - 10).any()
     assert (
         client.post(f"/api/photos/{pid}/preview", json={"expressions": {"sneer": 1}}).status_code
@@ -143,6 +145,54 @@ def test_upload_landmarks_fit_preview_and_dataset(client, photo, tmp_path):
     images = [n for n in names if n.startswith("dataset/images/") and n.endswith(".png")]
     assert "dataset/images/metadata.csv" in names and len(images) == 6
     assert [j["id"] for j in client.get("/api/jobs").json()][-1] == job["id"]
+
+
+def test_the_preview_without_a_light_is_lit_as_make_lights_the_view(client, synthetic, tmp_path):
+    """No light given: the preview is lit by the photo's fitted light, as ``faceset make``
+    lights a view without light columns (the same scene, dataset/chunk.py
+    ``RenderSettings.scene``), not from the camera; its image is make's render of that view of
+    the same face asset, up to make's coarse mesh and soft edge (the preview draws the full
+    mesh)."""
+    from faceset.dataset.asset import ASSET_FILE, FaceAsset
+    from faceset.dataset.chunk import render_chunk
+    from faceset.dataset.views import View
+    from faceset.image.io import read_image
+    from faceset.scene import DirectionalLight
+
+    lamp = DirectionalLight(azimuth=50.0, elevation=15.0, intensity=(0.6, 0.6, 0.6))
+    photo = synthetic_photo(
+        synthetic, np.random.default_rng(11), size=256, pose=Pose(yaw=5.0), noise=0.0, light=lamp
+    )
+    pid = upload(client, photo, tmp_path)["id"]
+    job = wait(client, client.post(f"/api/photos/{pid}/fit", json={"optimizer": "lm"}).json()["id"])
+    assert job["status"] == "done", job["error"]
+    (asset_path,) = (tmp_path / "data").rglob(ASSET_FILE)
+    asset = FaceAsset.load(asset_path)
+    fitted = asset.lighting.lights[0]
+    assert abs(fitted.azimuth) > 20  # the side lamp was fitted (the camera is at 0)
+
+    def decoded(png: bytes) -> np.ndarray:
+        path = tmp_path / "decoded.png"
+        path.write_bytes(png)
+        return read_image(path).astype(float)
+
+    def preview(**view):
+        r = client.post(f"/api/photos/{pid}/preview", json={"yaw": 15, **view})
+        assert r.status_code == 200
+        return decoded(r.content)
+
+    as_photographed = preview()
+    given = {"light_azimuth": fitted.azimuth, "light_elevation": fitted.elevation}
+    assert np.array_equal(as_photographed, preview(**given, shadows=False))
+    from_camera = preview(light_azimuth=0, light_elevation=0, shadows=False)
+    settings = dataclasses.replace(service_module.PREVIEW_SETTINGS, supersample=1)
+    made = render_chunk(asset, [(0, View(yaw=15.0))], settings)
+    make_image = decoded(made.files[made.rows[0]["file_name"]])
+    assert make_image.shape == as_photographed.shape == (256, 256, 3)
+    assert made.rows[0]["light_azimuth"] == pytest.approx(fitted.azimuth, abs=1e-4)
+    near, far = np.abs(as_photographed - make_image), np.abs(from_camera - make_image)
+    assert near.mean() < 0.1 and np.percentile(near, 99) <= 1.0  # 8-bit levels
+    assert far.mean() > 3.0  # lit from the camera: another image
 
 
 def test_bad_uploads_give_readable_errors(client, monkeypatch):

@@ -26,14 +26,14 @@ from ..atomic import atomic_path
 from ..errors import FacesetError
 from ..fitting.landmarks import ContourMatcher
 from ..image.io import to_uint8
-from ..model.morphable import MorphableModel
+from ..model.morphable import LinearShape, MorphableModel, evaluate_shape
 from ..render import make_renderer
 from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
 from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
 ASSET_FILE = "face_asset.npz"
-ASSET_FORMAT = 2  # the format this code writes (the file's meta and make's key), see load
+ASSET_FORMAT = 3  # the format this code writes (the file's meta and make's key), see load
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
@@ -65,8 +65,8 @@ class FaceAsset:
     # None: not kept (format 1 assets may lack it)
     glasses: WornGlasses | None = None  # the photo's glasses frame (None: none found)
     fit: int = 0  # which of the identity's fits (spec ``fits``) it comes from
-    photographed: np.ndarray | None = None  # (N, 3) float32: the fitted expression's offsets
-    # from ``neutral`` (expression ``photo``); None unless the spec renders it
+    photographed: np.ndarray | None = None  # (N, 3) float32: the face as fitted, expression
+    # and all (expression ``photo``); None unless the spec renders it
     photographed_weights: tuple[tuple[str, float], ...] = ()  # its blendshape weights
     opacity: np.ndarray | None = None  # (H, W) float32: the albedo's opacity over the photo's
     # own frame (texture/opacity.py); None: opaque (format 1)
@@ -101,8 +101,15 @@ class FaceAsset:
         self, weights: dict[str, float] | tuple = (), photographed: bool = False
     ) -> np.ndarray:
         """(N, 3) vertices under blendshape ``weights`` (name -> weight), from the neutral
-        face or, with ``photographed``, from the face as photographed (expression ``photo``)."""
+        face or, with ``photographed``, from the face as photographed (expression ``photo``):
+        eq 3.4 by :func:`~faceset.model.morphable.evaluate_shape`, with that face as the mean
+        and the asset's blendshape deltas as the expression basis. The neutral face is the
+        model's at the fitted identity, so these are the model's own vertices at the fitted
+        identity and ``weights``, to the bit."""
         weights = dict(weights)
+        unknown = [name for name in weights if name not in self.blendshapes]
+        if unknown:
+            raise FacesetError(f"face asset {self.identity} has no blendshape {unknown[0]!r}")
         base = self.neutral
         if photographed:
             if self.photographed is None:
@@ -110,15 +117,14 @@ class FaceAsset:
                     f"face asset {self.identity} has no photographed "
                     "expression (made for a spec without 'photo')"
                 )
-            base = self.neutral + self.photographed
-        if not weights:
-            return base
-        out = base.copy()
-        for name, w in weights.items():
-            if name not in self.blendshapes:
-                raise FacesetError(f"face asset {self.identity} has no blendshape {name!r}")
-            out += np.float32(w) * self.deltas[self.blendshapes.index(name)]
-        return out
+            base = self.photographed
+        shape = LinearShape(base, self.deltas[:0], self.deltas)
+        w = [weights.get(name, 0.0) for name in self.blendshapes] if weights else None
+        return evaluate_shape(shape, None, w)
+
+    def photographed_offsets(self) -> np.ndarray | None:
+        """(N, 3): the face as photographed less the neutral face (None: not kept)."""
+        return None if self.photographed is None else self.photographed - self.neutral
 
     def output_shape(self, size: int) -> tuple[int, int]:
         """(height, width) of an output image whose longer side is ``size`` pixels."""
@@ -258,7 +264,11 @@ class FaceAsset:
 
 def asset_format(meta: dict, arrays: dict) -> object:
     """The format of a saved asset: the one its meta records, or, in files written before the
-    format was recorded there, the one its arrays show (2 with the texture's opacity, else 1)."""
+    format was recorded there, the one its arrays show (2 with the texture's opacity, else 1).
+
+    1: opaque, the frame perhaps a square side; 2: with the texture's opacity; 3: the face as
+    photographed stored as vertices (2 stored its offsets from the neutral face), every
+    vertex evaluated by eq 3.4's one function, which rounds as the fit's own shapes do."""
     if "format" in meta:
         return meta["format"]
     return 2 if "opacity" in arrays else 1
@@ -289,8 +299,14 @@ def _fields(meta: dict, arrays: dict) -> dict:
         triangles=arrays.pop("triangles"),
         corner_uv=arrays.pop("corner_uv"),
         plate=arrays.pop("plate"),
-        photographed=arrays.pop("photographed", None),
     )
+
+
+def _photographed_from_offsets(arrays: dict) -> np.ndarray | None:
+    """Formats 1 and 2 stored the face as photographed as offsets from the neutral face: the
+    vertices they rendered are their sum (the same float32 sum those formats' code made)."""
+    offsets = arrays.pop("photographed", None)
+    return None if offsets is None else arrays["neutral"] + offsets
 
 
 def _read_format_1(meta: dict, arrays: dict) -> FaceAsset:
@@ -301,11 +317,13 @@ def _read_format_1(meta: dict, arrays: dict) -> FaceAsset:
         frame_size = (float(meta["frame_size"][0]), float(meta["frame_size"][1]))
     else:
         frame_size = (float(meta["frame_side"]), float(meta["frame_side"]))
+    photographed = _photographed_from_offsets(arrays)
     return FaceAsset(
         **_fields(meta, arrays),
         frame_size=frame_size,
         inner=arrays.pop("inner", None),
         original=arrays.pop("original", None),
+        photographed=photographed,
     )
 
 
@@ -313,12 +331,23 @@ def _read_format_2(meta: dict, arrays: dict) -> FaceAsset:
     """Format 2: format 1 with the texture's opacity over the photo's own frame
     (texture/opacity.py; absent: opaque), the inner triangles and the photo's frame as it
     is."""
+    return _with_opacity(meta, arrays, _photographed_from_offsets(arrays))
+
+
+def _read_format_3(meta: dict, arrays: dict) -> FaceAsset:
+    """Format 3: format 2 with the face as photographed stored as its vertices."""
+    return _with_opacity(meta, arrays, arrays.pop("photographed", None))
+
+
+def _with_opacity(meta: dict, arrays: dict, photographed: np.ndarray | None) -> FaceAsset:
+    """The asset of formats 2 and 3 (the face as ``photographed`` read by its format's rule)."""
     return FaceAsset(
         **_fields(meta, arrays),
         frame_size=(float(meta["frame_size"][0]), float(meta["frame_size"][1])),
         inner=arrays.pop("inner"),
         original=arrays.pop("original"),
         opacity=_opacity(arrays.pop("opacity", None)),
+        photographed=photographed,
     )
 
 
@@ -327,8 +356,9 @@ def _opacity(stored: np.ndarray | None) -> np.ndarray | None:
     return None if stored is None else stored.astype(np.float32) / 255.0
 
 
-FORMAT_READERS = {1: _read_format_1, 2: _read_format_2}  # format -> reader; a new format: a
-# reader here, ASSET_FORMAT raised (make re-textures the fits of older formats)
+# format -> reader; a new format: a reader here, ASSET_FORMAT raised (make re-textures and
+# bakes the fits of older formats again: the format is part of its key)
+FORMAT_READERS = {1: _read_format_1, 2: _read_format_2, 3: _read_format_3}
 
 
 Frame = tuple[tuple[float, float], tuple[float, float]]  # centre, (width, height)
@@ -426,17 +456,13 @@ def build_asset(
     if missing:
         raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
     index = [model.expression_names.index(b) for b in blendshapes]
-    alpha = np.asarray(result.scene.coefficients.shape)
-    neutral = model.shape(alpha).astype(np.float32)
-    deltas = (
-        np.stack([model.expression_basis[i] for i in index])
-        if index
-        else np.zeros((0,) + neutral.shape, np.float32)
-    )
-    offsets, fitted_weights = None, ()
-    if photographed:
-        offsets = (np.asarray(result.vertices, np.float32) - neutral).astype(np.float32)
-        fitted = result.scene.coefficients.expression
+    coefficients = result.scene.coefficients
+    neutral = evaluate_shape(model, coefficients.shape)
+    deltas = model.expression_basis[np.asarray(index, np.int64)]
+    face, fitted_weights = None, ()
+    if photographed:  # the fit's own shape (fitting/pipeline.py), to the bit
+        face = evaluate_shape(model, coefficients.shape, coefficients.expression)
+        fitted = coefficients.expression
         fitted_weights = tuple(
             (model.expression_names[i], round(float(w), 4)) for i, w in enumerate(fitted) if w != 0
         )
@@ -455,7 +481,7 @@ def build_asset(
         source=source,
         neutral=neutral,
         blendshapes=tuple(blendshapes),
-        deltas=deltas.astype(np.float32),
+        deltas=deltas,
         keep=model.surface_indices(),
         triangles=model.surfaces().triangles.astype(np.int32),
         corner_uv=maps.texels.corner_uv.astype(np.float32),
@@ -469,7 +495,7 @@ def build_asset(
         original=frame_of(photo8, centre, frame_size)[2],
         glasses=glasses,
         fit=fit,
-        photographed=offsets,
+        photographed=face,
         photographed_weights=fitted_weights,
         opacity=maps.opacity,
     )

@@ -76,6 +76,22 @@ class RenderSettings:
             return self.background in ("photo", "original") and not view.as_photographed
         return bool(self.background_relit)
 
+    def scene(self, asset: FaceAsset, view: View, camera) -> Scene:
+        """The scene ``view`` of ``asset`` is rendered with at ``camera`` under these
+        settings (:func:`view_scene` with their shadows, light and pose rules): a view
+        without a light lit as photographed, by the fitted light. ``faceset make`` and the
+        web page's preview both render this scene."""
+        return view_scene(
+            asset,
+            view,
+            camera,
+            self.shadows_for(view),
+            self.ambient_share,
+            self.relative_light,
+            self.relative_pose,
+            self.specular,
+        )
+
     @property
     def random(self) -> bool:
         """Does an image draw from its random stream (random or folder backgrounds,
@@ -126,7 +142,7 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     vertices = asset.neutral[asset.keep]
     deltas = asset.deltas[:, asset.keep]
     if asset.photographed is not None:  # expression "photo": its offsets are one more
-        deltas = np.concatenate([deltas, asset.photographed[None, asset.keep]])
+        deltas = np.concatenate([deltas, asset.photographed_offsets()[None, asset.keep]])
     lod = cluster(
         vertices, asset.triangles, asset.corner_uv, LOD_CELL_PIXELS * pixel, deltas=deltas
     )
@@ -325,19 +341,7 @@ def render_chunk(
         normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
-        scenes = [
-            view_scene(
-                asset,
-                v,
-                camera,
-                settings.shadows_for(v),
-                settings.ambient_share,
-                settings.relative_light,
-                settings.relative_pose,
-                settings.specular,
-            )
-            for _, v in members
-        ]
+        scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
             meshed = meshed_photo(asset, camera, fine, weights, photographed)

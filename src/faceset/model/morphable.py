@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ModelFormatError, ParameterError
 from .data import ModelData, model_data
 
-__all__ = ["DEFAULT_SKIN", "MorphableModel", "evaluate_shape"]
+__all__ = ["DEFAULT_SKIN", "LinearShape", "MorphableModel", "evaluate_shape"]
 
 # Colour of a model without a colour basis: a mid skin tone (RGB in [0, 1]); the parts that are
 # not skin are painted by region-name prefix as the model's data file says (model/data/).
@@ -28,8 +28,20 @@ IRIS = (0.28, 0.18, 0.12)
 IRIS_DEPTH_CM = 0.25  # eyeball vertices this close to its front are iris
 
 
+@dataclass(frozen=True, eq=False)
+class LinearShape:
+    """The arrays eq 3.4 combines, without the rest of a model: a mean (N, 3), identity modes
+    (K, N, 3) and expression deltas (E, N, 3), float32. A :class:`MorphableModel` holds the
+    same three; a face asset is one too (its fitted face as the mean, no identity modes, its
+    blendshapes' deltas), so that both are evaluated by :func:`evaluate_shape`."""
+
+    mean: np.ndarray
+    shape_basis: np.ndarray
+    expression_basis: np.ndarray
+
+
 def evaluate_shape(
-    model: MorphableModel,
+    model: MorphableModel | LinearShape,
     alpha=None,
     expression=None,
     *,
@@ -38,9 +50,10 @@ def evaluate_shape(
 ) -> np.ndarray:
     """The linear shape (eq 3.4 with blendshapes): S = S_mean + sum_i alpha_i s_i + sum_j w_j e_j.
 
-    ``alpha`` (K,) are the first K shape modes' coefficients, ``expression`` (E,) the weights
-    of the first E expressions, or of the expressions listed in ``expressions``; either may be
-    a batch, (P, K) and (P, E), for P shapes at once (P, n, 3). ``vertices`` evaluates only
+    ``model``: a :class:`MorphableModel` or any :class:`LinearShape`. ``alpha`` (K,) are the
+    first K shape modes' coefficients, ``expression`` (E,) the weights of the first E
+    expressions, or of the expressions listed in ``expressions``; either may be a batch,
+    (P, K) and (P, E), for P shapes at once (P, n, 3). ``vertices`` evaluates only
     those vertices (n of them; default all N). The identity part is added first, then the
     expression part, each one matrix product in float32.
     """

@@ -38,10 +38,10 @@ class ViewRequest(BaseModel):
     yaw: float = 0.0
     pitch: float = 0.0
     roll: float = 0.0
-    light_azimuth: float = 0.0
-    light_elevation: float = 0.0
+    light_azimuth: float | None = None  # None (both): lit as photographed, as make lights
+    light_elevation: float | None = None
     expressions: dict[str, float] = {}
-    shadows: bool = False
+    shadows: bool | None = None  # None: as make casts them (under a given light)
 
 
 class DatasetRequest(BaseModel):

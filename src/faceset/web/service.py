@@ -8,12 +8,13 @@ import time
 import traceback
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..dataset.asset import ASSET_FILE, FaceAsset
-from ..dataset.chunk import meshed_photo, view_scene
+from ..dataset.chunk import RenderSettings, meshed_photo
 from ..dataset.reader import open_dataset
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import View
@@ -30,6 +31,8 @@ from .store import DataStore, NotFoundError, new_id
 MAX_UPLOAD = 25 * 1024 * 1024
 MAX_JOBS_WAITING = 4  # jobs queued or running at once; more are refused (429)
 PREVIEW_SIZE = 256
+# the preview lights, shadows and poses a view as `faceset make` does with the default spec
+PREVIEW_SETTINGS = replace(RenderSettings.of(DatasetSpec.parse({})), size=PREVIEW_SIZE)
 PREVIEW_EXPRESSIONS = ("smile", "open_mouth", "blink", "raised_brows")
 DETECTOR, LANDMARKER = "hog", "dlib"  # the page's first landmarks (the user drags them after)
 
@@ -259,7 +262,10 @@ class Service:
 
     def preview(self, photo_id: str, view: dict) -> bytes:
         """A 256 x 256 PNG of the fitted face under ``view`` (yaw, pitch, roll,
-        light_azimuth, light_elevation, expressions: {preset: weight}, shadows: bool)."""
+        light_azimuth, light_elevation, expressions: {preset: weight}, shadows: bool), lit
+        and shadowed as ``faceset make`` renders the view with the default spec
+        (``PREVIEW_SETTINGS``): without a light (None or absent) by the photo's fitted light,
+        without ``shadows`` (None or absent) with shadows only under a given light."""
         with self._lock:
             if photo_id not in self._renderers:
                 path = self.store.photo_dir(photo_id) / "fit" / ASSET_FILE
@@ -276,13 +282,15 @@ class Service:
                 raise ParameterError(f"unknown preview expression {name!r}")
             for k, v in self.model.data.presets[name].items():
                 weights[k] = weights.get(k, 0.0) + float(w) * v
-        angles = {
-            k: float(view.get(k, 0.0))
-            for k in ("yaw", "pitch", "roll", "light_azimuth", "light_elevation")
-        }
+        angles = {k: float(view.get(k) or 0.0) for k in ("yaw", "pitch", "roll")}
+        for k in ("light_azimuth", "light_elevation"):
+            angles[k] = None if view.get(k) is None else float(view[k])
         v = View(**angles)
-        camera = asset.camera(PREVIEW_SIZE)
-        scene = view_scene(asset, v, camera, bool(view.get("shadows", False)))
+        settings = PREVIEW_SETTINGS
+        if view.get("shadows") is not None:
+            settings = replace(settings, shadows=bool(view["shadows"]))
+        camera = asset.camera(settings.size)
+        scene = settings.scene(asset, v, camera)
         vertices = asset.vertices(weights)[asset.keep]
         # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
         # meshes it per expression, which would more than double an expression slider's step

@@ -238,11 +238,16 @@ function buildSliders() {
     Object.assign(input, { type: "range", min: lo, max: hi, step, value, id: `slider-${name}` });
     const out = document.createElement("output");
     out.textContent = value;
-    input.oninput = () => { out.textContent = input.value; schedulePreview(); };
+    input.oninput = () => {
+      out.textContent = input.value;
+      if (name.startsWith("light_")) $("preview-photographed").checked = false;  // a light given
+      schedulePreview();
+    };
     label.append(input, out);
     box.appendChild(label);
   };
   $("preview-shadows").onchange = schedulePreview;
+  $("preview-photographed").onchange = schedulePreview;
   SLIDERS.forEach(([n, lo, hi]) => add(n, lo, hi, 1, 0));
   state.info.expressions.forEach((e) => add(e, 0, 1, 0.05, 0));
   const boxes = $("expression-boxes");
@@ -263,7 +268,11 @@ async function renderPreview() {
   previewBusy = true;
   try {
     const body = { expressions: {}, shadows: $("preview-shadows").checked };
-    SLIDERS.forEach(([n]) => { body[n] = Number($(`slider-${n}`).value); });
+    // lit as photographed: no light sent, the fitted light (as faceset make lights such a view)
+    const asPhotographed = $("preview-photographed").checked;
+    SLIDERS.forEach(([n]) => {
+      if (!(asPhotographed && n.startsWith("light_"))) body[n] = Number($(`slider-${n}`).value);
+    });
     state.info.expressions.forEach((e) => { body.expressions[e] = Number($(`slider-${e}`).value); });
     const blob = await api(`/api/photos/${state.photo.id}/preview`, {
       method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(body),
