@@ -53,7 +53,8 @@ def main() -> None:
         times = []
         for view in views:
             start = time.perf_counter()
-            r = client.post(f"/api/photos/{pid}/preview", json={"light_azimuth": 30, **view})
+            # as the page asks by default: lit as photographed, no cast shadows
+            r = client.post(f"/api/photos/{pid}/preview", json={"shadows": False, **view})
             times.append(time.perf_counter() - start)
             assert r.status_code == 200, r.text
         ms = 1000 * np.array(times)
