@@ -28,6 +28,8 @@ def sklearn_eigenfaces(gallery, labels, probes):
 
 
 def main():
+    import sklearn.decomposition  # noqa: F401  (imported before the clock starts)
+
     rng = np.random.default_rng(0)
     for n, d in ((600, 4096), (2000, 4096)):
         centres = rng.normal(size=(40, d))
