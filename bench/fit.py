@@ -3,7 +3,7 @@
 Prints, averaged over the images: detection, landmarks, the rigid stage (closed-form pose, LM,
 sliding jaw, linear shape), colour, light and shape stages, for the fast path (``lm``) and the
 full DE path (``de+lm``), and the DE cost evaluations per second of each DE stage.
-Targets (issue 3): fast path <= 0.15 s per photo including detection (eos with dlib takes
+Targets: fast path <= 0.15 s per photo including detection (eos with dlib takes
 about 0.13 s); full DE path <= 5 s per photo.
 
 Run: ``NUMBA_NUM_THREADS=1 python bench/fit.py [--images 10]``.

@@ -1,5 +1,5 @@
-"""Silhouette agreement of the fit on the Pointing'04 dev photos (issue 4: fit the silhouette to
-the photo's head region), with the silhouette term off and on (``FitOptions.silhouette``).
+"""Silhouette agreement of the fit on the Pointing'04 dev photos (the silhouette fitted to the
+photo's head region), with the silhouette term off and on (``FitOptions.silhouette``).
 
 For each photo (series 1, tilt 0, |pan| <= 30: the texture bench's 25) both fits' rendered
 heads (the full model's skin) are compared with the photo's head region below the eye line and
