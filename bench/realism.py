@@ -142,19 +142,85 @@ def make(out: Path, fits: Path, folders: list[Path], count: int) -> None:
 def face_of(rgb: np.ndarray, max_side: int = 1000):
     """dlib's face (box, 68 landmarks, descriptor) of the largest HOG face in an RGB photo
     (scaled to at most ``max_side``), or None."""
-    from faceset.image.detect import _detect_hog
+    from faceset.image.detect import detect_faces
     from faceset.image.identity import face_descriptor
     from faceset.image.landmarks import predict_landmarks
 
     scale = min(1.0, max_side / max(rgb.shape[:2]))
     if scale < 1:
         rgb = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-    boxes = _detect_hog(np.ascontiguousarray(rgb))
+    boxes = detect_faces(np.ascontiguousarray(rgb), "hog")
     if not boxes:
         return None
     box = max(boxes, key=lambda b: b.area)
     marks = predict_landmarks(rgb, box)
     return box, marks, face_descriptor(rgb, marks, box)
+
+
+class IdentityReference:
+    """A person's other photos as identity references for views made from ``source``: their
+    dlib descriptors (near copies of the input dropped) and the input photo's mean distance to
+    them, the identity ratio's denominator."""
+
+    def __init__(self, others: dict[str, np.ndarray], base_mean: float):
+        self.others = others
+        self.base_mean = base_mean
+
+    @classmethod
+    def of(cls, own: dict[str, np.ndarray], source: str) -> IdentityReference:
+        from faceset.image.identity import descriptor_distance
+
+        base = own.get(source)
+        others = {k: v for k, v in own.items() if k != source}
+        if base is not None:
+            others = {k: v for k, v in others.items() if descriptor_distance(v, base) >= NEAR_COPY}
+        reference = cls(others, float("nan"))
+        if base is not None and others:
+            reference.base_mean = reference.mean_distance(base)
+        return reference
+
+    def mean_distance(self, descriptor: np.ndarray | None) -> float:
+        """The mean dlib distance of a descriptor to the other photos (NaN: none)."""
+        from faceset.image.identity import descriptor_distance
+
+        if descriptor is None or not self.others:
+            return float("nan")
+        return float(np.mean([descriptor_distance(descriptor, v) for v in self.others.values()]))
+
+    def ratio(self, descriptor: np.ndarray) -> float:
+        """The identity ratio of a view's descriptor: its mean distance over the input's."""
+        return self.mean_distance(descriptor) / self.base_mean
+
+
+def face_at(img: np.ndarray, marks: np.ndarray):
+    """dlib's face on a view whose landmark labels are ``marks``: the HOG box holding the
+    labels' centre, its 68 predicted landmarks and descriptor; None if no such box."""
+    from faceset.image.detect import detect_faces
+    from faceset.image.identity import face_descriptor
+    from faceset.image.landmarks import predict_landmarks
+
+    boxes = detect_faces(np.ascontiguousarray(img), "hog")
+    centre = (marks.min(0) + marks.max(0)) / 2
+    box = None
+    for b in boxes:
+        if b.x <= centre[0] <= b.x + b.width and b.y <= centre[1] <= b.y + b.height:
+            box = b
+    if box is None:
+        return None
+    found = predict_landmarks(img, box)
+    return found, face_descriptor(img, found, box)
+
+
+def photo_at_scale(path: Path, scale: float) -> np.ndarray | None:
+    """The dlib descriptor of the photo at ``path`` resized by ``scale`` (area averaging): the
+    input photo with its face as large as in the views; None where no face is found."""
+    from faceset.image.io import read_image
+
+    rgb = read_image(path)
+    if scale < 1:
+        rgb = cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    face = face_of(rgb, max_side=max(rgb.shape[:2]))
+    return None if face is None else face[2]
 
 
 def references(cache: Path, folders: list[Path]) -> dict[str, dict[str, np.ndarray]]:
@@ -303,28 +369,13 @@ def outline_step(lab: np.ndarray, alpha: np.ndarray) -> float:
 
 
 def ear_and_cheek_texels(asset):
-    """(H, W) bool masks of the ears' and the cheeks' texels of an asset's atlas (ICT)."""
+    """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
+    atlas (ICT)."""
     from faceset.model import load_model
     from faceset.texture.extract import prepared_atlas
 
-    model = load_model("ict")
-    atlas = prepared_atlas(model, asset.albedo.shape[0])
-    surfaces = atlas.surfaces
-    points = atlas.texels.surface_points(surfaces.mean, surfaces.triangles)
-    marks = surfaces.mean[surfaces.landmarks].astype(np.float64)
-    x, y, z = points[..., 0], points[..., 1], points[..., 2]
-    jaw_x = np.abs(marks[[0, 16], 0]).mean()
-    brow_y, base_y = marks[17:27, 1].mean(), marks[33, 1]
-    with np.errstate(invalid="ignore"):
-        ears = (
-            atlas.texels.covered
-            & (np.abs(x) > 1.05 * jaw_x)
-            & (y < brow_y + 0.3 * (brow_y - base_y))
-            & (y > base_y - 0.3 * (brow_y - base_y))
-            & (z < marks[[0, 16], 2].mean() + 1.0)
-            & (z > marks[[0, 16], 2].mean() - 4.0)
-        )
-    return ears & ~atlas.part, atlas.cheeks
+    atlas = prepared_atlas(load_model("ict"), asset.albedo.shape[0])
+    return atlas.ears, atlas.cheeks
 
 
 def ear_delta(asset, ears, cheeks) -> float:
@@ -339,9 +390,8 @@ def ear_delta(asset, ears, cheeks) -> float:
 def measure(out: Path, folders: list[Path], refs) -> dict:
     from faceset.dataset.asset import ASSET_FILE, FaceAsset
     from faceset.dataset.reader import open_dataset
-    from faceset.image.identity import descriptor_distance, face_descriptor
+    from faceset.dataset.spec import DEFAULTS
     from faceset.image.io import read_image
-    from faceset.image.landmarks import predict_landmarks
 
     dataset = open_dataset(out / "dataset")
     table = dataset.rows()
@@ -360,16 +410,9 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
         if ears is None:
             ears, cheeks = ear_and_cheek_texels(asset)
         source = rows[0]["source"]
-        own = refs[name]
-        base = own.get(source)
-        others = {k: v for k, v in own.items() if k != source}
-        if base is not None:
-            others = {k: v for k, v in others.items() if descriptor_distance(v, base) >= NEAR_COPY}
-        base_mean = (
-            np.mean([descriptor_distance(base, v) for v in others.values()])
-            if base is not None and others
-            else float("nan")
-        )
+        identity = IdentityReference.of(refs[name], source)
+        scale = DEFAULTS["size"] / max(asset.frame_size)  # photo pixels to the views'
+        matched = identity.mean_distance(photo_at_scale(folder / source, scale))
         fit_json = dataset.fit(name)
         glasses = bool(((fit_json.get("fidelity") or {}).get("glasses") or {}).get("detected"))
         per = {
@@ -378,6 +421,7 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 "detected",
                 "nme",
                 "ratio",
+                "ratio_matched",
                 "ratio_frontal",
                 "skin",
                 "skin_turned",
@@ -420,26 +464,17 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 above = np.arange(img.shape[0])[:, None] < marks[8, 1]
                 ghost = person & ~near.astype(bool) & above
                 per["ghost"].append(float(ghost.sum() / max((alpha > 0.5).sum(), 1)))
-            from faceset.image.detect import _detect_hog
-
-            boxes = _detect_hog(np.ascontiguousarray(img))
-            lo, hi = marks.min(0), marks.max(0)
-            centre = (lo + hi) / 2
-            box = None
-            for b in boxes:
-                if b.x <= centre[0] <= b.x + b.width and b.y <= centre[1] <= b.y + b.height:
-                    box = b
-            per["detected"].append(box is not None)
-            if box is not None:
-                found = predict_landmarks(img, box)
+            face = face_at(img, marks)
+            per["detected"].append(face is not None)
+            if face is not None:
+                found, descriptor = face
                 iod = np.linalg.norm(marks[36] - marks[45])
                 per["nme"].append(float(np.linalg.norm(found - marks, axis=1).mean() / iod))
-                if others and np.isfinite(base_mean):
-                    d = face_descriptor(img, found, box)
-                    mean = np.mean([descriptor_distance(d, v) for v in others.values()])
-                    per["ratio"].append(float(mean / base_mean))
-                    if np.hypot(r["yaw"], r["pitch"]) <= FRONTAL:
-                        per["ratio_frontal"].append(float(mean / base_mean))
+                ratio = identity.ratio(descriptor)
+                per["ratio"].append(ratio)
+                per["ratio_matched"].append(ratio * identity.base_mean / matched)
+                if np.hypot(r["yaw"], r["pitch"]) <= FRONTAL:
+                    per["ratio_frontal"].append(ratio)
             tile = img.copy()
             cv2.putText(
                 tile,
@@ -453,7 +488,7 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
             tiles.append(tile)
         per["ears"] = [ear_delta(asset, ears, cheeks)]
         per["glasses_found"] = [glasses]
-        persons[name] = {"source": source, "references": len(others), **per}
+        persons[name] = {"source": source, "references": len(identity.others), **per}
         _sheet(sheets / f"{name}.png", read_image(folder / source), tiles)
         print(_line(name, per), flush=True)
     return persons
@@ -489,7 +524,8 @@ def _line(name: str, per: dict) -> str:
     m = {k: _mean(v) for k, v in per.items()}
     return (
         f"{name:9s} detected {m['detected']:.2f}  NME med {nme:.3f}"
-        f"  identity {m['ratio']:.3f} (frontal {m['ratio_frontal']:.3f})"
+        f"  identity {m['ratio']:.3f} (frontal {m['ratio_frontal']:.3f},"
+        f" at the views' scale {m['ratio_matched']:.3f})"
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
         f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  edge dE {m['edge']:.1f}"
@@ -502,6 +538,7 @@ def summary(persons: dict) -> dict:
         "detected",
         "nme",
         "ratio",
+        "ratio_matched",
         "ratio_frontal",
         "skin",
         "skin_turned",
