@@ -182,3 +182,124 @@ def test_a_second_person_beside_the_head_leaves_no_trace_on_it(synthetic, segmen
     # the head region keeps most of the other head off (a sliver along the boundary between
     # the two heads, where both are a person and GrabCut's colours overlap, is left)
     assert blue(maps) < 0.25 * blue(unsegmented)
+
+
+def _eared(model):
+    """The synthetic head with ears: its sides pushed out at the ears' height, behind the jaw's
+    ends (the plain synthetic head has none for texture/ears.py to find)."""
+    from dataclasses import replace
+
+    marks = model.mean[model.landmarks].astype(np.float64)
+    brow_y, base_y = marks[17:27, 1].mean(), marks[33, 1]
+    height = brow_y - base_y
+    jaw_x, jaw_z = np.abs(marks[[0, 16], 0]).mean(), marks[[0, 16], 2].mean()
+    x, y, z = model.mean.T.astype(np.float64)
+    bump = (
+        np.exp(-(((y - (brow_y + base_y) / 2) / (0.5 * height)) ** 2))
+        * np.exp(-(((z - jaw_z + 0.2 * height) / (0.3 * height)) ** 2))
+        * np.clip((np.abs(x) - 0.8 * jaw_x) / (0.2 * jaw_x), 0, 1)
+    )
+    mean = model.mean.copy()
+    mean[:, 0] *= (1 + 0.25 * bump).astype(np.float32)
+    return replace(model, mean=mean)
+
+
+def test_hair_over_the_ear_leaves_the_ear_skin_and_to_the_photo(synthetic):
+    """A turned head whose near ear the photo shows under dark hair: the ear's texels take the
+    skin's colour, not the hair's (without the ear rule they are the hair's), and over the
+    photo as photographed they are left to it (opacity near 0); the same ear photographed bare
+    keeps its own texels, drawn by the model."""
+    from faceset.texture.ears import ear_texels, on_ears
+
+    model = _eared(synthetic)
+    photo, mask, scene, landmarks = _photo(model, _skin_texture(2), Pose(yaw=-40))
+    clean = _extract(model, photo, scene, landmarks, glasses=False)
+    texels = clean.texels
+    points = texels.surface_points(model.mean, model.triangles)
+    ears = ear_texels(texels, model, points) & (clean.visibility > 0.3)
+    assert ears.sum() > 100
+    # the hair: the photo's pixels that show the ear, painted dark brown
+    raster = make_renderer(model.triangles).render(model.mean, scene).raster
+    shown = np.einsum(
+        "hwk,hwkc->hwc", raster.barycentric, model.mean[model.triangles[raster.triangle]]
+    )
+    hair = raster.mask & on_ears(model, shown)
+    assert hair.sum() > 50
+    covered = photo.copy()
+    covered[hair] = (0.15, 0.1, 0.08)
+    maps = _extract(model, covered, scene, landmarks, glasses=False)
+    skin = np.median(clean.albedo[clean.texels.covered & (clean.visibility > 0.9)], axis=0)
+    ear_albedo = maps.albedo[ears]
+    assert (ear_albedo.max(axis=1) < 0.4).mean() < 0.05  # no hair left on the ear
+    assert np.abs(np.median(ear_albedo, axis=0) - skin).max() < 0.08
+    assert np.median(maps.opacity[ears]) < 0.2  # over the photo: its hair shows
+    assert np.median(clean.opacity[ears]) > 0.8  # a bare ear is the model's
+    assert np.abs(np.median(clean.albedo[ears], axis=0) - skin).max() < 0.08
+
+
+def test_a_photo_the_segmentation_cannot_hold_still_gives_a_dataset_and_one_note(
+    synthetic, tmp_path, monkeypatch, capsys
+):
+    """A person segmentation that misses the face (what a hat or a hand over it does): make
+    still writes every view, and says in one line what it did not model; a photo it holds
+    gets no such line."""
+    import faceset.texture.extract as extract
+    import faceset.texture.person as person
+    from faceset.dataset.make import make_dataset
+    from faceset.dataset.reader import open_dataset
+    from faceset.dataset.spec import DatasetSpec
+    from faceset.image.io import write_image
+    from faceset.image.landmarks import write_landmarks
+
+    from .synthetic_faces import synthetic_photo
+
+    photo = synthetic_photo(synthetic, np.random.default_rng(5), size=160, pose=Pose(yaw=6.0))
+    write_image(tmp_path / "ada.png", photo.image)
+    write_landmarks(tmp_path / "ada.pts", photo.landmarks)
+    spec = DatasetSpec.parse(
+        {
+            "size": 32,
+            "poses": {"yaw": [-20, 20], "pitch": 0},
+            "lights": {"azimuth": [0], "elevation": 0},
+            "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+            "model": "synthetic",
+            "fits": 1,
+        }
+    )
+    monkeypatch.setattr(person, "available", lambda: True)
+    rng = np.random.default_rng(0)
+
+    def missing(image):  # a network that sees no person where the face is
+        return rng.uniform(0.0, 0.05, image.shape[:2]).astype(np.float32)
+
+    monkeypatch.setattr(extract, "person_probability", missing)
+    report = make_dataset(tmp_path / "ada.png", tmp_path / "out", spec, synthetic)
+    notes = [line for line in capsys.readouterr().err.splitlines() if "not modelled" in line]
+    assert report.images == 2 and len(open_dataset(tmp_path / "out").rows()) == 2
+    assert len(notes) == 1 and "person segmentation did not hold the face" in notes[0]
+
+    def holding(image):
+        return np.ones(image.shape[:2], np.float32)
+
+    monkeypatch.setattr(extract, "person_probability", holding)
+    make_dataset(tmp_path / "ada.png", tmp_path / "held", spec, synthetic)
+    assert "not modelled" not in capsys.readouterr().err
+
+
+def test_the_note_names_the_other_faces_of_a_crowd():
+    """Three faces found: the note says two others stay in the background; one face: none."""
+    from types import SimpleNamespace
+
+    from faceset import reconstruct as rc
+    from faceset.texture.person import NETWORK
+
+    def reconstruction(faces):
+        return SimpleNamespace(
+            observation=SimpleNamespace(candidates=tuple(range(faces))),
+            texture=SimpleNamespace(segmentation=NETWORK),
+        )
+
+    note = rc.not_modelled_note(reconstruction(3), "crowd.jpg")
+    assert note.startswith("not modelled in crowd.jpg: 2 other faces")
+    assert "\n" not in note
+    assert rc.not_modelled_note(reconstruction(1), "one.jpg") is None

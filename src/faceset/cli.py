@@ -153,8 +153,9 @@ def _cmd_fit(args) -> int:
         progress.step("writing")
         result.save(args.output)
     plausibility.warn(photo, result.fit, str(args.photo))
-    glasses = rc.glasses_note(result, args.photo.name)
-    for message in [*result.messages, *([glasses] if glasses else [])]:
+    name = args.photo.name
+    notes = (rc.glasses_note(result, name), rc.not_modelled_note(result, name))
+    for message in [*result.messages, *(n for n in notes if n)]:
         print(f"faceset: note: {message}", file=sys.stderr)
     p = result.pose
     print(

@@ -203,9 +203,13 @@ def _fit_asset(
         result = rc.store.load(fit_dir, model, rc.read_photo(photo_path))
     progress.step("texture")
     result = rc.texture(result, size=texture_size, method=method)
-    note = rc.glasses_note(result, photo_path.name, worn=spec.data["glasses"] == "worn")
-    if note and not fit:
-        _note(f"{identity.name}: {note}", quiet)
+    notes = (
+        rc.glasses_note(result, photo_path.name, worn=spec.data["glasses"] == "worn"),
+        rc.not_modelled_note(result, photo_path.name),
+    )
+    for note in notes:
+        if note and not fit:
+            _note(f"{identity.name}: {note}", quiet)
     progress.step("writing")
     result = rc.bake(
         result,

@@ -37,6 +37,7 @@ __all__ = [
     "fit",
     "fitter",
     "glasses_note",
+    "not_modelled_note",
     "observe",
     "observe_with",
     "read_photo",
@@ -180,6 +181,33 @@ def glasses_note(reconstruction: Reconstruction, photo_name: str, worn: bool | N
     if worn:
         return said + "the views wear them"
     return said + "the views show the face without them (spec glasses: worn draws them)"
+
+
+def not_modelled_note(reconstruction: Reconstruction, photo_name: str) -> str | None:
+    """The line that tells the user what of ``photo_name`` the views do not model, where the
+    photo defeats the head's segmentation: other faces beside the fitted one (a couple, a
+    crowd: they stay in the views' background as photographed, not turned with the head, and
+    the head region keeps most of a neighbour's head off the texture, not all of it), and a
+    person segmentation that did not hold the face (something over it, a hat, a hand or a
+    mask: texture/segment.py), where the head's outline comes from colours alone and hair,
+    ears and neck beyond the model may carry what covers them or the room. None where
+    neither (or without mediapipe, where every photo takes the colour model)."""
+    from ..texture.person import FALLBACK, available
+
+    parts = []
+    others = len(reconstruction.observation.candidates) - 1
+    if others > 0:
+        parts.append(
+            f"{others} other face{'s' if others > 1 else ''}, left in the background as "
+            "photographed (not turned with the head)"
+        )
+    maps = reconstruction.texture
+    if maps is not None and maps.segmentation == FALLBACK and available():
+        parts.append(
+            "what covers the head (a hat, a hand, a mask?): the person segmentation did not "
+            "hold the face, so the head's outline is from colours alone"
+        )
+    return f"not modelled in {photo_name}: " + "; ".join(parts) if parts else None
 
 
 def bake(

@@ -54,10 +54,11 @@ def neck_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> 
 
 
 def clothing_texels(
-    albedo: np.ndarray, seen: np.ndarray, neck: np.ndarray, cheeks: np.ndarray
+    albedo: np.ndarray, seen: np.ndarray, region: np.ndarray, cheeks: np.ndarray
 ) -> np.ndarray:
-    """(H, W) bool: the seen neck texels that are not skin (step 2)."""
-    candidates = seen & neck
+    """(H, W) bool: the seen texels of ``region`` that are not skin (step 2: the neck; the
+    ears, ears.py, take the same test)."""
+    candidates = seen & region
     clothing = np.zeros(seen.shape, bool)
     if candidates.any():
         distance = skin_distance(albedo[seen & cheeks], albedo[candidates])

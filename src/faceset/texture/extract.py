@@ -27,6 +27,7 @@ from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
+from .ears import ear_texels
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
@@ -80,6 +81,7 @@ class PreparedAtlas:
     opaque: np.ndarray  # the face proper and the inner parts: never the frame's (opacity.py)
     fade: np.ndarray  # the neck's fade toward its border (opacity.py)
     under_jaw: np.ndarray  # the jaw's lower edge, its underside and the throat (clothing.py)
+    ears: np.ndarray  # the ears (ears.py)
 
 
 # the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
@@ -89,6 +91,7 @@ ATLAS_MODULES = (
     "faceset.texture.fill",
     "faceset.texture.hair",
     "faceset.texture.clothing",
+    "faceset.texture.ears",
     "faceset.texture.opacity",
     "faceset.render.lod",
     "faceset.render.raster",
@@ -127,6 +130,7 @@ PREPARED_MASKS = (
     "opaque",
     "fade",
     "under_jaw",
+    "ears",
 )
 
 
@@ -154,6 +158,7 @@ def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
         "opaque": opaque,
         "fade": neck_fade(texels, surfaces, points),
         "under_jaw": under_jaw_texels(texels, surfaces, points) & ~part,
+        "ears": ear_texels(texels, surfaces, points) & ~scalp & ~part,
     }
 
 
@@ -244,6 +249,8 @@ def extract_texture(
     part = atlas.part
     known = seen > 0
     unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
+    # hair over the ears or the wall past them: not the ear (ears.py), the same test
+    unknown |= clothing_texels(maps[..., 3:], known & ~part, atlas.ears, atlas.cheeks)
     # the collar test on the photo's own colours: a jaw's underside the fitted light barely
     # reaches de-lights lighter than the cheeks, yet it is darker than them in the photo
     unknown |= collar_texels(maps[..., :3], known & ~part, atlas.under_jaw, atlas.cheeks)
