@@ -69,3 +69,38 @@ def test_a_head_outside_the_frame_leaves_the_frame_as_it_is():
     mesh = ImageMesh.of(vertices, triangles, away, CAMERA)
     frame = np.random.default_rng(0).uniform(0, 1, (SIZE, SIZE, 3)).astype(np.float32)
     assert np.allclose(mesh.warp(frame, away.replace(yaw=30.0)), frame, atol=1e-5)
+
+
+def test_the_room_outside_the_head_region_stays_put_while_the_hair_turns():
+    """A striped wall behind a head with a tuft of hair beside it, the head region the head's
+    disk grown by 4 px: turned 30 degrees, the wall more than a taper and an anchor cell from
+    the region is left exactly as it was (without the region it is dragged along the outline),
+    and the tuft inside the region still rides on the head."""
+    from faceset.dataset.meshing import head_share
+
+    vertices, triangles = uv_sphere(6.0, 48, 96)
+    fitted, turned = Pose(), Pose(yaw=30.0)
+    rows, cols = np.mgrid[0:SIZE, 0:SIZE]
+    centre = (SIZE - 1) / 2
+    radius = np.hypot(cols - centre, rows - centre)
+    region = radius < 24 + 4
+    frame = np.zeros((SIZE, SIZE, 3), np.float32)
+    frame[..., 0] = 0.5 + 0.5 * np.sin(cols * 0.9) * np.cos(rows * 0.7)  # the wall's pattern
+    sides = np.array([[-6.0, 0.0, 0.0], [6.0, 0.0, 0.0]])
+    forward = int(np.argmin(view(sides, turned, CAMERA).depth))
+    limb = view(sides[forward : forward + 1], fitted, CAMERA).xy[0]
+    tuft = limb + [2.0 * np.sign(limb[0] - centre), 0.0]
+    _blob(frame, 1, tuft, sigma=1.0)
+
+    free = ImageMesh.of(vertices, triangles, fitted, CAMERA)
+    bounded = ImageMesh.of(vertices, triangles, fitted, CAMERA, head_share(region, CAMERA))
+    far = radius > 24 + 4 + 3 * 0.02 * SIZE + SIZE / 48 + 1  # beyond the taper and one cell
+    dragged = np.abs(free.warp(frame, turned) - frame)[..., 0][far]
+    kept = np.abs(bounded.warp(frame, turned) - frame)[..., 0][far]
+    assert np.percentile(dragged, 90) > 0.1
+    assert kept.max() < 1e-4
+    anchor = sides[forward] + [0.5 * np.sign(limb[0] - centre), 0.0, 0.0]
+    moved = view(anchor[None], turned, CAMERA).xy[0] - view(anchor[None], fitted, CAMERA).xy[0]
+    assert np.linalg.norm(moved) > 3.0
+    warped = bounded.warp(frame, turned)
+    assert np.linalg.norm(_centroid(warped, 1) - (tuft + moved)) < 1.0

@@ -44,6 +44,15 @@ def _folder_image(path: str, shape: tuple[int, int]) -> np.ndarray:
     )
 
 
+def removed_region(plate: np.ndarray, original: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the pixels of the photo's frame that the head-removed ``plate`` filled (the
+    head region grown by the plate's margin: dataset/asset.py), where it differs from the
+    frame as it is (``original``, the same crop); closed by 3 x 3 so that a filled pixel that
+    happens to equal the photo's counts too. Both uint8 (H, W, 3) of the same shape."""
+    changed = np.any(np.asarray(plate) != np.asarray(original), axis=2).astype(np.uint8)
+    return cv2.morphologyEx(changed, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
+
+
 def background(
     kind: str,
     shape: tuple[int, int],

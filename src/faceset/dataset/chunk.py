@@ -25,9 +25,9 @@ from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background, outline_normals, relit
+from .background import background, outline_normals, relit, removed_region
 from .degrade import Applied, degrade, draw
-from .meshing import ImageMesh
+from .meshing import ImageMesh, head_share
 from .spec import AUTO, DatasetSpec, Degradation
 from .views import View
 from .worn_glasses import Layer
@@ -151,10 +151,14 @@ def meshed_photo(
     """The photo's frame meshed on the asset's head with these expression ``weights`` (from
     the face as photographed with ``photographed``), seen
     by the output ``camera`` (dataset/meshing.py), on the coarse mesh of the ``fine`` grid
-    (the one the images are rendered with): made once per worker, not per chunk."""
+    (the one the images are rendered with): made once per worker, not per chunk. Only the
+    photo's head region (what the plate removed) turns with the head; the room stays."""
     lod, _ = coarse_mesh(asset, fine)
     vertices = asset.vertices(weights, photographed)[asset.keep[lod.representatives]]
-    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera)
+    head = None
+    if asset.original is not None and asset.plate.shape == asset.original.shape:
+        head = head_share(removed_region(asset.plate, asset.original), camera)
+    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera, head)
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:

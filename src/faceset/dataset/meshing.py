@@ -19,12 +19,21 @@ the view's,
 
 with d the anchor's distance to the silhouette and r ``REACH`` of the frame's longer side:
 what lies around the head turns with it, the room far from it stays, and so do the frame's
-edges (w = 0 there: no strip of the frame is left empty). The anchor mesh is
-drawn at the moved positions with a z-buffer (where it folds, the nearer surface wins) and
-the photo sampled at the anchors' own positions (a piecewise-affine backward mapping). At the
-photo's pose no anchor moves and the frame is the photo; inside the rendered silhouette the
-photo's face lands under the rendered face (the same surface points), so what shows is the
-hair and the rest of the head around it.
+edges (w = 0 there: no strip of the frame is left empty). Given the photo's head region (the
+part of the frame the head-removed plate fills: hair, ears and neck beyond the model, grown by
+the plate's margin), the weight outside the silhouette is also times the anchor's share h of
+that region, softened by a Gaussian of ``HEAD_TAPER`` of the frame's longer side,
+
+    w = exp(-(d / r)^2) h,
+
+so that the room beside the head stays where it was: moved by the decaying weight alone, a
+patterned wall, curtains or a crowd were dragged along the turned outline into radial streaks.
+
+The anchor mesh is drawn at the moved positions with a z-buffer (where it folds, the nearer
+surface wins) and the photo sampled at the anchors' own positions (a piecewise-affine
+backward mapping). At the photo's pose no anchor moves and the frame is the photo; inside the
+rendered silhouette the photo's face lands under the rendered face (the same surface points),
+so what shows is the hair and the rest of the head around it.
 """
 
 from __future__ import annotations
@@ -45,6 +54,7 @@ from .background import nearest_covered
 
 REACH = 0.2  # of the frame's longer side: how far beyond the head the frame turns with it
 ANCHOR_SPACING = 48  # anchors along the frame's longer side (at least 2 px apart)
+HEAD_TAPER = 0.02  # of the frame's longer side: the head region's share softened by this
 
 
 def _anchor_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
@@ -75,10 +85,17 @@ class ImageMesh:
 
     @classmethod
     def of(
-        cls, vertices: np.ndarray, triangles: np.ndarray, fitted: Pose, camera: Camera
+        cls,
+        vertices: np.ndarray,
+        triangles: np.ndarray,
+        fitted: Pose,
+        camera: Camera,
+        head: np.ndarray | None = None,
     ) -> ImageMesh:
         """The image mesh of a head (model-space ``vertices``, outward ``triangles``) seen at
-        its ``fitted`` pose by ``camera`` (the output frame)."""
+        its ``fitted`` pose by ``camera`` (the output frame); ``head`` (H, W) float in [0, 1]
+        on the camera's grid: the share h of each pixel in the photo's head region
+        (:func:`head_share`; None: everything within the reach turns with the head)."""
         projected = view(vertices, fitted, camera)
         raster = rasterize(
             projected.xy,
@@ -125,6 +142,8 @@ class ImageMesh:
         points[outside] += np.linalg.solve(jacobian, offset[..., None])[..., 0] @ steps
         d = distance[row, col] / (REACH * max(camera.height, camera.width))
         weight = np.where(outside, np.exp(-np.square(d)), 1.0)
+        if head is not None:
+            weight = np.where(outside, weight * head[row, col], weight)
         edge = (col == 0) | (row == 0) | (col == camera.width - 1) | (row == camera.height - 1)
         weight[edge] = 0.0  # the frame's edges stay: no strip of it is left unfilled
         points = points.astype(np.float32)
@@ -155,6 +174,16 @@ class ImageMesh:
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
         source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x, map_y)
         return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def head_share(removed: np.ndarray, camera: Camera) -> np.ndarray:
+    """(H, W) float32 on ``camera``'s grid: the share of each pixel in the photo's head region,
+    from the ``removed`` mask (bool, the frame at any size: background.removed_region),
+    softened by a Gaussian of ``HEAD_TAPER`` of the frame's longer side."""
+    h, w = camera.height, camera.width
+    share = cv2.resize(removed.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+    sigma = HEAD_TAPER * max(h, w)
+    return np.clip(cv2.GaussianBlur(share, (0, 0), sigma), 0.0, 1.0).astype(np.float32)
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
