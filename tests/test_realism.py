@@ -303,3 +303,29 @@ def test_the_note_names_the_other_faces_of_a_crowd():
     assert note.startswith("not modelled in crowd.jpg: 2 other faces")
     assert "\n" not in note
     assert rc.not_modelled_note(reconstruction(1), "one.jpg") is None
+
+
+def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
+    """Behind a disk-shaped head whose outline normals point outward: with the photo's head
+    region a ring round the disk, a pixel of the ring continues the outline (as without the
+    region: its normal off the camera axis) and a pixel of the room beyond faces the camera exactly; without the
+    region the room near the head swings round it too (the rays across a backdrop)."""
+    from faceset.dataset.background import outline_normals
+
+    size = 64
+    rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
+    dx, dy = cols - 31.5, rows - 31.5
+    radius = np.hypot(dx, dy)
+    covered = radius < 16
+    normals = np.dstack([dx / 16, dy / 16, np.sqrt(np.clip(1 - (radius / 16) ** 2, 0, 1))])
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    head = (radius < 22).astype(np.float32)
+    bounded = outline_normals(normals, covered, head)
+    free = outline_normals(normals, covered)
+    ring = (radius > 17) & (radius < 21)
+    room = radius > 24
+    assert np.allclose(bounded[covered], normals[covered], atol=1e-5)
+    assert np.allclose(bounded[ring], free[ring], atol=1e-5)  # the hair continues the head
+    assert np.median(free[ring][:, 2]) < 0.8  # (off the camera axis)
+    assert np.abs(bounded[room] - [0.0, 0.0, 1.0]).max() < 1e-5  # the wall faces the camera
+    assert np.median(free[room & (radius < 30)][:, 2]) < 0.95  # unbounded: 18+ degrees off

@@ -91,19 +91,27 @@ CAMERA_FACING = np.float32([0.0, 0.0, 1.0])
 OUTLINE_REACH = 0.15  # of the frame's longer side: how far the head's outline normals reach
 
 
-def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
+def outline_normals(
+    normals: np.ndarray, covered: np.ndarray, head: np.ndarray | None = None
+) -> np.ndarray:
     """A unit normal for every pixel of a frame (H, W, 3): the rendered head's own where it
     is ``covered``, elsewhere the normal of the nearest covered pixel (the hair, ears and neck
     beyond the model continue its outline), turning toward the camera (+z, the room behind)
-    with the distance d from it: w = exp(-d / r), n = w n_outline + (1 - w) z, r a fraction
-    ``OUTLINE_REACH`` of the frame's longer side."""
+    with the distance d from it: w = exp(-d / r) h, n = w n_outline + (1 - w) z, r a fraction
+    ``OUTLINE_REACH`` of the frame's longer side and h (H, W) the pixel's share of the photo's
+    head region (``head``, meshing.ImageMesh.head_at; None: 1). The room beside the head is a
+    wall facing the camera: given the outline's normals, which swing round the head, a side
+    light drew bright and dark rays across a plain backdrop."""
     h, w = covered.shape
     field = np.broadcast_to(CAMERA_FACING, (h, w, 3)).copy()
     if not covered.any():
         return field
     distance, ys, xs = nearest_covered(covered)
     nearest = normals[ys, xs]
-    weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))[..., None]
+    weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))
+    if head is not None:
+        weight = np.where(covered, 1.0, weight * head)
+    weight = weight[..., None]
     field = weight * nearest + (1.0 - weight) * field
     return (field / np.maximum(np.linalg.norm(field, axis=2, keepdims=True), 1e-9)).astype(
         np.float32

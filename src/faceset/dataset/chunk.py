@@ -388,7 +388,9 @@ def render_chunk(
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
                         depth, rgb = maps_of_pose[pose_key]
-                        normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
+                        normals_of_pose[pose_key] = outline_normals(
+                            rgb * 2.0 - 1.0, depth > 0, meshed.head_at(scene.pose)
+                        )
                     normals = normals_of_pose[pose_key]
                 back = relit(back, scene.lighting, photo_direction, normals)
             image = over(image, alpha, back)

@@ -82,6 +82,7 @@ class ImageMesh:
     fitted: Pose
     camera: Camera
     at_fitted: tuple[np.ndarray, np.ndarray]  # P_fitted(M): (A, 2) pixels and (A,) depths
+    head: np.ndarray | None = None  # (H, W) float32: the photo's head region's share h
 
     @classmethod
     def of(
@@ -118,6 +119,7 @@ class ImageMesh:
                 fitted,
                 camera,
                 (source, still),
+                head,
             )
         distance = nearest_covered(covered)[0]
         col, row = np.rint(source).astype(int).T
@@ -156,7 +158,15 @@ class ImageMesh:
             fitted,
             camera,
             (at_fitted.xy, at_fitted.depth),
+            head,
         )
+
+    def head_at(self, pose: Pose) -> np.ndarray | None:
+        """The head region's share h with the head at ``pose`` (warped as the frame is);
+        None where the mesh was made without it."""
+        if self.head is None:
+            return None
+        return self.warp(self.head, pose)
 
     def warp(self, frame: np.ndarray, pose: Pose) -> np.ndarray:
         """The photo's ``frame`` (H, W, 3 float32, the output frame) with the head at
