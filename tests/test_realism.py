@@ -308,8 +308,9 @@ def test_the_note_names_the_other_faces_of_a_crowd():
 def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     """Behind a disk-shaped head whose outline normals point outward: with the photo's head
     region a ring round the disk, a pixel of the ring continues the outline (as without the
-    region: its normal off the camera axis) and a pixel of the room beyond faces the camera exactly; without the
-    region the room near the head swings round it too (the rays across a backdrop)."""
+    region: its normal off the camera axis) and a pixel of the room beyond faces the camera
+    exactly; without the region the room near the head swings round it too (the rays across
+    a backdrop)."""
     from faceset.dataset.background import outline_normals
 
     size = 64
