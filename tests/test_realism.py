@@ -330,3 +330,66 @@ def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     assert np.median(free[ring][:, 2]) < 0.8  # (off the camera axis)
     assert np.abs(bounded[room] - [0.0, 0.0, 1.0]).max() < 1e-5  # the wall faces the camera
     assert np.median(free[room & (radius < 30)][:, 2]) < 0.95  # unbounded: 18+ degrees off
+
+
+@pytest.fixture(scope="module")
+def small_asset(synthetic, tmp_path_factory):
+    """The face asset make bakes from a synthetic photo (one fit, a small texture)."""
+    from faceset.dataset.asset import ASSET_FILE, FaceAsset
+    from faceset.dataset.make import make_dataset
+    from faceset.dataset.reader import fit_folder
+    from faceset.dataset.spec import DatasetSpec
+    from faceset.image.io import write_image
+    from faceset.image.landmarks import write_landmarks
+
+    from .synthetic_faces import synthetic_photo
+
+    folder = tmp_path_factory.mktemp("neck")
+    photo = synthetic_photo(synthetic, np.random.default_rng(7), size=160, pose=Pose(yaw=3.0))
+    write_image(folder / "ada.png", photo.image)
+    write_landmarks(folder / "ada.pts", photo.landmarks)
+    spec = DatasetSpec.parse(
+        {
+            "size": 32,
+            "poses": {"yaw": 0, "pitch": 0},
+            "lights": {"azimuth": 0, "elevation": 0},
+            "fit": {"optimizer": "lm", "shape_modes": 10, "texture_size": 128},
+            "model": "synthetic",
+            "fits": 1,
+        }
+    )
+    make_dataset(folder / "ada.png", folder / "out", spec, synthetic, quiet=True)
+    return FaceAsset.load(fit_folder(folder / "out", "ada") / ASSET_FILE)
+
+
+def test_over_a_relit_original_the_neck_fades_into_the_photo_and_the_face_stays_whole(
+    small_asset,
+):
+    """A side-lit, turned view over the relit original: the face is drawn whole (coverage 1 at
+    the nose) and, straight below the chin, the coverage ramps down over several pixels
+    toward the neck's border (the photo's neck shows through) instead of a cut from 1 to 0;
+    over a plain colour the same neck is drawn whole to its border."""
+    import dataclasses
+
+    from faceset.dataset.chunk import RenderSettings, render_chunk
+    from faceset.dataset.spec import DatasetSpec
+    from faceset.dataset.views import View
+
+    def coverage(background):
+        spec = DatasetSpec.parse({"size": 96, "outputs": ["mask"], "background": background})
+        settings = dataclasses.replace(RenderSettings.of(spec), supersample=2)
+        view = View(yaw=20.0, pitch=0.0, light_azimuth=40.0, light_elevation=0.0)
+        result = render_chunk(small_asset, [(0, view)], settings)
+        row = result.rows[0]
+        mask = cv2.imdecode(np.frombuffer(result.files[row["mask_file"]], np.uint8), 0)
+        return mask.astype(np.float32) / 255, np.asarray(row["landmarks"])
+
+    relit, marks = coverage({"type": "original"})  # relit: the view's light is given
+    plain, _ = coverage({"type": "colour"})
+    nose = np.rint(marks[30]).astype(int)
+    chin = np.rint(marks[8]).astype(int)
+    assert relit[nose[1], nose[0]] > 0.99
+    below = relit[chin[1] + 1 :, chin[0]]
+    assert ((below > 0.05) & (below < 0.9)).sum() >= 4  # a ramp, not a cut
+    whole = plain[chin[1] + 1 :, chin[0]]
+    assert ((whole > 0.05) & (whole < 0.9)).sum() <= 2  # drawn whole: a cut (its feather)
