@@ -24,8 +24,6 @@ from ..render import Renderer, downsample, make_renderer, over
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
-from ..texture.atlas import texel_map_of
-from ..texture.opacity import fade_below
 from .asset import FaceAsset
 from .background import background, outline_normals, relit, removed_region
 from .degrade import Applied, degrade, draw
@@ -161,23 +159,6 @@ def meshed_photo(
     if asset.original is not None and asset.plate.shape == asset.original.shape:
         head = head_share(removed_region(asset.plate, asset.original), camera)
     return ImageMesh.of(vertices, lod.triangles, asset.pose, camera, head)
-
-
-@functools.lru_cache(maxsize=8)
-def relit_original_texture(asset: FaceAsset) -> np.ndarray:
-    """(H, W, 4) float32: the texture over a relit original, the albedo drawn whole (a relit
-    frame is a poor stand-in for the head where the photo did not see it:
-    ``FaceAsset.texture_over``) but for the neck's fade as its fourth channel
-    (texture/opacity.py, on the person's neutral head): below the chin the photo's neck and
-    collar show, relit by the model's normals there, instead of a tear across the throat where
-    the model's neck ends over them."""
-    h, w = asset.albedo.shape[:2]
-    texels = texel_map_of(asset.corner_uv, h, w // h)
-    neutral = asset.neutral[asset.keep]
-    points = texels.surface_points(neutral, asset.triangles)
-    chin = float(asset.neutral[asset.contour.fixed[8], 1])
-    fade = fade_below(texels, points, chin, float(neutral[:, 1].min()))
-    return np.dstack([asset.albedo, fade]).astype(np.float32)
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -367,9 +348,7 @@ def render_chunk(
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=relit_original_texture(asset)
-            if relit_original
-            else asset.texture_over(settings.background, background_relit),
+            texture=asset.texture_over(settings.background, background_relit),
             with_depth=True,
         )
         for (index, v), scene, image, alpha, zbuffer in zip(

@@ -115,10 +115,3 @@ def texel_map(model: MorphableModel, size: int = 512) -> TexelMap:
     corner_uv[..., 0] = (uv[..., 0] + shift[:, None]) / tiles
     raster = _raster_corners(corner_uv, size, size * tiles)
     return TexelMap(size, tiles, raster.triangle, raster.barycentric, corner_uv.astype(np.float32))
-
-
-def texel_map_of(corner_uv: np.ndarray, size: int, tiles: int) -> TexelMap:
-    """The texel map of an atlas already laid out (``corner_uv`` (T, 3, 2), as a texel map or
-    a face asset holds it), at ``size``-pixel tiles."""
-    raster = _raster_corners(np.asarray(corner_uv, np.float64), size, size * tiles)
-    return TexelMap(size, tiles, raster.triangle, raster.barycentric, corner_uv)

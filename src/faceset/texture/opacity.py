@@ -71,16 +71,11 @@ def neck_fade(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np
     """(H, W) float32 factor of the neck's fade (module docstring) from the texels' ``points``
     on the mean head: 1 above the chin, falling to 0 at the neck's lowest point; 1 everywhere
     without landmarks."""
-    if model.landmarks is None:
-        return np.ones(texels.shape, np.float32)
-    chin = float(model.mean[model.landmarks[8], 1])
-    return fade_below(texels, points, chin, float(model.mean[:, 1].min()))
-
-
-def fade_below(texels: TexelMap, points: np.ndarray, chin: float, border: float) -> np.ndarray:
-    """(H, W) float32: the neck's fade of the texels at ``points`` (H, W, 3) on a head whose
-    chin is at height ``chin`` and whose neck ends at ``border`` (module docstring)."""
     fade = np.ones(texels.shape, np.float32)
+    if model.landmarks is None:
+        return fade
+    chin = float(model.mean[model.landmarks[8], 1])
+    border = float(model.mean[:, 1].min())
     if chin - border <= 0:
         return fade
     with np.errstate(invalid="ignore"):
