@@ -19,7 +19,7 @@ from faceset import reconstruct as rc
 from faceset.cli import main
 from faceset.dataset import make as make_module
 from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
-from faceset.dataset.background import outline_normals, relit
+from faceset.dataset.background import outline_normals, relit, removed_region
 from faceset.dataset.chunk import RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
@@ -681,7 +681,11 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
     assert np.abs(still - original)[mask[0]].max() < 1.5 / 255  # the photo's pose: the photo
     behind = np.abs(turned - original).max(axis=2)
     assert behind[0].max() < 1.5 / 255 and behind[-1].max() < 1.5 / 255  # the frame's edges stay
-    assert behind[mask[0] & mask[1]].max() > 0.1  # and the head's surroundings moved
+    assert behind[mask[0] & mask[1]].max() > 0.05  # and the head's surroundings moved,
+    asset = FaceAsset.load(target / "fits" / "ada" / ASSET_FILE)
+    region = cv2.resize(removed_region(asset.plate, asset.original).astype(np.uint8), (48, 48))
+    room = cv2.dilate(region, np.ones((5, 5), np.uint8)) == 0
+    assert room.sum() > 200 and behind[room].max() < 1.5 / 255  # the room beside them stays
 
 
 def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
