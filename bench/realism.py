@@ -27,13 +27,14 @@ then over all images:
   shadow), ``ghost`` (MediaPipe's person mask on the view,
   above the chin and more than half an inter-ocular distance away from the rendered head,
   over the rendered head's area: a second head beside the turned one; only with mediapipe),
-  ``skin`` (the share of the face inside the jaw and under the brows, eyes and mouth left
-  out, that is not skin; at |yaw| >= 20, where the unseen cheek shows) and ``edge`` (the mean
-  Delta E across the rendered head's outline, two pixels inside against two outside: a hard
-  cut shows as a large step). "Not skin": farther than ``SKIN_SIGMAS`` robust standard
-  deviations in Lab chroma (a, b) from the view's own cheeks, or darker by more than
-  ``DARK_SIGMAS`` in lightness; the cheeks are lit as the rest of the face, so shading is
-  mostly normalised away.
+  ``backdrop`` (the room behind the view against the photo's own beyond one gain:
+  :func:`backdrop_change`; only with mediapipe), ``skin`` (the share of the face inside the
+  jaw and under the brows, eyes and mouth left out, that is not skin; at |yaw| >= 20, where
+  the unseen cheek shows) and ``edge`` (the mean Delta E across the rendered head's outline,
+  two pixels inside against two outside: a hard cut shows as a large step). "Not skin":
+  farther than ``SKIN_SIGMAS`` robust standard deviations in Lab chroma (a, b) from the
+  view's own cheeks, or darker by more than ``DARK_SIGMAS`` in lightness; the cheeks are lit
+  as the rest of the face, so shading is mostly normalised away.
 
 Figures are printed and written to ``OUT/realism.json``; sheets to ``OUT/sheets/``.
 """
@@ -368,6 +369,20 @@ def outline_step(lab: np.ndarray, alpha: np.ndarray) -> float:
     return float(np.linalg.norm(li - lo, axis=1).mean())
 
 
+def backdrop_change(view: np.ndarray, frame: np.ndarray, room: np.ndarray) -> float:
+    """How much the room behind a view differs from the photo's own beyond one gain: over the
+    ``room`` pixels (the photo's frame where it shows no person, away from the rendered head),
+    the mean absolute deviation from its median of log((L_view + 1) / (L_frame + 1)), L the
+    CIE lightness. A relit wall changes by one factor (0); a backdrop dragged along the turned
+    outline, or rays of light drawn across it, do not. NaN with fewer than 50 such pixels."""
+    if room.sum() < 50:
+        return float("nan")
+    lv = _lab(view.astype(np.float32) / 255.0)[..., 0][room]
+    lf = _lab(frame.astype(np.float32) / 255.0)[..., 0][room]
+    r = np.log((lv + 1.0) / (lf + 1.0))
+    return float(np.mean(np.abs(r - np.median(r))))
+
+
 def ear_and_cheek_texels(asset):
     """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
     atlas (ICT)."""
@@ -428,9 +443,15 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 "collar",
                 "glasses",
                 "ghost",
+                "backdrop",
                 "edge",
             )
         }
+        frame = (asset.original_at(DEFAULTS["size"]) * 255).round().astype(np.uint8)
+        room = None  # the photo's frame where no person is (MediaPipe), for the backdrop
+        if selfie is not None:
+            with _Quiet():
+                room = selfie.process(np.ascontiguousarray(frame)).segmentation_mask < 0.5
         tiles = []
         for r in rows:
             img = read_image(dataset.image_path(r["file_name"]))
@@ -464,6 +485,8 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 above = np.arange(img.shape[0])[:, None] < marks[8, 1]
                 ghost = person & ~near.astype(bool) & above
                 per["ghost"].append(float(ghost.sum() / max((alpha > 0.5).sum(), 1)))
+                if room is not None and room.shape == img.shape[:2]:
+                    per["backdrop"].append(backdrop_change(img, frame, room & ~near.astype(bool)))
             face = face_at(img, marks)
             per["detected"].append(face is not None)
             if face is not None:
@@ -528,7 +551,8 @@ def _line(name: str, per: dict) -> str:
         f" at the views' scale {m['ratio_matched']:.3f})"
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
-        f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  edge dE {m['edge']:.1f}"
+        f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
+        f"  edge dE {m['edge']:.1f}"
     )
 
 
@@ -546,6 +570,7 @@ def summary(persons: dict) -> dict:
         "glasses",
         "ears",
         "ghost",
+        "backdrop",
         "edge",
     )
     out = {}
