@@ -3,9 +3,11 @@ texture, each changed alone on the same face assets.
 
     python bench/identity_factors.py --run bench-out/realism/NAME [--persons ...] [--views 6]
 
-Reads the face assets of a ``bench/realism.py`` run (``RUN/dataset``, fit 0 of each person)
-and renders them again, outside ``faceset make``, under these conditions (the same first
-``--views`` pose and light draws of the realism bench for every person and size):
+Reads the face assets of a ``bench/realism.py`` run (``RUN/dataset``, fit 0 of each person;
+the reference descriptors cached beside it, ``RUN/../references.npz``, where the realism
+bench keeps them with its default ``--fits``) and renders them again, outside ``faceset
+make``, under these conditions (the same first ``--views`` pose and light draws of the
+realism bench for every person and size):
 
 - **photo**: the input photo itself, resized so that its face is as large as in the views of
   that size (the frame's side in photo pixels to ``size``); at full size its ratio is 1;
