@@ -25,9 +25,9 @@ from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background, outline_normals, relit
+from .background import background, outline_normals, relit, removed_region
 from .degrade import Applied, degrade, draw
-from .meshing import ImageMesh
+from .meshing import ImageMesh, head_share
 from .spec import AUTO, DatasetSpec, Degradation
 from .views import View
 from .worn_glasses import Layer
@@ -167,10 +167,14 @@ def meshed_photo(
     """The photo's frame meshed on the asset's head with these expression ``weights`` (from
     the face as photographed with ``photographed``), seen
     by the output ``camera`` (dataset/meshing.py), on the coarse mesh of the ``fine`` grid
-    (the one the images are rendered with): made once per worker, not per chunk."""
+    (the one the images are rendered with): made once per worker, not per chunk. Only the
+    photo's head region (what the plate removed) turns with the head; the room stays."""
     lod, _ = coarse_mesh(asset, fine)
     vertices = asset.vertices(weights, photographed)[asset.keep[lod.representatives]]
-    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera)
+    head = None
+    if asset.original is not None and asset.plate.shape == asset.original.shape:
+        head = head_share(removed_region(asset.plate, asset.original), camera)
+    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera, head)
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -388,7 +392,9 @@ def render_chunk(
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
                         depth, rgb = maps_of_pose[pose_key]
-                        normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
+                        normals_of_pose[pose_key] = outline_normals(
+                            rgb * 2.0 - 1.0, depth > 0, meshed.head_at(scene.pose)
+                        )
                     normals = normals_of_pose[pose_key]
                 back = relit(back, scene.lighting, photo_direction, normals)
             image = over(image, alpha, back)
