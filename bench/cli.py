@@ -21,8 +21,9 @@ they are for a user from the second photo on; each tree has its own ``$FACESET_C
 
 ``--base``: a source tree to compare against (``git worktree add /tmp/speed-base COMMIT``);
 without it only this checkout is measured. ``--photos``: ``dev`` (a 2048 x 1364 press photo
-of photos-dev), ``12mp`` (a 4352 x 2903 photo of photos-dev), ``astronaut`` (skimage's
-512 x 512 demo photo) or a path.
+of photos-dev), ``12mp`` (a 4352 x 2903 photo of photos-dev), ``noface`` (skimage's coffee
+cup scaled to 4000 x 3000: 12 MP without a face; the command's one-line refusal is what is
+timed), ``astronaut`` (skimage's 512 x 512 demo photo) or a path.
 """
 
 from __future__ import annotations
@@ -55,14 +56,25 @@ def photo_path(name: str, work: Path) -> Path:
         path = work / "astronaut.png"
         Image.fromarray(skimage.data.astronaut()).save(path)
         return path
+    if name == "noface":
+        import cv2
+        import skimage.data
+
+        path = work / "noface.jpg"
+        big = cv2.resize(skimage.data.coffee(), (4000, 3000), interpolation=cv2.INTER_CUBIC)
+        cv2.imwrite(str(path), cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
+        return path
     if name in DEV_PHOTOS:
         return shared_dir() / "data" / "photos-dev" / DEV_PHOTOS[name]
     return Path(name).resolve()
 
 
-def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float, float]:
+def run_once(
+    tree: Path, argv: list[str], cache: Path, refusal: bool = False
+) -> tuple[float, float, float]:
     """(wall seconds, CPU seconds, peak resident MB) of one ``faceset`` process from
-    ``tree``'s sources."""
+    ``tree``'s sources; ``refusal``: the command must fail with one line on stderr (a photo
+    without a face), anything else stops the bench."""
     env = dict(os.environ, PYTHONPATH=str(tree / "src"), FACESET_CACHE=str(cache))
     start = time.perf_counter()
     # the working directory is this checkout, so both trees find ../shared/models alike
@@ -77,8 +89,9 @@ def run_once(tree: Path, argv: list[str], cache: Path) -> tuple[float, float, fl
     wall = time.perf_counter() - start
     stderr = proc.stderr.read().decode(errors="replace")
     proc.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"{' '.join(argv)} failed in {tree}:\n{stderr}")
+    failed = os.waitstatus_to_exitcode(status) != 0
+    if failed != refusal or (refusal and len(stderr.strip().splitlines()) != 1):
+        sys.exit(f"{' '.join(argv)} {'failed' if failed else 'succeeded'} in {tree}:\n{stderr}")
     return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
@@ -151,10 +164,10 @@ def main() -> None:
                 if args.cold:
                     shutil.rmtree(caches[name], ignore_errors=True)
                 out = work / f"out-{name}"
-                samples[photo, command, name].append(
-                    run_once(tree, COMMANDS[command](photos[photo], out), caches[name])
-                )
-                shutil.rmtree(out)
+                argv = COMMANDS[command](photos[photo], out)
+                refusal = photo == "noface"
+                samples[photo, command, name].append(run_once(tree, argv, caches[name], refusal))
+                shutil.rmtree(out, ignore_errors=True)  # a refusal writes none
             if round_ == args.rounds - 1:
                 print_row(photo, command, {t: samples[photo, command, t] for t in trees})
     load = os.getloadavg()
