@@ -163,6 +163,40 @@ def test_a_texture_s_fourth_channel_is_its_opacity(backend):
     assert np.abs(shown[:, left] - (0.0, 1.0, 0.0)).max() < 1e-6
 
 
+@EVERY_BACKEND
+def test_a_uint8_texture_renders_exactly_as_its_float_conversion(synthetic, backend):
+    """A uint8 texture is read as i / 255 inside the kernels: every pixel the same as the
+    float32 texture ``astype(np.float32) / 255`` gives, single and batched, RGB and RGBA."""
+    camera = Camera(width=48, height=48, focal=220.0, distance=60.0)
+    rng = np.random.default_rng(3)
+    renderer = make_renderer(synthetic.triangles, synthetic.corner_uv, backend=backend)
+    scenes = [
+        Scene(
+            pose=Pose(yaw=float(yaw)),
+            camera=camera,
+            lighting=Lighting(lights=(DirectionalLight(azimuth=30.0),), specular=0.2),
+        )
+        for yaw in (-25, 0, 40)
+    ]
+    vertices = synthetic.shape()
+    for channels in (3, 4):
+        quantised = rng.integers(0, 256, (64, 96, channels), dtype=np.uint8)
+        as_float = quantised.astype(np.float32) / 255.0
+        for supersample in (1, 2):
+            a = renderer.render(vertices, scenes[0], texture=quantised, supersample=supersample)
+            b = renderer.render(vertices, scenes[0], texture=as_float, supersample=supersample)
+            assert a.raster.mask.any()
+            assert np.array_equal(a.image, b.image) and np.array_equal(a.alpha, b.alpha)
+        batched = renderer.render_batch(vertices, scenes, texture=quantised, with_depth=True)
+        reference = renderer.render_batch(vertices, scenes, texture=as_float, with_depth=True)
+        assert all(np.array_equal(x, y) for x, y in zip(batched, reference, strict=True))
+    # the texture is looked up, not ignored: another texture gives another image
+    flipped = renderer.render(vertices, scenes[0], texture=quantised[::-1].copy())
+    assert not np.array_equal(
+        flipped.image, renderer.render(vertices, scenes[0], texture=quantised).image
+    )
+
+
 def test_sample_texture_bilinear():
     texture = np.arange(12, dtype=np.float32).reshape(2, 6, 1)
     # u = 0.1 is column 0.5; v = 1 is the top row

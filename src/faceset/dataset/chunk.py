@@ -23,6 +23,7 @@ from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
+from ..render.texture import UINT8_VALUES
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
 from .background import background, outline_normals, relit
@@ -142,6 +143,17 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
         source=lod.source[order],
     )
     return lod, occluders
+
+
+@functools.lru_cache(maxsize=8)
+def render_texture(asset: FaceAsset, background: str, relit: bool) -> np.ndarray:
+    """The texture the views are rendered with (:meth:`FaceAsset.texture_over`), as uint8
+    when its values are exactly i / 255 (an asset's maps are saved as uint8): the renderer
+    reads it as the same floats (render/texture.py) from a quarter of the memory, which the
+    texture lookups of every pixel go through. Made once per worker."""
+    texture = asset.texture_over(background, relit)
+    quantised = np.rint(np.clip(texture, 0.0, 1.0) * 255.0).astype(np.uint8)
+    return quantised if np.array_equal(UINT8_VALUES[quantised], texture) else texture
 
 
 @functools.lru_cache(maxsize=8)
@@ -344,7 +356,7 @@ def render_chunk(
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=asset.texture_over(settings.background, background_relit),
+            texture=render_texture(asset, settings.background, background_relit),
             with_depth=True,
         )
         for (index, v), scene, image, alpha, zbuffer in zip(

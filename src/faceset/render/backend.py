@@ -72,8 +72,8 @@ class Rendering:
 
 @dataclass(frozen=True)
 class Albedo:
-    """Where a render's albedo comes from: an (H, W, 3 or 4) float32 texture in [0, 1] read
-    through the UVs, or per-vertex colours (N, 3) / (B, N, 3)."""
+    """Where a render's albedo comes from: an (H, W, 3 or 4) texture (float32 in [0, 1], or
+    uint8 read as i / 255) read through the UVs, or per-vertex colours (N, 3) / (B, N, 3)."""
 
     texture: np.ndarray | None
     colours: np.ndarray | None
@@ -119,14 +119,15 @@ class Renderer(ABC):
         self.cull_back = cull_back
 
     def albedo(self, n_vertices: int, colours, texture) -> Albedo:
-        """The albedo source of a render: ``texture`` (uint8 or float, RGB or RGBA) as float32
-        in [0, 1] if given, else ``colours``, else the neutral grey."""
+        """The albedo source of a render: ``texture`` (RGB or RGBA) if given (uint8 kept as it
+        is, read as i / 255 by the kernels: render/texture.py; anything else as float32 in
+        [0, 1]), else ``colours``, else the neutral grey."""
         if texture is not None:
             if len(self.corner_uv) == 0:
                 raise ValueError("this renderer has no UVs, so it cannot apply a texture")
-            tex = np.asarray(texture)
-            tex = tex.astype(np.float32) / 255.0 if tex.dtype == np.uint8 else tex
-            return Albedo(np.ascontiguousarray(tex[:, :, :4], dtype=np.float32), None)
+            tex = np.asarray(texture)[:, :, :4]
+            dtype = np.uint8 if tex.dtype == np.uint8 else np.float32
+            return Albedo(np.ascontiguousarray(tex, dtype=dtype), None)
         if colours is None:
             colours = np.broadcast_to(np.float32(DEFAULT_ALBEDO), (n_vertices, 3))
         return Albedo(None, np.asarray(colours, dtype=np.float32))

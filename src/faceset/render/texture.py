@@ -2,19 +2,42 @@
 
 Texel (row, col) of an (H, W) texture sits at u = col / (W - 1), v = 1 - row / (H - 1).
 Coordinates outside [0, 1] are clamped to the border (edge texels repeat).
+
+A texture is float (values as they are) or uint8 (value i read as i / 255 through
+:data:`UINT8_VALUES`, the float32 numbers ``astype(np.float32) / 255`` gives, so a uint8
+texture renders exactly as its float conversion does, from a quarter of the memory).
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from ..kernels import KERNEL_OPTIONS
+
+UINT8_VALUES = np.arange(256, dtype=np.uint8).astype(np.float32) / 255.0
+
+
+def texel(texture, row, col, channel):
+    """texture[row, col, channel] as a float in [0, 1] for uint8 textures (the kernels' one
+    texel read; compiled by the overload below)."""
+    value = texture[row, col, channel]
+    return UINT8_VALUES[value] if texture.dtype == np.uint8 else value
+
+
+@overload(texel, jit_options=KERNEL_OPTIONS)
+def _texel(texture, row, col, channel):
+    if isinstance(texture.dtype, types.Integer):
+        return lambda texture, row, col, channel: UINT8_VALUES[texture[row, col, channel]]
+    return lambda texture, row, col, channel: texture[row, col, channel]
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def bilinear_into(texture, u, v, out):
-    """Write the bilinear sample of ``texture`` (H, W, C) at (u, v) into ``out`` (C,)."""
+    """Write the bilinear sample of ``texture`` (H, W, C; float, or uint8 read as i / 255)
+    at (u, v) into ``out`` (C,)."""
     height = texture.shape[0]
     width = texture.shape[1]
     x = min(max(u, 0.0), 1.0) * (width - 1)
@@ -26,8 +49,8 @@ def bilinear_into(texture, u, v, out):
     fx = x - c0
     fy = y - r0
     for k in range(texture.shape[2]):
-        top = texture[r0, c0, k] * (1.0 - fx) + texture[r0, c1, k] * fx
-        bottom = texture[r1, c0, k] * (1.0 - fx) + texture[r1, c1, k] * fx
+        top = texel(texture, r0, c0, k) * (1.0 - fx) + texel(texture, r0, c1, k) * fx
+        bottom = texel(texture, r1, c0, k) * (1.0 - fx) + texel(texture, r1, c1, k) * fx
         out[k] = top * (1.0 - fy) + bottom * fy
 
 
