@@ -220,10 +220,13 @@ def _render_batch_into(
     image,
     coverage,
     depth_buf,
-    tri_buf,
-    bary_buf,
 ):
+    height, width = depth_buf.shape[1:]
     for b in numba.prange(vertices.shape[0]):
+        # a member's triangle ids and barycentrics are its own (not returned): a buffer of
+        # one image, not of the batch, stays in the caches
+        tri_buf = np.empty((height, width), np.int32)
+        bary_buf = np.empty((height, width, 3), np.float32)
         project_into(
             vertices[b],
             R[b],
@@ -267,8 +270,8 @@ def _render_batch_into(
             image[b],
             coverage[b],
             depth_buf[b],
-            tri_buf[b],
-            bary_buf[b],
+            tri_buf,
+            bary_buf,
         )
 
 
@@ -382,7 +385,7 @@ class MeshRenderer(Renderer):
         normals = np.empty_like(world)
         image = np.empty((batch, camera.height, camera.width, 3), np.float32)
         coverage = np.empty((batch, camera.height, camera.width), np.float32)
-        depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width, batch)
+        depth_buf = np.empty((batch, camera.height, camera.width), np.float32)
         cx, cy = camera.center
         _render_batch_into(
             vertices,
@@ -418,7 +421,5 @@ class MeshRenderer(Renderer):
             image,
             coverage,
             depth_buf,
-            tri_buf,
-            bary_buf,
         )
         return (image, coverage, depth_buf) if with_depth else (image, coverage)
