@@ -332,7 +332,7 @@ def render_chunk(
         relit_original = background_relit and settings.background == "original"
         vertices = asset.vertices(weights, photographed)
         coarse = vertices[rendered_vertices]
-        marks_of_pose: dict[tuple, np.ndarray] = {}  # the grid repeats each pose per light
+        marks_of_pose: dict[tuple, dict] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
         normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
@@ -409,9 +409,10 @@ def render_chunk(
             if pose_key not in marks_of_pose:
                 marks = view_landmarks(asset, vertices, scene)
                 seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
-                marks_of_pose[pose_key] = marks, seen
-            marks, seen = marks_of_pose[pose_key]
-            row = label_row(name, asset, index, v, scene, marks, seen, applied, settings.seed)
+                marks_of_pose[pose_key] = pose_labels(marks, seen, scene.pose)
+            row = label_row(
+                name, asset, index, v, scene, marks_of_pose[pose_key], applied, settings.seed
+            )
             if "mask" in settings.outputs:
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
                 files[row["mask_file"]] = encode_image(to_uint8(alpha), ".png")
@@ -437,22 +438,34 @@ def expression_weights(asset: FaceAsset, view: View) -> dict[str, float]:
     return weights
 
 
+def pose_labels(marks: ViewLandmarks, seen: np.ndarray, pose: Pose) -> dict:
+    """The label columns of the images of one pose (and expression), made once for all of
+    its lights: the landmarks, which are seen, their model points, the face box and the
+    rotation."""
+    lo, hi = marks.xy.min(axis=0), marks.xy.max(axis=0)
+    return {
+        "landmarks": marks.xy.tolist(),
+        "landmarks_visible": seen.tolist(),
+        "landmarks_3d": marks.model.tolist(),
+        "face_box": [float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1])],
+        "rotation": rotation_matrix(pose.yaw, pose.pitch, pose.roll).tolist(),
+    }
+
+
 def label_row(
     name: str,
     asset: FaceAsset,
     index: int,
     v: View,
     scene: Scene,
-    marks: ViewLandmarks,
-    seen: np.ndarray,
+    of_pose: dict,
     applied: Applied,
     seed: int,
 ) -> dict:
     """The labels of one image (metadata.csv columns first, then the manifest's; their
-    types and units: writer.manifest_schema)."""
+    types and units: writer.manifest_schema); ``of_pose``: its pose's (:func:`pose_labels`)."""
     lighting = scene.lighting
     pose, camera = scene.pose, scene.camera
-    lo, hi = marks.xy.min(axis=0), marks.xy.max(axis=0)
     return {
         "file_name": name,
         "identity": asset.identity,
@@ -473,15 +486,15 @@ def label_row(
         "expression_weights": [
             {"key": k, "value": w} for k, w in expression_weights(asset, v).items()
         ],
-        "landmarks": marks.xy.tolist(),
-        "landmarks_visible": seen.tolist(),
-        "landmarks_3d": marks.model.tolist(),
-        "face_box": [float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1])],
+        "landmarks": of_pose["landmarks"],
+        "landmarks_visible": of_pose["landmarks_visible"],
+        "landmarks_3d": of_pose["landmarks_3d"],
+        "face_box": of_pose["face_box"],
         "camera_projection": camera.projection,
         "camera_focal": camera.focal,
         "camera_center": list(camera.center),
         "camera_distance": camera.distance,
-        "rotation": rotation_matrix(pose.yaw, pose.pitch, pose.roll).tolist(),
+        "rotation": of_pose["rotation"],
         "scale": list(pose.scale),
         "translation": list(pose.translation),
         "blur": applied.blur,
