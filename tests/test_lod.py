@@ -3,7 +3,7 @@
 import numpy as np
 
 from faceset.render import make_renderer
-from faceset.render.lod import cluster, texture_charts
+from faceset.render.lod import charts_of, cluster, texture_charts
 from faceset.scene import Camera, Lighting, Scene
 
 from .meshes import grid_plane
@@ -83,3 +83,19 @@ def test_a_closed_mouth_opens_without_stretched_triangles():
     assert gap_coverage(opened[naive.representatives], naive.triangles, naive.corner_uv) > 0.1
     assert gap_coverage(opened[aware.representatives], aware.triangles, aware.corner_uv) == 0.0
     assert len(aware.triangles) < len(triangles) / 4
+
+
+def test_charts_are_kept_by_content_and_found_again_for_another_mesh():
+    """charts_of: texture_charts of a mesh, found once for meshes of the same topology and UVs
+    (new arrays with the same content), and found anew when the UVs differ."""
+    vertices, triangles, uv = grid_plane(20.0, 21)
+    corner_uv = uv[triangles].copy()
+    first = charts_of(triangles, corner_uv)
+    assert np.array_equal(first, texture_charts(triangles, corner_uv))
+    assert charts_of(triangles.copy(), corner_uv.copy()) is first
+    split = corner_uv.copy()
+    right = vertices[triangles].mean(axis=1)[:, 0] > 0
+    split[right, :, 0] += 2.0  # the right half on an island of its own
+    charts = charts_of(triangles, split)
+    assert np.array_equal(charts, texture_charts(triangles, split))
+    assert len(set(first)) == 1 and len(set(charts)) == 2

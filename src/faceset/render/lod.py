@@ -16,6 +16,8 @@ Across a UV seam the geometry stays joined (no cracks) while each side keeps its
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +25,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 UV_DIGITS = 5  # corners whose UVs agree to this many decimals share a chart
+KEPT_CHARTS = 4  # meshes whose charts are kept (the fits of one model share theirs)
+_charts: OrderedDict[bytes, np.ndarray] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,21 @@ def texture_charts(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
     graph = coo_matrix((np.ones(3 * t), (owner, t + corner_id)), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     return labels[:t]
+
+
+def charts_of(triangles: np.ndarray, corner_uv: np.ndarray) -> np.ndarray:
+    """:func:`texture_charts`, kept for the last few meshes by their content: the faces of
+    one model (each fit's asset) share the topology and UVs, so their charts are found once."""
+    digest = hashlib.blake2b(np.ascontiguousarray(triangles).tobytes(), digest_size=16)
+    digest.update(np.ascontiguousarray(corner_uv).tobytes())
+    layout = (triangles.shape, triangles.dtype.str, corner_uv.shape, corner_uv.dtype.str)
+    key = digest.digest() + repr(layout).encode()
+    if key not in _charts:
+        _charts[key] = texture_charts(triangles, corner_uv)
+        while len(_charts) > KEPT_CHARTS:
+            _charts.popitem(last=False)
+    _charts.move_to_end(key)
+    return _charts[key]
 
 
 def cluster(
@@ -95,7 +114,7 @@ def cluster(
         & (coarse[:, 1] != coarse[:, 2])
         & (coarse[:, 0] != coarse[:, 2])
     )
-    charts = texture_charts(triangles, corner_uv)
+    charts = charts_of(triangles, corner_uv)
     # UV of each (cluster, chart): that of the fine corner nearest the representative (a mean
     # of UVs could fall between the islands of one chart, on texels nothing was painted on)
     corner_key = (coarse * (charts.max() + 1) + charts[:, None]).ravel()
