@@ -127,6 +127,7 @@ def prepare_assets(
     fit 0, textured and baked here, its key the given fit's digest instead of the spec's fit
     settings. ``steps(step, stage)`` hears of each fit's progress (progress.PhotoProgress)."""
     paths, photo_path, made = [], None, False
+    observation = None  # the chosen photo's box and landmarks: the same for every fit
     for fit in range(spec.data["fits"]):
         fit_dir = fit_folder(out, identity.name, fit)
         reused = given if fit == 0 else None
@@ -144,7 +145,7 @@ def prepare_assets(
         if todo != "current":
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            _fit_asset(
+            observation = _fit_asset(
                 model,
                 identity,
                 spec,
@@ -157,6 +158,7 @@ def prepare_assets(
                 refit=todo == "fit",
                 given=reused,
                 steps=steps,
+                observation=observation,
             )
             store.write_key(fit_dir, key)
             made = True
@@ -177,10 +179,13 @@ def _fit_asset(
     refit: bool = True,
     given: Path | None = None,
     steps=None,
-) -> None:
+    observation=None,
+):
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or read the fit folder
     ``given``, or, without ``refit``, the fit ``fit_dir`` holds) and write the fit, its texture
-    and its face asset into ``fit_dir``."""
+    and its face asset into ``fit_dir``. ``observation``: the photo's box and landmarks from
+    an earlier fit of it (they do not depend on the seed), else found here. Returns the
+    observation fitted (None when nothing was fitted), for the next fit of the photo."""
     from .. import reconstruct as rc
     from ..fitting import plausibility
     from ..progress import PhotoProgress
@@ -193,7 +198,9 @@ def _fit_asset(
         plausibility.enforce(result.observation.photo, result.fit, f"the fit in {given}")
     elif refit:
         progress.step("fitting")
-        result = rc.fit(_observe(photo_path, options), model, options, progress=progress.fit_step)
+        if observation is None:
+            observation = _observe(photo_path, options)
+        result = rc.fit(observation, model, options, progress=progress.fit_step)
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
         plausibility.enforce(
@@ -220,20 +227,21 @@ def _fit_asset(
     progress.close()
     if given is not None and refit:
         _note(f"{identity.name}: the fit in {given} textured and made a face asset", quiet)
-        return
+        return None
     if not refit:
         _note(
             f"{identity.name}: fit {fit} of {photo_path.name} reused, its face asset made "
             "again (another framing, blendshapes or asset format)",
             quiet,
         )
-        return
+        return None
     p = result.pose
     _note(
         f"{identity.name}: fitted {photo_path.name} (yaw {p.yaw:+.1f}, pitch {p.pitch:+.1f}, "
         f"NME {result.nme:.3f})",
         quiet,
     )
+    return observation
 
 
 def _given_fit(fit_dir, identities: list[Identity], model: MorphableModel) -> Path | None:
