@@ -29,7 +29,7 @@ def texel(texture, row, col, channel):
 
 @overload(texel, jit_options=KERNEL_OPTIONS)
 def _texel(texture, row, col, channel):
-    if isinstance(texture.dtype, types.Integer):
+    if texture.dtype == types.uint8:
         return lambda texture, row, col, channel: UINT8_VALUES[texture[row, col, channel]]
     return lambda texture, row, col, channel: texture[row, col, channel]
 
