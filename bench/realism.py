@@ -59,6 +59,20 @@ MIN_SIGMA = 1.5  # Lab units
 FRONTAL = 10.0  # degrees: "within 10 degrees of frontal" (yaw and pitch combined)
 TURNED = 20.0  # |yaw| from which the unseen cheek shows
 SEED = 27
+VIEW_FIGURES = (  # one value a view; "ears" is one a person (the texture's, not a view's)
+    "detected",
+    "nme",
+    "ratio",
+    "ratio_matched",
+    "ratio_frontal",
+    "skin",
+    "skin_turned",
+    "collar",
+    "glasses",
+    "ghost",
+    "backdrop",
+    "edge",
+)
 CHOSEN = "chosen.txt"  # beside a kept fit: the photo make chose
 
 
@@ -430,23 +444,7 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
         matched = identity.mean_distance(photo_at_scale(folder / source, scale))
         fit_json = dataset.fit(name)
         glasses = bool(((fit_json.get("fidelity") or {}).get("glasses") or {}).get("detected"))
-        per = {
-            k: []
-            for k in (
-                "detected",
-                "nme",
-                "ratio",
-                "ratio_matched",
-                "ratio_frontal",
-                "skin",
-                "skin_turned",
-                "collar",
-                "glasses",
-                "ghost",
-                "backdrop",
-                "edge",
-            )
-        }
+        per = {k: [] for k in VIEW_FIGURES}
         frame = (asset.original_at(DEFAULTS["size"]) * 255).round().astype(np.uint8)
         room = None  # the photo's frame where no person is (MediaPipe), for the backdrop
         if selfie is not None:
@@ -558,21 +556,7 @@ def _line(name: str, per: dict) -> str:
 
 def summary(persons: dict) -> dict:
     """Over all images, and mean +- standard deviation of the per-person means."""
-    keys = (
-        "detected",
-        "nme",
-        "ratio",
-        "ratio_matched",
-        "ratio_frontal",
-        "skin",
-        "skin_turned",
-        "collar",
-        "glasses",
-        "ears",
-        "ghost",
-        "backdrop",
-        "edge",
-    )
+    keys = (*VIEW_FIGURES, "ears")
     out = {}
     for k in keys:
         pooled = [v for p in persons.values() for v in p[k]]
