@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from faceset.scene import DirectionalLight, Pose
-from faceset.validate.pose_estimator import Sample, features, held_out_mae
+from faceset.validate.pose_estimator import (
+    Sample,
+    bias_by_yaw,
+    features,
+    held_out_errors,
+    held_out_mae,
+)
 
 from .synthetic_faces import synthetic_photo
 
@@ -52,3 +58,18 @@ def test_the_crop_follows_the_landmarks(synthetic):
     there = features(moved, photo.landmarks + [-9, 6])
     other = features(photo.image, photo.landmarks + [-9, 6])
     assert np.abs(here - there).mean() < 0.2 * np.abs(here - other).mean()
+
+
+def test_a_set_labelled_past_its_faces_turn_reads_the_photos_as_less_turned(rendered):
+    """Faces labelled with twice the yaw they were rendered at (a set whose turned faces turn
+    less than their labels): its estimator reads the true-labelled faces as more turned, so
+    bias_by_yaw is positive at positive yaws and negative at negative ones, while the
+    true-labelled set's is small; and the signed errors give held_out_mae's figure."""
+    doubled = [Sample(s.identity, 2 * s.yaw, s.x) for s in rendered]
+    errors = held_out_errors({"R": rendered, "doubled": doubled}, rendered)
+    bias = {name: bias_by_yaw(e) for name, e in errors.items()}
+    assert list(bias["R"]) == [f"{y:g}" for y in YAWS]
+    assert bias["doubled"]["30"] > 15 and bias["doubled"]["-30"] < -15, bias["doubled"]
+    assert max(abs(bias["R"][k]) for k in ("-30", "30")) < 8, bias["R"]
+    mae = held_out_mae({"R": rendered}, rendered)["R"]
+    assert mae == pytest.approx(np.mean([abs(e) for _, e in errors["R"]]))

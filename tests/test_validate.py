@@ -227,6 +227,7 @@ def test_the_experiment_end_to_end(drawn):
         pose = draw["pose_estimator"]
         assert pose["samples"] == {"R": 8, "S": 2 * 3 * (1 + JITTER)}
         assert set(pose["mae"]) == {"R", "S", "S+R"}
+        assert set(pose["bias_by_yaw"]["S"]) == {"-20", "20", "40", "0"}  # the test yaws
     assert results["halves"] == {}  # two identities: no half of two
     labels = out / "draw0/synthetic/controlled/images/metadata.csv"
     with open(labels) as fh:
@@ -241,7 +242,7 @@ def test_the_experiment_end_to_end(drawn):
     assert "mean ± spread of 3 draws" in text and '`lights.specular`: `"fitted"` (--spec)' in text
     assert "How the real images' landmarks were found" in text
     assert "real test photos within 0.6 of the input" in text
-    assert "head-pose estimator" in text
+    assert "head-pose estimator" in text and "Mean signed error" in text
     software = results["software"]
     assert software["numpy"] == np.__version__ and software["faceset"] == faceset.__version__
     assert f"numpy {np.__version__}" in text

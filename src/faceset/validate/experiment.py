@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from ..dataset.make import make_dataset
 from ..dataset.reader import FITS_FOLDER, open_dataset
-from ..dataset.spec import DEFAULTS, DatasetSpec
+from ..dataset.spec import AUTO, DEFAULTS, DatasetSpec
 from ..errors import FacesetError, ParameterError
 from ..image.io import read_image
 from ..image.landmarks import FORMATS as LANDMARK_FORMATS
@@ -305,9 +305,9 @@ def experiment_rendering(
     if factor == "light":
         base["poses"] = {**(base.get("poses") or {}), "relative": True}
         fit = dict(base.get("fit") or DEFAULTS["fit"])
-        if lights.get("ambient_share") is None and ambient is not None:
+        if lights.get("ambient_share", AUTO) in (None, AUTO) and ambient is not None:
             lights["ambient_share"] = ambient["share"]
-        if ambient is not None and lights.get("ambient_share") is not None:
+        if ambient is not None and lights.get("ambient_share", AUTO) not in (None, AUTO):
             fit.setdefault("ambient_share", lights["ambient_share"])
         if input_light is not None:
             fit.setdefault("light_direction", [float(a) for a in input_light])
@@ -622,6 +622,12 @@ def summarise(draws: list[dict]) -> dict:
             for d in draws
         ]
         out["pose_estimator"] = {k: mean_spread([m[k] for m in maes]) for k in maes[0]}
+        if all("bias_by_yaw" in d["pose_estimator"] for d in draws):
+            biases = [d["pose_estimator"]["bias_by_yaw"] for d in draws]
+            out["pose_estimator_bias"] = {
+                name: {y: mean_spread([b[name][y] for b in biases]) for y in biases[0][name]}
+                for name in biases[0]
+            }
     return out
 
 

@@ -86,11 +86,12 @@ def train(samples: Sequence[Sample]) -> RidgeEstimator:
     return RidgeEstimator(mean, scale, w, float(y.mean()))
 
 
-def held_out_mae(train_sets: dict[str, list[Sample]], tests: list[Sample]) -> dict:
-    """Per training set, the mean absolute yaw error on ``tests`` of the estimator trained on
-    that set's samples of the *other* identities (leave one identity out: each identity's
-    real photos are predicted by an estimator that never saw the identity), and the errors
-    per test sample."""
+def held_out_errors(
+    train_sets: dict[str, list[Sample]], tests: list[Sample]
+) -> dict[str, list[tuple[float, float]]]:
+    """Per training set, (labelled yaw, predicted - labelled yaw) of every test sample, each
+    identity's real photos predicted by the estimator trained on that set's samples of the
+    *other* identities (leave one identity out: it never saw the identity)."""
     out = {}
     identities = sorted({t.identity for t in tests})
     for name, samples in train_sets.items():
@@ -101,9 +102,29 @@ def held_out_mae(train_sets: dict[str, list[Sample]], tests: list[Sample]) -> di
             if not others or not own:
                 continue
             predicted = train(others).predict(np.stack([t.x for t in own]))
-            errors += [abs(float(p) - t.yaw) for p, t in zip(predicted, own, strict=True)]
-        out[name] = float(np.mean(errors)) if errors else float("nan")
+            errors += [(t.yaw, float(p) - t.yaw) for p, t in zip(predicted, own, strict=True)]
+        out[name] = errors
     return out
+
+
+def held_out_mae(train_sets: dict[str, list[Sample]], tests: list[Sample]) -> dict:
+    """Per training set, the mean absolute yaw error on ``tests`` (:func:`held_out_errors`)."""
+    return {name: _mae(e) for name, e in held_out_errors(train_sets, tests).items()}
+
+
+def _mae(errors: list[tuple[float, float]]) -> float:
+    return float(np.mean([abs(e) for _, e in errors])) if errors else float("nan")
+
+
+def bias_by_yaw(errors: list[tuple[float, float]]) -> dict[str, float]:
+    """The mean signed error per labelled yaw ({yaw: mean(predicted - labelled)}): an
+    estimator that reads the test photos as less turned than their labels (a training set
+    whose turned faces differ from the photos') shows negative values at positive yaws and
+    positive ones at negative yaws."""
+    by_yaw: dict[float, list[float]] = {}
+    for yaw, e in errors:
+        by_yaw.setdefault(yaw, []).append(e)
+    return {f"{y:g}": float(np.mean(v)) for y, v in sorted(by_yaw.items())}
 
 
 def real_samples(splits: dict, real: dict) -> list[Sample]:
@@ -137,13 +158,15 @@ def synthetic_samples(folder: Path, identities) -> list[Sample]:
 
 def downstream_pose(splits: dict, real: dict, synthetic: Path, quiet: bool = True) -> dict:
     """The estimator's held-out yaw MAE (degrees) trained on R, S and S+R
-    (:func:`held_out_mae`), the test photos every identity's real photos, and the ratio
-    MAE(S) / MAE(R) (the target: at most 1.1)."""
+    (:func:`held_out_errors`), the test photos every identity's real photos, the ratio
+    MAE(S) / MAE(R) (the target: at most 1.1) and each set's :func:`bias_by_yaw`."""
     r = real_samples(splits, real)
     s = synthetic_samples(synthetic, set(splits))
-    mae = held_out_mae({"R": r, "S": s, "S+R": s + r}, r)
+    errors = held_out_errors({"R": r, "S": s, "S+R": s + r}, r)
+    mae = {name: _mae(e) for name, e in errors.items()}
     return {
         "mae": mae,
         "ratio_s_over_r": mae["S"] / mae["R"] if mae["R"] > 0 else float("nan"),
+        "bias_by_yaw": {name: bias_by_yaw(e) for name, e in errors.items()},
         "samples": {"R": len(r), "S": len(s)},
     }

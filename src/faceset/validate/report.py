@@ -224,6 +224,21 @@ def _pose_estimator_lines(results: dict) -> list[str]:
     for k in ("R", "S", "S+R"):
         lines.append(f"| {k} | {pose[k][0]:.2f} ± {pose[k][1]:.2f} |")
     lines += [f"| MAE(S) / MAE(R) | {pose['S/R'][0]:.3f} ± {pose['S/R'][1]:.3f} |", ""]
+    bias = results["summary"].get("pose_estimator_bias")
+    if bias:
+        yaws = list(bias["R"])
+        lines += [
+            "Mean signed error (predicted - labelled yaw, degrees) by the test photos' "
+            "labelled yaw: a set whose turned faces differ from the photos' reads them as "
+            "less turned (negative at positive yaws, positive at negative ones).",
+            "",
+            "| training set | " + " | ".join(yaws) + " |",
+            "|---|" + "---|" * len(yaws),
+        ]
+        for k in bias:
+            cells = [f"{bias[k][y][0]:+.1f} ± {bias[k][y][1]:.1f}" for y in yaws]
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
+        lines.append("")
     return lines
 
 
