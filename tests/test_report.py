@@ -137,7 +137,10 @@ def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(syntheti
     photo, result = small_fit
     maps = extract_texture(photo, synthetic, result.vertices, result.scene, size=128)
     base = photo.astype(np.float32) / 255.0
-    got = rerender(synthetic, result.vertices, result.scene, maps, base)
+    window, drawn = rerender(synthetic, result.vertices, result.scene, maps, base)
+    got = base.copy()
+    got[window.y0 : window.y1, window.x0 : window.x1] = drawn
+    assert drawn.shape[0] * drawn.shape[1] < 0.5 * base.shape[0] * base.shape[1]  # a window
     whole = make_renderer(synthetic.surfaces().triangles, maps.texels.corner_uv).render(
         result.vertices[synthetic.surface_indices()],
         result.scene.replace(lighting=maps.lighting),
@@ -148,6 +151,39 @@ def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(syntheti
     assert got.shape == whole.image.shape
     assert np.abs(got - base).max() > 0.1  # the face is drawn
     assert np.abs(got - whole.image).max() < 1e-4
+
+
+def test_psnr_in_a_mask_is_exactly_that_of_the_whole_difference():
+    """Only the mask's pixels are converted: the same float64 value, bit for bit, as the mean
+    over the mask of the whole image's squared difference."""
+    rng = np.random.default_rng(5)
+    a = rng.random((90, 110, 3)).astype(np.float32)
+    b = np.clip(a + rng.normal(0, 0.05, a.shape), 0, 1).astype(np.float32)
+    mask = rng.random(a.shape[:2]) < 0.3
+    whole = ((a.astype(np.float64) - b.astype(np.float64)) ** 2).mean(axis=2)[mask].mean()
+    assert psnr(a, b, mask) == float(10.0 * np.log10(1.0 / whole))
+    grey = ((a[..., 0].astype(np.float64) - b[..., 0]) ** 2)[mask].mean()
+    assert psnr(a[..., 0], b[..., 0], mask) == float(10.0 * np.log10(1.0 / grey))
+
+
+def test_fidelity_compares_the_window_as_over_the_whole_photo(synthetic, small_fit):
+    """fidelity's PSNR and SSIM on the part of the photo around the re-render and the mask
+    are those of the whole re-rendered photo."""
+    from faceset.image.face_mask import face_mask
+    from faceset.image.quality import ssim
+    from faceset.texture.extract import extract_texture
+    from faceset.texture.fidelity import fidelity, rerender
+
+    photo, result = small_fit
+    maps = extract_texture(photo, synthetic, result.vertices, result.scene, size=128)
+    got = fidelity(photo, synthetic, result.vertices, result.scene, maps, result.landmarks)
+    base = photo.astype(np.float32) / 255.0
+    window, drawn = rerender(synthetic, result.vertices, result.scene, maps, photo)
+    whole = base.copy()
+    whole[window.y0 : window.y1, window.x0 : window.x1] = drawn
+    mask = face_mask(result.landmarks, photo.shape[:2])
+    assert got["psnr"] == psnr(whole, base, mask) < 60
+    assert got["ssim"] == ssim(whole, base, mask) < 1
 
 
 def test_ssim_in_a_mask_is_that_of_the_whole_image():

@@ -18,11 +18,16 @@ WINDOW_RADIUS = 5  # px: the 11 x 11 Gaussian window's
 
 
 def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
-    """PSNR in dB of two float images in [0, 1] over ``mask`` (all pixels by default)."""
+    """PSNR in dB of two float images in [0, 1] over ``mask`` (all pixels by default); only
+    the mask's pixels are converted to float64."""
+    a, b = np.asarray(a), np.asarray(b)
+    colour = a.ndim == 3
+    if mask is not None:
+        a, b = a[mask], b[mask]
     diff = (np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2
-    if diff.ndim == 3:
-        diff = diff.mean(axis=2)
-    mse = diff[mask].mean() if mask is not None else diff.mean()
+    if colour:
+        diff = diff.mean(axis=-1)
+    mse = diff.mean()
     return float(10.0 * np.log10(1.0 / max(mse, 1e-12)))
 
 

@@ -13,7 +13,7 @@ from ..image.face_mask import face_mask
 from ..image.identity import descriptor_distance, face_descriptor
 from ..image.io import to_uint8
 from ..image.landmarks import predict_landmarks
-from ..image.quality import psnr, ssim
+from ..image.quality import WINDOW_RADIUS, psnr, ssim
 from ..model.morphable import MorphableModel
 from ..render import make_renderer
 from ..scene import Scene
@@ -25,10 +25,11 @@ DETECT_MARGIN = 0.25  # of the head's extent: the window the re-render's face is
 
 def rerender(
     model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture, photo: np.ndarray
-) -> np.ndarray:
+) -> tuple[ImageWindow, np.ndarray]:
     """The albedo-textured face under the fitted scene (with the texture's light scale),
-    composited over the photo. Only the window of the photo that the face covers is rendered
-    (its camera's principal point moved to the window); the rest is the photo."""
+    composited over the photo (RGB uint8 or float in [0, 1]), in the window of the photo that
+    the face covers (its camera's principal point moved to the window; outside it the
+    re-render is the photo): the window and its float32 image."""
     surfaces = model.surfaces()
     window = _head_window(model, vertices, scene, photo.shape[:2], 0.0)
     out = make_renderer(surfaces.triangles, maps.texels.corner_uv).render(
@@ -36,11 +37,14 @@ def rerender(
         scene.replace(lighting=maps.lighting, camera=window.camera(scene.camera)),
         texture=maps.albedo,
         supersample=2,
-        background=window.photo(photo),
+        background=_as_float(window.photo(photo)),
     )
-    image = np.array(photo, dtype=out.image.dtype)
-    image[window.y0 : window.y1, window.x0 : window.x1] = out.image
-    return image
+    return window, out.image
+
+
+def _as_float(image: np.ndarray) -> np.ndarray:
+    """An RGB image as float32 in [0, 1] (uint8 / 255; a float image as it is)."""
+    return image.astype(np.float32) / 255.0 if image.dtype == np.uint8 else image
 
 
 def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWindow:
@@ -49,6 +53,18 @@ def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWin
     xy = view(vertices[model.surface_indices()], scene.pose, scene.camera).xy
     extent = float(np.nanmax(np.ptp(xy, axis=0))) if len(xy) else 0.0
     return ImageWindow.around(xy, shape, max(RENDER_MARGIN, int(margin_share * extent)))
+
+
+def _compared_box(window: ImageWindow, mask: np.ndarray) -> tuple[int, int, int, int]:
+    """(y0, x0, y1, x1): the box of the photo holding ``window`` and the pixels of ``mask``
+    with SSIM's window radius around them (image/quality.py), within the photo."""
+    y0, x0, y1, x1 = window.y0, window.x0, window.y1, window.x1
+    if mask.any():
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        y0, x0 = min(y0, rows[0] - WINDOW_RADIUS), min(x0, cols[0] - WINDOW_RADIUS)
+        y1, x1 = max(y1, rows[-1] + WINDOW_RADIUS + 1), max(x1, cols[-1] + WINDOW_RADIUS + 1)
+    height, width = mask.shape
+    return max(0, y0), max(0, x0), min(height, y1), min(width, x1)
 
 
 def _rerendered_landmarks(image8, model, vertices, scene) -> np.ndarray | None:
@@ -79,22 +95,31 @@ def fidelity(
     Where glasses were found, their frame's pixels are left out of the PSNR and SSIM mask (the
     texture keeps them off the skin on purpose); the identity distance sees the whole face, so
     it counts what removing the frame costs, and ``glasses`` records the detection."""
-    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
-    image = rerender(model, vertices, scene, maps, photo)
+    window, drawn = rerender(model, vertices, scene, maps, photo)
     mask = face_mask(landmarks, photo.shape[:2])
     frames = maps.glasses
     if frames is not None and frames.detected:
         mask = mask & ~frames.mask
-    photo8, image8 = to_uint8(photo), to_uint8(image)
+    photo8 = to_uint8(photo)
+    image8 = photo8.copy()
+    image8[window.y0 : window.y1, window.x0 : window.x1] = to_uint8(drawn)
     render_landmarks = _rerendered_landmarks(image8, model, vertices, scene)
     if render_landmarks is None:
         render_landmarks = landmarks
     identity = descriptor_distance(
         face_descriptor(photo8, landmarks), face_descriptor(image8, render_landmarks)
     )
+    # the PSNR and SSIM on the part of the photo that holds the re-rendered window and the
+    # mask with SSIM's window around it (outside, the re-render is the photo): the same values
+    # as over the whole photo, without its float copies
+    y0, x0, y1, x1 = _compared_box(window, mask)
+    seen = _as_float(photo[y0:y1, x0:x1])
+    image = np.array(seen, dtype=drawn.dtype)
+    image[window.y0 - y0 : window.y1 - y0, window.x0 - x0 : window.x1 - x0] = drawn
+    part = mask[y0:y1, x0:x1]
     out = {
-        "psnr": psnr(image, photo, mask),
-        "ssim": ssim(image, photo, mask),
+        "psnr": psnr(image, seen, part),
+        "ssim": ssim(image, seen, part),
         "identity_distance": identity,
         "mask_pixels": int(mask.sum()),
     }
