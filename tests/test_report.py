@@ -129,14 +129,24 @@ def test_obj_writer_writes_the_row_by_row_text(tmp_path, synthetic, textured):
     assert np.array_equal(mesh.polygons[:, :3], synthetic.triangles)  # (padded to quads)
 
 
-def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(synthetic, small_fit):
+@pytest.mark.parametrize("bands", [1, 7])
+def test_fidelity_rerender_of_the_face_window_is_the_whole_photo_render(
+    synthetic, small_fit, monkeypatch, bands
+):
+    """The re-render of the face's window, in one band or in several, is the render of the
+    whole photo."""
     from faceset.render import make_renderer
+    from faceset.texture import fidelity
     from faceset.texture.extract import extract_texture
     from faceset.texture.fidelity import rerender
 
     photo, result = small_fit
     maps = extract_texture(photo, synthetic, result.vertices, result.scene, size=128)
     base = photo.astype(np.float32) / 255.0
+    if bands > 1:
+        window, _ = rerender(synthetic, result.vertices, result.scene, maps, base)
+        width, height = window.x1 - window.x0, window.y1 - window.y0
+        monkeypatch.setattr(fidelity, "BAND_PIXELS", width * -(-height // bands))
     window, drawn = rerender(synthetic, result.vertices, result.scene, maps, base)
     got = base.copy()
     got[window.y0 : window.y1, window.x0 : window.x1] = drawn

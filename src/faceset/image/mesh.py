@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import FacesetError
 from ..native_stderr import quiet_native_stderr
+from ..released_import import import_released
 from .box import FaceBox
 
 __all__ = ["MediaPipeLandmarker", "available", "face_meshes", "ibug_points", "mesh_landmarks"]
@@ -131,7 +132,7 @@ def available() -> bool:
 def _graph_path() -> str:
     try:
         with quiet_native_stderr():
-            from mediapipe.python.solutions import face_mesh
+            face_mesh = import_released("mediapipe.python.solutions.face_mesh")
     except ImportError as exc:
         raise FacesetError(
             f"--landmarker mediapipe needs mediapipe {MEDIAPIPE_VERSION} ({exc}): {INSTALL_HINT}"

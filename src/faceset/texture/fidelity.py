@@ -20,6 +20,7 @@ from ..scene import Scene
 from .extract import FaceTexture
 
 RENDER_MARGIN = 2  # px around the projected vertices: the re-rendered window holds every edge
+BAND_PIXELS = 1 << 19  # photo pixels of one band of the re-render (four samples each)
 DETECT_MARGIN = 0.25  # of the head's extent: the window the re-render's face is detected in
 
 
@@ -28,18 +29,28 @@ def rerender(
 ) -> tuple[ImageWindow, np.ndarray]:
     """The albedo-textured face under the fitted scene (with the texture's light scale),
     composited over the photo (RGB uint8 or float in [0, 1]), in the window of the photo that
-    the face covers (its camera's principal point moved to the window; outside it the
-    re-render is the photo): the window and its float32 image."""
+    the face covers (outside it the re-render is the photo): the window and its float32
+    image. The window is drawn in bands of at most ``BAND_PIXELS`` pixels, each by a camera
+    whose principal point is moved to the band, so that the supersampled buffers stay small
+    whatever the photo's size (each pixel is drawn from its own samples alone: the same
+    pixels as one render of the window)."""
     surfaces = model.surfaces()
     window = _head_window(model, vertices, scene, photo.shape[:2], 0.0)
-    out = make_renderer(surfaces.triangles, maps.texels.corner_uv).render(
-        vertices[model.surface_indices()],
-        scene.replace(lighting=maps.lighting, camera=window.camera(scene.camera)),
-        texture=maps.albedo,
-        supersample=2,
-        background=_as_float(window.photo(photo)),
-    )
-    return window, out.image
+    renderer = make_renderer(surfaces.triangles, maps.texels.corner_uv)
+    posed = vertices[model.surface_indices()]
+    image = np.empty((window.y1 - window.y0, window.x1 - window.x0, 3), np.float32)
+    rows = max(1, BAND_PIXELS // (window.x1 - window.x0))
+    for y0 in range(window.y0, window.y1, rows):
+        band = ImageWindow(window.x0, y0, window.x1, min(window.y1, y0 + rows), 1.0)
+        out = renderer.render(
+            posed,
+            scene.replace(lighting=maps.lighting, camera=band.camera(scene.camera)),
+            texture=maps.albedo,
+            supersample=2,
+            background=_as_float(band.photo(photo)),
+        )
+        image[band.y0 - window.y0 : band.y1 - window.y0] = out.image
+    return window, image
 
 
 def _as_float(image: np.ndarray) -> np.ndarray:

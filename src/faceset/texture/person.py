@@ -19,6 +19,7 @@ import importlib.util
 import numpy as np
 
 from ..native_stderr import quiet_native_stderr
+from ..released_import import import_released
 
 NETWORK = "mediapipe-selfie"
 FALLBACK = "colour"  # the GrabCut colour model alone
@@ -37,8 +38,7 @@ def _segmenter():
         return None
     try:
         with quiet_native_stderr():
-            from mediapipe.python.solutions import selfie_segmentation
-
+            selfie_segmentation = import_released("mediapipe.python.solutions.selfie_segmentation")
             segmenter = selfie_segmentation.SelfieSegmentation(model_selection=0)
     except (ImportError, RuntimeError, FileNotFoundError, AttributeError):
         return None
