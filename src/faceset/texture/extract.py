@@ -202,17 +202,18 @@ def extract_texture(
     """
     if method not in METHODS:
         raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
+    photo8 = to_uint8(photo)  # a uint8 photo as it is (the float one rounds back to it)
     photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
     atlas = prepared_atlas(model, size)
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
     raster = make_renderer(surfaces.triangles).render(verts, scene).raster
-    region, segmentation = None, None
+    region, segmentation, person = None, None, None
     if segment and landmarks is not None:
         marks = np.asarray(landmarks, float)
-        person = trusted_person(person_probability(to_uint8(photo)), marks)
+        person = trusted_person(person_probability(photo8), marks)
         segmentation = FALLBACK if person is None else NETWORK
-        region = head_region(to_uint8(photo), marks, raster.mask, person)
+        region = head_region(photo8, marks, raster.mask, person)
     frames = None
     if glasses and landmarks is not None:
         frames = find_glasses(photo, np.asarray(landmarks, float))
@@ -225,6 +226,7 @@ def extract_texture(
         colour_seen, weight = _mls_colour(
             photo, surfaces, texels, keep, landmarks, landmark_vertices
         )
+    del photo, photo8, raster, region, person  # photo-sized: the rest is in texture space
     covered = texels.covered
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
     albedo_seen = np.zeros_like(colour_seen)
