@@ -27,7 +27,7 @@ from ..fitting.silhouette import Segmentation
 from ..image.observation import Observation
 from ..model.morphable import MorphableModel
 from ..scene import Pose, Scene
-from . import store
+from . import store, texture_photo
 from .observe import observe, read_photo
 
 __all__ = [
@@ -149,23 +149,32 @@ def texture(
     glasses: bool = True,
 ) -> Reconstruction:
     """The reconstruction with its texture maps (texture/extract.py: the photo sampled on
-    the fitted mesh, de-lit, completed); ``method`` "projection" or "mls"; without
-    ``glasses`` a frame of glasses in the photo is not looked for."""
-    from ..texture.extract import extract_texture
+    the fitted mesh, de-lit, completed), sampled from the photo shrunk to the resolution the
+    atlas holds (texture_photo.py); ``method`` "projection" or "mls"; without ``glasses`` a
+    frame of glasses in the photo is not looked for."""
+    from ..texture.extract import extract_texture, prepared_atlas
 
-    result = reconstruction.fit
+    result, model = reconstruction.fit, reconstruction.model
+    photo = reconstruction.observation.photo
+    texels = prepared_atlas(model, size).texels
+    density = texture_photo.pixels_per_texel(
+        model, result.vertices, result.scene, texels.corner_uv, texels.shape
+    )
+    factor = texture_photo.texture_factor(density)
+    copy, scene, landmarks = texture_photo.shrunk(photo, result.scene, result.landmarks, factor)
     maps = extract_texture(
-        reconstruction.observation.photo,
-        reconstruction.model,
+        copy,
+        model,
         result.vertices,
-        result.scene,
-        landmarks=result.landmarks,
+        scene,
+        landmarks=landmarks,
         landmark_vertices=result.landmark_vertices,
         size=size,
         method=method,
         glasses=glasses,
     )
-    return replace(reconstruction, texture=maps)
+    frames = texture_photo.glasses_in_photo(maps.glasses, factor, photo.shape[:2])
+    return replace(reconstruction, texture=replace(maps, glasses=frames))
 
 
 def glasses_note(reconstruction: Reconstruction, photo_name: str, worn: bool | None = None):
