@@ -8,12 +8,12 @@ import numpy as np
 
 from ..geometry.projection import view
 from ..geometry.window import ImageWindow
-from ..image.detect import NoFaceError, find_face
+from ..image.detect import NoFaceError
 from ..image.face_mask import face_mask
 from ..image.identity import descriptor_distance, face_descriptor
 from ..image.io import to_uint8
-from ..image.landmarks import predict_landmarks
 from ..image.quality import WINDOW_RADIUS, psnr, ssim
+from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
 from ..render import make_renderer
 from ..scene import Scene
@@ -80,15 +80,15 @@ def _compared_box(window: ImageWindow, mask: np.ndarray) -> tuple[int, int, int,
 
 def _rerendered_landmarks(image8, model, vertices, scene) -> np.ndarray | None:
     """dlib's landmarks of the re-rendered face, detected in the window around the head (not
-    in the whole photo: faster, and never another face of the photo); None when none is
-    found."""
+    in the whole photo: faster, and never another face of the photo) on its working copy and
+    marked at full resolution (image/working.py); None when none is found."""
     window = _head_window(model, vertices, scene, image8.shape[:2], DETECT_MARGIN)
     crop = np.ascontiguousarray(image8[window.y0 : window.y1, window.x0 : window.x1])
     try:
-        found = predict_landmarks(crop, find_face(crop).box)
+        found = landmarks_working(crop, find_face_working(crop).box)
     except NoFaceError:
         return None
-    return found + (window.x0, window.y0)
+    return None if found is None else found + (window.x0, window.y0)
 
 
 def fidelity(
