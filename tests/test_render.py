@@ -250,6 +250,22 @@ def test_back_face_culling_hides_the_inside(backend):
 
 
 @EVERY_BACKEND
+@pytest.mark.parametrize("projection", ["weak_perspective", "perspective"])
+def test_the_raster_alone_is_the_renders(synthetic, backend, projection):
+    """Renderer.raster: the buffers of a render (the same culling), without its shading."""
+    surfaces = synthetic.surfaces()
+    renderer = make_renderer(surfaces.triangles, backend=backend)
+    camera = Camera(width=160, height=120, focal=600.0, projection=projection)
+    scene = Scene(camera=camera, pose=Pose(yaw=35, pitch=-10))
+    want = renderer.render(surfaces.mean, scene).raster
+    got = renderer.raster(surfaces.mean, scene)
+    assert 0.2 < want.mask.mean() < 0.9
+    assert np.array_equal(got.depth, want.depth) and np.array_equal(got.triangle, want.triangle)
+    # a render leaves the barycentrics of uncovered pixels unset
+    assert np.array_equal(got.barycentric[want.mask], want.barycentric[want.mask])
+
+
+@EVERY_BACKEND
 def test_batch_equals_single(synthetic, backend):
     model = synthetic
     renderer = make_renderer(model.triangles, model.corner_uv, backend=backend)

@@ -38,7 +38,7 @@ from ..geometry.normals import vertex_normals
 from ..geometry.projection import Projected, view
 from ..scene import Camera, Scene
 from .composite import downsample, over
-from .raster import Raster
+from .raster import Raster, rasterize
 
 DEFAULT_ALBEDO = (0.75, 0.75, 0.75)  # the neutral grey of a mesh without colours or texture
 DEFAULT_BACKEND = "numba"
@@ -165,6 +165,23 @@ class Renderer(ABC):
         if background is not None:
             image = over(image, alpha, background)
         return Rendering(image=image, alpha=alpha, raster=drawing.raster, projected=projected)
+
+    def raster(self, vertices: np.ndarray, scene: Scene) -> Raster:
+        """The raster buffers alone (depth, triangle id, barycentrics) of model-space
+        vertices (N, 3) under the scene's pose and camera: ``render(vertices, scene).raster``
+        without shading a pixel (the same triangles culled, the same buffers)."""
+        camera = scene.camera
+        projected = view(vertices, scene.pose, camera)
+        return rasterize(
+            projected.xy,
+            projected.depth,
+            self.triangles,
+            camera.height,
+            camera.width,
+            perspective=camera.projection == "perspective",
+            cull_back=self.cull_back,
+            occluders=self.occluders,
+        )
 
     @abstractmethod
     def draw(self, vertices: np.ndarray, scene: Scene, albedo: Albedo) -> Drawing:

@@ -207,7 +207,7 @@ def extract_texture(
     atlas = prepared_atlas(model, size)
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
-    raster = make_renderer(surfaces.triangles).render(verts, scene).raster
+    raster = make_renderer(surfaces.triangles).raster(verts, scene)
     region, segmentation, person = None, None, None
     if segment and landmarks is not None:
         marks = np.asarray(landmarks, float)
