@@ -208,12 +208,13 @@ def extract_texture(
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]
     raster = make_renderer(surfaces.triangles).raster(verts, scene)
-    region, segmentation, person = None, None, None
+    region, segmentation = None, None
     if segment and landmarks is not None:
         marks = np.asarray(landmarks, float)
         person = trusted_person(person_probability(photo8), marks)
         segmentation = FALLBACK if person is None else NETWORK
         region = head_region(photo8, marks, raster.mask, person)
+        del person  # photo-sized, done with
     frames = None
     if glasses and landmarks is not None:
         frames = find_glasses(photo, np.asarray(landmarks, float))
@@ -226,7 +227,7 @@ def extract_texture(
         colour_seen, weight = _mls_colour(
             photo, surfaces, texels, keep, landmarks, landmark_vertices
         )
-    del photo, photo8, raster, region, person  # photo-sized: the rest is in texture space
+    del photo, photo8, raster, region  # photo-sized: the rest is in texture space
     covered = texels.covered
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
     albedo_seen = np.zeros_like(colour_seen)
