@@ -63,7 +63,7 @@ def test_the_density_scales_with_the_camera(synthetic):
     # a photo no denser than PIXELS_PER_TEXEL is used as it is
     assert texture_photo.texture_factor(texture_photo.PIXELS_PER_TEXEL * 1.99) == 1
     assert texture_photo.texture_factor(texture_photo.PIXELS_PER_TEXEL * 2.0) == 2
-    assert texture_photo.texture_factor(0.0) == 1
+    assert texture_photo.texture_factor(0.0) == texture_photo.texture_factor(np.nan) == 1
 
 
 def test_the_copy_is_the_block_mean_seen_by_the_copys_camera(synthetic, photo):

@@ -71,7 +71,10 @@ def _signed_area(corners: np.ndarray) -> np.ndarray:
 
 def texture_factor(density: float) -> int:
     """The whole factor k the photo is shrunk by for a texel ``density`` (photo pixels a
-    texel): the largest that keeps ``PIXELS_PER_TEXEL``, at least 1."""
+    texel): the largest that keeps ``PIXELS_PER_TEXEL``, at least 1 (also for a density that
+    is not a finite number)."""
+    if not np.isfinite(density):
+        return 1
     return max(1, int(np.floor(density / PIXELS_PER_TEXEL)))
 
 
