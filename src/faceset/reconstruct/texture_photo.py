@@ -5,19 +5,19 @@ A texel of the atlas covers sqrt(P / A) photo pixels across on a triangle of the
 with P the triangle's photo area (pixels^2) and A its atlas area (texels^2); the density of
 the photo is its median over the triangles facing the camera, weighted by P (where most of
 the photo's face pixels are: the face and head, not the eyeballs' or teeth's tiles, which the
-atlas lays out larger than the photo shows them). Where the photo holds more than
-``PIXELS_PER_TEXEL`` pixels a texel, its detail finer
-than a texel is lost to the texture anyway (each texel takes one bicubic sample), while every
+atlas lays out larger than the photo shows them). Each texel takes one bicubic sample of
+the photo, so detail much finer than a texel reaches the texture only as aliasing, while every
 photo-sized array of the texture step (the float photo, the z-buffer, triangle ids and
 barycentrics, the person and head masks) grows with the photo's pixels. So the texture is
 sampled from the photo box-averaged by
 
     k = max(1, floor(density / PIXELS_PER_TEXEL))
 
-(each k x k block of pixels one pixel of the copy: the mean the texel's footprint would see,
-not an aliased point sample), with the camera of that copy (``ImageWindow``: focal f / k,
-principal point (c + 0.5) / k - 0.5) and the landmarks mapped the same way. A photo with at
-most ``PIXELS_PER_TEXEL`` pixels a texel is used as it is (k = 1).
+(each k x k block of pixels one pixel of the copy, which keeps at least ``PIXELS_PER_TEXEL``
+pixels a texel), with the camera of that copy (``ImageWindow``: focal f / k, principal point
+(c + 0.5) / k - 0.5) and the landmarks mapped the same way. A photo with fewer than twice
+``PIXELS_PER_TEXEL`` pixels a texel is used as it is (k = 1). What the copy costs the
+texture, measured: docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -32,8 +32,7 @@ from ..geometry.window import ImageWindow
 from ..model.morphable import MorphableModel
 from ..scene import Scene
 
-# photo pixels across a texel that the copy keeps at least: a photo twice as dense as the
-# atlas or less is sampled as it is
+# photo pixels across a texel that the shrunk copy keeps at least
 PIXELS_PER_TEXEL = 2.0
 
 
