@@ -8,39 +8,54 @@ import numpy as np
 
 from ..geometry.projection import view
 from ..geometry.window import ImageWindow
-from ..image.detect import NoFaceError, find_face
+from ..image.detect import NoFaceError
 from ..image.face_mask import face_mask
 from ..image.identity import descriptor_distance, face_descriptor
 from ..image.io import to_uint8
-from ..image.landmarks import predict_landmarks
-from ..image.quality import psnr, ssim
+from ..image.quality import WINDOW_RADIUS, psnr, ssim
+from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
 from ..render import make_renderer
 from ..scene import Scene
 from .extract import FaceTexture
 
 RENDER_MARGIN = 2  # px around the projected vertices: the re-rendered window holds every edge
+BAND_PIXELS = 1 << 19  # photo pixels of one band of the re-render (four samples each)
 DETECT_MARGIN = 0.25  # of the head's extent: the window the re-render's face is detected in
 
 
 def rerender(
     model: MorphableModel, vertices: np.ndarray, scene: Scene, maps: FaceTexture, photo: np.ndarray
-) -> np.ndarray:
+) -> tuple[ImageWindow, np.ndarray]:
     """The albedo-textured face under the fitted scene (with the texture's light scale),
-    composited over the photo. Only the window of the photo that the face covers is rendered
-    (its camera's principal point moved to the window); the rest is the photo."""
+    composited over the photo (RGB uint8 or float in [0, 1]), in the window of the photo that
+    the face covers (outside it the re-render is the photo): the window and its float32
+    image. The window is drawn in bands of at most ``BAND_PIXELS`` pixels, each by a camera
+    whose principal point is moved to the band, so that the supersampled buffers stay small
+    whatever the photo's size (each pixel is drawn from its own samples alone: the same
+    pixels as one render of the window)."""
     surfaces = model.surfaces()
     window = _head_window(model, vertices, scene, photo.shape[:2], 0.0)
-    out = make_renderer(surfaces.triangles, maps.texels.corner_uv).render(
-        vertices[model.surface_indices()],
-        scene.replace(lighting=maps.lighting, camera=window.camera(scene.camera)),
-        texture=maps.albedo,
-        supersample=2,
-        background=window.photo(photo),
-    )
-    image = np.array(photo, dtype=out.image.dtype)
-    image[window.y0 : window.y1, window.x0 : window.x1] = out.image
-    return image
+    renderer = make_renderer(surfaces.triangles, maps.texels.corner_uv)
+    posed = vertices[model.surface_indices()]
+    image = np.empty((window.y1 - window.y0, window.x1 - window.x0, 3), np.float32)
+    rows = max(1, BAND_PIXELS // (window.x1 - window.x0))
+    for y0 in range(window.y0, window.y1, rows):
+        band = ImageWindow(window.x0, y0, window.x1, min(window.y1, y0 + rows), 1.0)
+        out = renderer.render(
+            posed,
+            scene.replace(lighting=maps.lighting, camera=band.camera(scene.camera)),
+            texture=maps.albedo,
+            supersample=2,
+            background=_as_float(band.photo(photo)),
+        )
+        image[band.y0 - window.y0 : band.y1 - window.y0] = out.image
+    return window, image
+
+
+def _as_float(image: np.ndarray) -> np.ndarray:
+    """An RGB image as float32 in [0, 1] (uint8 / 255; a float image as it is)."""
+    return image.astype(np.float32) / 255.0 if image.dtype == np.uint8 else image
 
 
 def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWindow:
@@ -51,17 +66,29 @@ def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWin
     return ImageWindow.around(xy, shape, max(RENDER_MARGIN, int(margin_share * extent)))
 
 
+def _compared_box(window: ImageWindow, mask: np.ndarray) -> tuple[int, int, int, int]:
+    """(y0, x0, y1, x1): the box of the photo holding ``window`` and the pixels of ``mask``
+    with SSIM's window radius around them (image/quality.py), within the photo."""
+    y0, x0, y1, x1 = window.y0, window.x0, window.y1, window.x1
+    if mask.any():
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        y0, x0 = min(y0, rows[0] - WINDOW_RADIUS), min(x0, cols[0] - WINDOW_RADIUS)
+        y1, x1 = max(y1, rows[-1] + WINDOW_RADIUS + 1), max(x1, cols[-1] + WINDOW_RADIUS + 1)
+    height, width = mask.shape
+    return max(0, y0), max(0, x0), min(height, y1), min(width, x1)
+
+
 def _rerendered_landmarks(image8, model, vertices, scene) -> np.ndarray | None:
     """dlib's landmarks of the re-rendered face, detected in the window around the head (not
-    in the whole photo: faster, and never another face of the photo); None when none is
-    found."""
+    in the whole photo: faster, and never another face of the photo) on its working copy and
+    marked at full resolution (image/working.py); None when none is found."""
     window = _head_window(model, vertices, scene, image8.shape[:2], DETECT_MARGIN)
     crop = np.ascontiguousarray(image8[window.y0 : window.y1, window.x0 : window.x1])
     try:
-        found = predict_landmarks(crop, find_face(crop).box)
+        found = landmarks_working(crop, find_face_working(crop).box)
     except NoFaceError:
         return None
-    return found + (window.x0, window.y0)
+    return None if found is None else found + (window.x0, window.y0)
 
 
 def fidelity(
@@ -79,22 +106,31 @@ def fidelity(
     Where glasses were found, their frame's pixels are left out of the PSNR and SSIM mask (the
     texture keeps them off the skin on purpose); the identity distance sees the whole face, so
     it counts what removing the frame costs, and ``glasses`` records the detection."""
-    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
-    image = rerender(model, vertices, scene, maps, photo)
+    window, drawn = rerender(model, vertices, scene, maps, photo)
     mask = face_mask(landmarks, photo.shape[:2])
     frames = maps.glasses
     if frames is not None and frames.detected:
         mask = mask & ~frames.mask
-    photo8, image8 = to_uint8(photo), to_uint8(image)
+    photo8 = to_uint8(photo)
+    image8 = photo8.copy()
+    image8[window.y0 : window.y1, window.x0 : window.x1] = to_uint8(drawn)
     render_landmarks = _rerendered_landmarks(image8, model, vertices, scene)
     if render_landmarks is None:
         render_landmarks = landmarks
     identity = descriptor_distance(
         face_descriptor(photo8, landmarks), face_descriptor(image8, render_landmarks)
     )
+    # the PSNR and SSIM on the part of the photo that holds the re-rendered window and the
+    # mask with SSIM's window around it (outside, the re-render is the photo): the same values
+    # as over the whole photo, without its float copies
+    y0, x0, y1, x1 = _compared_box(window, mask)
+    seen = _as_float(photo[y0:y1, x0:x1])
+    image = np.array(seen, dtype=drawn.dtype)
+    image[window.y0 - y0 : window.y1 - y0, window.x0 - x0 : window.x1 - x0] = drawn
+    part = mask[y0:y1, x0:x1]
     out = {
-        "psnr": psnr(image, photo, mask),
-        "ssim": ssim(image, photo, mask),
+        "psnr": psnr(image, seen, part),
+        "ssim": ssim(image, seen, part),
         "identity_distance": identity,
         "mask_pixels": int(mask.sum()),
     }
