@@ -20,7 +20,7 @@ from faceset.cli import main
 from faceset.dataset import make as make_module
 from faceset.dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
 from faceset.dataset.background import outline_normals, relit, removed_region
-from faceset.dataset.chunk import RenderSettings, render_chunk
+from faceset.dataset.chunk import LAMP_AMBIENT_SHARE, RenderSettings, render_chunk
 from faceset.dataset.make import make_dataset
 from faceset.dataset.spec import DatasetSpec
 from faceset.dataset.views import Expression, View, read_views_csv, view_from_row, view_to_row
@@ -387,6 +387,28 @@ def test_shadows_darken_only_where_the_light_is_blocked(made):
     frontal = pixels(shadowed, 0.0) - pixels(base, 0.0)
     # only the filtered (1 texel) edges of the shadow map can differ: a handful of pixels
     assert (np.abs(frontal).max(axis=2) > 2).mean() < 0.002
+
+
+def test_a_given_light_is_one_lamp_and_the_photos_light_keeps_the_fitted_split(made):
+    """lights.ambient_share auto (the default): a view with a given light gets ambient
+    LAMP_AMBIENT_SHARE T and directional (1 - LAMP_AMBIENT_SHARE) T, T the fitted sum; a
+    view lit as photographed renders exactly as with the fitted split (null)."""
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    fitted = asset.lighting
+    total = float(np.mean(np.add(fitted.ambient, fitted.lights[0].intensity)))
+    settings = RenderSettings(size=64, supersample=1, background="colour")
+    assert settings.ambient_share == "auto"
+    lit, as_photographed = View(light_azimuth=45.0), View()
+    result = render_chunk(asset, [(0, lit), (1, as_photographed)], settings)
+    assert result.rows[0]["ambient"] == pytest.approx(LAMP_AMBIENT_SHARE * total, rel=1e-6)
+    assert result.rows[0]["intensity"] == pytest.approx((1 - LAMP_AMBIENT_SHARE) * total, rel=1e-6)
+    assert result.rows[1]["ambient"] == pytest.approx(float(np.mean(fitted.ambient)), rel=1e-6)
+    fitted_split = render_chunk(
+        asset, [(1, as_photographed)], dataclasses.replace(settings, ambient_share=None)
+    )
+    assert list(fitted_split.files.values())[0] == list(result.files.values())[1]
+    assert abs(LAMP_AMBIENT_SHARE - float(np.mean(fitted.ambient)) / total) > 0.05
 
 
 def test_ambient_share_redivides_the_fitted_light_and_keeps_the_exposure(made):

@@ -202,6 +202,7 @@ def test_the_experiment_end_to_end(drawn):
     made = yaml.safe_load((out / "draw0/synthetic/controlled/spec.yaml").read_text())
     assert made["lights"]["shadows"] == "auto" and made["lights"]["relative"] is False
     assert made["framing"] == "auto" and made["glasses"] == "worn"
+    assert made["lights"]["ambient_share"] == "auto"
     assert all("light_azimuth" not in row for row in made["views"])  # lit as photographed
     changes = {key: why for key, _, why in results["changes"]}
     assert changes["lights.specular"] == "--spec" and changes["fits"] == "--spec"

@@ -183,7 +183,17 @@ def test_the_preview_without_a_light_is_lit_as_make_lights_the_view(client, synt
 
     as_photographed = preview()
     given = {"light_azimuth": fitted.azimuth, "light_elevation": fitted.elevation}
-    assert np.array_equal(as_photographed, preview(**given, shadows=False))
+    # a given light is one lamp (lights.ambient_share auto): from the fitted direction it
+    # differs from the photo's own light by the split alone, and with the fitted split
+    # (ambient_share null) not at all
+    one_lamp = preview(**given, shadows=False)
+    assert np.abs(one_lamp - as_photographed).mean() > 0.5
+    default_settings = service_module.PREVIEW_SETTINGS
+    service_module.PREVIEW_SETTINGS = dataclasses.replace(default_settings, ambient_share=None)
+    try:
+        assert np.array_equal(as_photographed, preview(**given, shadows=False))
+    finally:
+        service_module.PREVIEW_SETTINGS = default_settings
     from_camera = preview(light_azimuth=0, light_elevation=0, shadows=False)
     settings = dataclasses.replace(service_module.PREVIEW_SETTINGS, supersample=1)
     made = render_chunk(asset, [(0, View(yaw=15.0))], settings)

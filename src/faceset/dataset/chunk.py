@@ -38,6 +38,8 @@ LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering
 # a landmark within this of the drawn surface is seen: the coarse render mesh lies closer
 # than this to the full model's vertices, a face part hiding a landmark lies further
 VISIBLE_TOLERANCE_CM = 0.5
+# lights.ambient_share auto: the ambient share of a view under a given light (one lamp)
+LAMP_AMBIENT_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -58,7 +60,7 @@ class RenderSettings:
     outputs: tuple[str, ...] = ()
     seed: int = 0
     shadows: bool | str = False  # "auto": for views with a given light
-    ambient_share: float | None = None
+    ambient_share: float | str | None = AUTO  # "auto": LAMP_AMBIENT_SHARE under a given light
     specular: float | None = 0.0  # None: the fitted K_s
     relative_light: bool = False
     relative_pose: bool = False
@@ -77,6 +79,22 @@ class RenderSettings:
             return self.background in ("photo", "original") and not view.as_photographed
         return bool(self.background_relit)
 
+    def ambient_share_for(self, view: View) -> float | None:
+        """The ambient share s of ``view``'s light (:func:`view_scene`; None: the fitted
+        split). ``auto``: a view with a given light is lit by one lamp, s =
+        ``LAMP_AMBIENT_SHARE``; a view lit as photographed keeps the fitted split, which
+        gives back the photo at its own pose.
+
+        The fitted split is not what a new lamp would leave: a photo lit from near the
+        camera shows ambient and directional light alike (n . l is near 1 over most of the
+        face, and the texture takes the photo's shading into its albedo), so the fit's split
+        of a frontal photo is its optimiser's, not the room's; turned to the side, that
+        light keeps half its strength on the far cheek. The lamp's share is a setting of
+        the product, chosen on half of the development subjects (docs/validation.md)."""
+        if self.ambient_share == AUTO:
+            return None if view.as_photographed else LAMP_AMBIENT_SHARE
+        return self.ambient_share
+
     def scene(self, asset: FaceAsset, view: View, camera) -> Scene:
         """The scene ``view`` of ``asset`` is rendered with at ``camera`` under these
         settings (:func:`view_scene` with their shadows, light and pose rules): a view
@@ -87,7 +105,7 @@ class RenderSettings:
             view,
             camera,
             self.shadows_for(view),
-            self.ambient_share,
+            self.ambient_share_for(view),
             self.relative_light,
             self.relative_pose,
             self.specular,

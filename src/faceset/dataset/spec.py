@@ -40,7 +40,7 @@ EXTRA_OUTPUTS = ("mask", "depth", "normals")
 LAYOUTS = ("files", "parquet")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
-AUTO = "auto"  # shadows, background.relit, framing: decided per view or per photo
+AUTO = "auto"  # shadows, relit, framing, ambient_share: decided per view or per photo
 MAX_FITS = 16
 # Bounds on the work a spec asks for, checked before any view is made or any work starts.
 MAX_SPEC_BYTES = 1_000_000  # a spec file
@@ -94,7 +94,8 @@ DEFAULTS: dict = {
         "azimuth": {"min": -60, "max": 60, "step": 30},
         "elevation": {"min": -30, "max": 30, "step": 30},
         "shadows": "auto",  # cast shadows (render/shadow.py); auto: under a given light
-        "ambient_share": None,  # None: the fitted split of ambient and directional light
+        "ambient_share": "auto",  # None: the fitted split of ambient and directional light;
+        # auto: one lamp's under a given light (chunk.LAMP_AMBIENT_SHARE), else the fitted
         "specular": 0.0,  # K_s of the views (eq 3.7); "fitted": the fit's K_s (chunk.view_scene)
         "relative": False,  # true: azimuth and elevation are offsets from the fitted light
     },
@@ -447,7 +448,12 @@ class DatasetSpec:
             raise ParameterError(
                 f"spec: lights.relative must be true or false, got {merged['lights']['relative']!r}"
             )
-        _number_or(merged["lights"]["ambient_share"], "lights.ambient_share", 0, 1, None)
+        share = merged["lights"]["ambient_share"]
+        if share is not None and share != AUTO and not (_is_number(share) and 0 <= share <= 1):
+            raise ParameterError(
+                "spec: lights.ambient_share must be a number in [0, 1], 'auto' or null, got "
+                f"{show(share)}"
+            )
         _number_or(merged["lights"]["specular"], "lights.specular", 0, 1, "fitted")
         framing = merged["framing"]
         if framing not in (AUTO, "photo") and (
