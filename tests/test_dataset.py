@@ -691,15 +691,16 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
 def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     """With the texture's opacity, a turned view over the photo as photographed draws the
     model only where the photo saw it (the mask is fractional where the frame shows through:
-    the unseen back and sides of the head); over a solid colour or a relit original the whole
-    head is drawn, and an asset saved before the opacity existed draws it whole over the
-    original too."""
+    the unseen back and sides of the head); over a solid colour the whole head is drawn, over
+    a relit original all of it but the photo's own neck (its opacity under a given light), and
+    an asset saved before the opacities existed draws it whole over the original too."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.opacity is not None and asset.opacity.shape == asset.albedo.shape[:2]
     assert asset.texture_over("colour") is asset.albedo
     assert asset.texture_over("original").shape == asset.albedo.shape[:2] + (4,)
-    assert asset.texture_over("original", relit=True) is asset.albedo
+    assert asset.lit_opacity is not None and asset.lit_opacity.shape == asset.albedo.shape[:2]
+    assert asset.texture_over("original", relit=True).shape == asset.albedo.shape[:2] + (4,)
 
     def mask(background: str, asset: FaceAsset, relit: bool = False) -> np.ndarray:
         settings = RenderSettings(
@@ -715,9 +716,15 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert np.all(over_photo <= whole + 1 / 255)
     assert (over_photo[head] < 0.5).mean() > 0.05  # the head's unseen side is the photo's
     assert (over_photo[head] > 0.99).mean() > 0.5  # its face the model's
-    assert np.array_equal(mask("original", asset, relit=True), whole)
-    legacy = dataclasses.replace(asset, opacity=None)
+    relit = mask("original", asset, relit=True)
+    assert np.all(relit <= whole + 1 / 255)
+    assert (relit[head] > 0.99).mean() > (over_photo[head] > 0.99).mean() + 0.05
+    rows = np.nonzero(head.any(axis=1))[0]
+    top = head & (np.arange(64)[:, None] < rows.min() + 0.5 * (rows.max() - rows.min()))
+    assert relit[top].min() > 0.99  # above the chin the head is drawn whole
+    legacy = dataclasses.replace(asset, opacity=None, lit_opacity=None)
     assert np.array_equal(mask("original", legacy), whole)
+    assert np.array_equal(mask("original", legacy, relit=True), whole)
 
 
 @pytest.mark.parametrize("older", ["unrecorded", "previous"])

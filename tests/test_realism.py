@@ -207,8 +207,8 @@ def _eared(model):
 def test_hair_over_the_ear_leaves_the_ear_skin_and_to_the_photo(synthetic):
     """A turned head whose near ear the photo shows under dark hair: the ear's texels take the
     skin's colour, not the hair's (without the ear rule they are the hair's), and over the
-    photo as photographed they are left to it (opacity near 0); the same ear photographed bare
-    keeps its own texels, drawn by the model."""
+    photo as photographed they are left to it (opacity near 0), and so under a given light;
+    the same ear photographed bare keeps its own texels, drawn by the model."""
     from faceset.texture.ears import ear_texels, on_ears
 
     model = _eared(synthetic)
@@ -234,6 +234,8 @@ def test_hair_over_the_ear_leaves_the_ear_skin_and_to_the_photo(synthetic):
     assert np.abs(np.median(ear_albedo, axis=0) - skin).max() < 0.08
     assert np.median(maps.opacity[ears]) < 0.2  # over the photo: its hair shows
     assert np.median(clean.opacity[ears]) > 0.8  # a bare ear is the model's
+    assert np.percentile(maps.lit_opacity[ears], 75) < 0.2  # relit too
+    assert np.percentile(clean.lit_opacity[ears], 5) > 0.95
     assert np.abs(np.median(clean.albedo[ears], axis=0) - skin).max() < 0.08
 
 

@@ -458,6 +458,42 @@ def test_opacity_leaves_to_the_photo_what_it_did_not_see_of_the_head(synthetic):
     assert np.percentile(turned.opacity[through_mirror], 10) > 0.9
 
 
+def test_under_a_given_light_only_the_photos_own_neck_and_hidden_ears_show_through(synthetic):
+    """The opacity over the frame relit: the head is drawn whole (the unseen back of the head,
+    what the photo saw edge-on and what a turned photo saw only through the mirror are the
+    model's, unlike over the frame as photographed) but for the neck below the chin where the
+    photo itself saw it, which fades out toward the border (the photo's neck shows there);
+    the neck near its border that the photo did not see (the room past a narrow neck) stays
+    the model's."""
+    from faceset.texture.fill import mirror_texels
+    from faceset.texture.opacity import neck_fade
+
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    texture = np.broadcast_to(np.float32([0.8, 0.6, 0.5]), (SIZE, SIZE, 3))
+    maps = _extracted_from_a_photo(synthetic, texels, texture, Pose())
+    fade = neck_fade(texels, synthetic, points)
+    covered = texels.covered
+    above = covered & (fade > 0.999)
+    seen_low = covered & (maps.visibility > 0) & (fade < 0.2)
+    seen_low &= cv2.erode(seen_low.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    unseen_low = covered & (maps.visibility == 0) & (fade < 0.2)
+    unseen_low &= cv2.erode(unseen_low.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    assert above.sum() > 5000 and seen_low.sum() > 50 and unseen_low.sum() > 50
+    assert maps.lit_opacity[above].min() > 0.999  # no ears nor hair: all of it drawn
+    assert (maps.opacity[above] < 0.05).mean() > 0.1  # over the photo, not all of it
+    assert np.percentile(maps.lit_opacity[seen_low], 95) < 0.2
+    assert np.percentile(maps.lit_opacity[unseen_low], 5) > 0.95
+    turned = _extracted_from_a_photo(synthetic, texels, texture, Pose(yaw=60))
+    mirror = mirror_texels(texels, points)
+    turned_facing = _facing(synthetic, texels, Pose(yaw=60)).ravel()
+    mirror_facing = np.where(mirror >= 0, turned_facing[np.maximum(mirror, 0)], 0.0)
+    through_mirror = covered & (turned.visibility == 0) & (mirror_facing > 0.5)
+    through_mirror &= cv2.erode(through_mirror.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    assert through_mirror.sum() > 200
+    assert np.percentile(turned.lit_opacity[through_mirror], 5) > 0.95
+
+
 def _facing(model, texels, pose: Pose) -> np.ndarray:
     """(H, W) each texel's normal towards a distant camera at ``pose`` (normal z)."""
     from faceset.geometry.projection import view

@@ -33,7 +33,7 @@ from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
 ASSET_FILE = "face_asset.npz"
-ASSET_FORMAT = 3  # the format this code writes (the file's meta and make's key), see load
+ASSET_FORMAT = 4  # the format this code writes (the file's meta and make's key), see load
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
@@ -70,24 +70,35 @@ class FaceAsset:
     photographed_weights: tuple[tuple[str, float], ...] = ()  # its blendshape weights
     opacity: np.ndarray | None = None  # (H, W) float32: the albedo's opacity over the photo's
     # own frame (texture/opacity.py); None: opaque (format 1)
+    lit_opacity: np.ndarray | None = None  # (H, W) float32: the same over the frame relit
+    # (opacity.lit_opacity); None: opaque (formats 1-3)
 
     def texture_over(self, background: str, relit: bool = False) -> np.ndarray:
         """The texture to render over a ``background`` kind: over the photo as photographed
         (``original``, meshed on the head, not ``relit``) the albedo with its opacity as a
         fourth channel, so that what the photo did not see of the head shows the photo's own
-        frame; the albedo alone over anything else, the whole head drawn. A relit frame is a
-        poor stand-in for the head: relit through the outline's normals, without cast shadows,
-        the background the segmentation left off the head brightens beside a side-lit jaw,
-        and recognition from such views is worse than with the head drawn whole
+        frame; over the frame ``relit`` the albedo with its opacity under a given light
+        (``lit_opacity``: the photo's own neck below the chin and its hair over the ears show
+        through); the albedo alone over anything else, the whole head drawn. A relit frame is
+        a poor stand-in for the rest of the head: relit through the outline's normals, without
+        cast shadows, the background the segmentation left off the head brightens beside a
+        side-lit jaw, and recognition from such views is worse than with the head drawn whole
         (docs/validation.md)."""
-        if background != "original" or relit or self.opacity is None:
+        if background != "original":
             return self.albedo
-        return self._albedo_and_opacity
+        if relit:
+            return self.albedo if self.lit_opacity is None else self._albedo_and_lit_opacity
+        return self.albedo if self.opacity is None else self._albedo_and_opacity
 
     @functools.cached_property
     def _albedo_and_opacity(self) -> np.ndarray:
         """(H, W, 4) float32, made once per asset (a copy of a full atlas is not free)."""
         return np.dstack([self.albedo, self.opacity]).astype(np.float32)
+
+    @functools.cached_property
+    def _albedo_and_lit_opacity(self) -> np.ndarray:
+        """(H, W, 4) float32, made once per asset."""
+        return np.dstack([self.albedo, self.lit_opacity]).astype(np.float32)
 
     @property
     def pose(self) -> Pose:
@@ -233,6 +244,7 @@ class FaceAsset:
                 **({} if self.photographed is None else {"photographed": self.photographed}),
                 **({} if self.glasses is None else self.glasses.to_arrays()),
                 **({} if self.opacity is None else {"opacity": to_uint8(self.opacity)}),
+                **({} if self.lit_opacity is None else {"lit_opacity": to_uint8(self.lit_opacity)}),
             )
         return path
 
@@ -268,7 +280,8 @@ def asset_format(meta: dict, arrays: dict) -> object:
 
     1: opaque, the frame perhaps a square side; 2: with the texture's opacity; 3: the face as
     photographed stored as vertices (2 stored its offsets from the neutral face), every
-    vertex evaluated by eq 3.4's one function, which rounds as the fit's own shapes do."""
+    vertex evaluated by eq 3.4's one function, which rounds as the fit's own shapes do; 4:
+    with the opacity over the frame relit."""
     if "format" in meta:
         return meta["format"]
     return 2 if "opacity" in arrays else 1
@@ -339,14 +352,27 @@ def _read_format_3(meta: dict, arrays: dict) -> FaceAsset:
     return _with_opacity(meta, arrays, arrays.pop("photographed", None))
 
 
-def _with_opacity(meta: dict, arrays: dict, photographed: np.ndarray | None) -> FaceAsset:
-    """The asset of formats 2 and 3 (the face as ``photographed`` read by its format's rule)."""
+def _read_format_4(meta: dict, arrays: dict) -> FaceAsset:
+    """Format 4: format 3 with the opacity over the frame relit (absent: opaque)."""
+    lit_opacity = _opacity(arrays.pop("lit_opacity", None))
+    return _with_opacity(meta, arrays, arrays.pop("photographed", None), lit_opacity)
+
+
+def _with_opacity(
+    meta: dict,
+    arrays: dict,
+    photographed: np.ndarray | None,
+    lit_opacity: np.ndarray | None = None,
+) -> FaceAsset:
+    """The asset of formats 2 to 4 (the face as ``photographed`` read by its format's rule;
+    format 4's ``lit_opacity``)."""
     return FaceAsset(
         **_fields(meta, arrays),
         frame_size=(float(meta["frame_size"][0]), float(meta["frame_size"][1])),
         inner=arrays.pop("inner"),
         original=arrays.pop("original"),
         opacity=_opacity(arrays.pop("opacity", None)),
+        lit_opacity=lit_opacity,
         photographed=photographed,
     )
 
@@ -358,7 +384,7 @@ def _opacity(stored: np.ndarray | None) -> np.ndarray | None:
 
 # format -> reader; a new format: a reader here, ASSET_FORMAT raised (make re-textures and
 # bakes the fits of older formats again: the format is part of its key)
-FORMAT_READERS = {1: _read_format_1, 2: _read_format_2, 3: _read_format_3}
+FORMAT_READERS = {1: _read_format_1, 2: _read_format_2, 3: _read_format_3, 4: _read_format_4}
 
 
 Frame = tuple[tuple[float, float], tuple[float, float]]  # centre, (width, height)
@@ -498,4 +524,5 @@ def build_asset(
         photographed=face,
         photographed_weights=fitted_weights,
         opacity=maps.opacity,
+        lit_opacity=maps.lit_opacity,
     )

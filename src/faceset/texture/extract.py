@@ -32,7 +32,7 @@ from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import hair_texels, scalp_and_cheeks
 from .mls import mls_warp
-from .opacity import face_texels, neck_fade, texture_opacity
+from .opacity import face_texels, lit_opacity, neck_fade, texture_opacity
 from .person import FALLBACK, NETWORK, person_probability
 from .projection import sample_photo
 from .segment import head_region, trusted_person
@@ -63,6 +63,8 @@ class FaceTexture:
     # own frame (opacity.py); None: opaque everywhere
     segmentation: str | None = None  # what found the head region: person.NETWORK (with the
     # colour model) or person.FALLBACK (the colour model alone); None: not segmented
+    lit_opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the frame
+    # relit (opacity.lit_opacity); None: opaque everywhere
 
 
 @dataclass(frozen=True)
@@ -251,6 +253,7 @@ def extract_texture(
     unknown = clothing_texels(maps[..., 3:], known & ~part, atlas.neck, atlas.cheeks)
     # hair over the ears or the wall past them: not the ear (ears.py), the same test
     unknown |= clothing_texels(maps[..., 3:], known & ~part, atlas.ears, atlas.cheeks)
+    hidden = unknown.copy()  # what the photo's own pixels show there (opacity.lit_opacity)
     # the collar test on the photo's own colours: a jaw's underside the fitted light barely
     # reaches de-lights lighter than the cheeks, yet it is darker than them in the photo
     unknown |= collar_texels(maps[..., :3], known & ~part, atlas.under_jaw, atlas.cheeks)
@@ -262,6 +265,7 @@ def extract_texture(
     opacity = texture_opacity(
         texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque, atlas.fade
     )
+    lit = lit_opacity(texels, atlas.fade, weight > 0, hidden & (weight > 0), atlas.ears)
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
@@ -296,6 +300,7 @@ def extract_texture(
         glasses=frames,
         opacity=opacity,
         segmentation=segmentation,
+        lit_opacity=lit,
     )
 
 

@@ -34,8 +34,25 @@ neck's lowest point. The photo's neck and collar below the chin are the body's, 
 less than the head (dataset/meshing.py); an opaque model neck cut off at its border showed as
 a tear across the throat where the turned neck met the photo's.
 
-Used only over the meshed photo: over another background the whole head is drawn
-(``FaceAsset.opacity``).
+Used only over the meshed photo as photographed: over another background the whole head is
+drawn (``FaceAsset.opacity``).
+
+Under a given light the frame is relit (dataset/background.py), a poor stand-in for the head
+it did not see, so the head is drawn whole but where the photo's own pixel of a texel is
+better than the model:
+
+    o^L_t = (1 - (1 - f_t) b_t) (1 - e_t),
+
+with f_t the neck's fade above, b_t 1 where the photo itself saw the texel (not through the
+mirror; edge-on too, as the fade takes o to 0 there whatever s), and e_t the texels the photo
+saw but not as skin on the ears and the sides of the neck (ears.py, clothing.py: hair over
+the ears or hanging beside the neck, a collar's edge; on the ears the share of such texels
+around, so that the back of a hair-covered ear goes with its front), b and e softened as o
+is. Inside the fitted silhouette the meshed frame carries each pixel's surface point
+(dataset/meshing.py), so what shows through a texel in any view is the photo's own pixel of
+that texel: below the chin the photo's neck and collar (no tear across the throat), over a
+hair-covered ear or beside the neck the hair. Where the person's neck is narrower than the model's, the texels beside it saw the room,
+which is not in the head region, b = 0, and the model's neck hides it.
 """
 
 from __future__ import annotations
@@ -52,6 +69,7 @@ FACING_FROM = 0.1  # cos 84 degrees: seen more edge-on than this, a texel is the
 FACING_FULL = 0.3  # cos 73 degrees: seen at least this squarely, it is fully the model's
 SOFTEN_SIGMA = 1.5  # texels of a 512 px tile (scaled with the tile size)
 FADE_POWER = 1.0  # the neck's fade toward its border (module docstring)
+EAR_SPREAD = 12.0  # texels of a 512 px tile: the ears' hidden share is taken over this
 
 
 def face_texels(texels: TexelMap, model: MorphableModel, points: np.ndarray) -> np.ndarray:
@@ -101,11 +119,45 @@ def texture_opacity(
         seen, np.clip((facing - FACING_FROM) / (FACING_FULL - FACING_FROM), 0, 1), 0.0
     ).astype(np.float32)
     opacity = np.maximum(np.maximum(sight, at_mirror(sight, mirror)), opaque)
-    sigma = SOFTEN_SIGMA * texels.size / 512
-    weight = covered.astype(np.float32)
-    soft = cv2.GaussianBlur(opacity * weight, (0, 0), sigma) / np.maximum(
-        cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6
-    )
+    soft = _softened(opacity, texels)
     if fade is not None:
         soft = soft * fade
     return np.where(covered, np.clip(soft, 0.0, 1.0), 0.0).astype(np.float32)
+
+
+def lit_opacity(
+    texels: TexelMap,
+    fade: np.ndarray,
+    seen: np.ndarray,
+    hidden: np.ndarray,
+    ears: np.ndarray,
+) -> np.ndarray:
+    """(H, W) float32 opacity o^L over the frame relit (module docstring) from the neck's
+    ``fade`` (:func:`neck_fade`), the texels the photo itself saw (``seen``, H, W bool: not
+    through the mirror; b), the ``hidden`` texels (H, W bool: seen, but not skin: hair over
+    the ears or beside the neck) and the ``ears`` (H, W bool, ears.py): b and e softened by
+    the same normalised Gaussian, e on the ears the hidden share of their seen texels over
+    ``EAR_SPREAD`` (so that the back of a hair-covered ear goes with its front); 0 off the
+    covered texels."""
+    covered = texels.covered
+    b = _softened((seen & covered).astype(np.float32), texels)
+    e = _softened((hidden & covered).astype(np.float32), texels)
+    on_ears = ears & covered
+    if on_ears.any():
+        spread = EAR_SPREAD * texels.size / 512
+        seen_ears = (on_ears & seen).astype(np.float32)
+        share = cv2.GaussianBlur((hidden & on_ears).astype(np.float32), (0, 0), spread)
+        share /= np.maximum(cv2.GaussianBlur(seen_ears, (0, 0), spread), 1e-6)
+        e = np.where(on_ears, np.maximum(e, np.clip(share, 0.0, 1.0)), e)
+    o = (1.0 - (1.0 - fade) * b) * (1.0 - e)
+    return np.where(covered, np.clip(o, 0.0, 1.0), 0.0).astype(np.float32)
+
+
+def _softened(values: np.ndarray, texels: TexelMap) -> np.ndarray:
+    """``values`` (H, W) smoothed by a Gaussian of ``SOFTEN_SIGMA`` texels of a 512 px tile,
+    normalised over the covered texels (a texel's neighbours on its own UV chart)."""
+    sigma = SOFTEN_SIGMA * texels.size / 512
+    weight = texels.covered.astype(np.float32)
+    return cv2.GaussianBlur(values * weight, (0, 0), sigma) / np.maximum(
+        cv2.GaussianBlur(weight, (0, 0), sigma), 1e-6
+    )
