@@ -104,3 +104,37 @@ def test_the_room_outside_the_head_region_stays_put_while_the_hair_turns():
     assert np.linalg.norm(moved) > 3.0
     warped = bounded.warp(frame, turned)
     assert np.linalg.norm(_centroid(warped, 1) - (tuft + moved)) < 1.0
+
+
+def test_hair_at_the_frames_top_edge_is_not_drawn_out_above_a_pitched_head():
+    """A head close under the frame's top edge, turning about a neck below it, with hair over
+    the scalp up to the edge (the head region, the head's disk grown by 8 px, reaches it):
+    pitched +-30 degrees, the head moves away from the edge and the hair beside the head keeps
+    its area (moved with the head, the room filling what it uncovers at the edge); held at
+    the edge, the strip between edge and head was stretched over the gap, the hair drawn out
+    toward the edge (a spike above the scalp in a real photo's views)."""
+    from faceset.dataset.meshing import head_share
+
+    vertices, triangles = uv_sphere(6.0, 48, 96)
+    vertices = vertices + np.float32([0.0, 6.0, 0.0])  # turning about the neck, 6 cm under
+    fitted = Pose(translation=(0.0, -1.5, 0.0))  # the top of the head 6 px under the edge
+    centre = view(np.float32([[0.0, 6.0, 0.0]]), fitted, CAMERA).xy[0]
+    assert 5 < centre[1] - 24 < 7
+    rows, cols = np.mgrid[0:SIZE, 0:SIZE]
+    radius = np.hypot(cols - centre[0], rows - centre[1])
+    region = radius < 24 + 8
+    assert region[0].any()  # the region reaches the top edge
+    mesh = ImageMesh.of(vertices, triangles, fitted, CAMERA, head_share(region, CAMERA))
+    frame = np.zeros((SIZE, SIZE, 3), np.float32)
+    frame[..., 1] = region & (rows < centre[1] - 12)  # the hair over the scalp
+    beside = radius > 24.5  # what the rendered head leaves visible
+    hair = (frame[..., 1] > 0.5)[beside].sum()
+    assert hair > 150
+    room = np.zeros_like(frame)
+    for pitch in (-30.0, 30.0):
+        pose = fitted.replace(pitch=pitch)
+        warped = mesh.warp(frame, pose, room)
+        turned = view(np.float32([[0.0, 6.0, 0.0]]), pose, CAMERA).xy[0]
+        assert turned[1] - centre[1] > 2.5  # the head moved away from the edge
+        shown = (warped[..., 1] > 0.5)[np.hypot(cols - turned[0], rows - turned[1]) > 24.5]
+        assert 0.7 * hair < shown.sum() < 1.15 * hair

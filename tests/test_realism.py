@@ -332,3 +332,34 @@ def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     assert np.median(free[ring][:, 2]) < 0.8  # (off the camera axis)
     assert np.abs(bounded[room] - [0.0, 0.0, 1.0]).max() < 1e-5  # the wall faces the camera
     assert np.median(free[room & (radius < 30)][:, 2]) < 0.95  # unbounded: 18+ degrees off
+
+
+def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head():
+    """The plate removes the head region grown by its margin; taken off again (head_core),
+    the region is the head's own (the disk, to a pixel), and the room in the margin band
+    relights as a wall facing the camera, where with the grown region it swung round the head
+    with the outline's normals (a bright halo on the lit side)."""
+    from faceset.dataset.asset import plate_margin
+    from faceset.dataset.background import head_core, outline_normals
+    from faceset.dataset.meshing import head_share
+
+    size = 256  # the plate's size
+    camera = Camera(width=size, height=size, focal=800.0, distance=100.0)
+    rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
+    dx, dy = cols - 127.5, rows - 127.5
+    radius = np.hypot(dx, dy)
+    covered = radius < 60
+    normals = np.dstack([dx / 60, dy / 60, np.sqrt(np.clip(1 - (radius / 60) ** 2, 0, 1))])
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    head = radius < 66  # the model and the hair beyond it
+    side = plate_margin((size, size))
+    assert side >= 15
+    removed = cv2.dilate(head.astype(np.uint8), np.ones((side, side), np.uint8)) > 0
+    core = head_core(removed)
+    assert (core ^ head).sum() <= 0.02 * head.sum()
+    band = (radius > 66 + 4) & (radius < 66 + side // 2)  # the margin: the room
+    assert band.sum() > 500
+    grown = outline_normals(normals, covered, head_share(removed, camera))
+    own = outline_normals(normals, covered, head_share(core, camera))
+    assert np.median(grown[band][:, 2]) < 0.9
+    assert np.median(own[band][:, 2]) > 0.97

@@ -435,6 +435,12 @@ def frame_of(photo: np.ndarray, centre, frame_size: tuple[float, float]):
     return M, size, crop
 
 
+def plate_margin(size: tuple[int, int]) -> int:
+    """The side (odd, pixels) of the square the head region grows by in the head-removed plate
+    of a frame of ``size`` (width, height): ``PLATE_MARGIN`` of its longer side."""
+    return max(3, int(PLATE_MARGIN * max(size))) | 1
+
+
 def head_removed_plate(
     photo: np.ndarray, head: np.ndarray, centre, frame_size: tuple[float, float]
 ) -> np.ndarray:
@@ -454,7 +460,7 @@ def head_removed_plate(
     inside = cv2.warpAffine(
         np.full(photo.shape[:2], 255, np.uint8), M, size, flags=cv2.INTER_NEAREST, borderValue=0
     )
-    grow = max(3, int(PLATE_MARGIN * max(size))) | 1
+    grow = plate_margin(size)
     hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
     hole[inside == 0] = 1
     if (hole == 0).mean() < MIN_BACKGROUND:

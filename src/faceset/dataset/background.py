@@ -53,6 +53,17 @@ def removed_region(plate: np.ndarray, original: np.ndarray) -> np.ndarray:
     return cv2.morphologyEx(changed, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
 
 
+def head_core(removed: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the head region itself within the ``removed`` mask (:func:`removed_region`,
+    the plate's size), the plate's margin taken off again (eroded by the square it grew by):
+    the room just beside the head that the plate also filled is not the head."""
+    from .asset import plate_margin
+
+    side = plate_margin((removed.shape[1], removed.shape[0]))
+    kernel = np.ones((side, side), np.uint8)
+    return cv2.erode(removed.astype(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE) > 0
+
+
 def background(
     kind: str,
     shape: tuple[int, int],

@@ -26,7 +26,7 @@ from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background, outline_normals, relit, removed_region
+from .background import background, head_core, outline_normals, relit, removed_region
 from .degrade import Applied, degrade, draw
 from .meshing import ImageMesh, head_share
 from .spec import AUTO, DatasetSpec, Degradation
@@ -183,10 +183,12 @@ def meshed_photo(
     photo's head region (what the plate removed) turns with the head; the room stays."""
     lod, _ = coarse_mesh(asset, fine)
     vertices = asset.vertices(weights, photographed)[asset.keep[lod.representatives]]
-    head = None
+    head = core = None
     if asset.original is not None and asset.plate.shape == asset.original.shape:
-        head = head_share(removed_region(asset.plate, asset.original), camera)
-    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera, head)
+        removed = removed_region(asset.plate, asset.original)
+        head = head_share(removed, camera)
+        core = head_share(head_core(removed), camera)
+    return ImageMesh.of(vertices, lod.triangles, asset.pose, camera, head, core)
 
 
 def image_name(identity: str, index: int, suffix: str, folder: str = "images") -> str:
@@ -336,6 +338,8 @@ def render_chunk(
         plate = asset.plate_at(size)
     elif settings.background == "original":
         plate = asset.original_at(size)
+    # what a head turned away from a frame edge it reached uncovers (dataset/meshing.py)
+    room = asset.plate_at(size) if settings.background == "original" else None
     wants_maps = "depth" in settings.outputs or "normals" in settings.outputs
     fitted_light = asset.lighting.lights[0] if asset.lighting.lights else DirectionalLight()
     photo_direction = (fitted_light.azimuth, fitted_light.elevation)  # where relit starts from
@@ -395,7 +399,7 @@ def render_chunk(
             pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
             if meshed is not None:  # the grid repeats each pose per light
                 if pose_key not in meshed_of_pose:
-                    meshed_of_pose[pose_key] = meshed.warp(back, scene.pose)
+                    meshed_of_pose[pose_key] = meshed.warp(back, scene.pose, room)
                 back = meshed_of_pose[pose_key]
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)

@@ -28,6 +28,13 @@ that region, softened by a Gaussian of ``HEAD_TAPER`` of the frame's longer side
 
 so that the room beside the head stays where it was: moved by the decaying weight alone, a
 patterned wall, curtains or a crowd were dragged along the turned outline into radial streaks.
+With the head region the frame's edges are held only beside and below the head, where the
+body goes on past them: above the silhouette's top (hair reaching the top edge of a
+close-framed head) the edge's anchors move with the head, and what the head uncovers there
+shows the room, the head-removed plate (``warp``'s ``fill``). Held at w = 0, the strip between
+the edge and a head pitched away from it was stretched over the gap: the hair at the frame's
+top edge drawn out into a spike above the scalp. (Let go below too, a neck and collar pitched
+up left the plate in a band along the bottom edge.)
 
 The anchor mesh is drawn at the moved positions with a z-buffer (where it folds, the nearer
 surface wins) and the photo sampled at the anchors' own positions (a piecewise-affine
@@ -83,6 +90,7 @@ class ImageMesh:
     camera: Camera
     at_fitted: tuple[np.ndarray, np.ndarray]  # P_fitted(M): (A, 2) pixels and (A,) depths
     head: np.ndarray | None = None  # (H, W) float32: the photo's head region's share h
+    core: np.ndarray | None = None  # (H, W) float32: the same without the plate's margin
 
     @classmethod
     def of(
@@ -92,11 +100,13 @@ class ImageMesh:
         fitted: Pose,
         camera: Camera,
         head: np.ndarray | None = None,
+        core: np.ndarray | None = None,
     ) -> ImageMesh:
         """The image mesh of a head (model-space ``vertices``, outward ``triangles``) seen at
         its ``fitted`` pose by ``camera`` (the output frame); ``head`` (H, W) float in [0, 1]
         on the camera's grid: the share h of each pixel in the photo's head region
-        (:func:`head_share`; None: everything within the reach turns with the head)."""
+        (:func:`head_share`; None: everything within the reach turns with the head); ``core``
+        the same of the head itself, the plate's margin left out (:func:`head_at`)."""
         projected = view(vertices, fitted, camera)
         raster = rasterize(
             projected.xy,
@@ -120,6 +130,7 @@ class ImageMesh:
                 camera,
                 (source, still),
                 head,
+                core,
             )
         distance = nearest_covered(covered)[0]
         col, row = np.rint(source).astype(int).T
@@ -146,8 +157,11 @@ class ImageMesh:
         weight = np.where(outside, np.exp(-np.square(d)), 1.0)
         if head is not None:
             weight = np.where(outside, weight * head[row, col], weight)
+        # the frame's edges stay (no strip of it is left unfilled) but above the head, where
+        # the hair reaches them: there the head uncovers the room
         edge = (col == 0) | (row == 0) | (col == camera.width - 1) | (row == camera.height - 1)
-        weight[edge] = 0.0  # the frame's edges stay: no strip of it is left unfilled
+        above = row < np.nonzero(covered.any(axis=1))[0][0]
+        weight[edge & ((head is None) | ~above)] = 0.0
         points = points.astype(np.float32)
         at_fitted = view(points, fitted, camera)
         return cls(
@@ -159,20 +173,26 @@ class ImageMesh:
             camera,
             (at_fitted.xy, at_fitted.depth),
             head,
+            core,
         )
 
     def head_at(self, pose: Pose) -> np.ndarray | None:
-        """The head region's share h with the head at ``pose`` (warped as the frame is);
-        None where the mesh was made without it."""
-        if self.head is None:
+        """The share of the head itself (``core``; without it the head region's, h) with the
+        head at ``pose``, warped as the frame is (0 where the head uncovers the room): what a
+        relit frame lights as the head (background.outline_normals); None where the mesh was
+        made without either. The region's margin is the room beside the head, which the plate
+        filled to be safe: lit as the head, a side light drew a bright halo round it."""
+        share = self.head if self.core is None else self.core
+        if share is None:
             return None
-        return self.warp(self.head, pose)
+        return self.warp(share, pose, np.zeros_like(share))
 
-    def warp(self, frame: np.ndarray, pose: Pose) -> np.ndarray:
-        """The photo's ``frame`` (H, W, 3 float32, the output frame) with the head at
+    def warp(self, frame: np.ndarray, pose: Pose, fill: np.ndarray | None = None) -> np.ndarray:
+        """The photo's ``frame`` (H, W, 3 or H, W float32, the output frame) with the head at
         ``pose``: x' = x + w (P_view(M) - P_fitted(M)) per anchor, drawn with a z-buffer,
-        the frame sampled at the anchors' own positions (bilinear; pixels no triangle
-        reaches keep their own)."""
+        the frame sampled at the anchors' own positions (bilinear). Pixels no triangle
+        reaches (where the head uncovers a frame edge it reached) take ``fill``'s (the same
+        shape: the head-removed plate) or, without, keep their own."""
         if pose == self.fitted:
             return frame
         xy, depth = self.at_fitted
@@ -183,7 +203,11 @@ class ImageMesh:
         raster = rasterize(moved, moved_depth, self.triangles, h, w)
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
         source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x, map_y)
-        return cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        warped = cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        if fill is not None:
+            uncovered = raster.triangle < 0
+            warped[uncovered] = np.asarray(fill)[uncovered]
+        return warped
 
 
 def head_share(removed: np.ndarray, camera: Camera) -> np.ndarray:

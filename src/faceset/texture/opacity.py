@@ -51,8 +51,9 @@ around, so that the back of a hair-covered ear goes with its front), b and e sof
 is. Inside the fitted silhouette the meshed frame carries each pixel's surface point
 (dataset/meshing.py), so what shows through a texel in any view is the photo's own pixel of
 that texel: below the chin the photo's neck and collar (no tear across the throat), over a
-hair-covered ear or beside the neck the hair. Where the person's neck is narrower than the model's, the texels beside it saw the room,
-which is not in the head region, b = 0, and the model's neck hides it.
+hair-covered ear or beside the neck the hair. Where the person's neck is narrower than the
+model's, the texels beside it saw the room, which is not in the head region, b = 0, and the
+model's neck hides it.
 """
 
 from __future__ import annotations
