@@ -607,11 +607,16 @@ def test_relit_background_follows_the_light_behind_the_head(made):
     assert np.abs(dark[centre] - plain[centre]).max() <= 1
 
 
-def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
+def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made, monkeypatch):
     """``background: original``: behind a view at the photo's own pose lies the photo's frame
     as photographed (where the plate has the head inpainted away), and it is saved with the
-    asset; an asset saved before it existed says how to mend it. Relit, the photo's head
-    beyond the model brightens on the lamp's side and darkens on the other."""
+    asset; an asset saved before it existed says how to mend it. Relit by a side light, the
+    room just beside the head that the plate's margin filled is lit nearly as the wall, not
+    as the head (which brightened it on the lamp's side: a halo)."""
+    import faceset.dataset.chunk as chunk_module
+    from faceset.dataset.background import removed_region
+    from faceset.dataset.chunk import meshed_photo
+
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.original is not None and asset.original.shape == asset.plate.shape
@@ -645,8 +650,21 @@ def test_original_background_keeps_the_photo_round_the_face_at_its_pose(made):
     side, _ = render(relit_settings, View(light_azimuth=90.0))  # the lamp toward image left
     ring = cv2.dilate((mask > 0).astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool) & empty
     columns = np.arange(64)[None, :]
-    change = side.sum(axis=2) - original.sum(axis=2)
-    assert change[ring & (columns < 32)].mean() > change[ring & (columns >= 32)].mean() + 10
+    removed = cv2.resize(removed_region(asset.plate, asset.original).astype(np.uint8), (64, 64))
+    margin = ring & (removed > 0)  # the room beside the head that the plate filled
+    assert margin.sum() > 30
+
+    def lamp_side(image):  # how much more the lamp's side brightens than the other
+        change = image.sum(axis=2) - original.sum(axis=2)
+        return change[margin & (columns < 32)].mean() - change[margin & (columns >= 32)].mean()
+
+    meshed_photo.cache_clear()
+    with monkeypatch.context() as patch:  # the plate's margin relit as the head: a halo
+        patch.setattr(chunk_module, "head_core", lambda removed: removed)
+        as_head, _ = render(relit_settings, View(light_azimuth=90.0))
+    meshed_photo.cache_clear()
+    assert lamp_side(as_head) > 20
+    assert lamp_side(side) < 0.6 * lamp_side(as_head)
     with pytest.raises(FacesetError, match="predates background 'original'"):
         dataclasses.replace(asset, original=None).original_at(64)
     spec = DatasetSpec.parse({"background": {"type": "original", "relit": True}})
