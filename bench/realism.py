@@ -28,10 +28,12 @@ then over all images:
   above the chin and more than half an inter-ocular distance away from the rendered head,
   over the rendered head's area: a second head beside the turned one; only with mediapipe),
   ``backdrop`` (the room behind the view against the photo's own beyond one gain:
-  :func:`backdrop_change`; only with mediapipe), ``skin`` (the share of the face inside the
-  jaw and under the brows, eyes and mouth left out, that is not skin; at |yaw| >= 20, where
-  the unseen cheek shows) and ``edge`` (the mean Delta E across the rendered head's outline,
-  two pixels inside against two outside: a hard cut shows as a large step). "Not skin":
+  :func:`backdrop_change`; only with mediapipe), ``halo`` (the room within 3 pixels of the
+  rendered head against the room's own gain: :func:`halo_change`; only with mediapipe),
+  ``skin`` (the share of the face inside the jaw and under the brows, eyes and mouth left
+  out, that is not skin; at |yaw| >= 20, where the unseen cheek shows) and ``edge`` (the
+  mean Delta E across the rendered head's outline, two pixels inside against two outside: a
+  hard cut shows as a large step). "Not skin":
   farther than ``SKIN_SIGMAS`` robust standard deviations in Lab chroma (a, b) from the
   view's own cheeks, or darker by more than ``DARK_SIGMAS`` in lightness; the cheeks are lit
   as the rest of the face, so shading is mostly normalised away.
@@ -71,6 +73,7 @@ VIEW_FIGURES = (  # one value a view; "ears" is one a person (the texture's, not
     "glasses",
     "ghost",
     "backdrop",
+    "halo",
     "edge",
 )
 CHOSEN = "chosen.txt"  # beside a kept fit: the photo make chose
@@ -397,6 +400,20 @@ def backdrop_change(view: np.ndarray, frame: np.ndarray, room: np.ndarray) -> fl
     return float(np.mean(np.abs(r - np.median(r))))
 
 
+def halo_change(view: np.ndarray, frame: np.ndarray, near: np.ndarray, far: np.ndarray) -> float:
+    """How much the room just beside the rendered head (``near``) is lit otherwise than the
+    room beyond it (``far``): the mean absolute deviation over ``near`` of log((L_view + 1) /
+    (L_frame + 1)) from its median over ``far`` (L the CIE lightness). A band relit as the
+    head instead of the wall (a bright halo on the lamp's side) deviates; a wall relit by one
+    gain does not. NaN with fewer than 20 near or 50 far pixels."""
+    if near.sum() < 20 or far.sum() < 50:
+        return float("nan")
+    lv = _lab(view.astype(np.float32) / 255.0)[..., 0]
+    lf = _lab(frame.astype(np.float32) / 255.0)[..., 0]
+    r = np.log((lv + 1.0) / (lf + 1.0))
+    return float(np.mean(np.abs(r[near] - np.median(r[far]))))
+
+
 def ear_and_cheek_texels(asset):
     """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
     atlas (ICT)."""
@@ -485,6 +502,10 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 per["ghost"].append(float(ghost.sum() / max((alpha > 0.5).sum(), 1)))
                 if room is not None and room.shape == img.shape[:2]:
                     per["backdrop"].append(backdrop_change(img, frame, room & ~near.astype(bool)))
+                    band = cv2.dilate((alpha > 0.05).astype(np.uint8), np.ones((7, 7), np.uint8))
+                    beside = room & ~person & (alpha == 0) & band.astype(bool)
+                    far = room & ~person & ~near.astype(bool)
+                    per["halo"].append(halo_change(img, frame, beside, far))
             face = face_at(img, marks)
             per["detected"].append(face is not None)
             if face is not None:
