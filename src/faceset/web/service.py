@@ -294,7 +294,8 @@ class Service:
         vertices = asset.vertices(weights)[asset.keep]
         # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
         # meshes it per expression, which would more than double an expression slider's step
-        behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose)
+        room = asset.plate_at(PREVIEW_SIZE)  # what the head uncovers at a frame edge
+        behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose, room)
         out = renderer.render(
             vertices, scene, texture=asset.texture_over("original"), background=behind
         )
