@@ -86,19 +86,16 @@ class FaceAsset:
         (docs/validation.md)."""
         if background != "original":
             return self.albedo
-        if relit:
-            return self.albedo if self.lit_opacity is None else self._albedo_and_lit_opacity
+        if relit:  # made once per worker by its caller (dataset/chunk.py render_texture)
+            if self.lit_opacity is None:
+                return self.albedo
+            return np.dstack([self.albedo, self.lit_opacity]).astype(np.float32)
         return self.albedo if self.opacity is None else self._albedo_and_opacity
 
     @functools.cached_property
     def _albedo_and_opacity(self) -> np.ndarray:
         """(H, W, 4) float32, made once per asset (a copy of a full atlas is not free)."""
         return np.dstack([self.albedo, self.opacity]).astype(np.float32)
-
-    @functools.cached_property
-    def _albedo_and_lit_opacity(self) -> np.ndarray:
-        """(H, W, 4) float32, made once per asset."""
-        return np.dstack([self.albedo, self.lit_opacity]).astype(np.float32)
 
     @property
     def pose(self) -> Pose:
