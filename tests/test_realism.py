@@ -307,6 +307,17 @@ def test_the_note_names_the_other_faces_of_a_crowd():
     assert rc.not_modelled_note(reconstruction(1), "one.jpg") is None
 
 
+def disk_head(size: int, r: float):
+    """A sphere's outline of radius ``r`` centred in a ``size`` square: each pixel's distance
+    to the centre, the covered disk and the sphere's unit normals (the camera axis outside)."""
+    rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
+    dx, dy = cols - (size - 1) / 2, rows - (size - 1) / 2
+    radius = np.hypot(dx, dy)
+    normals = np.dstack([dx / r, dy / r, np.sqrt(np.clip(1 - (radius / r) ** 2, 0, 1))])
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    return radius, radius < r, normals
+
+
 def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     """Behind a disk-shaped head whose outline normals point outward: with the photo's head
     region a ring round the disk, a pixel of the ring continues the outline (as without the
@@ -315,13 +326,7 @@ def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     a backdrop)."""
     from faceset.dataset.background import outline_normals
 
-    size = 64
-    rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
-    dx, dy = cols - 31.5, rows - 31.5
-    radius = np.hypot(dx, dy)
-    covered = radius < 16
-    normals = np.dstack([dx / 16, dy / 16, np.sqrt(np.clip(1 - (radius / 16) ** 2, 0, 1))])
-    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    radius, covered, normals = disk_head(64, 16)
     head = (radius < 22).astype(np.float32)
     bounded = outline_normals(normals, covered, head)
     free = outline_normals(normals, covered)
@@ -345,12 +350,7 @@ def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head()
 
     size = 256  # the plate's size
     camera = Camera(width=size, height=size, focal=800.0, distance=100.0)
-    rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
-    dx, dy = cols - 127.5, rows - 127.5
-    radius = np.hypot(dx, dy)
-    covered = radius < 60
-    normals = np.dstack([dx / 60, dy / 60, np.sqrt(np.clip(1 - (radius / 60) ** 2, 0, 1))])
-    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    radius, covered, normals = disk_head(size, 60)
     head = radius < 66  # the model and the hair beyond it
     side = plate_margin((size, size))
     assert side >= 15
