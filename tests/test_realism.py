@@ -363,3 +363,29 @@ def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head()
     own = outline_normals(normals, covered, head_share(core, camera))
     assert np.median(grown[band][:, 2]) < 0.9
     assert np.median(own[band][:, 2]) > 0.97
+
+
+def test_under_a_given_light_the_unseen_scalp_is_left_to_the_photos_hair(synthetic):
+    """lit_opacity on the scalp is at most the opacity over the frame as photographed: with
+    that opacity 0 (a scalp the photo did not see) the scalp's texels go to the frame (its
+    hair), while the rest of a head the photo saw whole stays the model's; without the
+    scalp rule (no scalp texels) the whole head is drawn."""
+    from faceset.texture.atlas import texel_map
+    from faceset.texture.hair import scalp_and_cheeks
+    from faceset.texture.opacity import lit_opacity
+
+    surfaces = synthetic.surfaces()
+    texels = texel_map(surfaces, 128)
+    points = texels.surface_points(surfaces.mean, surfaces.triangles)
+    scalp, _ = scalp_and_cheeks(texels, surfaces, points)
+    covered = texels.covered
+    assert scalp.sum() > 0.05 * covered.sum()
+    ones, none = np.ones(texels.shape, np.float32), np.zeros(texels.shape, bool)
+    unseen_scalp = np.where(scalp, 0.0, 1.0).astype(np.float32)
+    lit = lit_opacity(texels, ones, covered, none, none, scalp, unseen_scalp)
+    inner = cv2.erode(scalp.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    away = cv2.dilate(scalp.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0
+    assert inner.sum() > 0 and lit[inner].max() < 0.05
+    assert lit[covered & away].min() > 0.99
+    whole = lit_opacity(texels, ones, covered, none, none, none, unseen_scalp)
+    assert whole[covered].min() > 0.99

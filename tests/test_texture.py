@@ -459,13 +459,15 @@ def test_opacity_leaves_to_the_photo_what_it_did_not_see_of_the_head(synthetic):
 
 
 def test_under_a_given_light_only_the_photos_own_neck_and_hidden_ears_show_through(synthetic):
-    """The opacity over the frame relit: the head is drawn whole (the unseen back of the head,
-    what the photo saw edge-on and what a turned photo saw only through the mirror are the
-    model's, unlike over the frame as photographed) but for the neck below the chin where the
-    photo itself saw it, which fades out toward the border (the photo's neck shows there);
-    the neck near its border that the photo did not see (the room past a narrow neck) stays
-    the model's."""
+    """The opacity over the frame relit: the head below the scalp is drawn whole (what the
+    photo saw edge-on and what a turned photo saw only through the mirror are the model's,
+    unlike over the frame as photographed) but for the neck below the chin where the photo
+    itself saw it, which fades out toward the border (the photo's neck shows there); the neck
+    near its border that the photo did not see (the room past a narrow neck) stays the
+    model's; the scalp is at most its opacity over the frame as photographed (the unseen back
+    of the head is the frame's hair)."""
     from faceset.texture.fill import mirror_texels
+    from faceset.texture.hair import scalp_and_cheeks
     from faceset.texture.opacity import neck_fade
 
     texels = texel_map(synthetic, SIZE)
@@ -480,7 +482,12 @@ def test_under_a_given_light_only_the_photos_own_neck_and_hidden_ears_show_throu
     unseen_low = covered & (maps.visibility == 0) & (fade < 0.2)
     unseen_low &= cv2.erode(unseen_low.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     assert above.sum() > 5000 and seen_low.sum() > 50 and unseen_low.sum() > 50
-    assert maps.lit_opacity[above].min() > 0.999  # no ears nor hair: all of it drawn
+    scalp, _ = scalp_and_cheeks(texels, synthetic, points)
+    off_scalp = cv2.dilate(scalp.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0
+    inner_scalp = cv2.erode(scalp.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
+    assert (above & off_scalp).sum() > 3000 and inner_scalp.sum() > 500
+    assert maps.lit_opacity[above & off_scalp].min() > 0.999  # no ears nor hair: drawn
+    assert np.all(maps.lit_opacity[inner_scalp] <= maps.opacity[inner_scalp] + 1e-5)
     assert (maps.opacity[above] < 0.05).mean() > 0.1  # over the photo, not all of it
     assert np.percentile(maps.lit_opacity[seen_low], 95) < 0.2
     assert np.percentile(maps.lit_opacity[unseen_low], 5) > 0.95
@@ -491,7 +498,7 @@ def test_under_a_given_light_only_the_photos_own_neck_and_hidden_ears_show_throu
     through_mirror = covered & (turned.visibility == 0) & (mirror_facing > 0.5)
     through_mirror &= cv2.erode(through_mirror.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     assert through_mirror.sum() > 200
-    assert np.percentile(turned.lit_opacity[through_mirror], 5) > 0.95
+    assert np.percentile(turned.lit_opacity[through_mirror & off_scalp], 5) > 0.95
 
 
 def _facing(model, texels, pose: Pose) -> np.ndarray:

@@ -268,7 +268,9 @@ def extract_texture(
     opacity = texture_opacity(
         texels, sample.facing, (weight > 0) & ~unknown, atlas.mirror, atlas.opaque, atlas.fade
     )
-    lit = lit_opacity(texels, atlas.fade, weight > 0, hidden & (weight > 0), atlas.ears)
+    lit = lit_opacity(
+        texels, atlas.fade, weight > 0, hidden & (weight > 0), atlas.ears, atlas.scalp, opacity
+    )
     skin_known = known & ~part
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair

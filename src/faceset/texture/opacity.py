@@ -48,7 +48,9 @@ mirror; edge-on too, as the fade takes o to 0 there whatever s), and e_t the tex
 saw but not as skin on the ears and the sides of the neck (ears.py, clothing.py: hair over
 the ears or hanging beside the neck, a collar's edge; on the ears the share of such texels
 around, so that the back of a hair-covered ear goes with its front), b and e softened as o
-is. Inside the fitted silhouette the meshed frame carries each pixel's surface point
+is. On the scalp o^L is at most o: the scalp the photo did not see holds only the hair's
+fill (a flat cap, paler than the hair beside it under a lamp), and the frame's own hair,
+relit by the outline's normals, shows there instead, as over the frame as photographed. Inside the fitted silhouette the meshed frame carries each pixel's surface point
 (dataset/meshing.py), so what shows through a texel in any view is the photo's own pixel of
 that texel: below the chin the photo's neck and collar (no tear across the throat), over a
 hair-covered ear or beside the neck the hair. Where the person's neck is narrower than the
@@ -132,14 +134,18 @@ def lit_opacity(
     seen: np.ndarray,
     hidden: np.ndarray,
     ears: np.ndarray,
+    scalp: np.ndarray,
+    opacity: np.ndarray,
 ) -> np.ndarray:
     """(H, W) float32 opacity o^L over the frame relit (module docstring) from the neck's
     ``fade`` (:func:`neck_fade`), the texels the photo itself saw (``seen``, H, W bool: not
     through the mirror; b), the ``hidden`` texels (H, W bool: seen, but not skin: hair over
     the ears or beside the neck) and the ``ears`` (H, W bool, ears.py): b and e softened by
     the same normalised Gaussian, e on the ears the hidden share of their seen texels over
-    ``EAR_SPREAD`` (so that the back of a hair-covered ear goes with its front); 0 off the
-    covered texels."""
+    ``EAR_SPREAD`` (so that the back of a hair-covered ear goes with its front); on the
+    ``scalp`` (H, W bool) at most the ``opacity`` over the frame as photographed
+    (:func:`texture_opacity`), blended in by the softened scalp mask; 0 off the covered
+    texels."""
     covered = texels.covered
     b = _softened((seen & covered).astype(np.float32), texels)
     e = _softened((hidden & covered).astype(np.float32), texels)
@@ -151,6 +157,8 @@ def lit_opacity(
         share /= np.maximum(cv2.GaussianBlur(seen_ears, (0, 0), spread), 1e-6)
         e = np.where(on_ears, np.maximum(e, np.clip(share, 0.0, 1.0)), e)
     o = (1.0 - (1.0 - fade) * b) * (1.0 - e)
+    on_scalp = _softened((scalp & covered).astype(np.float32), texels)
+    o = o * (1.0 - on_scalp) + np.minimum(o, opacity) * on_scalp
     return np.where(covered, np.clip(o, 0.0, 1.0), 0.0).astype(np.float32)
 
 
