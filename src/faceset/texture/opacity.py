@@ -50,7 +50,8 @@ the ears or hanging beside the neck, a collar's edge; on the ears the share of s
 around, so that the back of a hair-covered ear goes with its front), b and e softened as o
 is. On the scalp o^L is at most o: the scalp the photo did not see holds only the hair's
 fill (a flat cap, paler than the hair beside it under a lamp), and the frame's own hair,
-relit by the outline's normals, shows there instead, as over the frame as photographed. Inside the fitted silhouette the meshed frame carries each pixel's surface point
+relit by the outline's normals, shows there instead, as over the frame as photographed.
+Inside the fitted silhouette the meshed frame carries each pixel's surface point
 (dataset/meshing.py), so what shows through a texel in any view is the photo's own pixel of
 that texel: below the chin the photo's neck and collar (no tear across the throat), over a
 hair-covered ear or beside the neck the hair. Where the person's neck is narrower than the
