@@ -501,9 +501,10 @@ def test_relative_light_offsets_the_fitted_light_and_labels_the_direction_used(m
 
 
 def test_a_view_without_a_light_is_lit_by_the_fitted_light(made, tmp_path):
-    """A controlled row without light columns renders as the fitted light, given explicitly,
-    renders it (and is labelled with its direction), not as the camera direction does; under
-    the defaults it casts no shadow map of its own (the photo's are in the texture)."""
+    """A controlled row without light columns renders as the fitted light, given explicitly
+    with the fitted split of ambient and directional light, renders it (and is labelled with
+    its direction), not as the camera direction does; under the defaults it casts no shadow
+    map of its own (the photo's are in the texture)."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     fitted = asset.lighting.lights[0]
@@ -512,7 +513,7 @@ def test_a_view_without_a_light_is_lit_by_the_fitted_light(made, tmp_path):
     (row_view,) = read_views_csv(tmp_path / "views.csv")
     assert row_view.as_photographed
     settings = RenderSettings.of(DatasetSpec.parse({**SMALL, "background": {"type": "colour"}}))
-    unlit = dataclasses.replace(settings, shadows=False)
+    unlit = dataclasses.replace(settings, shadows=False, ambient_share=None)
 
     def render(settings, view):
         result = render_chunk(asset, [(0, view)], settings)
@@ -600,10 +601,11 @@ def test_outline_normals_continue_the_head_and_turn_to_the_camera_with_distance(
 def test_relit_background_follows_the_light_behind_the_head(made):
     """With ``background.relit`` the plate keeps the photo's brightness under the photo's own
     light and falls to the fitted ambient's share of it when the lamp is behind the wall's
-    plane (L . N < 0), while the face's pixels are the same as without it."""
+    plane (L . N < 0), while the face's pixels are the same as without it (the fitted split
+    of the light: ``ambient_share`` null)."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
-    base = RenderSettings(size=64, supersample=1, background="photo")
+    base = RenderSettings(size=64, supersample=1, background="photo", ambient_share=None)
     relit_settings = dataclasses.replace(base, background_relit=True)
 
     def render(settings, view):
@@ -732,8 +734,9 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     """With the texture's opacity, a turned view over the photo as photographed draws the
     model only where the photo saw it (the mask is fractional where the frame shows through:
     the unseen back and sides of the head); over a solid colour the whole head is drawn, over
-    a relit original all of it but the photo's own neck (its opacity under a given light), and
-    an asset saved before the opacities existed draws it whole over the original too."""
+    a relit original all of it but the photo's own neck and the unseen scalp (its opacity
+    under a given light), and an asset saved before the opacities existed draws it whole
+    over the original too."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     assert asset.opacity is not None and asset.opacity.shape == asset.albedo.shape[:2]
@@ -761,7 +764,9 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert (relit[head] > 0.99).mean() > (over_photo[head] > 0.99).mean() + 0.05
     rows = np.nonzero(head.any(axis=1))[0]
     top = head & (np.arange(64)[:, None] < rows.min() + 0.5 * (rows.max() - rows.min()))
-    assert relit[top].min() > 0.99  # above the chin the head is drawn whole
+    # above the chin what the photo saw is drawn under the lamp too (the unseen scalp is
+    # the frame's hair: tests/test_realism.py)
+    assert relit[top & (over_photo > 0.99)].min() > 0.99
     legacy = dataclasses.replace(asset, opacity=None, lit_opacity=None)
     assert np.array_equal(mask("original", legacy), whole)
     assert np.array_equal(mask("original", legacy, relit=True), whole)
@@ -1112,10 +1117,11 @@ def test_folder_of_identities_and_the_command_line(tmp_path, photo_dir, capsys):
 
 def test_fit_of_a_real_render_recovers_its_yaw_label(tmp_path, ict):
     """On a real photo with the ICT model: the yaw that ``faceset fit`` (dlib detection and
-    landmarks, no help) recovers from each rendered image is its label, within 3.5 degrees
-    (a sign or axis error is 40 degrees off). Measured: -20.6 / 0.8 / 23.1 for -20 / 0 / 20 in
-    front of the meshed photo (the default background), -19.4 / 0.9 / 21.3 in front of the
-    plate: the hair beside the turned head moves the refit's yaw a little."""
+    landmarks, no help) recovers from each rendered image, lit as photographed, is its label,
+    within 3.5 degrees (a sign or axis error is 40 degrees off). Measured: -19.7 / 1.2 / 21.3
+    for -20 / 0 / 20 in front of the meshed photo (the default background). Under a lamp from
+    the camera the refit turns further: -21.8 / -0.2 / 24.1 with the default one lamp
+    (ambient share 0.1), -19.8 / 0.7 / 22.4 with the fitted split."""
     from .conftest import shared_dir
 
     photo = shared_dir() / "data/pointing04-dev/Person01/person01146+0+0.jpg"
@@ -1125,7 +1131,7 @@ def test_fit_of_a_real_render_recovers_its_yaw_label(tmp_path, ict):
         {
             "size": 256,
             "poses": {"yaw": [-20, 0, 20], "pitch": 0},
-            "lights": {"azimuth": 0, "elevation": 0},
+            "lights": {"azimuth": None, "elevation": None},
             "fit": {"optimizer": "lm"},
         }
     )

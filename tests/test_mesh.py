@@ -73,8 +73,8 @@ def mediapipe_ready():
 
 
 def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
-    """The astronaut photo fitted with the mesh's landmarks, its head rendered at known yaws,
-    each render fitted again from the mesh's landmarks."""
+    """The astronaut photo fitted with the mesh's landmarks, its head rendered at known yaws
+    lit as photographed, each render fitted again from the mesh's landmarks."""
     import skimage.data
 
     from faceset.dataset.make import make_dataset
@@ -86,7 +86,7 @@ def test_the_pose_of_a_render_is_recovered(ict, mediapipe_ready, tmp_path):
         {
             "size": 256,
             "poses": {"yaw": [-30, 0, 30], "pitch": 0},
-            "lights": {"azimuth": 0, "elevation": 0},
+            "lights": {"azimuth": None, "elevation": None},
             "background": {"type": "colour", "colour": [0.8, 0.8, 0.8]},
             "fit": {"optimizer": "lm", "landmarker": "mediapipe"},
         }
