@@ -596,6 +596,15 @@ def test_outline_normals_continue_the_head_and_turn_to_the_camera_with_distance(
     hard = Lighting(ambient=(0.05,) * 3, lights=(DirectionalLight(10.0, 5.0, (0.95,) * 3),))
     same = relit(np.full((60, 60, 3), 0.1, np.float32), hard, (10.0, 5.0), field)
     assert np.allclose(same, 0.1, atol=1e-6)  # the photo's lamp, however hard: as photographed
+    # a hard view lamp (ambient 0.05) over a photo lit half by ambient light from the camera:
+    # where the photo's light grazed the frame (N . L_photo = 0) and the lamp faces it, the
+    # gain is T / (s_photo T) = 2, not T / (0.05 T) = 20
+    facing = hard.replace(lights=(DirectionalLight(90.0, 0.0, (0.95,) * 3),))
+    plate = np.full((60, 60, 3), 0.04, np.float32)
+    shared = relit(plate, facing, (0.0, 0.0), field, (0.5,) * 3)
+    own = relit(plate, facing, (0.0, 0.0), field)
+    assert shared[30, 30] == pytest.approx([0.08] * 3, abs=1e-5)
+    assert own[30, 30] == pytest.approx([0.8] * 3, abs=1e-5)
 
 
 def test_relit_background_follows_the_light_behind_the_head(made):

@@ -134,6 +134,7 @@ def relit(
     lighting: Lighting,
     photo_direction: tuple[float, float],
     normals: np.ndarray | None = None,
+    photo_share: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """The photo's frame (``plate``: head removed or not) relit by a view's ``lighting``: per
     pixel and channel, times the diffuse factor of eq 3.7 at its normal N under the view's
@@ -141,17 +142,31 @@ def relit(
 
         gain_c = (I_a,c + I_dir,c max(L . N, 0)) / (I_a,c + I_dir,c max(L_photo . N, 0)),
 
-    since the photo is what the scene's lamps gave from there (with an ``ambient_share``, the
-    fitted light's re-divided split, not the fitted split, is what lit its hair and room).
+    since the photo is what the scene's lamps gave from there. ``photo_share`` (per channel,
+    None: the view's own split) is the ambient share of the light that lit the photo: the
+    denominator's lamps then hold the view's total strength T_c = I_a,c + I_dir,c divided as
+    the photo's, I_a,c = s_c T_c and I_dir,c = (1 - s_c) T_c. A view lit by a harder lamp
+    than the photo's (chunk.LAMP_AMBIENT_SHARE against the fitted split) would otherwise
+    divide by its own small ambient where the photo's light grazed the frame and multiply it
+    several times over (hair at the head's side glaring under a side lamp).
     N is the camera axis (a wall facing the camera) or per pixel ``normals`` (H, W, 3), e.g.
-    :func:`outline_normals`. A view lit from the photo's direction keeps the frame; one lit
-    from the side darkens what faces away from it toward the ambient share and brightens
-    what faces it. Clipped to [0, 1]."""
+    :func:`outline_normals`. A view lit from the photo's direction with the photo's split
+    keeps the frame; one lit from the side darkens what faces away from it toward the
+    ambient share and brightens what faces it. Clipped to [0, 1]."""
     lamp, *others = lighting.lights
     azimuth, elevation = photo_direction
-    at_photo = lighting.replace(
-        lights=(lamp.replace(azimuth=azimuth, elevation=elevation), *others)
-    )
+    at_photo_lamp = lamp.replace(azimuth=azimuth, elevation=elevation)
+    at_photo = lighting.replace(lights=(at_photo_lamp, *others))
+    if photo_share is not None:
+        total = np.add(lighting.ambient, lamp.intensity)
+        share = np.asarray(photo_share, np.float64)
+        at_photo = lighting.replace(
+            ambient=tuple(float(t) for t in share * total),
+            lights=(
+                at_photo_lamp.replace(intensity=tuple(float(t) for t in (1 - share) * total)),
+                *others,
+            ),
+        )
     n = CAMERA_FACING[None] if normals is None else normals.reshape(-1, 3)
     view, _ = shading_terms(n, lighting)
     photo, _ = shading_terms(n, at_photo)

@@ -361,6 +361,11 @@ def render_chunk(
     wants_maps = "depth" in settings.outputs or "normals" in settings.outputs
     fitted_light = asset.lighting.lights[0] if asset.lighting.lights else DirectionalLight()
     photo_direction = (fitted_light.azimuth, fitted_light.elevation)  # where relit starts from
+    fitted_total = np.add(asset.lighting.ambient, fitted_light.intensity)
+    photo_share = tuple(  # the fitted split: what lit the photo's frame (background.relit)
+        float(a / t) if t > 0 else 1.0
+        for a, t in zip(asset.lighting.ambient, fitted_total, strict=True)
+    )
     glasses = asset.glasses if settings.glasses_worn else None
     photo_fine = asset.original_in(fine) if glasses is not None else None
     files: dict[str, bytes] = {}
@@ -430,7 +435,7 @@ def render_chunk(
                             rgb * 2.0 - 1.0, depth > 0, meshed.head_at(scene.pose)
                         )
                     normals = normals_of_pose[pose_key]
-                back = relit(back, scene.lighting, photo_direction, normals)
+                back = relit(back, scene.lighting, photo_direction, normals, photo_share)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:
