@@ -14,6 +14,7 @@ from faceset.validate.pose_estimator import (
     features,
     held_out_errors,
     held_out_mae,
+    real_on_synthetic,
 )
 
 from .synthetic_faces import synthetic_photo
@@ -73,3 +74,20 @@ def test_a_set_labelled_past_its_faces_turn_reads_the_photos_as_less_turned(rend
     assert max(abs(bias["R"][k]) for k in ("-30", "30")) < 8, bias["R"]
     mae = held_out_mae({"R": rendered}, rendered)["R"]
     assert mae == pytest.approx(np.mean([abs(e) for _, e in errors["R"]]))
+
+
+def test_read_the_other_way_a_set_labelled_past_its_turn_shows_the_opposite_sign(rendered):
+    """real_on_synthetic: the estimator of the true-labelled faces reading a set labelled at
+    twice its turn finds it less turned than labelled (negative at positive yaws), the
+    opposite sign of that set's own estimator reading the true faces; reading a set like its
+    own, it stays near zero. Jitter-like labels (off the true yaws) join the nearest."""
+    doubled = [Sample(s.identity, 2 * s.yaw, s.x) for s in rendered]
+    own_way = bias_by_yaw(held_out_errors({"doubled": doubled}, rendered)["doubled"])
+    other_way = real_on_synthetic(rendered, doubled)
+    # the doubled set's labels 20 and 40 are faces turned 10 and 20 degrees
+    assert own_way["30"] > 15 and other_way["20"] < -5 and other_way["40"] < -15, other_way
+    assert own_way["-30"] < -15 and other_way["-20"] > 5 and other_way["-40"] > 15, other_way
+    jittered = [Sample(s.identity, s.yaw + 1.5, s.x) for s in rendered]
+    near = real_on_synthetic(rendered, jittered)
+    assert set(near) == {f"{y:g}" for y in YAWS}
+    assert max(abs(near[k]) for k in ("-30", "30")) < 8, near

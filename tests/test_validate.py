@@ -229,6 +229,7 @@ def test_the_experiment_end_to_end(drawn):
         assert pose["samples"] == {"R": 8, "S": 2 * 3 * (1 + JITTER)}
         assert set(pose["mae"]) == {"R", "S", "S+R"}
         assert set(pose["bias_by_yaw"]["S"]) == {"-20", "20", "40", "0"}  # the test yaws
+        assert set(pose["bias_by_yaw"]) == {"R", "S", "S+R", "R on S"}
     assert results["halves"] == {}  # two identities: no half of two
     labels = out / "draw0/synthetic/controlled/images/metadata.csv"
     with open(labels) as fh:

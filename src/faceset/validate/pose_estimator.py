@@ -127,6 +127,23 @@ def bias_by_yaw(errors: list[tuple[float, float]]) -> dict[str, float]:
     return {f"{y:g}": float(np.mean(v)) for y, v in sorted(by_yaw.items())}
 
 
+def real_on_synthetic(real: Sequence[Sample], synthetic: Sequence[Sample]) -> dict[str, float]:
+    """The other direction of the check, a diagnostic: the estimator trained on the real
+    photos of the other identities reads each identity's synthetic images; their mean signed
+    error per labelled yaw of the real photos (each synthetic label rounded to the nearest,
+    so that a jitter cluster joins its base view).
+
+    Beside the S row of :func:`bias_by_yaw` it tells two causes apart: synthetic faces that
+    turn more than real ones at the same label are read as *more* turned here where the S
+    estimator reads the photos as less turned (opposite signs), while images that differ
+    from the photos in appearance alone are read as less turned both ways (the regression
+    falls back toward the mean yaw on features unlike its training set's)."""
+    yaws = np.array(sorted({s.yaw for s in real}), np.float64)
+    errors = held_out_errors({"R": list(real)}, list(synthetic))["R"]
+    rounded = [(float(yaws[np.argmin(np.abs(yaws - y))]), e) for y, e in errors]
+    return bias_by_yaw(rounded)
+
+
 def real_samples(splits: dict, real: dict) -> list[Sample]:
     """Every real photo of the experiment (input and test images) with its labelled yaw,
     cropped about the landmarks found for it."""
@@ -159,7 +176,8 @@ def synthetic_samples(folder: Path, identities) -> list[Sample]:
 def downstream_pose(splits: dict, real: dict, synthetic: Path, quiet: bool = True) -> dict:
     """The estimator's held-out yaw MAE (degrees) trained on R, S and S+R
     (:func:`held_out_errors`), the test photos every identity's real photos, the ratio
-    MAE(S) / MAE(R) (the target: at most 1.1) and each set's :func:`bias_by_yaw`."""
+    MAE(S) / MAE(R) (the target: at most 1.1), each set's :func:`bias_by_yaw` and, as "R on
+    S", :func:`real_on_synthetic`."""
     r = real_samples(splits, real)
     s = synthetic_samples(synthetic, set(splits))
     errors = held_out_errors({"R": r, "S": s, "S+R": s + r}, r)
@@ -167,6 +185,9 @@ def downstream_pose(splits: dict, real: dict, synthetic: Path, quiet: bool = Tru
     return {
         "mae": mae,
         "ratio_s_over_r": mae["S"] / mae["R"] if mae["R"] > 0 else float("nan"),
-        "bias_by_yaw": {name: bias_by_yaw(e) for name, e in errors.items()},
+        "bias_by_yaw": {
+            **{name: bias_by_yaw(e) for name, e in errors.items()},
+            "R on S": real_on_synthetic(r, s),
+        },
         "samples": {"R": len(r), "S": len(s)},
     }

@@ -230,13 +230,19 @@ def _pose_estimator_lines(results: dict) -> list[str]:
         lines += [
             "Mean signed error (predicted - labelled yaw, degrees) by the test photos' "
             "labelled yaw: a set whose turned faces differ from the photos' reads them as "
-            "less turned (negative at positive yaws, positive at negative ones).",
+            "less turned (negative at positive yaws, positive at negative ones). The last row, "
+            "R on S, is the other direction: the estimator of the real photos reading the "
+            "synthetic images (by their labelled yaw). Opposite signs to S's: the synthetic "
+            "faces turn more than the photos at the same label; the same signs: they differ "
+            "from the photos in appearance, and each estimator falls back toward the mean yaw.",
             "",
             "| training set | " + " | ".join(yaws) + " |",
             "|---|" + "---|" * len(yaws),
         ]
         for k in bias:
-            cells = [f"{bias[k][y][0]:+.1f} ± {bias[k][y][1]:.1f}" for y in yaws]
+            cells = [
+                f"{bias[k][y][0]:+.1f} ± {bias[k][y][1]:.1f}" if y in bias[k] else "-" for y in yaws
+            ]
             lines.append(f"| {k} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines
