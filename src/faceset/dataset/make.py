@@ -127,7 +127,7 @@ def prepare_assets(
     fit 0, textured and baked here, its key the given fit's digest instead of the spec's fit
     settings. ``steps(step, stage)`` hears of each fit's progress (progress.PhotoProgress)."""
     paths, photo_path, made = [], None, False
-    observation = None  # the chosen photo's box and landmarks: the same for every fit
+    shared = None  # the chosen photo's observation and the work on it: the same for every fit
     for fit in range(spec.data["fits"]):
         fit_dir = fit_folder(out, identity.name, fit)
         reused = given if fit == 0 else None
@@ -145,7 +145,7 @@ def prepare_assets(
         if todo != "current":
             if photo_path is None:
                 photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            observation = _fit_asset(
+            shared = _fit_asset(
                 model,
                 identity,
                 spec,
@@ -158,7 +158,7 @@ def prepare_assets(
                 refit=todo == "fit",
                 given=reused,
                 steps=steps,
-                observation=observation,
+                shared=shared,
             )
             store.write_key(fit_dir, key)
             made = True
@@ -179,13 +179,14 @@ def _fit_asset(
     refit: bool = True,
     given: Path | None = None,
     steps=None,
-    observation=None,
+    shared=None,
 ):
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or read the fit folder
     ``given``, or, without ``refit``, the fit ``fit_dir`` holds) and write the fit, its texture
-    and its face asset into ``fit_dir``. ``observation``: the photo's box and landmarks from
-    an earlier fit of it (they do not depend on the seed), else found here. Returns the
-    observation fitted (None when nothing was fitted), for the next fit of the photo."""
+    and its face asset into ``fit_dir``. ``shared``: the photo's observation (its box and
+    landmarks do not depend on the seed) and the work on it (reconstruct/shared.py) from an
+    earlier fit of it, else made here. Returns that shared work (None when nothing was
+    fitted), for the next fit of the photo."""
     from .. import reconstruct as rc
     from ..fitting import plausibility
     from ..progress import PhotoProgress
@@ -198,9 +199,11 @@ def _fit_asset(
         plausibility.enforce(result.observation.photo, result.fit, f"the fit in {given}")
     elif refit:
         progress.step("fitting")
-        if observation is None:
-            observation = _observe(photo_path, options)
-        result = rc.fit(observation, model, options, progress=progress.fit_step)
+        if shared is None:
+            shared = rc.SharedWork(_observe(photo_path, options))
+        result = rc.fit(
+            shared.observation, model, options, progress=progress.fit_step, shared=shared
+        )
         for message in result.messages:
             _note(f"{identity.name}: {message}", quiet)
         plausibility.enforce(
@@ -245,7 +248,7 @@ def _fit_asset(
         f"NME {result.nme:.3f})",
         quiet,
     )
-    return observation
+    return shared
 
 
 def _given_fit(fit_dir, identities: list[Identity], model: MorphableModel) -> Path | None:

@@ -6,6 +6,8 @@
     bake(reconstruction, ...)         -> FaceAsset       what ``faceset make`` renders
     store.save / store.load           the fit folder (fit.json, fit.npz, maps, asset.npz,
                                       make.json: reconstruct/store.py)
+    SharedWork(observation)           what several fits of one photo share, made once
+                                      (reconstruct/shared.py)
 
 ``reconstruct(photo, model, options)`` runs observe, fit and texture in one call, as
 ``faceset fit`` does; ``faceset make``, the web page, validate and the benchmarks call these
@@ -29,10 +31,12 @@ from ..model.morphable import MorphableModel
 from ..scene import Pose, Scene
 from . import store, texture_photo
 from .observe import observe, read_photo
+from .shared import SharedWork
 
 __all__ = [
     "Observation",
     "Reconstruction",
+    "SharedWork",
     "bake",
     "fit",
     "fitter",
@@ -53,13 +57,15 @@ DEFAULT_OPTIONS = FitOptions()
 @dataclass
 class Reconstruction:
     """One photo's reconstruction: its observation, the fit, and (once made) the texture
-    maps and the face asset."""
+    maps and the face asset; ``shared``: the work on the photo it shares with the other fits
+    of its observation (None: nothing shared, all made afresh)."""
 
     model: MorphableModel
     observation: Observation
     fit: FitResult
     texture: object | None = None  # texture.extract.FaceTexture
     asset: object | None = None  # dataset.asset.FaceAsset
+    shared: SharedWork | None = None
 
     # the fit's figures, for the caller's convenience
     @property
@@ -133,12 +139,17 @@ def fit(
     initial: Scene | None = None,
     progress: Progress | None = None,
     prepared: Fitter | None = None,
+    shared: SharedWork | None = None,
 ) -> Reconstruction:
     """Fit ``model`` to an observed photo, from the affine start or from ``initial`` (a
-    scene at the photo's resolution); ``prepared`` reuses a fitter of ``model``."""
+    scene at the photo's resolution); ``prepared`` reuses a fitter of ``model``; ``shared``:
+    the :class:`SharedWork` of ``observation`` its other fits use (its texture and fidelity
+    then read the photo once for all of them)."""
+    if shared is not None:
+        shared.check(observation)
     engine = prepared or fitter(model, options)
     result = engine.fit(observation, initial, progress)
-    return Reconstruction(model, observation, result)
+    return Reconstruction(model, observation, result, shared=shared)
 
 
 def texture(
@@ -162,6 +173,8 @@ def texture(
     )
     factor = texture_photo.texture_factor(density)
     copy, scene, landmarks = texture_photo.shrunk(photo, result.scene, result.landmarks, factor)
+    shared = reconstruction.shared
+    reading = None if shared is None else shared.reading(copy, landmarks, factor, glasses)
     maps = extract_texture(
         copy,
         model,
@@ -172,6 +185,7 @@ def texture(
         size=size,
         method=method,
         glasses=glasses,
+        reading=reading,
     )
     frames = texture_photo.glasses_in_photo(maps.glasses, factor, photo.shape[:2])
     return replace(reconstruction, texture=replace(maps, glasses=frames))

@@ -70,9 +70,12 @@ MAKE_KEY = "make.json"  # what the fit in the folder was made from
 FIT_KEYS = ("photos", "model", "fit", "restart")
 
 
-def _save_texture(out: Path, model: MorphableModel, result: FitResult, maps, photo) -> dict:
+def _save_texture(
+    out: Path, model: MorphableModel, result: FitResult, maps, photo, own_descriptor=None
+) -> dict:
     """texture.png, albedo.png, visibility.png, opacity.png and a textured OBJ (+ MTL) and
-    glTF; returns the re-render fidelity (PSNR, SSIM in the face mask)."""
+    glTF; returns the re-render fidelity (PSNR, SSIM in the face mask; ``own_descriptor``:
+    the photo's, where it was made for another fit of it)."""
     from ..texture.fidelity import fidelity
     from ..texture.gltf import write_glb
 
@@ -96,7 +99,9 @@ def _save_texture(out: Path, model: MorphableModel, result: FitResult, maps, pho
         material="face",
     )
     write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
-    return fidelity(photo, model, result.vertices, result.scene, maps, result.landmarks)
+    return fidelity(
+        photo, model, result.vertices, result.scene, maps, result.landmarks, own_descriptor
+    )
 
 
 def save(reconstruction: Reconstruction, out_dir: str | os.PathLike) -> Path:
@@ -117,7 +122,9 @@ def save(reconstruction: Reconstruction, out_dir: str | os.PathLike) -> Path:
             # the fitted light rescaled so that albedo.png times its shading is the photo
             "lighting": scene_to_dict(result.scene.replace(lighting=texture.lighting))["lighting"],
         }
-        summary["fidelity"] = _save_texture(out, model, result, texture, photo)
+        shared = reconstruction.shared
+        own = None if shared is None else shared.descriptor()
+        summary["fidelity"] = _save_texture(out, model, result, texture, photo, own)
     write_text(out / FIT_JSON, json.dumps(summary, indent=1))
     with atomic_path(out / FIT_NPZ) as tmp, open(tmp, "wb") as fh:
         np.savez_compressed(fh, **result.arrays())

@@ -181,6 +181,30 @@ def _painted_parts(model: MorphableModel, texels: TexelMap) -> tuple[np.ndarray,
     return mask, painted
 
 
+@dataclass(frozen=True)
+class PhotoReading:
+    """What the texture reads of the photo and its landmarks alone, the same for every fit of
+    them: the person probability the head region trusts (segment.trusted_person; None: the
+    colour model alone, or not segmented) and the glasses frame (glasses.py; None: not looked
+    for)."""
+
+    person: np.ndarray | None  # (H, W) float32
+    glasses: Glasses | None
+
+
+def read_photo_alone(
+    photo: np.ndarray, landmarks: np.ndarray | None, *, segment: bool = True, glasses: bool = True
+) -> PhotoReading:
+    """:class:`PhotoReading` of an RGB uint8 or float ``photo`` with its ``landmarks`` (68, 2),
+    as :func:`extract_texture` reads it with ``segment`` and ``glasses`` (nothing without
+    landmarks)."""
+    if landmarks is None:
+        return PhotoReading(None, None)
+    marks = np.asarray(landmarks, float)
+    person = trusted_person(person_probability(to_uint8(photo)), marks) if segment else None
+    return PhotoReading(person, find_glasses(photo, marks) if glasses else None)
+
+
 def extract_texture(
     photo: np.ndarray,
     model: MorphableModel,
@@ -193,6 +217,7 @@ def extract_texture(
     method: str = "projection",
     segment: bool = True,
     glasses: bool = True,
+    reading: PhotoReading | None = None,
 ) -> FaceTexture:
     """Texture maps of the surfaces of ``model`` fitted as ``vertices`` (full model) under
     ``scene`` (the photo's camera, pose and fitted light) from an RGB uint8 or float photo.
@@ -200,10 +225,16 @@ def extract_texture(
     ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``. With
     ``segment`` (and landmarks) only the photo's head region is sampled (segment.py). With
     ``glasses`` (and landmarks) a frame of glasses found in the photo is not sampled: its
-    texels fill from the mirrored side and the surrounding skin (glasses.py).
+    texels fill from the mirrored side and the surrounding skin (glasses.py). ``reading``:
+    :func:`read_photo_alone` of this photo, landmarks and settings, made for an earlier fit
+    of it (read here where None).
     """
     if method not in METHODS:
         raise ValueError(f"texture method must be one of {', '.join(METHODS)}")
+    if reading is None:
+        reading = read_photo_alone(photo, landmarks, segment=segment, glasses=glasses)
+    person, frames = reading.person, reading.glasses
+    del reading  # the caller's to keep (its person probability is photo-sized)
     photo8 = to_uint8(photo)  # a uint8 photo as it is (the float one rounds back to it)
     photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
     atlas = prepared_atlas(model, size)
@@ -212,14 +243,9 @@ def extract_texture(
     raster = make_renderer(surfaces.triangles).raster(verts, scene)
     region, segmentation = None, None
     if segment and landmarks is not None:
-        marks = np.asarray(landmarks, float)
-        person = trusted_person(person_probability(photo8), marks)
         segmentation = FALLBACK if person is None else NETWORK
-        region = head_region(photo8, marks, raster.mask, person)
-        del person  # photo-sized, done with
-    frames = None
-    if glasses and landmarks is not None:
-        frames = find_glasses(photo, np.asarray(landmarks, float))
+        region = head_region(photo8, np.asarray(landmarks, float), raster.mask, person)
+    del person  # photo-sized, done with
     exclude = frames.mask if frames is not None and frames.detected else None
     sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region, exclude)
     colour_seen, weight = sample.colour, sample.weight

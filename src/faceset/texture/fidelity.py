@@ -91,6 +91,12 @@ def _rerendered_landmarks(image8, model, vertices, scene) -> np.ndarray | None:
     return None if found is None else found + (window.x0, window.y0)
 
 
+def photo_descriptor(photo: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+    """dlib's descriptor of the photo's own face (RGB uint8 or float in [0, 1]) at its
+    ``landmarks``: what :func:`fidelity` compares the re-render's with."""
+    return face_descriptor(to_uint8(photo), landmarks)
+
+
 def fidelity(
     photo: np.ndarray,
     model: MorphableModel,
@@ -98,10 +104,13 @@ def fidelity(
     scene: Scene,
     maps: FaceTexture,
     landmarks: np.ndarray,
+    own_descriptor: np.ndarray | None = None,
 ) -> dict:
     """PSNR (dB) and SSIM of the re-render against the photo inside the face mask, and the
     round-trip identity distance: dlib's descriptor of the re-render (its own landmarks,
-    found around the head, or the photo's where none are found) against the photo's.
+    found around the head, or the photo's where none are found) against the photo's
+    (``own_descriptor``: :func:`photo_descriptor` of this photo and ``landmarks``, made for an
+    earlier fit of them; made here where None).
 
     Where glasses were found, their frame's pixels are left out of the PSNR and SSIM mask (the
     texture keeps them off the skin on purpose); the identity distance sees the whole face, so
@@ -117,9 +126,9 @@ def fidelity(
     render_landmarks = _rerendered_landmarks(image8, model, vertices, scene)
     if render_landmarks is None:
         render_landmarks = landmarks
-    identity = descriptor_distance(
-        face_descriptor(photo8, landmarks), face_descriptor(image8, render_landmarks)
-    )
+    if own_descriptor is None:
+        own_descriptor = photo_descriptor(photo8, landmarks)
+    identity = descriptor_distance(own_descriptor, face_descriptor(image8, render_landmarks))
     # the PSNR and SSIM on the part of the photo that holds the re-rendered window and the
     # mask with SSIM's window around it (outside, the re-render is the photo): the same values
     # as over the whole photo, without its float copies
