@@ -8,18 +8,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..figures import pyplot, save_figure
 from ..geometry.projection import view
 from ..geometry.window import ImageWindow
 from ..image.box import FaceBox
+from ..image.io import write_image
 from ..model.morphable import MorphableModel
 from ..render import make_renderer
 from .appearance import transformed_colours
 from .result import FitResult
 
-__all__ = ["learning_curves", "overlay", "render_fit", "stages_image"]
+__all__ = ["curve_panel", "learning_curves", "overlay", "render_fit", "stages_image"]
 
 GREEN, RED = (40, 220, 40), (235, 40, 40)
+INK, GRID, CURVE = (0, 0, 0), (225, 225, 225), (31, 119, 180)  # the curve: tab:blue
+CURVE_PANEL = (288, 252)  # px (width, height) of one stage's panel of learning_curve.png
 
 
 DISPLAY_SIZE = 1024  # px: the long side of overlay.png (a larger photo is shown downscaled)
@@ -141,15 +143,90 @@ def stages_image(photo: np.ndarray, model: MorphableModel, result: FitResult) ->
 
 
 def learning_curves(result: FitResult, path: Path) -> None:
-    """Best cost per generation (or LM evaluation) for each stage (like Figs 5.4, 5.12)."""
-    plt = pyplot()
+    """Best cost per generation (or LM evaluation) for each stage (like Figs 5.4, 5.12): one
+    ``CURVE_PANEL`` panel a stage with a curve, side by side, drawn with OpenCV (no plotting
+    library to import for one small figure)."""
     stages = [s for s in result.stages if s.curve]
-    fig, axes = plt.subplots(1, max(len(stages), 1), figsize=(3.2 * max(len(stages), 1), 2.8))
-    axes = np.atleast_1d(axes)
-    for ax, stage in zip(axes, stages, strict=False):
-        ax.plot(np.arange(len(stage.curve)), stage.curve, color="tab:blue")
-        ax.set_title(f"{stage.name} ({stage.seconds:.2f} s)")
-        ax.set_xlabel("generation / evaluation")
-        ax.set_ylabel("cost")
-        ax.grid(alpha=0.3)
-    save_figure(fig, path)
+    panels = [curve_panel(s.curve, f"{s.name} ({s.seconds:.2f} s)") for s in stages]
+    write_image(path, np.concatenate(panels or [curve_panel([], "no learning curve")], axis=1))
+
+
+def nice_ticks(lo: float, hi: float, count: int = 5) -> np.ndarray:
+    """At most ``count`` + 1 round values (steps of 1, 2, 2.5 or 5 times a power of ten) that
+    lie in [lo, hi], for an axis from ``lo`` to ``hi``."""
+    span = hi - lo
+    if not np.isfinite(span) or span <= 0:
+        return np.array([lo])
+    power = 10.0 ** np.floor(np.log10(span / count))
+    step = next(m * power for m in (1, 2, 2.5, 5, 10) if span / (m * power) <= count)
+    first = np.ceil(lo / step - 1e-9) * step
+    return np.arange(first, hi + 1e-9 * step, step) + 0.0  # + 0.0: no -0
+
+
+def _tick_label(value: float, step: float) -> str:
+    """A tick's value with as many decimals as the ``step`` between ticks needs."""
+    power = np.floor(np.log10(step))
+    decimals = max(0, int(-power) + bool(np.isclose(step / 10.0**power, 2.5)))
+    return f"{value + 0.0:.{decimals}f}"
+
+
+def curve_panel(curve, title: str) -> np.ndarray:
+    """One stage's curve, RGB uint8 ``CURVE_PANEL`` (width, height): the cost against the
+    generation or evaluation, round ticks on both axes with a light grid, the stage's
+    ``title`` above."""
+    width, height = CURVE_PANEL
+    panel = np.full((height, width, 3), 255, np.uint8)
+    font, small = cv2.FONT_HERSHEY_SIMPLEX, 0.36
+    (tw, _), _ = cv2.getTextSize(title, font, 0.45, 1)
+    cv2.putText(panel, title, ((width - tw) // 2, 16), font, 0.45, INK, 1, cv2.LINE_AA)
+    x0, y0, x1, y1 = 62, 26, width - 10, height - 40  # the plot's box
+    xlabel = "generation / evaluation"
+    (lw, _), _ = cv2.getTextSize(xlabel, font, small, 1)
+    cv2.putText(panel, xlabel, ((x0 + x1 - lw) // 2, height - 8), font, small, INK, 1, cv2.LINE_AA)
+    label = np.full((14, 40, 3), 255, np.uint8)
+    cv2.putText(label, "cost", (4, 11), font, small, INK, 1, cv2.LINE_AA)
+    label = np.rot90(label)  # read bottom to top, as an axis label is
+    top = (y0 + y1 - label.shape[0]) // 2
+    panel[top : top + label.shape[0], 2 : 2 + label.shape[1]] = label
+    values = np.asarray(curve, float)
+    values = values[np.isfinite(values)]
+    if len(values):
+        lo, hi = float(values.min()), float(values.max())
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi) * 0.05, 1e-6)
+        lo, hi = lo - pad, hi + pad
+        n = max(len(values) - 1, 1)
+
+        def x_of(t):
+            return x0 + (x1 - x0) * (np.asarray(t, float) + 0.05 * n) / (1.1 * n)
+
+        def y_of(v):
+            return y1 - (y1 - y0) * (np.asarray(v, float) - lo) / (hi - lo)
+
+        xt = nice_ticks(0, len(values) - 1) if len(values) > 1 else np.array([0.0])
+        yt = nice_ticks(lo, hi)
+        for t in xt:
+            x = int(round(float(x_of(t))))
+            cv2.line(panel, (x, y0), (x, y1), GRID, 1)
+            text = f"{t:.0f}"
+            (w, _), _ = cv2.getTextSize(text, font, small, 1)
+            cv2.putText(panel, text, (x - w // 2, y1 + 14), font, small, INK, 1, cv2.LINE_AA)
+        step = float(yt[1] - yt[0]) if len(yt) > 1 else 1.0
+        for v in yt:
+            y = int(round(float(y_of(v))))
+            cv2.line(panel, (x0, y), (x1, y), GRID, 1)
+            text = _tick_label(float(v), step)
+            (w, _), _ = cv2.getTextSize(text, font, small, 1)
+            cv2.putText(panel, text, (x0 - 5 - w, y + 4), font, small, INK, 1, cv2.LINE_AA)
+        points = np.stack([x_of(np.arange(len(values))), y_of(values)], axis=1)
+        shift = 4  # subpixel bits of the polyline
+        cv2.polylines(
+            panel,
+            [np.round(points * (1 << shift)).astype(np.int32)],
+            False,
+            CURVE,
+            1,
+            cv2.LINE_AA,
+            shift,
+        )
+    cv2.rectangle(panel, (x0, y0), (x1, y1), INK, 1)
+    return panel
