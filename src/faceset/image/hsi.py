@@ -46,16 +46,22 @@ def _sector(h, s, i):
 
 
 def hsi_to_rgb(hsi: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`rgb_to_hsi` (RGB clipped to [0, 1])."""
+    """The inverse of :func:`rgb_to_hsi` (RGB clipped to [0, 1]): each pixel's sector k
+    (120 k <= h < 120 (k + 1)) and that sector's formulas at h - 120 k, once a pixel; the
+    boosted channel is R, G, B in sectors 0, 1, 2, the low one B, R, G."""
     hsi = np.asarray(hsi, dtype=np.float64)
     h, s, i = hsi[..., 0] % 360.0, np.clip(hsi[..., 1], 0, 1), hsi[..., 2]
-    rgb = np.empty(hsi.shape, dtype=np.float64)
-    for k, (primary, low, rest) in enumerate(((0, 2, 1), (1, 0, 2), (2, 1, 0))):
-        in_sector = (h >= 120.0 * k) & (h < 120.0 * (k + 1))
-        high_v, low_v, rest_v = _sector(h - 120.0 * k, s, i)
-        rgb[..., primary] = np.where(in_sector, high_v, rgb[..., primary])
-        rgb[..., low] = np.where(in_sector, low_v, rgb[..., low])
-        rgb[..., rest] = np.where(in_sector, rest_v, rgb[..., rest])
+    sector = (h >= 120.0).astype(np.int64) + (h >= 240.0)
+    high, low, rest = _sector(h - 120.0 * sector, s, i)
+    first, second = sector == 0, sector == 1
+    rgb = np.stack(
+        [
+            np.where(first, high, np.where(second, low, rest)),
+            np.where(first, rest, np.where(second, high, low)),
+            np.where(first, low, np.where(second, rest, high)),
+        ],
+        axis=-1,
+    )
     return np.clip(rgb, 0.0, 1.0)
 
 
