@@ -318,39 +318,48 @@ def disk_head(size: int, r: float):
     return radius, radius < r, normals
 
 
+SIDE_LAMP = Lighting(ambient=(0.1,) * 3, lights=(DirectionalLight(60.0, 0.0, (0.9,) * 3),))
+
+
 def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
-    """Behind a disk-shaped head whose outline normals point outward: with the photo's head
-    region a ring round the disk, a pixel of the ring continues the outline (as without the
-    region: its normal off the camera axis) and a pixel of the room beyond faces the camera
-    exactly; without the region the room near the head swings round it too (the rays across
-    a backdrop)."""
-    from faceset.dataset.background import outline_normals
+    """Behind a disk-shaped head whose outline normals point outward, in a head region a ring
+    round the disk (dark hair on a light wall): the ring is lit as the head (its normals
+    continue the outline, off the camera axis) and the room beyond as a wall facing the
+    camera, by one gain; without the region the room near the head swings round it too (the
+    rays across a backdrop)."""
+    from faceset.dataset.background import head_matte, outline_normals, relit
 
     radius, covered, normals = disk_head(64, 16)
-    head = (radius < 22).astype(np.float32)
-    bounded = outline_normals(normals, covered, head)
-    free = outline_normals(normals, covered)
+    region = (radius < 22).astype(np.float32)
+    frame = np.where((radius < 22)[..., None], 0.15, 0.9).astype(np.float32) * np.ones(3)
+    field = outline_normals(normals, covered)
     ring = (radius > 17) & (radius < 21)
     room = radius > 24
-    assert np.allclose(bounded[covered], normals[covered], atol=1e-5)
-    assert np.allclose(bounded[ring], free[ring], atol=1e-5)  # the hair continues the head
-    assert np.median(free[ring][:, 2]) < 0.8  # (off the camera axis)
-    assert np.abs(bounded[room] - [0.0, 0.0, 1.0]).max() < 1e-5  # the wall faces the camera
-    assert np.median(free[room & (radius < 30)][:, 2]) < 0.95  # unbounded: 18+ degrees off
+    assert np.allclose(field[covered], normals[covered], atol=1e-5)
+    assert np.median(field[ring][:, 2]) < 0.8  # (off the camera axis)
+    assert np.median(field[room & (radius < 30)][:, 2]) < 0.95  # 18+ degrees off
+    matte = head_matte(frame, region, covered, region)
+    assert np.all(matte[covered | ring] == 1.0) and np.all(matte[room] == 0.0)
+    lit = relit(frame, SIDE_LAMP, (0.0, 0.0), field, None, matte)
+    as_head = relit(frame, SIDE_LAMP, (0.0, 0.0), field)
+    as_wall = relit(frame, SIDE_LAMP, (0.0, 0.0))
+    assert np.allclose(lit[ring], as_head[ring]) and np.allclose(lit[room], as_wall[room])
+    assert np.ptp(lit[room]) < 1e-6  # the wall: one gain
+    assert np.ptp(as_head[room & (radius < 30)]) > 0.05  # unbounded: rays
 
 
 def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head():
     """The plate removes the head region grown by its margin; taken off again (head_core),
     the region is the head's own (the disk, to a pixel), and the room in the margin band
-    relights as a wall facing the camera, where with the grown region it swung round the head
-    with the outline's normals (a bright halo on the lit side)."""
+    (here of the hair's colour, so that only the region tells them apart) is not lit as the
+    head, where with the grown region it was (a bright halo on the lit side)."""
     from faceset.dataset.asset import plate_margin
-    from faceset.dataset.background import head_core, outline_normals
+    from faceset.dataset.background import head_core, head_matte
     from faceset.dataset.meshing import head_share
 
     size = 256  # the plate's size
     camera = Camera(width=size, height=size, focal=800.0, distance=100.0)
-    radius, covered, normals = disk_head(size, 60)
+    radius, covered, _ = disk_head(size, 60)
     head = radius < 66  # the model and the hair beyond it
     side = plate_margin((size, size))
     assert side >= 15
@@ -359,10 +368,46 @@ def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head()
     assert (core ^ head).sum() <= 0.02 * head.sum()
     band = (radius > 66 + 4) & (radius < 66 + side // 2)  # the margin: the room
     assert band.sum() > 500
-    grown = outline_normals(normals, covered, head_share(removed, camera))
-    own = outline_normals(normals, covered, head_share(core, camera))
-    assert np.median(grown[band][:, 2]) < 0.9
-    assert np.median(own[band][:, 2]) > 0.97
+    frame = np.full((size, size, 3), 0.3, np.float32)
+    region = head_share(removed, camera)
+    grown = head_matte(frame, region, covered, region)
+    own = head_matte(frame, head_share(core, camera), covered, region)
+    assert np.median(grown[band]) > 0.5
+    assert np.median(own[band]) < 0.2  # the softened edge of the head's own region
+
+
+def test_the_wall_inside_a_soft_head_region_is_relit_as_the_wall_no_bright_rim():
+    """A dark head (hair 0.15) on a white wall (0.9), its region softened and a few pixels
+    wider than the head, as the segmentation gives it: under a side lamp that darkens the wall
+    the wall's pixels inside the region keep the wall's gain (lit as the head they glared in
+    a bright rim along the outline on the lamp's side), the hair keeps the head's, and a pixel
+    half hair, half wall is lit half by each."""
+    from faceset.dataset.background import head_matte, outline_normals, relit
+    from faceset.dataset.meshing import head_share
+
+    size = 128
+    camera = Camera(width=size, height=size, focal=800.0, distance=100.0)
+    radius, covered, normals = disk_head(size, 30)
+    hair, wall = np.float32([0.15, 0.12, 0.1]), np.float32([0.9, 0.9, 0.88])
+    person = radius < 40
+    frame = np.where(person[..., None], hair, wall).astype(np.float32)
+    edge = (radius >= 40) & (radius < 41)
+    frame[edge] = 0.5 * hair + 0.5 * wall
+    region = head_share(radius < 44, camera)  # 4 px too wide, softened
+    field = outline_normals(normals, covered)
+    matte = head_matte(frame, region, covered, region)
+    lit = relit(frame, SIDE_LAMP, (0.0, 0.0), field, (0.5,) * 3, matte)
+    by_region = relit(frame, SIDE_LAMP, (0.0, 0.0), field, (0.5,) * 3, region)
+    as_wall = relit(frame, SIDE_LAMP, (0.0, 0.0), None, (0.5,) * 3)
+    rows, cols = np.mgrid[0:size, 0:size]
+    lamp_side = cols < (size - 1) / 2 - 10  # the lamp (azimuth 60) lights the image's left
+    rim = (radius > 41.5) & (radius < 44) & lamp_side & (region > 0.2)
+    assert rim.sum() > 30
+    assert np.abs(lit[rim] / as_wall[rim] - 1).max() < 0.02
+    assert np.median(by_region[rim] / as_wall[rim]) > 1.3  # the region alone: a bright rim
+    inner_hair = (radius > 31) & (radius < 38)
+    assert np.allclose(matte[inner_hair], region[inner_hair], atol=1e-6)
+    assert np.allclose(matte[edge], 0.5 * region[edge], atol=0.03)
 
 
 def test_under_a_given_light_the_unseen_scalp_is_left_to_the_photos_hair(synthetic):

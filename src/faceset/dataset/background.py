@@ -102,31 +102,72 @@ CAMERA_FACING = np.float32([0.0, 0.0, 1.0])
 OUTLINE_REACH = 0.15  # of the frame's longer side: how far the head's outline normals reach
 
 
-def outline_normals(
-    normals: np.ndarray, covered: np.ndarray, head: np.ndarray | None = None
-) -> np.ndarray:
+def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
     """A unit normal for every pixel of a frame (H, W, 3): the rendered head's own where it
     is ``covered``, elsewhere the normal of the nearest covered pixel (the hair, ears and neck
-    beyond the model continue its outline), turning toward the camera (+z, the room behind)
-    with the distance d from it: w = exp(-d / r) h, n = w n_outline + (1 - w) z, r a fraction
-    ``OUTLINE_REACH`` of the frame's longer side and h (H, W) the pixel's share of the photo's
-    head region (``head``, meshing.ImageMesh.head_at; None: 1). The room beside the head is a
-    wall facing the camera: given the outline's normals, which swing round the head, a side
-    light drew bright and dark rays across a plain backdrop."""
+    beyond the model continue its outline), turning toward the camera (+z) with the distance
+    d from it: w = exp(-d / r), n = w n_outline + (1 - w) z, r a fraction ``OUTLINE_REACH``
+    of the frame's longer side. Which pixels are lit by these normals and which as the room
+    (a wall facing the camera) is :func:`head_matte`'s share, given to :func:`relit`."""
     h, w = covered.shape
     field = np.broadcast_to(CAMERA_FACING, (h, w, 3)).copy()
     if not covered.any():
         return field
     distance, ys, xs = nearest_covered(covered)
-    nearest = normals[ys, xs]
-    weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))
-    if head is not None:
-        weight = np.where(covered, 1.0, weight * head)
-    weight = weight[..., None]
-    field = weight * nearest + (1.0 - weight) * field
+    weight = np.exp(-distance / (OUTLINE_REACH * max(h, w)))[..., None]
+    field = weight * normals[ys, xs] + (1.0 - weight) * field
     return (field / np.maximum(np.linalg.norm(field, axis=2, keepdims=True), 1e-9)).astype(
         np.float32
     )
+
+
+MATTE_CONTRAST = 0.12  # RGB distance in [0, 1] units: a pixel this far from the room is the head's
+ROOM_SHARE = 0.05  # of the head region (with the plate's margin): below it, a pixel is the room
+MATTE_EDGE = 5  # pixels: the side of the square the head's sure pixels are eroded by
+
+
+def head_matte(
+    frame: np.ndarray, head: np.ndarray | None, covered: np.ndarray, region: np.ndarray
+) -> np.ndarray:
+    """(H, W) float32: the share m of each pixel of the photo's ``frame`` (H, W, 3 float, the
+    frame turned with the head) that is the head, not the room behind it: what
+    :func:`relit` lights as the head. ``head`` is the pixel's share h of the head itself
+    (meshing.ImageMesh.head_at; None: 1, the head's outline continued everywhere),
+    ``covered`` the rendered head (h = 1 there), ``region`` the share of the head region
+    with the plate's margin turned the same way (meshing.ImageMesh.region_at): a pixel below
+    ``ROOM_SHARE`` of it is the room as photographed.
+
+    The head region is only as sharp as its segmentation (softened, and the model's outline
+    is not the person's: past a narrow neck the turned frame shows the wall on the model's
+    neck), and wall pixels inside it, lit as the head, glared in a bright rim along the
+    outline under a side lamp that darkens the wall. So each pixel is taken as a blend
+    I = a F + (1 - a) B of the head's colour F and the room's B (alpha matting's compositing
+    equation), B the colour of the nearest room pixel and F that of the nearest sure pixel of
+    the head: h >= 0.5, at least ``MATTE_CONTRAST`` from its own B, and so still after an
+    erosion by a square of ``MATTE_EDGE`` (the pixels along the outline are blends; a sure
+    pixel is its own F), and a its least-squares solution,
+
+        a = clamp((I - B) . (F - B) / |F - B|^2, 0, 1),
+
+    1 where F and B are closer than ``MATTE_CONTRAST`` (no colour tells them apart); then
+    m = h a."""
+    share = np.where(covered, 1.0, 1.0 if head is None else head).astype(np.float32)
+    room = (region < ROOM_SHARE) & ~covered
+    if not (share > 0).any() or not room.any():
+        return share
+    _, ys, xs = nearest_covered(room)
+    behind = frame[ys, xs]
+    off_room = frame - behind
+    confident = (share >= 0.5) & (np.linalg.norm(off_room, axis=2) >= MATTE_CONTRAST)
+    inner = cv2.erode(confident.astype(np.uint8), np.ones((MATTE_EDGE,) * 2, np.uint8)) > 0
+    if not inner.any():
+        return share
+    _, ys, xs = nearest_covered(inner)
+    apart = frame[ys, xs] - behind
+    apart_sq = np.sum(apart * apart, axis=2)
+    a = np.sum(off_room * apart, axis=2) / np.maximum(apart_sq, 1e-12)
+    a = np.where(apart_sq < MATTE_CONTRAST**2, 1.0, np.clip(a, 0.0, 1.0))
+    return (share * a).astype(np.float32)
 
 
 def relit(
@@ -135,6 +176,7 @@ def relit(
     photo_direction: tuple[float, float],
     normals: np.ndarray | None = None,
     photo_share: tuple[float, float, float] | None = None,
+    head: np.ndarray | None = None,
 ) -> np.ndarray:
     """The photo's frame (``plate``: head removed or not) relit by a view's ``lighting``: per
     pixel and channel, times the diffuse factor of eq 3.7 at its normal N under the view's
@@ -150,7 +192,11 @@ def relit(
     divide by its own small ambient where the photo's light grazed the frame and multiply it
     several times over (hair at the head's side glaring under a side lamp).
     N is the camera axis (a wall facing the camera) or per pixel ``normals`` (H, W, 3), e.g.
-    :func:`outline_normals`. A view lit from the photo's direction with the photo's split
+    :func:`outline_normals`; with ``head`` (H, W) in [0, 1] (:func:`head_matte`) only that
+    share of each pixel is lit at ``normals`` and the rest as the wall, the gains blended,
+    gain = m gain(N) + (1 - m) gain(z): a pixel half hair, half wall reflects half of each
+    light (blending the normals instead gave it a normal between the two, lit more brightly
+    by a side lamp than either). A view lit from the photo's direction with the photo's split
     keeps the frame; one lit from the side darkens what faces away from it toward the
     ambient share and brightens what faces it. Clipped to [0, 1]."""
     lamp, *others = lighting.lights
@@ -167,10 +213,17 @@ def relit(
                 *others,
             ),
         )
-    n = CAMERA_FACING[None] if normals is None else normals.reshape(-1, 3)
-    view, _ = shading_terms(n, lighting)
-    photo, _ = shading_terms(n, at_photo)
-    gain = view / np.maximum(photo, 1e-6)
-    if normals is not None:
-        gain = gain.reshape(plate.shape)
-    return np.clip(plate * gain.astype(np.float32), 0.0, 1.0)
+
+    def gain(n: np.ndarray) -> np.ndarray:
+        view, _ = shading_terms(n, lighting)
+        photo, _ = shading_terms(n, at_photo)
+        return view / np.maximum(photo, 1e-6)
+
+    wall = gain(CAMERA_FACING[None])
+    if normals is None:
+        return np.clip(plate * wall.astype(np.float32), 0.0, 1.0)
+    lit = gain(normals.reshape(-1, 3)).reshape(plate.shape)
+    if head is not None:
+        m = head[..., None]
+        lit = m * lit + (1.0 - m) * wall
+    return np.clip(plate * lit.astype(np.float32), 0.0, 1.0)

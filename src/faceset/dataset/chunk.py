@@ -26,7 +26,14 @@ from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
-from .background import background, head_core, outline_normals, relit, removed_region
+from .background import (
+    background,
+    head_core,
+    head_matte,
+    outline_normals,
+    relit,
+    removed_region,
+)
 from .degrade import Applied, degrade, draw
 from .meshing import ImageMesh, head_share
 from .spec import AUTO, DatasetSpec, Degradation
@@ -381,7 +388,7 @@ def render_chunk(
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, dict] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
-        normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original
+        normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
         scenes = [settings.scene(asset, v, camera) for _, v in members]
@@ -427,15 +434,21 @@ def render_chunk(
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
             if background_relit:
-                normals = None  # the plate: a wall facing the camera
+                normals = matte = None  # the plate: a wall facing the camera
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
                         depth, rgb = maps_of_pose[pose_key]
-                        normals_of_pose[pose_key] = outline_normals(
-                            rgb * 2.0 - 1.0, depth > 0, meshed.head_at(scene.pose)
+                        normals_of_pose[pose_key] = (
+                            outline_normals(rgb * 2.0 - 1.0, depth > 0),
+                            head_matte(
+                                back,
+                                meshed.head_at(scene.pose),
+                                depth > 0,
+                                meshed.region_at(scene.pose),
+                            ),
                         )
-                    normals = normals_of_pose[pose_key]
-                back = relit(back, scene.lighting, photo_direction, normals, photo_share)
+                    normals, matte = normals_of_pose[pose_key]
+                back = relit(back, scene.lighting, photo_direction, normals, photo_share, matte)
             image = over(image, alpha, back)
             applied = Applied()
             if settings.degradation.active:

@@ -179,13 +179,22 @@ class ImageMesh:
     def head_at(self, pose: Pose) -> np.ndarray | None:
         """The share of the head itself (``core``; without it the head region's, h) with the
         head at ``pose``, warped as the frame is (0 where the head uncovers the room): what a
-        relit frame lights as the head (background.outline_normals); None where the mesh was
+        relit frame lights as the head (background.head_matte); None where the mesh was
         made without either. The region's margin is the room beside the head, which the plate
         filled to be safe: lit as the head, a side light drew a bright halo round it."""
         share = self.head if self.core is None else self.core
         if share is None:
             return None
         return self.warp(share, pose, np.zeros_like(share))
+
+    def region_at(self, pose: Pose) -> np.ndarray:
+        """The share of the head region with the plate's margin (h) with the head at
+        ``pose``, warped as the frame is (0 where the head uncovers the room); without a head
+        region 1 everywhere (no pixel is known to be the room)."""
+        if self.head is not None:
+            return self.warp(self.head, pose, np.zeros_like(self.head))
+        h, w = self.camera.height, self.camera.width
+        return np.ones((h, w), np.float32)
 
     def warp(self, frame: np.ndarray, pose: Pose, fill: np.ndarray | None = None) -> np.ndarray:
         """The photo's ``frame`` (H, W, 3 or H, W float32, the output frame) with the head at
