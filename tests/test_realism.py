@@ -434,3 +434,30 @@ def test_under_a_given_light_the_unseen_scalp_is_left_to_the_photos_hair(synthet
     assert lit[covered & away].min() > 0.99
     whole = lit_opacity(texels, ones, covered, none, none, none, unseen_scalp)
     assert whole[covered].min() > 0.99
+
+
+def test_the_frame_past_a_photos_dark_last_row_carries_on_its_clothes_not_the_row():
+    """A photo whose last row is near black (Pointing'04's scan line), framed past its bottom
+    edge: the frame as photographed continues the clothes above that row below the photo (the
+    row replicated was a dark band, which a pitched head drew up into a wedge under the chin);
+    inside the photo the frame is the photo's own, and the plate holds no dark band either."""
+    from faceset.dataset.asset import frame_of, head_removed_plate, original_frame
+
+    h, w = 120, 160
+    photo = np.zeros((h, w, 3), np.uint8)
+    photo[:] = (200, 200, 195)  # the wall
+    photo[80:, 30:130] = (150, 120, 160)  # a sweater reaching the bottom edge
+    photo[-1] = (30, 25, 25)  # the dark last row
+    centre, frame_size = (80.0, 90.0), (100.0, 100.0)  # 40 photo rows past the bottom
+    M, size, replicated = frame_of(photo, centre, frame_size)
+    frame = original_frame(photo, centre, frame_size)
+    below = np.rint(M @ [80.0, h + 10.0, 1.0]).astype(int)  # 10 rows past the photo
+    sweater = frame[below[1] :, below[0] - 10 : below[0] + 10].reshape(-1, 3).astype(float)
+    assert replicated[below[1], below[0]].max() < 40  # the row replicated: the dark band
+    assert np.abs(sweater - (150, 120, 160)).max() < 12
+    inside = np.rint(M @ [80.0, 100.0, 1.0]).astype(int)
+    assert np.array_equal(frame[: inside[1]], replicated[: inside[1]])
+    head = np.zeros((h, w), bool)
+    head[20:70, 60:100] = True
+    plate = head_removed_plate(photo, head, centre, frame_size)
+    assert plate[below[1] :].min() > 100

@@ -37,6 +37,9 @@ ASSET_FORMAT = 4  # the format this code writes (the file's meta and make's key)
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
+PHOTO_EDGE = (
+    2  # photo pixels: the photo's outermost rows and columns, not trusted at a frame's edge
+)
 SQUARE_FRAMING = 2.0  # framing auto, a photo that is not a tight crop: twice the face's box
 TIGHT_MARGIN = 0.1  # that square past the photo's edge by more of its side: a tight crop
 
@@ -432,6 +435,35 @@ def frame_of(photo: np.ndarray, centre, frame_size: tuple[float, float]):
     return M, size, crop
 
 
+def beyond_photo(photo_shape: tuple[int, int], M: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool of a frame (:func:`frame_of`'s ``M`` and ``size``): the pixels that the
+    photo (``photo_shape`` (H, W)) does not hold, or holds only within ``PHOTO_EDGE`` pixels
+    of its border. A photo's outermost rows are often not the picture (a scanner's dark line,
+    a JPEG's edge blocks: Pointing'04's last row is near black), and the frame's border
+    replicated past the photo repeats them over the whole strip (a dark band below the neck
+    that a pitched head drew up into a wedge under the chin)."""
+    h, w = photo_shape
+    trusted = np.zeros((h, w), np.uint8)
+    trusted[PHOTO_EDGE : h - PHOTO_EDGE, PHOTO_EDGE : w - PHOTO_EDGE] = 255
+    inside = cv2.warpAffine(trusted, M, size, flags=cv2.INTER_LINEAR, borderValue=0)
+    return inside < 255
+
+
+def _inpaint_radius(size: tuple[int, int]) -> int:
+    return max(3, max(size) // 40)
+
+
+def original_frame(photo: np.ndarray, centre, frame_size: tuple[float, float]) -> np.ndarray:
+    """The frame of ``photo`` as photographed (:func:`frame_of`), what the photo does not hold
+    (:func:`beyond_photo`) filled by inpainting (Telea 2004) from the pixels inside it: the
+    clothes, neck and wall at the photo's edge carry on past it."""
+    M, size, crop = frame_of(photo, centre, frame_size)
+    outside = beyond_photo(photo.shape[:2], M, size)
+    if not outside.any() or outside.all():
+        return crop
+    return cv2.inpaint(crop, outside.astype(np.uint8), _inpaint_radius(size), cv2.INPAINT_TELEA)
+
+
 def plate_margin(size: tuple[int, int]) -> int:
     """The side (odd, pixels) of the square the head region grows by in the head-removed plate
     of a frame of ``size`` (width, height): ``PLATE_MARGIN`` of its longer side."""
@@ -454,16 +486,13 @@ def head_removed_plate(
         flags=cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )
-    inside = cv2.warpAffine(
-        np.full(photo.shape[:2], 255, np.uint8), M, size, flags=cv2.INTER_NEAREST, borderValue=0
-    )
     grow = plate_margin(size)
     hole = cv2.dilate((hole > 0).astype(np.uint8), np.ones((grow, grow), np.uint8))
-    hole[inside == 0] = 1
+    hole[beyond_photo(photo.shape[:2], M, size)] = 1
     if (hole == 0).mean() < MIN_BACKGROUND:
         border = np.concatenate([photo[0], photo[-1], photo[:, 0], photo[:, -1]])
         return np.broadcast_to(np.median(border, axis=0).astype(np.uint8), crop.shape).copy()
-    return cv2.inpaint(crop, hole, max(3, max(size) // 40), cv2.INPAINT_TELEA)
+    return cv2.inpaint(crop, hole, _inpaint_radius(size), cv2.INPAINT_TELEA)
 
 
 def build_asset(
@@ -521,7 +550,7 @@ def build_asset(
         plate=head_removed_plate(photo8, head, centre, frame_size),
         contour=ContourMatcher(model),
         inner=model.surfaces().inner_triangles(),
-        original=frame_of(photo8, centre, frame_size)[2],
+        original=original_frame(photo8, centre, frame_size),
         glasses=glasses,
         fit=fit,
         photographed=face,
