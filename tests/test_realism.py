@@ -338,7 +338,7 @@ def test_the_room_beside_the_head_is_relit_as_a_wall_and_the_hair_as_the_head():
     assert np.allclose(field[covered], normals[covered], atol=1e-5)
     assert np.median(field[ring][:, 2]) < 0.8  # (off the camera axis)
     assert np.median(field[room & (radius < 30)][:, 2]) < 0.95  # 18+ degrees off
-    matte = head_matte(frame, region, covered, region)
+    matte = head_matte(frame, region, region)
     assert np.all(matte[covered | ring] == 1.0) and np.all(matte[room] == 0.0)
     lit = relit(frame, SIDE_LAMP, (0.0, 0.0), field, None, matte)
     as_head = relit(frame, SIDE_LAMP, (0.0, 0.0), field)
@@ -370,18 +370,18 @@ def test_the_plates_margin_round_the_head_is_relit_as_the_wall_not_as_the_head()
     assert band.sum() > 500
     frame = np.full((size, size, 3), 0.3, np.float32)
     region = head_share(removed, camera)
-    grown = head_matte(frame, region, covered, region)
-    own = head_matte(frame, head_share(core, camera), covered, region)
+    grown = head_matte(frame, region, region)
+    own = head_matte(frame, head_share(core, camera), region)
     assert np.median(grown[band]) > 0.5
     assert np.median(own[band]) < 0.2  # the softened edge of the head's own region
 
 
 def test_the_wall_inside_a_soft_head_region_is_relit_as_the_wall_no_bright_rim():
-    """A dark head (hair 0.15) on a white wall (0.9), its region softened and a few pixels
-    wider than the head, as the segmentation gives it: under a side lamp that darkens the wall
-    the wall's pixels inside the region keep the wall's gain (lit as the head they glared in
-    a bright rim along the outline on the lamp's side), the hair keeps the head's, and a pixel
-    half hair, half wall is lit half by each."""
+    """A dark head (hair 0.15) on a white wall (0.9), its region softened as the frame's head
+    share is (meshing.head_share): under a side lamp that darkens the wall, the wall's pixels
+    that hold part of that share keep the wall's gain (lit by the share they glared in a
+    bright rim along the outline on the lamp's side), the hair keeps the head's, and a pixel
+    half hair, half wall is lit about half by each."""
     from faceset.dataset.background import head_matte, outline_normals, relit
     from faceset.dataset.meshing import head_share
 
@@ -393,21 +393,22 @@ def test_the_wall_inside_a_soft_head_region_is_relit_as_the_wall_no_bright_rim()
     frame = np.where(person[..., None], hair, wall).astype(np.float32)
     edge = (radius >= 40) & (radius < 41)
     frame[edge] = 0.5 * hair + 0.5 * wall
-    region = head_share(radius < 44, camera)  # 4 px too wide, softened
+    region = head_share(person, camera)
     field = outline_normals(normals, covered)
-    matte = head_matte(frame, region, covered, region)
+    matte = head_matte(frame, region, region)
     lit = relit(frame, SIDE_LAMP, (0.0, 0.0), field, (0.5,) * 3, matte)
     by_region = relit(frame, SIDE_LAMP, (0.0, 0.0), field, (0.5,) * 3, region)
     as_wall = relit(frame, SIDE_LAMP, (0.0, 0.0), None, (0.5,) * 3)
     rows, cols = np.mgrid[0:size, 0:size]
     lamp_side = cols < (size - 1) / 2 - 10  # the lamp (azimuth 60) lights the image's left
-    rim = (radius > 41.5) & (radius < 44) & lamp_side & (region > 0.2)
-    assert rim.sum() > 30
-    assert np.abs(lit[rim] / as_wall[rim] - 1).max() < 0.02
-    assert np.median(by_region[rim] / as_wall[rim]) > 1.3  # the region alone: a bright rim
-    inner_hair = (radius > 31) & (radius < 38)
-    assert np.allclose(matte[inner_hair], region[inner_hair], atol=1e-6)
-    assert np.allclose(matte[edge], 0.5 * region[edge], atol=0.03)
+    rim = (radius > 41.5) & (radius < 44) & lamp_side
+    assert region[rim].mean() > 0.1
+    off = np.abs(lit[rim] / as_wall[rim] - 1)
+    assert np.median(off) < 0.01 and off.max() < 0.06  # (the matte smoothed by a pixel)
+    assert (by_region[rim] / as_wall[rim]).max() > 1.2  # by the share alone: a bright rim
+    inner_hair = (radius > 30) & (radius < 34)
+    assert np.allclose(matte[inner_hair], region[inner_hair], atol=1e-3)
+    assert np.abs(matte[edge] / region[edge] - 0.5).max() < 0.15
 
 
 def test_under_a_given_light_the_unseen_scalp_is_left_to_the_photos_hair(synthetic):

@@ -124,23 +124,21 @@ def outline_normals(normals: np.ndarray, covered: np.ndarray) -> np.ndarray:
 MATTE_CONTRAST = 0.12  # RGB distance in [0, 1] units: a pixel this far from the room is the head's
 ROOM_SHARE = 0.05  # of the head region (with the plate's margin): below it, a pixel is the room
 MATTE_EDGE = 5  # pixels: the side of the square the head's sure pixels are eroded by
+MATTE_SMOOTH = 1.0  # pixels: the Gaussian the colour matte is smoothed by
 
 
-def head_matte(
-    frame: np.ndarray, head: np.ndarray | None, covered: np.ndarray, region: np.ndarray
-) -> np.ndarray:
+def head_matte(frame: np.ndarray, head: np.ndarray | None, region: np.ndarray) -> np.ndarray:
     """(H, W) float32: the share m of each pixel of the photo's ``frame`` (H, W, 3 float, the
     frame turned with the head) that is the head, not the room behind it: what
     :func:`relit` lights as the head. ``head`` is the pixel's share h of the head itself
-    (meshing.ImageMesh.head_at; None: 1, the head's outline continued everywhere),
-    ``covered`` the rendered head (h = 1 there), ``region`` the share of the head region
-    with the plate's margin turned the same way (meshing.ImageMesh.region_at): a pixel below
-    ``ROOM_SHARE`` of it is the room as photographed.
+    (meshing.ImageMesh.head_at, softened; None: 1, the head's outline continued everywhere),
+    ``region`` the share of the head region with the plate's margin turned the same way
+    (meshing.ImageMesh.region_at): a pixel below ``ROOM_SHARE`` of it is the room as
+    photographed.
 
-    The head region is only as sharp as its segmentation (softened, and the model's outline
-    is not the person's: past a narrow neck the turned frame shows the wall on the model's
-    neck), and wall pixels inside it, lit as the head, glared in a bright rim along the
-    outline under a side lamp that darkens the wall. So each pixel is taken as a blend
+    The head's share is only as sharp as its segmentation, softened: the wall just beside the
+    hair holds part of it, and lit as the head it glared in a bright rim along the outline
+    under a side lamp that darkens the wall. So each pixel is also taken as a blend
     I = a F + (1 - a) B of the head's colour F and the room's B (alpha matting's compositing
     equation), B the colour of the nearest room pixel and F that of the nearest sure pixel of
     the head: h >= 0.5, at least ``MATTE_CONTRAST`` from its own B, and so still after an
@@ -149,10 +147,13 @@ def head_matte(
 
         a = clamp((I - B) . (F - B) / |F - B|^2, 0, 1),
 
-    1 where F and B are closer than ``MATTE_CONTRAST`` (no colour tells them apart); then
-    m = h a."""
-    share = np.where(covered, 1.0, 1.0 if head is None else head).astype(np.float32)
-    room = (region < ROOM_SHARE) & ~covered
+    1 where F and B are closer than ``MATTE_CONTRAST`` (no colour tells them apart), smoothed
+    by a Gaussian of ``MATTE_SMOOTH`` pixels. The colour decides where the segmentation is
+    unsure, m = h (1 - u (1 - a)) with u = 1 for h <= 1/2 and u = 4 h (1 - h) above: deep
+    inside the head (h = 1) the segmentation stands (blonde hair before a busy backdrop has
+    colours of both, and a per-pixel matte there mottled the hair with the wall's gain)."""
+    share = np.ones(region.shape, np.float32) if head is None else head.astype(np.float32)
+    room = region < ROOM_SHARE
     if not (share > 0).any() or not room.any():
         return share
     _, ys, xs = nearest_covered(room)
@@ -166,8 +167,10 @@ def head_matte(
     apart = frame[ys, xs] - behind
     apart_sq = np.sum(apart * apart, axis=2)
     a = np.sum(off_room * apart, axis=2) / np.maximum(apart_sq, 1e-12)
-    a = np.where(apart_sq < MATTE_CONTRAST**2, 1.0, np.clip(a, 0.0, 1.0))
-    return (share * a).astype(np.float32)
+    a = np.where(apart_sq < MATTE_CONTRAST**2, 1.0, np.clip(a, 0.0, 1.0)).astype(np.float32)
+    a = cv2.GaussianBlur(a, (0, 0), MATTE_SMOOTH)
+    unsure = np.where(share <= 0.5, 1.0, 4.0 * share * (1.0 - share))
+    return (share * (1.0 - unsure * (1.0 - a))).astype(np.float32)
 
 
 def relit(

@@ -441,10 +441,7 @@ def render_chunk(
                         normals_of_pose[pose_key] = (
                             outline_normals(rgb * 2.0 - 1.0, depth > 0),
                             head_matte(
-                                back,
-                                meshed.head_at(scene.pose),
-                                depth > 0,
-                                meshed.region_at(scene.pose),
+                                back, meshed.head_at(scene.pose), meshed.region_at(scene.pose)
                             ),
                         )
                     normals, matte = normals_of_pose[pose_key]
