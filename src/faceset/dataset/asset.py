@@ -37,9 +37,7 @@ ASSET_FORMAT = 4  # the format this code writes (the file's meta and make's key)
 PLATE_SIZE = 256  # the head-removed background is reconstructed at most this size
 PLATE_MARGIN = 0.06  # the removed head region grows by this fraction of the frame's long side
 MIN_BACKGROUND = 0.05  # less of the frame than this shows background: a flat plate
-PHOTO_EDGE = (
-    2  # photo pixels: the photo's outermost rows and columns, not trusted at a frame's edge
-)
+PHOTO_EDGE = 2  # photo pixels: the outermost rows and columns, not trusted past the photo
 SQUARE_FRAMING = 2.0  # framing auto, a photo that is not a tight crop: twice the face's box
 TIGHT_MARGIN = 0.1  # that square past the photo's edge by more of its side: a tight crop
 
