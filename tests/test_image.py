@@ -11,7 +11,14 @@ from PIL import Image
 from faceset.errors import FacesetError
 from faceset.image.detect import find_face, parse_face_box
 from faceset.image.hsi import apply_colour_transform, hsi_to_rgb, rgb_to_hsi
-from faceset.image.io import MAX_PIXELS, DownscaledWarning, ImageError, read_image
+from faceset.image.io import (
+    MAX_PIXELS,
+    DownscaledWarning,
+    ImageError,
+    read_image,
+    to_float,
+    to_uint8,
+)
 from faceset.image.landmarks import (
     eye_alignment,
     inter_ocular,
@@ -336,3 +343,13 @@ def test_contact_sheet_centres_images_of_different_sizes_in_equal_cells():
     assert sheet.shape == (6, 13, 3)  # two 6x6 cells and a gap
     assert (sheet[:, 1:5] == 0).all() and (sheet[:, 0] == 1).all()  # tall centred in cell 1
     assert (sheet[1:5, 7:13] == 0.5).all() and (sheet[0, 7:13] == 1).all()  # wide in cell 2
+
+
+def test_to_float_is_the_inverse_of_to_uint8():
+    """uint8 i reads as i / 255 and rounds back to i; a float image is left as it is."""
+    pixels = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    as_float = to_float(pixels)
+    assert as_float.dtype == np.float32 and as_float[0, 1] == np.float32(1 / 255)
+    assert np.array_equal(to_uint8(as_float), pixels)
+    already = np.linspace(0, 1, 5, dtype=np.float32)
+    assert to_float(already) is already

@@ -164,6 +164,11 @@ def to_uint8(image: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(np.asarray(image, dtype=np.float32) * 255.0), 0, 255).astype(np.uint8)
 
 
+def to_float(image: np.ndarray) -> np.ndarray:
+    """A uint8 image as float32 in [0, 1] (i / 255); a float image as it is."""
+    return image.astype(np.float32) / 255.0 if image.dtype == np.uint8 else image
+
+
 def encode_image(image: np.ndarray, suffix: str = ".png", jpeg_quality: int = 95) -> bytes:
     """Encode an RGB (H, W, 3) or grey (H, W) image as PNG or JPEG bytes."""
     pixels = to_uint8(image)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..image.io import to_uint8
+from ..image.io import to_float, to_uint8
 from ..model.morphable import DEFAULT_SKIN, MorphableModel
 from ..model.precomputed import cached_arrays, code_digest
 from ..render import make_renderer, shading_terms
@@ -236,7 +236,7 @@ def extract_texture(
     person, frames = reading.person, reading.glasses
     del reading  # the caller's to keep (its person probability is photo-sized)
     photo8 = to_uint8(photo)  # a uint8 photo as it is (the float one rounds back to it)
-    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
+    photo = to_float(photo)
     atlas = prepared_atlas(model, size)
     surfaces, keep, texels = atlas.surfaces, atlas.keep, atlas.texels
     verts = vertices[keep]

@@ -11,7 +11,7 @@ from ..geometry.window import ImageWindow
 from ..image.detect import NoFaceError
 from ..image.face_mask import face_mask
 from ..image.identity import descriptor_distance, face_descriptor
-from ..image.io import to_uint8
+from ..image.io import to_float, to_uint8
 from ..image.quality import WINDOW_RADIUS, psnr, ssim
 from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
@@ -47,15 +47,10 @@ def rerender(
             scene.replace(lighting=maps.lighting, camera=band.camera(scene.camera)),
             texture=maps.albedo,
             supersample=2,
-            background=_as_float(band.photo(photo)),
+            background=to_float(band.photo(photo)),
         )
         image[band.y0 - window.y0 : band.y1 - window.y0] = out.image
     return window, image
-
-
-def _as_float(image: np.ndarray) -> np.ndarray:
-    """An RGB image as float32 in [0, 1] (uint8 / 255; a float image as it is)."""
-    return image.astype(np.float32) / 255.0 if image.dtype == np.uint8 else image
 
 
 def _head_window(model, vertices, scene, shape, margin_share: float) -> ImageWindow:
@@ -133,7 +128,7 @@ def fidelity(
     # mask with SSIM's window around it (outside, the re-render is the photo): the same values
     # as over the whole photo, without its float copies
     y0, x0, y1, x1 = _compared_box(window, mask)
-    seen = _as_float(photo[y0:y1, x0:x1])
+    seen = to_float(photo[y0:y1, x0:x1])
     image = np.array(seen, dtype=drawn.dtype)
     image[window.y0 - y0 : window.y1 - y0, window.x0 - x0 : window.x1 - x0] = drawn
     part = mask[y0:y1, x0:x1]

@@ -65,6 +65,7 @@ import cv2
 import numpy as np
 
 from ..image.face_mask import face_mask
+from ..image.io import to_float
 from ..image.landmarks import eye_alignment
 
 CROP_EYE_DISTANCE = 64.0  # px between the eye centres in the aligned crop
@@ -203,7 +204,7 @@ def _strength(response: np.ndarray, outline: np.ndarray, level: float) -> np.nda
 def find_glasses(photo: np.ndarray, landmarks: np.ndarray) -> Glasses:
     """Detect glasses in an RGB photo (uint8 or float in [0, 1]) with its 68 landmarks and
     mask their frame (module docstring)."""
-    photo = photo.astype(np.float32) / 255.0 if photo.dtype == np.uint8 else photo
+    photo = to_float(photo)
     h, w = photo.shape[:2]
     grey = cv2.cvtColor(np.ascontiguousarray(photo, np.float32), cv2.COLOR_RGB2GRAY)
     a = _alignment(np.asarray(landmarks, float))
