@@ -257,12 +257,14 @@ def _int(value, what: str, lo: int, hi: int) -> int:
     return int(value)
 
 
-def _number_or(value, what: str, lo: float, hi: float, keyword: str | None) -> None:
-    """Refuse ``value`` unless it is a number in [lo, hi] or ``keyword`` (None: null)."""
-    if (value is None) if keyword is None else (isinstance(value, str) and value == keyword):
+def _number_or(value, what: str, lo: float, hi: float, *keywords: str | None) -> None:
+    """Refuse ``value`` unless it is a number in [lo, hi] or one of ``keywords`` (None: null)."""
+    if any(
+        (value is None) if k is None else (isinstance(value, str) and value == k) for k in keywords
+    ):
         return
     if not _is_number(value) or not lo <= value <= hi:
-        other = "null" if keyword is None else repr(keyword)
+        other = " or ".join("null" if k is None else repr(k) for k in keywords)
         raise ParameterError(
             f"spec: {what} must be a number in [{lo:g}, {hi:g}] or {other}, got {show(value)}"
         )
@@ -448,12 +450,7 @@ class DatasetSpec:
             raise ParameterError(
                 f"spec: lights.relative must be true or false, got {merged['lights']['relative']!r}"
             )
-        share = merged["lights"]["ambient_share"]
-        if share is not None and share != AUTO and not (_is_number(share) and 0 <= share <= 1):
-            raise ParameterError(
-                "spec: lights.ambient_share must be a number in [0, 1], 'auto' or null, got "
-                f"{show(share)}"
-            )
+        _number_or(merged["lights"]["ambient_share"], "lights.ambient_share", 0, 1, AUTO, None)
         _number_or(merged["lights"]["specular"], "lights.specular", 0, 1, "fitted")
         framing = merged["framing"]
         if framing not in (AUTO, "photo") and (
