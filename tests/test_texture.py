@@ -264,6 +264,44 @@ def test_head_region_follows_the_person_not_the_model(synthetic):
     assert (region & wide & ~truth).sum() < 0.2 * (wide & ~truth).sum()
 
 
+def test_white_eyes_and_teeth_before_a_pale_wall_are_sampled_not_taken_for_the_wall(
+    synthetic, texture
+):
+    """The round trip of a synthetic head before a pale wall whose eyes and mouth interior
+    are the wall's colour (a white sclera, white teeth): the texture rendered back at the
+    photo's scene gives those pixels back. Left to GrabCut's colour model they were taken for
+    the wall (6 dB there), unseen, and filled from the skin and gums around them: dark teeth
+    in every view of a smiling photo."""
+    from faceset.geometry.projection import view
+
+    texels = texel_map(synthetic.surfaces(), SIZE)
+    size = 384
+    camera = Camera(width=size, height=size, focal=size * 100 / 28, distance=100)
+    flat = Lighting(ambient=(1.0,) * 3, lights=(), specular=0.0)
+    scene = Scene(pose=Pose(yaw=10), camera=camera, lighting=flat)
+    renderer = make_renderer(synthetic.triangles, texels.corner_uv)
+    rng = np.random.default_rng(0)
+    wall = np.clip(0.9 + rng.normal(0, 0.02, (size, size, 3)), 0, 1)
+    photo = renderer.render(
+        synthetic.mean, scene, texture=texture, supersample=2, background=wall
+    ).image
+    marks = view(synthetic.mean[synthetic.landmarks], scene.pose, camera).xy
+    parts = np.zeros((size, size), np.uint8)
+    for polygon in (marks[36:42], marks[42:48], marks[60:68]):  # the eyes, the mouth inside
+        cv2.fillPoly(parts, [np.round(polygon).astype(np.int32)], 1)
+    parts = cv2.erode(parts, np.ones((3, 3), np.uint8)).astype(bool)
+    photo[parts] = wall[parts]
+    maps = extract_texture(
+        photo, synthetic, synthetic.mean, scene, landmarks=marks, size=SIZE, glasses=False
+    )
+    back = renderer.render(
+        synthetic.mean, scene, texture=maps.texture, supersample=2, background=wall
+    ).image
+    inner = cv2.erode(parts.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    assert inner.sum() > 300
+    assert psnr(back, photo, inner) >= 30.0
+
+
 def test_glb_export_round_trip(tmp_path, synthetic, texture):
     from faceset.texture.gltf import read_glb, write_glb
 

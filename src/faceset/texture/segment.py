@@ -3,8 +3,10 @@ sampling never takes background pixels where the model's silhouette is wider tha
 (the white streaks behind ears and neck of a naive mapping).
 
 GrabCut (Rother, Kolmogorov & Blake 2004) on a colour model seeded by the fit: the landmark
-hull is certain foreground, the fitted head's silhouette (dilated) probable foreground, a band
-around it probable background and what lies well outside certain background. With a person
+hull is certain foreground (the skin mask with its holes closed: the eyes and the mouth's
+interior are the head's, though a white sclera or white teeth match a pale wall's colour),
+the fitted head's silhouette (dilated) probable foreground, a band around it probable
+background and what lies well outside certain background. With a person
 segmentation (person.py: MediaPipe's selfie network, where installed) the pixels it gives
 less than ``PERSON_OUT`` of being the person are certain background (outside the landmark
 hull) and the region keeps to the person's pixels grown by ``PERSON_GROW`` of the eye
@@ -38,6 +40,14 @@ def trusted_person(person: np.ndarray | None, landmarks: np.ndarray) -> np.ndarr
     return person
 
 
+def landmark_hull(landmarks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool: the convex hull of the 68 ``landmarks``, eyes and mouth included."""
+    mask = np.zeros(shape, np.uint8)
+    hull = cv2.convexHull(np.round(np.asarray(landmarks, float)).astype(np.int32))
+    cv2.fillConvexPoly(mask, hull, 1)
+    return mask.astype(bool)
+
+
 def head_region(
     photo: np.ndarray,
     landmarks: np.ndarray,
@@ -52,7 +62,9 @@ def head_region(
     small = (max(1, round(w * scale)), max(1, round(h * scale)))
     img = cv2.resize(photo, small, interpolation=cv2.INTER_AREA) if scale < 1 else photo
     sil = cv2.resize(silhouette.astype(np.uint8), small, interpolation=cv2.INTER_NEAREST)
-    face = face_mask(landmarks * scale, (small[1], small[0]))
+    face = face_mask(landmarks * scale, (small[1], small[0])) | landmark_hull(
+        landmarks * scale, (small[1], small[0])
+    )
     iod = np.linalg.norm(landmarks[36] - landmarks[45]) * scale
     grow = max(3, int(0.5 * iod))
     near = cv2.dilate(sil, np.ones((grow, grow), np.uint8))
