@@ -12,10 +12,18 @@ realism bench for every person and size):
 - **photo**: the input photo itself, resized so that its face is as large as in the views of
   that size (the frame's side in photo pixels to ``size``); at full size its ratio is 1;
 - **fitted pose, as photographed**: the head at its fitted pose, lit by the fitted light (the
-  texture's round trip through the dataset's renderer, over the meshed photo);
+  texture's round trip through the dataset's renderer, over the meshed photo), with the
+  default spec's neutral expression;
+- **fitted pose and expression, as photographed**: the same with the expression fitted to
+  the photo (expression ``photo``): the round trip proper, which should give the photo back;
 - **random pose, as photographed**: the bench's poses, the fitted light;
 - **fitted pose, random light**: the fitted pose under the bench's lights;
-- **random pose, random light**: the bench's own views (the default spec).
+- **random pose, random light**: the bench's own views (the default spec);
+- **random pose, random light, the photo's expression**: the same views with expression
+  ``photo`` instead of the default neutral one.
+
+The rows with the photo's expression re-texture the run's fit 0 with this checkout's code
+and bake it with the fitted expression kept (the run's assets hold only the neutral face).
 
 Each at every ``--sizes`` (default 128, the default spec's, 256 and 512; framing auto, so the
 face grows with the image). The figure is the realism bench's identity ratio (the view's
@@ -46,17 +54,21 @@ from realism import (
 CONDITIONS = (
     "photo",
     "fitted pose, as photographed",
+    "fitted pose and expression, as photographed",
     "random pose, as photographed",
     "fitted pose, random light",
     "random pose, random light",
+    "random pose, random light, the photo's expression",
 )
+PHOTO_EXPRESSION = ("fitted pose and expression", "the photo's expression")
 
 
 def condition_views(condition: str, asset, rows: list[dict]):
     """The views of one condition (the bench's draws ``rows``, the asset's fitted pose)."""
-    from faceset.dataset.views import View
+    from faceset.dataset.views import PHOTOGRAPHED, Expression, View
 
     fitted = asset.pose
+    expression = Expression.parse(PHOTOGRAPHED) if photo_expression(condition) else Expression()
     views = []
     for r in rows:
         pose = (
@@ -69,10 +81,36 @@ def condition_views(condition: str, asset, rows: list[dict]):
             if condition.endswith("as photographed")
             else (r["light_azimuth"], r["light_elevation"])
         )
-        views.append(View(*pose, *light, kind="random"))
-    if condition == "fitted pose, as photographed":
+        views.append(View(*pose, *light, expression=expression, kind="random"))
+    if condition.startswith("fitted pose") and condition.endswith("as photographed"):
         return views[:1]  # one image: every draw is the same
     return views
+
+
+def photo_expression(condition: str) -> bool:
+    """Is ``condition`` rendered with the expression fitted to the photo?"""
+    return any(part in condition for part in PHOTO_EXPRESSION)
+
+
+def photographed_asset(model, fit_dir: Path, photo: Path, identity: str):
+    """The face asset of the fit of ``model`` in ``fit_dir`` textured again and baked with its
+    fitted expression kept (expression ``photo``), at the default spec's texture and framing."""
+    from faceset import reconstruct as rc
+    from faceset.dataset.spec import DatasetSpec
+
+    spec = DatasetSpec.parse({})
+    _, method, size = spec.fit_options()
+    result = rc.texture(
+        rc.store.load(fit_dir, model, rc.read_photo(photo)), size=size, method=method
+    )
+    return rc.bake(
+        result,
+        identity=identity,
+        source=photo.name,
+        blendshapes=[],
+        framing=spec.data["framing"],
+        photographed=True,
+    ).asset
 
 
 def rendered(asset, views, size: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -94,6 +132,7 @@ def rendered(asset, views, size: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def main() -> None:
     from faceset.dataset.asset import ASSET_FILE, FaceAsset
     from faceset.dataset.reader import open_dataset
+    from faceset.model import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="a bench/realism.py --out")
@@ -108,6 +147,7 @@ def main() -> None:
     sources = {r["identity"]: r["source"] for r in dataset.rows(["identity", "source"])}
     refs = references(args.run.parent / "references.npz", folders)
     draws = view_rows(args.views)
+    model = load_model("ict")  # the realism bench's model
     table = {c: {s: [] for s in sizes} for c in CONDITIONS}
     for folder in folders:
         name = folder.name
@@ -115,6 +155,7 @@ def main() -> None:
             print(f"{name}: not in the run (skipped)", file=sys.stderr)
             continue
         asset = FaceAsset.load(dataset.fit_folder(name) / ASSET_FILE)
+        posed = photographed_asset(model, dataset.fit_folder(name), folder / sources[name], name)
         identity = IdentityReference.of(refs[name], sources[name])
         line = []
         for size in sizes:
@@ -124,7 +165,9 @@ def main() -> None:
             line.append(f"{size}: photo {matched / identity.base_mean:.3f}")
             for condition in CONDITIONS[1:]:
                 ratios = []
-                for image, marks in rendered(asset, condition_views(condition, asset, draws), size):
+                drawn = posed if photo_expression(condition) else asset
+                views = condition_views(condition, drawn, draws)
+                for image, marks in rendered(drawn, views, size):
                     face = face_at(image, marks)
                     ratios.append(np.nan if face is None else identity.ratio(face[1]))
                 table[condition][size].append(float(np.nanmean(ratios)))
