@@ -20,7 +20,11 @@ realism bench for every person and size):
 - **fitted pose, random light**: the fitted pose under the bench's lights;
 - **random pose, random light**: the bench's own views (the default spec);
 - **random pose, random light, the photo's expression**: the same views with expression
-  ``photo`` instead of the default neutral one.
+  ``photo`` instead of the default neutral one;
+- **fitted pose and expression, the fitted light's direction and split** (with and without
+  cast shadows) and **... as the default lamp**: the round trip proper under a light given
+  as the photo's own (its direction, the fitted ambient share; then re-split as the default
+  spec's one lamp): what a given light costs before it moves.
 
 The rows with the photo's expression re-texture the run's fit 0 with this checkout's code
 and bake it with the fitted expression kept (the run's assets hold only the neutral face).
@@ -59,8 +63,17 @@ CONDITIONS = (
     "fitted pose, random light",
     "random pose, random light",
     "random pose, random light, the photo's expression",
+    "fitted pose and expression, the fitted light's direction and split, no shadows",
+    "fitted pose and expression, the fitted light's direction and split",
+    "fitted pose and expression, the fitted light's direction as the default lamp",
 )
 PHOTO_EXPRESSION = ("fitted pose and expression", "the photo's expression")
+FITTED_DIRECTION = "the fitted light's direction"
+# RenderSettings fields that a condition sets otherwise than the default spec
+SETTINGS = {
+    CONDITIONS[-3]: {"ambient_share": None, "shadows": False},
+    CONDITIONS[-2]: {"ambient_share": None},
+}
 
 
 def condition_views(condition: str, asset, rows: list[dict]):
@@ -81,8 +94,12 @@ def condition_views(condition: str, asset, rows: list[dict]):
             if condition.endswith("as photographed")
             else (r["light_azimuth"], r["light_elevation"])
         )
+        if FITTED_DIRECTION in condition:
+            light = (asset.lighting.lights[0].azimuth, asset.lighting.lights[0].elevation)
         views.append(View(*pose, *light, expression=expression, kind="random"))
-    if condition.startswith("fitted pose") and condition.endswith("as photographed"):
+    if condition.startswith("fitted pose") and (
+        condition.endswith("as photographed") or FITTED_DIRECTION in condition
+    ):
         return views[:1]  # one image: every draw is the same
     return views
 
@@ -113,13 +130,14 @@ def photographed_asset(model, fit_dir: Path, photo: Path, identity: str):
     ).asset
 
 
-def rendered(asset, views, size: int) -> list[tuple[np.ndarray, np.ndarray]]:
+def rendered(asset, views, size: int, **changes) -> list[tuple[np.ndarray, np.ndarray]]:
     """(image, landmark labels) of each view, rendered as ``faceset make`` renders it at the
-    default spec with ``size``."""
+    default spec with ``size`` and the RenderSettings ``changes``."""
     from faceset.dataset.chunk import RenderSettings, render_chunk
     from faceset.dataset.spec import DatasetSpec
 
-    settings = dataclasses.replace(RenderSettings.of(DatasetSpec.parse({})), size=size)
+    default = RenderSettings.of(DatasetSpec.parse({}))
+    settings = dataclasses.replace(default, size=size, **changes)
     result = render_chunk(asset, list(enumerate(views)), settings)
     out = []
     for row in result.rows:
@@ -167,7 +185,7 @@ def main() -> None:
                 ratios = []
                 drawn = posed if photo_expression(condition) else asset
                 views = condition_views(condition, drawn, draws)
-                for image, marks in rendered(drawn, views, size):
+                for image, marks in rendered(drawn, views, size, **SETTINGS.get(condition, {})):
                     face = face_at(image, marks)
                     ratios.append(np.nan if face is None else identity.ratio(face[1]))
                 table[condition][size].append(float(np.nanmean(ratios)))
