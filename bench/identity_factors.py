@@ -3,7 +3,7 @@ texture, each changed alone on the same face assets.
 
     python bench/identity_factors.py --run bench-out/realism/NAME [--persons ...] [--views 6]
 
-Reads the face assets of a ``bench/realism.py`` run (``RUN/dataset``, fit 0 of each person;
+Reads the fits of a ``bench/realism.py`` run (``RUN/dataset``, fit 0 of each person;
 the reference descriptors cached beside it, ``RUN/../references.npz``, where the realism
 bench keeps them with its default ``--fits``) and renders them again, outside ``faceset
 make``, under these conditions (the same first ``--views`` pose and light draws of the
@@ -26,8 +26,9 @@ realism bench for every person and size):
   as the photo's own (its direction, the fitted ambient share; then re-split as the default
   spec's one lamp): what a given light costs before it moves.
 
-The rows with the photo's expression re-texture the run's fit 0 with this checkout's code
-and bake it with the fitted expression kept (the run's assets hold only the neutral face).
+The run's fit 0 of each person is textured again by this checkout's code and baked twice,
+neutral and with the fitted expression kept (the run's assets hold only the neutral face):
+two checkouts on the same run's fits are paired.
 
 Each at every ``--sizes`` (default 128, the default spec's, 256 and 512; framing auto, so the
 face grows with the image). The figure is the realism bench's identity ratio (the view's
@@ -109,9 +110,10 @@ def photo_expression(condition: str) -> bool:
     return any(part in condition for part in PHOTO_EXPRESSION)
 
 
-def photographed_asset(model, fit_dir: Path, photo: Path, identity: str):
-    """The face asset of the fit of ``model`` in ``fit_dir`` textured again and baked with its
-    fitted expression kept (expression ``photo``), at the default spec's texture and framing."""
+def baked_assets(model, fit_dir: Path, photo: Path, identity: str):
+    """The face assets (neutral, with the fitted expression kept) of the fit of ``model`` in
+    ``fit_dir``, textured again by this checkout's code at the default spec's texture and
+    framing."""
     from faceset import reconstruct as rc
     from faceset.dataset.spec import DatasetSpec
 
@@ -120,14 +122,17 @@ def photographed_asset(model, fit_dir: Path, photo: Path, identity: str):
     result = rc.texture(
         rc.store.load(fit_dir, model, rc.read_photo(photo)), size=size, method=method
     )
-    return rc.bake(
-        result,
-        identity=identity,
-        source=photo.name,
-        blendshapes=[],
-        framing=spec.data["framing"],
-        photographed=True,
-    ).asset
+    return tuple(
+        rc.bake(
+            result,
+            identity=identity,
+            source=photo.name,
+            blendshapes=[],
+            framing=spec.data["framing"],
+            photographed=photographed,
+        ).asset
+        for photographed in (False, True)
+    )
 
 
 def rendered(asset, views, size: int, **changes) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -148,7 +153,6 @@ def rendered(asset, views, size: int, **changes) -> list[tuple[np.ndarray, np.nd
 
 
 def main() -> None:
-    from faceset.dataset.asset import ASSET_FILE, FaceAsset
     from faceset.dataset.reader import open_dataset
     from faceset.model import load_model
 
@@ -172,8 +176,7 @@ def main() -> None:
         if name not in sources:
             print(f"{name}: not in the run (skipped)", file=sys.stderr)
             continue
-        asset = FaceAsset.load(dataset.fit_folder(name) / ASSET_FILE)
-        posed = photographed_asset(model, dataset.fit_folder(name), folder / sources[name], name)
+        asset, posed = baked_assets(model, dataset.fit_folder(name), folder / sources[name], name)
         identity = IdentityReference.of(refs[name], sources[name])
         line = []
         for size in sizes:
