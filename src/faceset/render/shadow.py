@@ -5,9 +5,21 @@ cheek and the brows never darken the eye sockets: under a light from the side (E
 Yale B reaches 130 degrees of azimuth) a face looks flat. With shadows on, each directional
 light gets a depth map of the posed mesh seen from the light (a parallel projection along
 -L into a square grid covering the mesh), and a pixel's diffuse and specular terms of that
-light are scaled by the fraction of its 2 x 2 nearest map texels that do not hold something
-nearer to the light (percentage-closer filtering, Reeves et al. 1987; a slope-scaled depth
-bias keeps lit surfaces from shadowing themselves).
+light are scaled by how much of that light reaches the point (:func:`lit_fraction`).
+
+That share is not a hard 0 or 1. Skin is not a hard surface: light entering it scatters a
+few millimetres before it leaves (the diffuse mean free path of skin, Jensen et al. 2001,
+"A practical model for subsurface light transport"), so a shadow's edge on a face fades over
+a few millimetres, and the lit skin around a cast shadow (the cheek beside the nose's shadow)
+bounces part of the light into it. A hard, ambient-only shadow map drew the nose's shadow
+as a black, stair-stepped wedge across the cheek under a lamp 20-35 degrees to the side,
+where photographs (Extended Yale B) show a soft grey one. So the share is
+b + (1 - b) f: f the percentage-closer filtering (Reeves et al. 1987) of the map over a
+3 x 3 grid of taps spanning the penumbra P (:data:`SHADOW_PENUMBRA`, in model units: cm),
+each tap the bilinear share of its 2 x 2 texels holding nothing nearer to the light, and b
+the share of the direct light bounced into the shadow (:data:`SHADOW_BOUNCE`). A
+slope-scaled depth bias, grown with each tap's offset, keeps lit surfaces from shadowing
+themselves.
 
 Light space: L the unit direction toward the light, U and V with U x V = L, so that (U, V, L)
 is oriented like the camera's (x, y, z) and the rasteriser's back-face culling applies as is;
@@ -24,6 +36,8 @@ from .raster import rasterize_into
 
 SHADOW_BIAS_TEXELS = 1.5  # constant depth bias, in texels
 SHADOW_MAX_SLOPE = 4.0  # the slope-scaled bias saturates at this tan(angle to the light)
+SHADOW_PENUMBRA = 0.4  # cm (model units) over which a shadow's edge fades
+SHADOW_BOUNCE = 0.15  # share of a light's direct term that still reaches its cast shadow
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -83,11 +97,9 @@ def shadow_map_into(
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def lit_fraction(x, y, depth, cos_to_light, depth_map, texel):
-    """The fraction (0-1) of the 2 x 2 map texels around (x, y) (bilinear weights) that hold
-    nothing nearer to the light than ``depth`` less the bias."""
-    slope = np.sqrt(max(1.0 - cos_to_light * cos_to_light, 0.0)) / max(cos_to_light, 1e-3)
-    bias = texel * (SHADOW_BIAS_TEXELS + min(slope, SHADOW_MAX_SLOPE))
+def _closer_fraction(x, y, threshold, depth_map):
+    """Percentage-closer filtering: the bilinear share of the 2 x 2 map texels around (x, y)
+    that hold nothing nearer to the light than ``threshold``."""
     size = depth_map.shape[0]
     c0 = min(max(int(np.floor(x)), 0), size - 2)
     r0 = min(max(int(np.floor(y)), 0), size - 2)
@@ -97,6 +109,29 @@ def lit_fraction(x, y, depth, cos_to_light, depth_map, texel):
     for dr in range(2):
         for dc in range(2):
             w = (fx if dc else 1.0 - fx) * (fy if dr else 1.0 - fy)
-            if depth - bias <= depth_map[r0 + dr, c0 + dc]:
+            if threshold <= depth_map[r0 + dr, c0 + dc]:
                 lit += w
     return lit
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def lit_fraction(x, y, depth, cos_to_light, depth_map, texel):
+    """How much of a light reaches the surface point at map position (x, y) and ``depth``:
+    b + (1 - b) f, with f the percentage-closer share over a 3 x 3 grid of taps spanning
+    the penumbra P (:data:`SHADOW_PENUMBRA`, each tap's bias grown by its offset times the
+    surface's slope to the light, so that the wider footprint does not shadow a lit
+    slope) and b the bounce share (:data:`SHADOW_BOUNCE`)."""
+    slope = min(
+        np.sqrt(max(1.0 - cos_to_light * cos_to_light, 0.0)) / max(cos_to_light, 1e-3),
+        SHADOW_MAX_SLOPE,
+    )
+    bias = texel * (SHADOW_BIAS_TEXELS + slope)
+    step = 0.5 * SHADOW_PENUMBRA / texel  # map texels between taps
+    lit = 0.0
+    for i in range(-1, 2):
+        for j in range(-1, 2):
+            offset = step * np.sqrt(float(i * i + j * j))
+            lit += _closer_fraction(
+                x + i * step, y + j * step, depth - bias - offset * texel * slope, depth_map
+            )
+    return SHADOW_BOUNCE + (1.0 - SHADOW_BOUNCE) * lit / 9.0
