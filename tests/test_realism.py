@@ -462,3 +462,49 @@ def test_the_frame_past_a_photos_dark_last_row_carries_on_its_clothes_not_the_ro
     head[20:70, 60:100] = True
     plate = head_removed_plate(photo, head, centre, frame_size)
     assert plate[below[1] :].min() > 100
+
+
+def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(synthetic):
+    """A photo whose head region is the fitted head's own silhouette (short hair, nothing
+    beyond the model): turned by 40 degrees, the back of the head the photo did not see comes
+    into view where the turned frame holds the room, and there the head is drawn whole
+    (room share 1: over the room its scalp is the model's), while the face, whose pixels the
+    turned frame carries with it, keeps the opacity under the light (share 0), and so does
+    everything below the chin (the body's frame behind the model's fading neck)."""
+    from faceset.dataset.chunk import ViewLandmarks, room_behind
+    from faceset.dataset.meshing import ImageMesh
+    from faceset.render.composite import drawn_over_room
+    from faceset.render.raster import rasterize
+
+    camera = Camera(width=128, height=128, focal=128 * 100 / 30, distance=100)
+    mean, triangles = synthetic.mean, synthetic.triangles
+
+    def silhouette(pose):
+        p = view(mean, pose, camera)
+        return rasterize(p.xy, p.depth, triangles, 128, 128, False, cull_back=True).mask
+
+    fitted, turned = Pose(), Pose(yaw=40.0)
+    head = silhouette(fitted).astype(np.float32)
+    mesh = ImageMesh.of(mean, triangles, fitted, camera, head, head)
+    marks = view(mean[synthetic.landmarks], turned, camera)
+    landmarks = ViewLandmarks(marks.xy, marks.depth, mean[synthetic.landmarks])
+    scene = Scene(pose=turned, camera=camera, lighting=Lighting())
+    room = room_behind(mesh, scene, landmarks, camera)
+    drawn = silhouette(turned)
+    carried = mesh.head_at(turned)
+    chin = marks.xy[8, 1]
+    rows = np.arange(128)[:, None]
+    uncovered = drawn & (carried < 0.05) & (rows < chin - 2)
+    assert uncovered.sum() > 50  # the back of the head, in view
+    assert room[uncovered].min() > 0.9
+    inner = cv2.convexHull(marks.xy[17:].astype(np.int32))  # brows, eyes, nose, mouth
+    face = cv2.fillConvexPoly(np.zeros((128, 128), np.uint8), inner, 1)
+    face = (cv2.erode(face, np.ones((5, 5), np.uint8)) > 0) & drawn
+    assert room[face & (rows < chin - 2)].max() < 0.1
+    assert room[rows[:, 0] > chin + 1].max() == 0.0
+    # drawn whole where the room is behind, with the lit opacity (here 0) elsewhere
+    lit = (np.zeros((128, 128, 3), np.float32), np.zeros((128, 128), np.float32))
+    whole = (0.5 * np.dstack([drawn] * 3).astype(np.float32), drawn.astype(np.float32))
+    colour, coverage = drawn_over_room(lit, whole, room)
+    assert coverage[uncovered].min() > 0.9 and coverage[face].max() < 0.1
+    assert np.allclose(colour[..., 0], 0.5 * coverage)

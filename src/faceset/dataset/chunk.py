@@ -21,6 +21,7 @@ from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
+from ..render.composite import drawn_over_room
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
@@ -308,6 +309,25 @@ class ViewLandmarks:
     model: np.ndarray
 
 
+def room_behind(meshed: ImageMesh, scene: Scene, marks: ViewLandmarks, fine) -> np.ndarray:
+    """(H, W) float32 on the ``fine`` grid: the share of each pixel, above the chin, of the
+    frame turned with the head to ``scene``'s pose that is the room rather than the head
+    (1 - the head's share, meshing.ImageMesh.head_at); 0 below the chin, where the frame
+    behind the model's fading neck is the body (throat and collar, not in the head region),
+    and 0 everywhere without a head region. Where it is 1 the head is drawn whole
+    (render.composite.drawn_over_room): the back of a head of short hair, which the photo
+    did not see and the turned frame does not cover, is the model's, not the room."""
+    head = meshed.head_at(scene.pose)
+    if head is None:
+        return np.zeros((fine.height, fine.width), np.float32)
+    h, w = head.shape
+    chin = marks.xy[8, 1]
+    rows = np.arange(h, dtype=np.float32)[:, None] + 0.5
+    above = np.clip(chin - rows, 0.0, 1.0)  # a one-pixel ramp at the chin's row
+    room = (1.0 - head) * above
+    return cv2.resize(room, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
+
+
 def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
     """The 68 landmarks of a render, the jaw on the visible outline (the markup's
     convention) for turned heads."""
@@ -401,10 +421,22 @@ def render_chunk(
             texture=render_texture(asset, settings.background, background_relit),
             with_depth=True,
         )
-        for (index, v), scene, image, alpha, zbuffer in zip(
-            members, scenes, images, coverage, depths, strict=True
+        whole = None  # the head drawn whole, over the room the turned frame uncovers
+        if relit_original and asset.lit_opacity is not None:
+            whole = renderer.render_batch(
+                coarse,
+                [s.replace(camera=fine) for s in scenes],
+                texture=render_texture(asset, "colour", False),  # the albedo alone
+            )
+        for k, ((index, v), scene, image, alpha, zbuffer) in enumerate(
+            zip(members, scenes, images, coverage, depths, strict=True)
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
+            if whole is not None:
+                uncovered = room_behind(meshed, scene, view_landmarks(asset, vertices, scene), fine)
+                image, alpha = drawn_over_room(
+                    (image, alpha), (whole[0][k], whole[1][k]), uncovered
+                )
             if glasses is not None:
                 key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
                 if key not in glasses_of_pose:  # the grid repeats each pose per light

@@ -71,3 +71,18 @@ def over(foreground: np.ndarray, alpha: np.ndarray, background) -> np.ndarray:
     out = np.empty((h, w, 3), np.float32)
     _over_into(np.asarray(foreground, np.float32), np.asarray(alpha, np.float32), bg, out)
     return out
+
+
+def drawn_over_room(
+    lit: tuple[np.ndarray, np.ndarray], whole: tuple[np.ndarray, np.ndarray], room: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Premultiplied colour (H, W, 3) and coverage (H, W) of a head rendered twice, ``lit``
+    with a texture whose opacity lets the frame behind show and ``whole`` drawn opaque,
+    blended by ``room`` (H, W), each pixel's share of the frame behind that is the room
+    rather than the person: out = (1 - q) lit + q whole. A texel the model leaves to the
+    frame (the photo's hair over the unseen scalp) shows the frame only where the frame
+    holds the person there; where the turned frame uncovers the room the model is drawn."""
+    q = np.clip(np.asarray(room, np.float32), 0.0, 1.0)
+    colour = lit[0] + q[..., None] * (whole[0] - lit[0])
+    coverage = lit[1] + q * (whole[1] - lit[1])
+    return colour.astype(np.float32), coverage.astype(np.float32)
