@@ -508,3 +508,39 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     colour, coverage = drawn_over_room(lit, whole, room)
     assert coverage[uncovered].min() > 0.9 and coverage[face].max() < 0.1
     assert np.allclose(colour[..., 0], 0.5 * coverage)
+
+
+def test_short_hair_beyond_a_smaller_model_head_colours_its_unseen_scalp(synthetic, monkeypatch):
+    """A frontal photo of a head whose hair lies wholly outside the fitted outline (a dark
+    band above the scalp, as short hair over a skull the model draws lower): the scalp the
+    model saw is skin, yet its unseen scalp takes the hair's colour, while the unseen neck
+    stays skin; with the band skin-coloured (a bald head, its region a little wide) the
+    unseen scalp stays skin."""
+    import faceset.texture.extract as extract
+    from faceset.texture.hair import scalp_and_cheeks
+
+    monkeypatch.setattr(extract, "person_probability", lambda photo: None)
+    hair = np.float32([0.12, 0.09, 0.07])
+    photo, mask, scene, landmarks = _photo(synthetic, _skin_texture(2), Pose(pitch=-10))
+    grown = cv2.dilate(mask.astype(np.uint8), np.ones((15, 15), np.uint8)).astype(bool)
+    band = grown & ~mask & (np.arange(mask.shape[0])[:, None] < landmarks[17:27, 1].min())
+    assert band.sum() > 200
+    monkeypatch.setattr(extract, "head_region", lambda photo, marks, silhouette, person: grown)
+    texels = texel_map(synthetic, SIZE)
+    points = texels.surface_points(synthetic.mean, synthetic.triangles)
+    scalp, _ = scalp_and_cheeks(texels, synthetic, points)
+
+    def unseen_scalp_and_neck(colour):
+        painted = photo.copy()
+        painted[band] = colour
+        maps = _extract(synthetic, painted, scene, landmarks, glasses=False)
+        unseen = texels.covered & (maps.visibility == 0)
+        with np.errstate(invalid="ignore"):
+            neck = unseen & ~scalp & (points[..., 1] < -4)
+        return maps.albedo[unseen & scalp].mean(axis=0), maps.albedo[neck].mean(axis=0)
+
+    scalp_dark, neck_dark = unseen_scalp_and_neck(hair)
+    scalp_bald, neck_bald = unseen_scalp_and_neck(photo[mask].mean(axis=0))
+    assert scalp_dark.mean() < 0.5 * scalp_bald.mean()  # hair, not skin
+    assert np.abs(neck_dark - neck_bald).max() < 0.02  # the neck stays skin
+    assert np.abs(scalp_bald - neck_bald).max() < 0.08  # a bald head: skin all over

@@ -411,18 +411,20 @@ def render_chunk(
         normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
+        rooms_of_pose: dict[tuple, np.ndarray] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
             meshed = meshed_photo(asset, camera, fine, weights, photographed)
+        texture = render_texture(asset, settings.background, background_relit)
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=render_texture(asset, settings.background, background_relit),
+            texture=texture,
             with_depth=True,
         )
         whole = None  # the head drawn whole, over the room the turned frame uncovers
-        if relit_original and asset.lit_opacity is not None:
+        if meshed is not None and texture.shape[2] == 4:
             whole = renderer.render_batch(
                 coarse,
                 [s.replace(camera=fine) for s in scenes],
@@ -433,7 +435,11 @@ def render_chunk(
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
             if whole is not None:
-                uncovered = room_behind(meshed, scene, view_landmarks(asset, vertices, scene), fine)
+                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+                if key not in rooms_of_pose:  # the grid repeats each pose per light
+                    marks = view_landmarks(asset, vertices, scene)
+                    rooms_of_pose[key] = room_behind(meshed, scene, marks, fine)
+                uncovered = rooms_of_pose[key]
                 image, alpha = drawn_over_room(
                     (image, alpha), (whole[0][k], whole[1][k]), uncovered
                 )

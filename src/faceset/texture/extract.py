@@ -30,7 +30,7 @@ from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_tex
 from .ears import ear_texels
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
-from .hair import hair_texels, scalp_and_cheeks
+from .hair import beyond_outline, hair_beyond, hair_texels, scalp_and_cheeks
 from .mls import mls_warp
 from .opacity import face_texels, lit_opacity, neck_fade, texture_opacity
 from .person import FALLBACK, NETWORK, person_probability
@@ -255,6 +255,9 @@ def extract_texture(
         colour_seen, weight = _mls_colour(
             photo, surfaces, texels, keep, landmarks, landmark_vertices
         )
+    beyond = None  # the photo's hair outside the fitted outline, above the brows (hair.py)
+    if region is not None:
+        beyond = beyond_outline(photo, region, raster.mask, landmarks)
     del photo, photo8, raster, region  # photo-sized: the rest is in texture space
     covered = texels.covered
     diffuse, specular = shading_terms(sample.normal[covered], scene.lighting)
@@ -301,10 +304,22 @@ def extract_texture(
     hair = hair_texels(maps[..., 3:], skin_known, atlas.scalp, atlas.cheeks)
     skin_known &= ~hair
     maps = np.where(known[..., None], maps, push_pull(maps, skin_known))
+    scalp = atlas.scalp & ~known
     if hair.any():
         # the unseen scalp continues the photo's hair (the rest of the unseen skin its skin)
-        scalp = atlas.scalp & ~known
         maps[scalp] = push_pull(maps, hair)[scalp]
+    elif beyond is not None:
+        # no hair seen on the scalp, but beyond the model's outline: short hair over a skull
+        # the model draws lower than the person's
+        seen_scalp = skin_known & atlas.scalp
+        found = hair_beyond(
+            maps[skin_known & atlas.cheeks, 3:],
+            beyond,
+            maps[seen_scalp, 3:],
+            maps[seen_scalp, :3],
+        )
+        if found is not None:
+            maps[scalp] = np.concatenate(found)
     unseen_part = part & ~known
     part_known = known & part
     if part_known.sum() >= MIN_SEEN_PART_TEXELS:

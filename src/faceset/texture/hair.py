@@ -17,9 +17,18 @@ rather than skin, over the part of the scalp the photo did not see, up to a plau
 3. **Hair**: a seen scalp texel whose albedo lies farther than ``HAIR_DISTANCE`` from the skin
    model. The person has hair when at least ``MIN_HAIR_FRACTION`` of the seen scalp is hair
    (a bald head keeps its skin).
-4. **Continuation** (in ``extract``): the unseen scalp is push-pull filled from the hair texels
-   only, the rest of the unseen skin from the skin texels only (hair no longer tints the neck
-   and ears, nor skin the back of a head of hair).
+4. **Hair beyond the outline**: where the fitted head is smaller than the person's hair
+   (short hair over a skull the model draws lower), the photo's hair lies outside the fitted
+   silhouette, in the head region above the brows, and what the seen scalp shows is the
+   forehead up to the model's outline: a head of short hair counted as bald. Those pixels,
+   taken to albedo by the seen scalp's own ratio of albedo to photo colour (the shading
+   there, per channel: a = c median(a_s / c_s)), are hair when at least
+   ``MIN_HAIR_FRACTION`` of them (and ``MIN_SKIN_SAMPLES`` or more) are not skin by the
+   same test; their median is then the hair's colour for the unseen scalp.
+5. **Continuation** (in ``extract``): the unseen scalp is push-pull filled from the hair texels
+   only (with none seen on the scalp, the hair beyond the outline), the rest of the unseen
+   skin from the skin texels only (hair no longer tints the neck and ears, nor skin the back
+   of a head of hair).
 """
 
 from __future__ import annotations
@@ -114,3 +123,34 @@ def hair_texels(
     if hair.sum() < MIN_HAIR_FRACTION * candidates.sum():
         hair[:] = False
     return hair
+
+
+def beyond_outline(
+    photo: np.ndarray, region: np.ndarray, silhouette: np.ndarray, landmarks: np.ndarray
+) -> np.ndarray:
+    """(M, 3) the ``photo``'s colours (float RGB) in its head ``region`` outside the fitted
+    ``silhouette`` (both (H, W) bool) and above the brows (the 68 ``landmarks``' 17-26):
+    the hair beyond the model's outline (step 4)."""
+    rows = np.arange(photo.shape[0])[:, None]
+    above = rows < np.asarray(landmarks, float)[17:27, 1].min()
+    return photo[region & ~silhouette & above]
+
+
+def hair_beyond(
+    skin: np.ndarray, colours: np.ndarray, scalp_albedo: np.ndarray, scalp_colour: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(photo colour (3,), albedo (3,)) of the hair beyond the outline (step 4): ``colours``
+    (M, 3) from :func:`beyond_outline`, taken to albedo by the seen scalp texels' median
+    ratio of ``scalp_albedo`` to ``scalp_colour`` (S, 3), tested against the ``skin`` albedo
+    samples (the seen cheeks); None when too few of them are hair."""
+    if len(colours) < MIN_SKIN_SAMPLES or len(scalp_albedo) == 0:
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.nanmedian(np.where(scalp_colour > 0, scalp_albedo / scalp_colour, np.nan), 0)
+    if not np.all(np.isfinite(ratio)):
+        return None
+    albedo = np.clip(colours * ratio, 0.0, 1.0)
+    hair = skin_distance(skin, albedo) > HAIR_DISTANCE
+    if hair.sum() < max(MIN_SKIN_SAMPLES, MIN_HAIR_FRACTION * len(colours)):
+        return None
+    return np.median(colours[hair], axis=0), np.median(albedo[hair], axis=0)
