@@ -311,21 +311,21 @@ class ViewLandmarks:
 
 def room_behind(meshed: ImageMesh, scene: Scene, marks: ViewLandmarks, fine) -> np.ndarray:
     """(H, W) float32 on the ``fine`` grid: the share of each pixel, above the chin, of the
-    frame turned with the head to ``scene``'s pose that is the room rather than the head
-    (1 - the head's share, meshing.ImageMesh.head_at); 0 below the chin, where the frame
-    behind the model's fading neck is the body (throat and collar, not in the head region),
-    and 0 everywhere without a head region. Where it is 1 the head is drawn whole
+    frame turned with the head to ``scene``'s pose that is the room the photo showed beside
+    the head (meshing.ImageMesh.room_at); 0 below the chin, where the frame behind the
+    model's fading neck is the body (throat and collar, not in the head region), and 0
+    everywhere without a head region. Where it is 1 the head is drawn whole
     (render.composite.drawn_over_room): the back of a head of short hair, which the photo
     did not see and the turned frame does not cover, is the model's, not the room."""
-    head = meshed.head_at(scene.pose)
-    if head is None:
+    room = meshed.room_at(scene.pose)
+    if room is None:
         return np.zeros((fine.height, fine.width), np.float32)
-    h, w = head.shape
+    h, w = room.shape
     chin = marks.xy[8, 1]
     rows = np.arange(h, dtype=np.float32)[:, None] + 0.5
     above = np.clip(chin - rows, 0.0, 1.0)  # a one-pixel ramp at the chin's row
-    room = (1.0 - head) * above
-    return cv2.resize(room, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
+    behind = room * above
+    return cv2.resize(behind, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
 
 
 def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
@@ -411,7 +411,7 @@ def render_chunk(
         normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
-        rooms_of_pose: dict[tuple, np.ndarray] = {}  # the room behind the turned head
+        rooms_of_pose: dict[tuple, np.ndarray | None] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
@@ -423,26 +423,35 @@ def render_chunk(
             texture=texture,
             with_depth=True,
         )
-        whole = None  # the head drawn whole, over the room the turned frame uncovers
+        whole: dict[int, tuple] = {}  # the head drawn whole, over the room the turned frame
+        # uncovers: only for the members where the room lies behind what the opacity leaves
         if meshed is not None and texture.shape[2] == 4:
-            whole = renderer.render_batch(
-                coarse,
-                [s.replace(camera=fine) for s in scenes],
-                texture=render_texture(asset, "colour", False),  # the albedo alone
-            )
+            for scene, alpha, zbuffer in zip(scenes, coverage, depths, strict=True):
+                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+                if key not in rooms_of_pose:  # the grid repeats each pose per light
+                    marks = view_landmarks(asset, vertices, scene)
+                    behind = room_behind(meshed, scene, marks, fine)
+                    see_through = np.isfinite(zbuffer) & (alpha < 1.0 - 1e-3)
+                    rooms_of_pose[key] = behind if np.any(behind[see_through] > 0) else None
+            wanted = [
+                k
+                for k, scene in enumerate(scenes)
+                if rooms_of_pose[(scene.pose.yaw, scene.pose.pitch, scene.pose.roll)] is not None
+            ]
+            if wanted:
+                drawn = renderer.render_batch(
+                    coarse,
+                    [scenes[k].replace(camera=fine) for k in wanted],
+                    texture=render_texture(asset, "colour", False),  # the albedo alone
+                )
+                whole = {k: (drawn[0][i], drawn[1][i]) for i, k in enumerate(wanted)}
         for k, ((index, v), scene, image, alpha, zbuffer) in enumerate(
             zip(members, scenes, images, coverage, depths, strict=True)
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
-            if whole is not None:
-                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-                if key not in rooms_of_pose:  # the grid repeats each pose per light
-                    marks = view_landmarks(asset, vertices, scene)
-                    rooms_of_pose[key] = room_behind(meshed, scene, marks, fine)
-                uncovered = rooms_of_pose[key]
-                image, alpha = drawn_over_room(
-                    (image, alpha), (whole[0][k], whole[1][k]), uncovered
-                )
+            if k in whole:
+                behind = rooms_of_pose[(scene.pose.yaw, scene.pose.pitch, scene.pose.roll)]
+                image, alpha = drawn_over_room((image, alpha), whole[k], behind)
             if glasses is not None:
                 key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
                 if key not in glasses_of_pose:  # the grid repeats each pose per light
