@@ -470,9 +470,7 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     into view where the turned frame holds the room, and there the head is drawn whole
     (room share 1: over the room its scalp is the model's), while the face, whose pixels the
     turned frame carries with it, keeps the opacity under the light (share 0), and so does
-    everything below the chin (the body's frame behind the model's fading neck). With a
-    head region narrower than the model, the room inside the fitted outline is not drawn
-    over at the photo's own pose."""
+    everything below the chin (the body's frame behind the model's fading neck)."""
     from faceset.dataset.chunk import ViewLandmarks, room_behind
     from faceset.dataset.meshing import ImageMesh
     from faceset.render.composite import drawn_over_room
@@ -504,14 +502,6 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     face = (cv2.erode(face, np.ones((5, 5), np.uint8)) > 0) & drawn
     assert room[face & (rows < chin - 2)].max() < 0.1
     assert room[rows[:, 0] > chin + 1].max() == 0.0
-    # a model wider than the person: the room the photo showed inside the fitted outline
-    # moves with the model's surface and is never drawn over (the person is not there)
-    narrow = cv2.erode(head, np.ones((9, 9), np.uint8))
-    wide = ImageMesh.of(mean, triangles, fitted, camera, narrow, narrow)
-    at_fitted = view(mean[synthetic.landmarks], fitted, camera)
-    fitted_marks = ViewLandmarks(at_fitted.xy, at_fitted.depth, mean[synthetic.landmarks])
-    fitted_room = room_behind(wide, Scene(pose=fitted, camera=camera), fitted_marks, camera)
-    assert ((head > 0) & (narrow == 0)).sum() > 100 and fitted_room[head > 0].max() < 0.05
     # drawn whole where the room is behind, with the lit opacity (here 0) elsewhere
     lit = (np.zeros((128, 128, 3), np.float32), np.zeros((128, 128), np.float32))
     whole = (0.5 * np.dstack([drawn] * 3).astype(np.float32), drawn.astype(np.float32))

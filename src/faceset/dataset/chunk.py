@@ -311,20 +311,22 @@ class ViewLandmarks:
 
 def room_behind(meshed: ImageMesh, scene: Scene, marks: ViewLandmarks, fine) -> np.ndarray:
     """(H, W) float32 on the ``fine`` grid: the share of each pixel, above the chin, of the
-    frame turned with the head to ``scene``'s pose that is the room the photo showed beside
-    the head (meshing.ImageMesh.room_at); 0 below the chin, where the frame behind the
-    model's fading neck is the body (throat and collar, not in the head region), and 0
-    everywhere without a head region. Where it is 1 the head is drawn whole
+    frame turned with the head to ``scene``'s pose that is the room rather than the head
+    (1 - the head's share, meshing.ImageMesh.head_at); 0 below the chin, where the frame
+    behind the model's fading neck is the body (throat and collar, not in the head region),
+    and 0 everywhere without a head region. Where it is 1 the head is drawn whole
     (render.composite.drawn_over_room): the back of a head of short hair, which the photo
-    did not see and the turned frame does not cover, is the model's, not the room."""
-    room = meshed.room_at(scene.pose)
-    if room is None:
+    did not see and the turned frame does not cover, is the model's, not the room; so is
+    room the photo showed inside the fitted outline (a model wider than the person), as
+    under a given light (texture/opacity.py: texels that saw the room are drawn)."""
+    head = meshed.head_at(scene.pose)
+    if head is None:
         return np.zeros((fine.height, fine.width), np.float32)
-    h, w = room.shape
+    h, w = head.shape
     chin = marks.xy[8, 1]
     rows = np.arange(h, dtype=np.float32)[:, None] + 0.5
     above = np.clip(chin - rows, 0.0, 1.0)  # a one-pixel ramp at the chin's row
-    behind = room * above
+    behind = (1.0 - head) * above
     return cv2.resize(behind, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
 
 

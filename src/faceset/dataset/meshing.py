@@ -91,7 +91,6 @@ class ImageMesh:
     at_fitted: tuple[np.ndarray, np.ndarray]  # P_fitted(M): (A, 2) pixels and (A,) depths
     head: np.ndarray | None = None  # (H, W) float32: the photo's head region's share h
     core: np.ndarray | None = None  # (H, W) float32: the same without the plate's margin
-    silhouette: np.ndarray | None = None  # (H, W) float32: the fitted head's coverage
 
     @classmethod
     def of(
@@ -132,7 +131,6 @@ class ImageMesh:
                 (source, still),
                 head,
                 core,
-                covered.astype(np.float32),
             )
         distance = nearest_covered(covered)[0]
         col, row = np.rint(source).astype(int).T
@@ -176,7 +174,6 @@ class ImageMesh:
             (at_fitted.xy, at_fitted.depth),
             head,
             core,
-            covered.astype(np.float32),
         )
 
     def head_at(self, pose: Pose) -> np.ndarray | None:
@@ -189,19 +186,6 @@ class ImageMesh:
         if share is None:
             return None
         return self.warp(share, pose, np.zeros_like(share))
-
-    def room_at(self, pose: Pose) -> np.ndarray | None:
-        """The share of each pixel, with the head at ``pose``, of the room the photo showed
-        beside the head: outside both the head itself (``core``, else the head region) and the
-        fitted silhouette, warped as the frame is (1 where the head uncovers the frame's
-        edge); None where the mesh was made without a head region. Room the photo showed
-        inside the fitted silhouette (a model wider than the person) moves with the model's
-        surface and is not counted: the person is not there at any pose."""
-        share = self.head if self.core is None else self.core
-        if share is None or self.silhouette is None:
-            return None
-        room = (1.0 - share) * (1.0 - self.silhouette)
-        return self.warp(room, pose, np.ones_like(room))
 
     def region_at(self, pose: Pose) -> np.ndarray:
         """The share of the head region with the plate's margin (h) with the head at

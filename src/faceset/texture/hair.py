@@ -19,12 +19,15 @@ rather than skin, over the part of the scalp the photo did not see, up to a plau
    (a bald head keeps its skin).
 4. **Hair beyond the outline**: where the fitted head is smaller than the person's hair
    (short hair over a skull the model draws lower), the photo's hair lies outside the fitted
-   silhouette, in the head region above the brows, and what the seen scalp shows is the
+   silhouette, in the head region above its top between the brows' outer ends, and what the
+   seen scalp shows is the
    forehead up to the model's outline: a head of short hair counted as bald. Those pixels,
    taken to albedo by the seen scalp's own ratio of albedo to photo colour (the shading
    there, per channel: a = c median(a_s / c_s)), are hair when at least
    ``MIN_HAIR_FRACTION`` of them (and ``MIN_SKIN_SAMPLES`` or more) are not skin by the
-   same test; their median is then the hair's colour for the unseen scalp.
+   same test and they run across ``HAIR_ACROSS`` of the columns between the brows' ends (hair
+   on top spans the head; a second person's head beside it does not); their median is then
+   the hair's colour for the unseen scalp.
 5. **Continuation** (in ``extract``): the unseen scalp is push-pull filled from the hair texels
    only (with none seen on the scalp, the hair beyond the outline), the rest of the unseen
    skin from the skin texels only (hair no longer tints the neck and ears, nor skin the back
@@ -45,6 +48,7 @@ MIN_SIGMA = 1.0  # Lab units: the skin model's narrowest spread
 HAIR_DISTANCE = 4.0
 MIN_HAIR_FRACTION = 0.3
 MIN_SKIN_SAMPLES = 50
+HAIR_ACROSS = 0.5  # of the columns between the brows' ends: hair on top spans the head
 
 
 def scalp_and_cheeks(
@@ -127,22 +131,35 @@ def hair_texels(
 
 def beyond_outline(
     photo: np.ndarray, region: np.ndarray, silhouette: np.ndarray, landmarks: np.ndarray
-) -> np.ndarray:
-    """(M, 3) the ``photo``'s colours (float RGB) in its head ``region`` outside the fitted
-    ``silhouette`` (both (H, W) bool) and above the brows (the 68 ``landmarks``' 17-26):
-    the hair beyond the model's outline (step 4)."""
-    rows = np.arange(photo.shape[0])[:, None]
-    above = rows < np.asarray(landmarks, float)[17:27, 1].min()
-    return photo[region & ~silhouette & above]
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The ``photo``'s colours (M, 3) (float RGB) in its head ``region`` above the fitted
+    ``silhouette`` (both (H, W) bool), in the columns between the brows' outer ends (the 68
+    ``landmarks``' 17 and 26), their columns (M,) and how many columns that span holds: the
+    hair on top of the head beyond the model's outline (step 4), not what lies beside the
+    head (a second person, a collar, hair falling past the ears)."""
+    marks = np.asarray(landmarks, float)
+    h, w = silhouette.shape
+    left, right = sorted((marks[17, 0], marks[26, 0]))
+    cols = np.arange(w)
+    span = (cols >= left) & (cols <= right) & silhouette.any(axis=0)
+    top = np.where(span, silhouette.argmax(axis=0), 0)  # the outline's first row per column
+    above = region & (np.arange(h)[:, None] < top[None, :])
+    return photo[above], np.nonzero(above)[1], int(span.sum())
 
 
 def hair_beyond(
-    skin: np.ndarray, colours: np.ndarray, scalp_albedo: np.ndarray, scalp_colour: np.ndarray
+    skin: np.ndarray,
+    beyond: tuple[np.ndarray, np.ndarray, int],
+    scalp_albedo: np.ndarray,
+    scalp_colour: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """(photo colour (3,), albedo (3,)) of the hair beyond the outline (step 4): ``colours``
-    (M, 3) from :func:`beyond_outline`, taken to albedo by the seen scalp texels' median
-    ratio of ``scalp_albedo`` to ``scalp_colour`` (S, 3), tested against the ``skin`` albedo
-    samples (the seen cheeks); None when too few of them are hair."""
+    """(photo colour (3,), albedo (3,)) of the hair beyond the outline (step 4): ``beyond``
+    from :func:`beyond_outline`, its colours taken to albedo by the seen scalp texels' median
+    ratio of ``scalp_albedo`` to ``scalp_colour`` (S, 3) and tested against the ``skin``
+    albedo samples (the seen cheeks); None when too few of them are hair, or the hair does not
+    run across at least ``HAIR_ACROSS`` of the columns above the head (a patch at one side is
+    something beside the head, not hair on it)."""
+    colours, columns, span = beyond
     if len(colours) < MIN_SKIN_SAMPLES or len(scalp_albedo) == 0:
         return None
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -152,5 +169,7 @@ def hair_beyond(
     albedo = np.clip(colours * ratio, 0.0, 1.0)
     hair = skin_distance(skin, albedo) > HAIR_DISTANCE
     if hair.sum() < max(MIN_SKIN_SAMPLES, MIN_HAIR_FRACTION * len(colours)):
+        return None
+    if len(np.unique(columns[hair])) < HAIR_ACROSS * span:
         return None
     return np.median(colours[hair], axis=0), np.median(albedo[hair], axis=0)
