@@ -741,8 +741,9 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
 
 def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     """With the texture's opacity, a turned view over the photo as photographed draws the
-    model only where the photo saw it (the mask is fractional where the frame shows through:
-    the unseen back and sides of the head); over a solid colour the whole head is drawn, over
+    model where the photo saw it and where the frame behind is the room (the mask is
+    fractional where the frame's head shows through: the unseen back and sides of the
+    head); over a solid colour the whole head is drawn, over
     a relit original all of it but the photo's own neck and the unseen scalp (its opacity
     under a given light), and an asset saved before the opacities existed draws it whole
     over the original too."""
@@ -766,7 +767,9 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     head = whole > 0.99
     assert head.sum() > 300
     assert np.all(over_photo <= whole + 1 / 255)
-    assert (over_photo[head] < 0.5).mean() > 0.05  # the head's unseen side is the photo's
+    # the head's unseen side is the photo's where the frame turned with it holds the head;
+    # where it uncovers the room the head is drawn (tests/test_realism.py)
+    assert (over_photo[head] < 0.5).mean() > 0.01
     assert (over_photo[head] > 0.99).mean() > 0.5  # its face the model's
     relit = mask("original", asset, relit=True)
     assert np.all(relit <= whole + 1 / 255)
