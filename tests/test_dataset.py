@@ -784,6 +784,46 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     assert np.array_equal(mask("original", legacy, relit=True), whole)
 
 
+def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_renders(made):
+    """The head drawn whole over the room behind it comes from the same render as the head
+    with its opacity (render.composite.lit_and_whole on the floored texture): per pixel it
+    equals a second render with the albedo alone, and its lit half the render with the
+    texture's own opacity, for the opacity as photographed and under a given light, at poses
+    where much of the head is see-through."""
+    from faceset.dataset.chunk import carried_texture, coarse_mesh, render_texture
+    from faceset.render import make_renderer
+    from faceset.render.composite import lit_and_whole
+
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    camera = asset.camera(64).scaled(2)
+    lod, occluders = coarse_mesh(asset, camera)
+    renderer = make_renderer(lod.triangles, lod.corner_uv, occluders=occluders)
+    vertices = asset.vertices()[asset.keep[lod.representatives]]
+    light = Lighting(ambient=(0.3,) * 3, lights=(DirectionalLight(azimuth=40.0, elevation=20.0),))
+    scenes = [
+        asset.scene.replace(pose=Pose(yaw=y, pitch=p), camera=camera, lighting=light)
+        for y, p in ((0.0, 0.0), (45.0, 20.0), (-60.0, -15.0))
+    ]
+    for relit_frame in (False, True):
+        floored = renderer.render_batch(
+            vertices, scenes, texture=carried_texture(asset, "original", relit_frame)
+        )
+        lit = renderer.render_batch(
+            vertices, scenes, texture=render_texture(asset, "original", relit_frame)
+        )
+        whole = renderer.render_batch(vertices, scenes, texture=asset.albedo)
+        see_through = 0
+        for k in range(len(scenes)):
+            (colour, coverage), (drawn, covered) = lit_and_whole(floored[0][k], floored[1][k])
+            assert np.allclose(colour, lit[0][k], atol=1e-5)
+            assert np.allclose(coverage, lit[1][k], atol=1e-5)
+            assert np.allclose(drawn, whole[0][k], atol=1e-5)
+            assert np.array_equal(covered, whole[1][k])
+            see_through += int(((covered > 0) & (coverage < 0.5)).sum())
+        assert see_through > 200  # the two halves differ where it matters
+
+
 @pytest.mark.parametrize("older", ["unrecorded", "previous"])
 def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
     tmp_path, photo_dir, synthetic, made, monkeypatch, capsys, older

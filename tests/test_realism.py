@@ -488,8 +488,7 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     mesh = ImageMesh.of(mean, triangles, fitted, camera, head, head)
     marks = view(mean[synthetic.landmarks], turned, camera)
     landmarks = ViewLandmarks(marks.xy, marks.depth, mean[synthetic.landmarks])
-    scene = Scene(pose=turned, camera=camera, lighting=Lighting())
-    room = room_behind(mesh, scene, landmarks, camera)
+    room = room_behind(mesh.head_at(turned), landmarks, camera)
     drawn = silhouette(turned)
     carried = mesh.head_at(turned)
     chin = marks.xy[8, 1]

@@ -21,7 +21,7 @@ from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
-from ..render.composite import drawn_over_room
+from ..render.composite import drawn_over_room, floored_opacity, lit_and_whole
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
@@ -199,6 +199,13 @@ def render_texture(asset: FaceAsset, background: str, relit: bool) -> np.ndarray
 
 
 @functools.lru_cache(maxsize=8)
+def carried_texture(asset: FaceAsset, background: str, relit: bool) -> np.ndarray:
+    """:func:`render_texture` with its opacity floored (render.composite.floored_opacity):
+    one render then gives the head with its opacity and drawn whole. Made once per worker."""
+    return floored_opacity(render_texture(asset, background, relit))
+
+
+@functools.lru_cache(maxsize=8)
 def meshed_photo(
     asset: FaceAsset, camera, fine, weights: tuple, photographed: bool = False
 ) -> ImageMesh:
@@ -309,19 +316,19 @@ class ViewLandmarks:
     model: np.ndarray
 
 
-def room_behind(meshed: ImageMesh, scene: Scene, marks: ViewLandmarks, fine) -> np.ndarray:
+def room_behind(head: np.ndarray | None, marks: ViewLandmarks, fine) -> np.ndarray | None:
     """(H, W) float32 on the ``fine`` grid: the share of each pixel, above the chin, of the
-    frame turned with the head to ``scene``'s pose that is the room rather than the head
-    (1 - the head's share, meshing.ImageMesh.head_at); 0 below the chin, where the frame
-    behind the model's fading neck is the body (throat and collar, not in the head region),
-    and 0 everywhere without a head region. Where it is 1 the head is drawn whole
-    (render.composite.drawn_over_room): the back of a head of short hair, which the photo
-    did not see and the turned frame does not cover, is the model's, not the room; so is
-    room the photo showed inside the fitted outline (a model wider than the person), as
-    under a given light (texture/opacity.py: texels that saw the room are drawn)."""
-    head = meshed.head_at(scene.pose)
+    frame turned with the head that is the room rather than the head (1 - ``head``, the
+    head's share at the view's pose, meshing.ImageMesh.head_at, on the output grid); 0 below
+    the chin (``marks``' landmark 8), where the frame behind the model's fading neck is the
+    body (throat and collar, not in the head region); None without a head region. Where it
+    is 1 the head is drawn whole (render.composite.drawn_over_room): the back of a head of
+    short hair, which the photo did not see and the turned frame does not cover, is the
+    model's, not the room; so is room the photo showed inside the fitted outline (a model
+    wider than the person), as under a given light (texture/opacity.py: texels that saw the
+    room are drawn)."""
     if head is None:
-        return np.zeros((fine.height, fine.width), np.float32)
+        return None
     h, w = head.shape
     chin = marks.xy[8, 1]
     rows = np.arange(h, dtype=np.float32)[:, None] + 0.5
@@ -408,60 +415,55 @@ def render_chunk(
         relit_original = background_relit and settings.background == "original"
         vertices = asset.vertices(weights, photographed)
         coarse = vertices[rendered_vertices]
-        marks_of_pose: dict[tuple, dict] = {}  # the grid repeats each pose per light
+        marks_of_pose: dict[tuple, tuple] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
         normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
+        heads_of_pose: dict[tuple, np.ndarray | None] = {}  # the head's share, turned
         rooms_of_pose: dict[tuple, np.ndarray | None] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
             meshed = meshed_photo(asset, camera, fine, weights, photographed)
         texture = render_texture(asset, settings.background, background_relit)
+        # over the meshed photo the texture's opacity lets the frame show; its floored copy
+        # gives the head drawn whole from the same render, for the room the turned frame
+        # uncovers behind the head (render.composite.lit_and_whole)
+        carried = meshed is not None and texture.shape[2] == 4
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=texture,
+            texture=carried_texture(asset, settings.background, background_relit)
+            if carried
+            else texture,
             with_depth=True,
         )
-        whole: dict[int, tuple] = {}  # the head drawn whole, over the room the turned frame
-        # uncovers: only for the members where the room lies behind what the opacity leaves
-        if meshed is not None and texture.shape[2] == 4:
-            for scene, alpha, zbuffer in zip(scenes, coverage, depths, strict=True):
-                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-                if key not in rooms_of_pose:  # the grid repeats each pose per light
-                    marks = view_landmarks(asset, vertices, scene)
-                    behind = room_behind(meshed, scene, marks, fine)
-                    see_through = np.isfinite(zbuffer) & (alpha < 1.0 - 1e-3)
-                    rooms_of_pose[key] = behind if np.any(behind[see_through] > 0) else None
-            wanted = [
-                k
-                for k, scene in enumerate(scenes)
-                if rooms_of_pose[(scene.pose.yaw, scene.pose.pitch, scene.pose.roll)] is not None
-            ]
-            if wanted:
-                drawn = renderer.render_batch(
-                    coarse,
-                    [scenes[k].replace(camera=fine) for k in wanted],
-                    texture=render_texture(asset, "colour", False),  # the albedo alone
-                )
-                whole = {k: (drawn[0][i], drawn[1][i]) for i, k in enumerate(wanted)}
-        for k, ((index, v), scene, image, alpha, zbuffer) in enumerate(
-            zip(members, scenes, images, coverage, depths, strict=True)
+        for (index, v), scene, image, alpha, zbuffer in zip(
+            members, scenes, images, coverage, depths, strict=True
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
-            if k in whole:
-                behind = rooms_of_pose[(scene.pose.yaw, scene.pose.pitch, scene.pose.roll)]
-                image, alpha = drawn_over_room((image, alpha), whole[k], behind)
+            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+            if pose_key not in marks_of_pose:  # the grid repeats each pose per light
+                marks = view_landmarks(asset, vertices, scene)
+                seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
+                marks_of_pose[pose_key] = (marks, pose_labels(marks, seen, scene.pose))
+            if (carried or relit_original) and pose_key not in heads_of_pose:
+                heads_of_pose[pose_key] = meshed.head_at(scene.pose)
+            if carried:
+                lit, whole = lit_and_whole(image, alpha)
+                if pose_key not in rooms_of_pose:
+                    marks = marks_of_pose[pose_key][0]
+                    rooms_of_pose[pose_key] = room_behind(heads_of_pose[pose_key], marks, fine)
+                behind = rooms_of_pose[pose_key]
+                image, alpha = lit if behind is None else drawn_over_room(lit, whole, behind)
             if glasses is not None:
-                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-                if key not in glasses_of_pose:  # the grid repeats each pose per light
-                    glasses_of_pose[key] = glasses.layer(
+                if pose_key not in glasses_of_pose:
+                    glasses_of_pose[pose_key] = glasses.layer(
                         photo_fine, zbuffer, asset.pose, scene.pose, fine
                     )
-                if glasses_of_pose[key] is not None:
-                    glasses_of_pose[key].over(image, alpha)
+                if glasses_of_pose[pose_key] is not None:
+                    glasses_of_pose[pose_key].over(image, alpha)
             image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)
@@ -475,8 +477,7 @@ def render_chunk(
                 settings.colour,
                 settings.background_images,
             )
-            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-            if meshed is not None:  # the grid repeats each pose per light
+            if meshed is not None:
                 if pose_key not in meshed_of_pose:
                     meshed_of_pose[pose_key] = meshed.warp(back, scene.pose, room)
                 back = meshed_of_pose[pose_key]
@@ -489,9 +490,7 @@ def render_chunk(
                         depth, rgb = maps_of_pose[pose_key]
                         normals_of_pose[pose_key] = (
                             outline_normals(rgb * 2.0 - 1.0, depth > 0),
-                            head_matte(
-                                back, meshed.head_at(scene.pose), meshed.region_at(scene.pose)
-                            ),
+                            head_matte(back, heads_of_pose[pose_key], meshed.region_at(scene.pose)),
                         )
                     normals, matte = normals_of_pose[pose_key]
                 back = relit(back, scene.lighting, photo_direction, normals, photo_share, matte)
@@ -502,12 +501,8 @@ def render_chunk(
                 image = degrade(image, applied, rng)
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
-            if pose_key not in marks_of_pose:
-                marks = view_landmarks(asset, vertices, scene)
-                seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
-                marks_of_pose[pose_key] = pose_labels(marks, seen, scene.pose)
             row = label_row(
-                name, asset, index, v, scene, marks_of_pose[pose_key], applied, settings.seed
+                name, asset, index, v, scene, marks_of_pose[pose_key][1], applied, settings.seed
             )
             if "mask" in settings.outputs:
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
