@@ -786,13 +786,13 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
 
 def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_renders(made):
     """The head drawn whole over the room behind it comes from the same render as the head
-    with its opacity (render.composite.lit_and_whole on the floored texture): per pixel it
-    equals a second render with the albedo alone, and its lit half the render with the
-    texture's own opacity, for the opacity as photographed and under a given light, at poses
-    where much of the head is see-through."""
+    with its opacity (render.composite.drawn_over_room on the floored texture): per pixel it
+    equals the blend (1 - q) lit + q whole of a render with the texture's own opacity and a
+    second render with the albedo alone, for the opacity as photographed and under a given
+    light, at poses where much of the head is see-through; with no room it is the first."""
     from faceset.dataset.chunk import carried_texture, coarse_mesh, render_texture
     from faceset.render import make_renderer
-    from faceset.render.composite import lit_and_whole
+    from faceset.render.composite import drawn_over_room
 
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
@@ -805,6 +805,11 @@ def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_rende
         asset.scene.replace(pose=Pose(yaw=y, pitch=p), camera=camera, lighting=light)
         for y, p in ((0.0, 0.0), (45.0, 20.0), (-60.0, -15.0))
     ]
+    # the room's share: none on the left, all on the right, a ramp between
+    room = np.broadcast_to(
+        np.clip(np.linspace(-0.5, 1.5, camera.width), 0, 1), (camera.height, camera.width)
+    )
+    room = np.ascontiguousarray(room, np.float32)
     for relit_frame in (False, True):
         floored = renderer.render_batch(
             vertices, scenes, texture=carried_texture(asset, "original", relit_frame)
@@ -815,13 +820,15 @@ def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_rende
         whole = renderer.render_batch(vertices, scenes, texture=asset.albedo)
         see_through = 0
         for k in range(len(scenes)):
-            (colour, coverage), (drawn, covered) = lit_and_whole(floored[0][k], floored[1][k])
+            colour, coverage = drawn_over_room(floored[0][k], floored[1][k])
             assert np.allclose(colour, lit[0][k], atol=1e-5)
             assert np.allclose(coverage, lit[1][k], atol=1e-5)
-            assert np.allclose(drawn, whole[0][k], atol=1e-5)
-            assert np.array_equal(covered, whole[1][k])
-            see_through += int(((covered > 0) & (coverage < 0.5)).sum())
-        assert see_through > 200  # the two halves differ where it matters
+            colour, coverage = drawn_over_room(floored[0][k], floored[1][k], room)
+            blend = room[..., None] * whole[0][k] + (1 - room[..., None]) * lit[0][k]
+            assert np.allclose(colour, blend, atol=1e-5)
+            assert np.allclose(coverage, room * whole[1][k] + (1 - room) * lit[1][k], atol=1e-5)
+            see_through += int(((whole[1][k] > 0) & (lit[1][k] < 0.5) & (room > 0.5)).sum())
+        assert see_through > 200  # the two renders differ where the room is behind
 
 
 @pytest.mark.parametrize("older", ["unrecorded", "previous"])

@@ -473,7 +473,7 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     everything below the chin (the body's frame behind the model's fading neck)."""
     from faceset.dataset.chunk import ViewLandmarks, room_behind
     from faceset.dataset.meshing import ImageMesh
-    from faceset.render.composite import drawn_over_room
+    from faceset.render.composite import OPACITY_FLOOR, drawn_over_room
     from faceset.render.raster import rasterize
 
     camera = Camera(width=128, height=128, focal=128 * 100 / 30, distance=100)
@@ -501,10 +501,11 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     face = (cv2.erode(face, np.ones((5, 5), np.uint8)) > 0) & drawn
     assert room[face & (rows < chin - 2)].max() < 0.1
     assert room[rows[:, 0] > chin + 1].max() == 0.0
-    # drawn whole where the room is behind, with the lit opacity (here 0) elsewhere
-    lit = (np.zeros((128, 128, 3), np.float32), np.zeros((128, 128), np.float32))
-    whole = (0.5 * np.dstack([drawn] * 3).astype(np.float32), drawn.astype(np.float32))
-    colour, coverage = drawn_over_room(lit, whole, room)
+    # drawn whole where the room is behind, with the lit opacity (here 0) elsewhere: one
+    # render with the floored opacity, its shaded colour 0.5
+    floor = np.float32(OPACITY_FLOOR)
+    rendered = (floor * 0.5 * np.dstack([drawn] * 3).astype(np.float32), floor * drawn)
+    colour, coverage = drawn_over_room(*rendered, room)
     assert coverage[uncovered].min() > 0.9 and coverage[face].max() < 0.1
     assert np.allclose(colour[..., 0], 0.5 * coverage)
 

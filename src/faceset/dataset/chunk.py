@@ -21,7 +21,7 @@ from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
-from ..render.composite import drawn_over_room, floored_opacity, lit_and_whole
+from ..render.composite import drawn_over_room, floored_opacity
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
@@ -36,7 +36,7 @@ from .background import (
     removed_region,
 )
 from .degrade import Applied, degrade, draw
-from .meshing import ImageMesh, head_share
+from .meshing import ImageMesh, TurnedFrame, head_share
 from .spec import AUTO, DatasetSpec, Degradation
 from .views import View
 from .worn_glasses import Layer
@@ -420,6 +420,7 @@ def render_chunk(
         normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
         meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
+        turned_of_pose: dict[tuple, TurnedFrame] = {}  # the frame's maps with the head turned
         heads_of_pose: dict[tuple, np.ndarray | None] = {}  # the head's share, turned
         rooms_of_pose: dict[tuple, np.ndarray | None] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
@@ -429,7 +430,7 @@ def render_chunk(
         texture = render_texture(asset, settings.background, background_relit)
         # over the meshed photo the texture's opacity lets the frame show; its floored copy
         # gives the head drawn whole from the same render, for the room the turned frame
-        # uncovers behind the head (render.composite.lit_and_whole)
+        # uncovers behind the head (render.composite.drawn_over_room)
         carried = meshed is not None and texture.shape[2] == 4
         images, coverage, depths = renderer.render_batch(
             coarse,
@@ -448,15 +449,15 @@ def render_chunk(
                 marks = view_landmarks(asset, vertices, scene)
                 seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
                 marks_of_pose[pose_key] = (marks, pose_labels(marks, seen, scene.pose))
-            if (carried or relit_original) and pose_key not in heads_of_pose:
-                heads_of_pose[pose_key] = meshed.head_at(scene.pose)
+            if meshed is not None and pose_key not in turned_of_pose:
+                turned_of_pose[pose_key] = meshed.turned(scene.pose)
+                if carried or relit_original:
+                    heads_of_pose[pose_key] = turned_of_pose[pose_key].head_share()
             if carried:
-                lit, whole = lit_and_whole(image, alpha)
                 if pose_key not in rooms_of_pose:
                     marks = marks_of_pose[pose_key][0]
                     rooms_of_pose[pose_key] = room_behind(heads_of_pose[pose_key], marks, fine)
-                behind = rooms_of_pose[pose_key]
-                image, alpha = lit if behind is None else drawn_over_room(lit, whole, behind)
+                image, alpha = drawn_over_room(image, alpha, rooms_of_pose[pose_key])
             if glasses is not None:
                 if pose_key not in glasses_of_pose:
                     glasses_of_pose[pose_key] = glasses.layer(
@@ -479,7 +480,7 @@ def render_chunk(
             )
             if meshed is not None:
                 if pose_key not in meshed_of_pose:
-                    meshed_of_pose[pose_key] = meshed.warp(back, scene.pose, room)
+                    meshed_of_pose[pose_key] = turned_of_pose[pose_key].warp(back, room)
                 back = meshed_of_pose[pose_key]
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
@@ -490,7 +491,11 @@ def render_chunk(
                         depth, rgb = maps_of_pose[pose_key]
                         normals_of_pose[pose_key] = (
                             outline_normals(rgb * 2.0 - 1.0, depth > 0),
-                            head_matte(back, heads_of_pose[pose_key], meshed.region_at(scene.pose)),
+                            head_matte(
+                                back,
+                                heads_of_pose[pose_key],
+                                turned_of_pose[pose_key].region_share(),
+                            ),
                         )
                     normals, matte = normals_of_pose[pose_key]
                 back = relit(back, scene.lighting, photo_direction, normals, photo_share, matte)

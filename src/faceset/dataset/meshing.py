@@ -176,47 +176,82 @@ class ImageMesh:
             core,
         )
 
-    def head_at(self, pose: Pose) -> np.ndarray | None:
-        """The share of the head itself (``core``; without it the head region's, h) with the
-        head at ``pose``, warped as the frame is (0 where the head uncovers the room): what a
-        relit frame lights as the head (background.head_matte); None where the mesh was
-        made without either. The region's margin is the room beside the head, which the plate
-        filled to be safe: lit as the head, a side light drew a bright halo round it."""
-        share = self.head if self.core is None else self.core
-        if share is None:
-            return None
-        return self.warp(share, pose, np.zeros_like(share))
-
-    def region_at(self, pose: Pose) -> np.ndarray:
-        """The share of the head region with the plate's margin (h) with the head at
-        ``pose``, warped as the frame is (0 where the head uncovers the room); without a head
-        region 1 everywhere (no pixel is known to be the room)."""
-        if self.head is not None:
-            return self.warp(self.head, pose, np.zeros_like(self.head))
+    def turned(self, pose: Pose) -> TurnedFrame:
+        """The frame's sampling maps with the head at ``pose``: x' = x + w (P_view(M) -
+        P_fitted(M)) per anchor, the anchor mesh drawn there with a z-buffer, each pixel
+        mapped back to the frame position its barycentrics give on the anchors' own
+        positions (a piecewise-affine backward mapping). One drawing serves every frame
+        warped to that pose (the photo, the head's shares)."""
         h, w = self.camera.height, self.camera.width
-        return np.ones((h, w), np.float32)
-
-    def warp(self, frame: np.ndarray, pose: Pose, fill: np.ndarray | None = None) -> np.ndarray:
-        """The photo's ``frame`` (H, W, 3 or H, W float32, the output frame) with the head at
-        ``pose``: x' = x + w (P_view(M) - P_fitted(M)) per anchor, drawn with a z-buffer,
-        the frame sampled at the anchors' own positions (bilinear). Pixels no triangle
-        reaches (where the head uncovers a frame edge it reached) take ``fill``'s (the same
-        shape: the head-removed plate) or, without, keep their own."""
         if pose == self.fitted:
-            return frame
+            return TurnedFrame((h, w), None, None, None, self.head, self.core)
         xy, depth = self.at_fitted
         after = view(self.points, pose, self.camera)
         moved = self.source + self.weight[:, None] * (after.xy - xy)
         moved_depth = depth + self.weight * (after.depth - depth)
-        h, w = frame.shape[:2]
         raster = rasterize(moved, moved_depth, self.triangles, h, w)
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
         source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x, map_y)
-        warped = cv2.remap(frame, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return TurnedFrame((h, w), map_x, map_y, raster.triangle < 0, self.head, self.core)
+
+    def head_at(self, pose: Pose) -> np.ndarray | None:
+        """:meth:`TurnedFrame.head_share` at ``pose``."""
+        return self.turned(pose).head_share()
+
+    def region_at(self, pose: Pose) -> np.ndarray:
+        """:meth:`TurnedFrame.region_share` at ``pose``."""
+        return self.turned(pose).region_share()
+
+    def warp(self, frame: np.ndarray, pose: Pose, fill: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`TurnedFrame.warp` at ``pose``."""
+        return self.turned(pose).warp(frame, fill)
+
+
+@dataclass(frozen=True)
+class TurnedFrame:
+    """The frame with the head at one pose (:meth:`ImageMesh.turned`): per output pixel the
+    frame position it shows (``map_x``, ``map_y``; None at the fitted pose: the frame as it
+    is), which pixels no anchor triangle reaches (where the head uncovers a frame edge it
+    reached), and the mesh's head shares to warp."""
+
+    shape: tuple[int, int]  # the output frame's (H, W)
+    map_x: np.ndarray | None
+    map_y: np.ndarray | None
+    uncovered: np.ndarray | None
+    head: np.ndarray | None = None
+    core: np.ndarray | None = None
+
+    def warp(self, frame: np.ndarray, fill: np.ndarray | None = None) -> np.ndarray:
+        """The photo's ``frame`` (H, W, 3 or H, W float32, the output frame) with the head
+        turned, sampled bilinearly. Pixels no triangle reaches take ``fill``'s (the same
+        shape: the head-removed plate) or, without, keep their own."""
+        if self.map_x is None:
+            return frame
+        warped = cv2.remap(
+            frame, self.map_x, self.map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )
         if fill is not None:
-            uncovered = raster.triangle < 0
-            warped[uncovered] = np.asarray(fill)[uncovered]
+            warped[self.uncovered] = np.asarray(fill)[self.uncovered]
         return warped
+
+    def head_share(self) -> np.ndarray | None:
+        """The share of the head itself (``core``; without it the head region's, h) with
+        the head turned, warped as the frame is (0 where the head uncovers the room): what a
+        relit frame lights as the head (background.head_matte); None where the mesh was
+        made without either. The region's margin is the room beside the head, which the
+        plate filled to be safe: lit as the head, a side light drew a bright halo round it."""
+        share = self.head if self.core is None else self.core
+        if share is None:
+            return None
+        return self.warp(share, np.zeros_like(share))
+
+    def region_share(self) -> np.ndarray:
+        """The share of the head region with the plate's margin (h) with the head turned,
+        warped as the frame is (0 where the head uncovers the room); without a head region 1
+        everywhere (no pixel is known to be the room)."""
+        if self.head is not None:
+            return self.warp(self.head, np.zeros_like(self.head))
+        return np.ones(self.shape, np.float32)
 
 
 def head_share(removed: np.ndarray, camera: Camera) -> np.ndarray:

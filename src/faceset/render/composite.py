@@ -79,7 +79,7 @@ OPACITY_FLOOR = 0.5  # the least opacity a texture carries to the renderer (floo
 def floored_opacity(texture: np.ndarray) -> np.ndarray:
     """A four-channel texture (RGB albedo, opacity o; float or uint8 read as i / 255) as
     float32 with its opacity carried as o' = F + (1 - F) o, F = ``OPACITY_FLOOR``. Rendered
-    with it, every covered pixel keeps its shaded colour (:func:`lit_and_whole`), also where
+    with it, every covered pixel keeps its shaded colour (:func:`drawn_over_room`), also where
     o = 0; o' is affine in o, so the bilinear lookup of o' is the affine map of o's."""
     out = np.asarray(texture, np.float32)
     out = out / 255.0 if texture.dtype == np.uint8 else out.copy()
@@ -87,35 +87,44 @@ def floored_opacity(texture: np.ndarray) -> np.ndarray:
     return out
 
 
-def lit_and_whole(
-    colour: np.ndarray, coverage: np.ndarray
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """One render with a :func:`floored_opacity` texture, as the two renders it stands for:
-    premultiplied colour (H, W, 3) and coverage (H, W) with the texture's own opacity
-    (``lit``) and with the albedo alone, the head drawn opaque (``whole``). Each covered pixel
-    of a render holds c = o' s and o' (render/renderer.py: the shaded colour s premultiplied by
-    the texture's opacity), o' >= F on every covered pixel and 0 elsewhere; so s = c / o',
-    o = (o' - F) / (1 - F), lit = (o s, o) and whole = (s, 1) where covered (0 elsewhere)."""
-    covered = coverage > 0.0
-    shaded = colour / np.where(covered, coverage, 1.0)[..., None]
-    opacity = np.where(
-        covered, np.clip((coverage - OPACITY_FLOOR) / (1.0 - OPACITY_FLOOR), 0.0, 1.0), 0.0
-    ).astype(np.float32)
-    lit = ((shaded * opacity[..., None]).astype(np.float32), opacity)
-    return lit, (shaded.astype(np.float32), covered.astype(np.float32))
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _over_room_into(colour, coverage, room, floor, out_colour, out_coverage):
+    """Per pixel: s = c / o', o = (o' - F) / (1 - F), A = o + q (1 - o), out = (s A, A)."""
+    for row in range(coverage.shape[0]):
+        for col in range(coverage.shape[1]):
+            carried = coverage[row, col]
+            if carried <= 0.0:
+                out_coverage[row, col] = 0.0
+                for k in range(3):
+                    out_colour[row, col, k] = 0.0
+                continue
+            opacity = min(max((carried - floor) / (1.0 - floor), 0.0), 1.0)
+            q = min(max(room[row, col], 0.0), 1.0)
+            drawn = opacity + q * (1.0 - opacity)
+            out_coverage[row, col] = drawn
+            for k in range(3):
+                out_colour[row, col, k] = colour[row, col, k] / carried * drawn
 
 
 def drawn_over_room(
-    lit: tuple[np.ndarray, np.ndarray], whole: tuple[np.ndarray, np.ndarray], room: np.ndarray
+    colour: np.ndarray, coverage: np.ndarray, room: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Premultiplied colour (H, W, 3) and coverage (H, W) of a head rendered twice (or once,
-    :func:`lit_and_whole`), ``lit`` with a texture whose opacity lets the frame behind show
-    and ``whole`` drawn opaque, blended by ``room`` (H, W), each pixel's share of the frame
-    behind that is the room rather than the person: out = (1 - q) lit + q whole. A texel the
-    model leaves to the frame (the photo's hair over the unseen scalp) shows the frame only
-    where the frame holds the person there; where the turned frame uncovers the room the
-    model is drawn."""
-    q = np.clip(np.asarray(room, np.float32), 0.0, 1.0)
-    colour = lit[0] + q[..., None] * (whole[0] - lit[0])
-    coverage = lit[1] + q * (whole[1] - lit[1])
-    return colour.astype(np.float32), coverage.astype(np.float32)
+    """Premultiplied colour (H, W, 3) and coverage (H, W) of a head whose texture's opacity
+    lets the frame behind show, drawn whole where that frame is the room: from one render
+    with a :func:`floored_opacity` texture (``colour``, ``coverage``) and ``room`` (H, W), each
+    pixel's share q of the frame behind that is the room rather than the person (None: 0).
+
+    Each covered pixel of the render holds c = o' s and o' (render/renderer.py: the shaded
+    colour s premultiplied by the texture's opacity), o' >= F, 0 elsewhere; so s = c / o'
+    and o = (o' - F) / (1 - F), the opacity the texture's own would give. The render with
+    that opacity is lit = (o s, o), the head drawn opaque (the albedo alone) whole = (s, 1),
+    and out = (1 - q) lit + q whole = (s A, A), A = o + q (1 - o): one render for the two. A
+    texel the model leaves to the frame (the photo's hair over the unseen scalp) shows the
+    frame only where the frame holds the person there; where the turned frame uncovers the
+    room the model is drawn."""
+    colour = np.ascontiguousarray(colour, np.float32)
+    coverage = np.ascontiguousarray(coverage, np.float32)
+    room = np.zeros_like(coverage) if room is None else np.asarray(room, np.float32)
+    out_colour, out_coverage = np.empty_like(colour), np.empty_like(coverage)
+    _over_room_into(colour, coverage, room, np.float32(OPACITY_FLOOR), out_colour, out_coverage)
+    return out_colour, out_coverage
