@@ -789,7 +789,8 @@ def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_rende
     with its opacity (render.composite.drawn_over_room on the floored texture): per pixel it
     equals the blend (1 - q) lit + q whole of a render with the texture's own opacity and a
     second render with the albedo alone, for the opacity as photographed and under a given
-    light, at poses where much of the head is see-through; with no room it is the first."""
+    light, at poses where much of the head is see-through: with no room the first, with all
+    room the second."""
     from faceset.dataset.chunk import carried_texture, coarse_mesh, render_texture
     from faceset.render import make_renderer
     from faceset.render.composite import drawn_over_room
@@ -820,13 +821,23 @@ def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_rende
         whole = renderer.render_batch(vertices, scenes, texture=asset.albedo)
         see_through = 0
         for k in range(len(scenes)):
-            colour, coverage = drawn_over_room(floored[0][k], floored[1][k])
-            assert np.allclose(colour, lit[0][k], atol=1e-5)
-            assert np.allclose(coverage, lit[1][k], atol=1e-5)
-            colour, coverage = drawn_over_room(floored[0][k], floored[1][k], room)
+            image, carried = floored[0][k], floored[1][k]
+            # no room behind: the render with the texture's opacity, exactly where it is 0
+            # or 1 (a uint8 opacity is carried within half a step, 1 / 510, elsewhere)
+            colour, coverage = drawn_over_room(image, carried)
+            sure = (lit[1][k] < 1e-6) | (lit[1][k] > 1 - 1e-6)
+            assert np.allclose(coverage, lit[1][k], atol=1 / 500)
+            assert np.allclose(colour, lit[0][k], atol=1 / 500)
+            assert np.allclose(coverage[sure], lit[1][k][sure], atol=1e-5)
+            assert np.allclose(colour[sure], lit[0][k][sure], atol=1e-5)
+            # all room: the albedo's render, the head drawn whole
+            colour, coverage = drawn_over_room(image, carried, np.ones_like(room))
+            assert np.allclose(colour, whole[0][k], atol=1e-5)
+            assert np.array_equal(coverage, whole[1][k])
+            colour, coverage = drawn_over_room(image, carried, room)
             blend = room[..., None] * whole[0][k] + (1 - room[..., None]) * lit[0][k]
-            assert np.allclose(colour, blend, atol=1e-5)
-            assert np.allclose(coverage, room * whole[1][k] + (1 - room) * lit[1][k], atol=1e-5)
+            assert np.allclose(colour, blend, atol=1 / 500)
+            assert np.allclose(coverage, room * whole[1][k] + (1 - room) * lit[1][k], atol=1 / 500)
             see_through += int(((whole[1][k] > 0) & (lit[1][k] < 0.5) & (room > 0.5)).sum())
         assert see_through > 200  # the two renders differ where the room is behind
 

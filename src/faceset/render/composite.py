@@ -73,16 +73,22 @@ def over(foreground: np.ndarray, alpha: np.ndarray, background) -> np.ndarray:
     return out
 
 
-OPACITY_FLOOR = 0.5  # the least opacity a texture carries to the renderer (floored_opacity)
+OPACITY_FLOOR = 1.0 / 255.0  # the least opacity a texture carries (floored_opacity)
 
 
 def floored_opacity(texture: np.ndarray) -> np.ndarray:
-    """A four-channel texture (RGB albedo, opacity o; float or uint8 read as i / 255) as
-    float32 with its opacity carried as o' = F + (1 - F) o, F = ``OPACITY_FLOOR``. Rendered
-    with it, every covered pixel keeps its shaded colour (:func:`drawn_over_room`), also where
-    o = 0; o' is affine in o, so the bilinear lookup of o' is the affine map of o's."""
-    out = np.asarray(texture, np.float32)
-    out = out / 255.0 if texture.dtype == np.uint8 else out.copy()
+    """A four-channel texture (RGB albedo, opacity o; float, or uint8 read as i / 255) with its
+    opacity carried as o' = F + (1 - F) o, F = ``OPACITY_FLOOR``: rendered with it, every
+    covered pixel keeps its shaded colour (:func:`drawn_over_room`), also where o = 0. o' is
+    affine in o, so the bilinear lookup of o' is the affine map of o's. A uint8 texture stays
+    uint8 (a quarter of a float one's memory, which every pixel's lookup goes through): its
+    opacity i becomes rint(1 + 254 i / 255), o' exactly where o is 0 or 1 and within half a
+    step (1 / 510) elsewhere."""
+    if texture.dtype == np.uint8:
+        out = texture.copy()
+        out[..., 3] = np.rint(1.0 + texture[..., 3] * np.float32(254.0 / 255.0))
+        return out
+    out = np.array(texture, np.float32)
     out[..., 3] = OPACITY_FLOOR + (1.0 - OPACITY_FLOOR) * out[..., 3]
     return out
 
