@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from ..geometry.projection import pose_matrix
 from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
@@ -36,7 +37,7 @@ from .background import (
     removed_region,
 )
 from .degrade import Applied, degrade, draw
-from .meshing import ImageMesh, TurnedFrame, head_share
+from .meshing import ImageMesh, head_share
 from .spec import AUTO, DatasetSpec, Degradation
 from .views import View
 from .worn_glasses import Layer
@@ -48,6 +49,8 @@ LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering
 VISIBLE_TOLERANCE_CM = 0.5
 # lights.ambient_share auto: the ambient share of a view under a given light (one lamp)
 LAMP_AMBIENT_SHARE = 0.1
+NAPE_BAND = 1.5  # cm: the nape is sought this close to the nose base's height and mid-plane
+NECK_RAMP = 1.0  # cm above the chin-nape plane over which the head takes over from the neck
 
 
 @dataclass(frozen=True)
@@ -316,25 +319,103 @@ class ViewLandmarks:
     model: np.ndarray
 
 
-def room_behind(head: np.ndarray | None, marks: ViewLandmarks, fine) -> np.ndarray | None:
-    """(H, W) float32 on the ``fine`` grid: the share of each pixel, above the chin, of the
-    frame turned with the head that is the room rather than the head (1 - ``head``, the
-    head's share at the view's pose, meshing.ImageMesh.head_at, on the output grid); 0 below
-    the chin (``marks``' landmark 8), where the frame behind the model's fading neck is the
-    body (throat and collar, not in the head region); None without a head region. Where it
-    is 1 the head is drawn whole (render.composite.drawn_over_room): the back of a head of
-    short hair, which the photo did not see and the turned frame does not cover, is the
-    model's, not the room; so is room the photo showed inside the fitted outline (a model
-    wider than the person), as under a given light (texture/opacity.py: texels that saw the
-    room are drawn)."""
-    if head is None:
+def turned_frame(
+    meshed: ImageMesh, pose: Pose, frame: np.ndarray, room: np.ndarray, with_matte: bool
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The photo's ``frame`` turned with the head to ``pose`` (what the head uncovers at a
+    frame edge it reached: ``room``, the head-removed plate) and, ``with_matte``, its head
+    matte (background.head_matte: the share of each pixel that is the head, not the room
+    behind it), from one drawing of the frame's mesh."""
+    turned = meshed.turned(pose)
+    back = turned.warp(frame, room)
+    if not with_matte:
+        return back, None
+    return back, head_matte(back, turned.head_share(), turned.region_share())
+
+
+@dataclass(frozen=True)
+class NeckPlane:
+    """The plane through the chin and the nape, along the head's left-right axis, in the
+    model's frame: ``point`` on it (the chin, cm) and its unit ``normal`` toward the crown.
+    Below it lies the neck, whose frame behind is the body's (throat, collar and the
+    photo's own neck, not in the head region)."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+    @classmethod
+    def of(cls, vertices: np.ndarray, landmarks: np.ndarray) -> NeckPlane | None:
+        """From the model's ``vertices`` (N, 3; x to the head's left-right, y up, z forward)
+        and its 68 fixed landmark vertices' ids: the nape is the vertex farthest back among
+        those within ``NAPE_BAND`` cm of the height of the nose's base (landmark 33) and of
+        the mid-plane (the nose bridge's x, landmark 27); None where the mesh has none
+        there (a face without the back of its head)."""
+        v = np.asarray(vertices, np.float64)
+        chin, nose_base, bridge = v[landmarks[8]], v[landmarks[33]], v[landmarks[27]]
+        near = (np.abs(v[:, 1] - nose_base[1]) < NAPE_BAND) & (
+            np.abs(v[:, 0] - bridge[0]) < NAPE_BAND
+        )
+        if not near.any():
+            return None
+        nape = v[near][np.argmin(v[near, 2])]
+        if nape[2] >= chin[2] - NAPE_BAND:  # nothing behind the face
+            return None
+        normal = np.cross(nape - chin, (1.0, 0.0, 0.0))
+        normal /= np.linalg.norm(normal)
+        if normal @ (bridge - chin) < 0:
+            normal = -normal
+        return cls(chin, normal)
+
+    def above(self, zbuffer: np.ndarray, scene: Scene) -> np.ndarray:
+        """(H, W) float32: per pixel of a render at ``scene`` (its ``zbuffer``, depth along
+        the viewing axis; +inf where empty), how far its surface point lies above the
+        plane, as a ramp from 0 at the plane to 1 ``NECK_RAMP`` cm above it (0 where
+        empty). The point: the pixel unprojected by the scene's camera (projection.py's
+        eq 3.8-3.10 inverted: p_x = (x - cx) d / f for the perspective camera, d its
+        depth; p_z = D - d), taken to the model's frame by the pose's inverse."""
+        camera, pose = scene.camera, scene.pose
+        h, w = zbuffer.shape
+        rows, cols = np.nonzero(np.isfinite(zbuffer))
+        depth = zbuffer[rows, cols].astype(np.float64)
+        cx, cy = camera.center
+        distance = float(camera.distance)
+        if camera.projection == "perspective":
+            per_pixel = depth / camera.focal
+        elif camera.projection == "weak_perspective":
+            per_pixel = np.full_like(depth, (distance - pose.translation[2]) / camera.focal)
+        else:
+            per_pixel = np.full_like(depth, distance / camera.focal)
+        world = np.stack(
+            [(cols - cx) * per_pixel, (cy - rows) * per_pixel, distance - depth], axis=1
+        )
+        model = (world - np.asarray(pose.translation)) @ np.linalg.inv(pose_matrix(pose)).T
+        out = np.zeros((h, w), np.float32)
+        out[rows, cols] = np.clip((model - self.point) @ self.normal / NECK_RAMP, 0.0, 1.0)
+        return out
+
+
+def room_behind(
+    matte: np.ndarray | None, neck: NeckPlane | None, zbuffer: np.ndarray, scene: Scene, fine
+) -> np.ndarray | None:
+    """(H, W) float32 on the ``fine`` grid (the render's; ``zbuffer`` and ``scene`` its
+    own): the share q of each pixel of the frame turned with the head that is the room
+    rather than the head, 1 - m with m the turned frame's head ``matte`` on the output grid
+    (background.head_matte), above the ``neck`` plane and 0 below it, where the frame behind
+    is the body (throat and collar, the photo's own neck: so the neck keeps the photo's
+    width); None without a head region or a neck plane. Where q is 1 the head is drawn
+    whole (render.composite.drawn_over_room): the back of a head of short hair, which the
+    photo did not see and the turned frame does not cover, is the model's, not the room; so
+    is room the photo showed inside the fitted outline (a model wider than the person), as
+    under a given light (texture/opacity.py: texels that saw the room are drawn).
+
+    The matte, not the head region's share: turned with the head, the share is only as
+    sharp as the frame's anchor mesh, whose triangles stretch across the gap the head
+    uncovers with shares between 1 and 0, and the back of the head was drawn half seen
+    through over the wall (a grey helmet); the matte lets the colour decide there."""
+    if matte is None or neck is None:
         return None
-    h, w = head.shape
-    chin = marks.xy[8, 1]
-    rows = np.arange(h, dtype=np.float32)[:, None] + 0.5
-    above = np.clip(chin - rows, 0.0, 1.0)  # a one-pixel ramp at the chin's row
-    behind = (1.0 - head) * above
-    return cv2.resize(behind, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
+    room = cv2.resize(1.0 - matte, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
+    return room * neck.above(zbuffer, scene)
 
 
 def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
@@ -415,13 +496,11 @@ def render_chunk(
         relit_original = background_relit and settings.background == "original"
         vertices = asset.vertices(weights, photographed)
         coarse = vertices[rendered_vertices]
-        marks_of_pose: dict[tuple, tuple] = {}  # the grid repeats each pose per light
+        marks_of_pose: dict[tuple, dict] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
-        normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
-        meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
+        normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original: normals
+        frames_of_pose: dict[tuple, tuple] = {}  # an original turned with the head, its matte
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
-        turned_of_pose: dict[tuple, TurnedFrame] = {}  # the frame's maps with the head turned
-        heads_of_pose: dict[tuple, np.ndarray | None] = {}  # the head's share, turned
         rooms_of_pose: dict[tuple, np.ndarray | None] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
@@ -432,6 +511,7 @@ def render_chunk(
         # gives the head drawn whole from the same render, for the room the turned frame
         # uncovers behind the head (render.composite.drawn_over_room)
         carried = meshed is not None and texture.shape[2] == 4
+        neck = NeckPlane.of(vertices, asset.contour.fixed) if carried else None
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
@@ -448,15 +528,17 @@ def render_chunk(
             if pose_key not in marks_of_pose:  # the grid repeats each pose per light
                 marks = view_landmarks(asset, vertices, scene)
                 seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
-                marks_of_pose[pose_key] = (marks, pose_labels(marks, seen, scene.pose))
-            if meshed is not None and pose_key not in turned_of_pose:
-                turned_of_pose[pose_key] = meshed.turned(scene.pose)
-                if carried or relit_original:
-                    heads_of_pose[pose_key] = turned_of_pose[pose_key].head_share()
+                marks_of_pose[pose_key] = pose_labels(marks, seen, scene.pose)
+            if meshed is not None and pose_key not in frames_of_pose:
+                frames_of_pose[pose_key] = turned_frame(
+                    meshed, scene.pose, plate, room, carried or relit_original
+                )
             if carried:
                 if pose_key not in rooms_of_pose:
-                    marks = marks_of_pose[pose_key][0]
-                    rooms_of_pose[pose_key] = room_behind(heads_of_pose[pose_key], marks, fine)
+                    matte = frames_of_pose[pose_key][1] if meshed.head is not None else None
+                    rooms_of_pose[pose_key] = room_behind(
+                        matte, neck, zbuffer, scene.replace(camera=fine), fine
+                    )
                 image, alpha = drawn_over_room(image, alpha, rooms_of_pose[pose_key])
             if glasses is not None:
                 if pose_key not in glasses_of_pose:
@@ -470,18 +552,17 @@ def render_chunk(
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]
                 alpha = soft
-            back = background(
-                settings.background,
-                (camera.height, camera.width),
-                rng,
-                plate,
-                settings.colour,
-                settings.background_images,
-            )
-            if meshed is not None:
-                if pose_key not in meshed_of_pose:
-                    meshed_of_pose[pose_key] = turned_of_pose[pose_key].warp(back, room)
-                back = meshed_of_pose[pose_key]
+            if meshed is not None:  # the photo's frame turned with the head
+                back = frames_of_pose[pose_key][0]
+            else:
+                back = background(
+                    settings.background,
+                    (camera.height, camera.width),
+                    rng,
+                    plate,
+                    settings.colour,
+                    settings.background_images,
+                )
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
             if background_relit:
@@ -489,15 +570,8 @@ def render_chunk(
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
                         depth, rgb = maps_of_pose[pose_key]
-                        normals_of_pose[pose_key] = (
-                            outline_normals(rgb * 2.0 - 1.0, depth > 0),
-                            head_matte(
-                                back,
-                                heads_of_pose[pose_key],
-                                turned_of_pose[pose_key].region_share(),
-                            ),
-                        )
-                    normals, matte = normals_of_pose[pose_key]
+                        normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
+                    normals, matte = normals_of_pose[pose_key], frames_of_pose[pose_key][1]
                 back = relit(back, scene.lighting, photo_direction, normals, photo_share, matte)
             image = over(image, alpha, back)
             applied = Applied()
@@ -507,7 +581,7 @@ def render_chunk(
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
             row = label_row(
-                name, asset, index, v, scene, marks_of_pose[pose_key][1], applied, settings.seed
+                name, asset, index, v, scene, marks_of_pose[pose_key], applied, settings.seed
             )
             if "mask" in settings.outputs:
                 row["mask_file"] = image_name(asset.identity, index, "png", "masks")
