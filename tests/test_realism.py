@@ -465,13 +465,16 @@ def test_the_frame_past_a_photos_dark_last_row_carries_on_its_clothes_not_the_ro
 
 
 def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(synthetic):
-    """A photo whose head region is the fitted head's own silhouette (short hair, nothing
-    beyond the model): turned by 40 degrees, the back of the head the photo did not see comes
-    into view where the turned frame holds the room, and there the head is drawn whole
-    (room share 1: over the room its scalp is the model's), while the face, whose pixels the
-    turned frame carries with it, keeps the opacity under the light (share 0), and so does
-    everything below the chin (the body's frame behind the model's fading neck)."""
-    from faceset.dataset.chunk import ViewLandmarks, room_behind
+    """A photo of a dark head before a light wall whose head region is a little wider and
+    softer than the head (short hair, nothing beyond the model; the segmentation's margin):
+    turned by 40 degrees, the back of the head the photo did not see comes into view where
+    the turned frame holds the wall, and there the head is drawn whole (room share above
+    0.9; the turned frame's colour matte decides: with hair over the margin the share is
+    lower, the frame's hair shows), while the face, whose pixels the turned frame carries
+    with it, keeps the opacity under the light (share 0), and so does the neck below the
+    plane through the chin and the nape (the body's frame behind it)."""
+    from faceset.dataset.background import head_matte
+    from faceset.dataset.chunk import NECK_RAMP, NeckPlane, room_behind
     from faceset.dataset.meshing import ImageMesh
     from faceset.render.composite import OPACITY_FLOOR, drawn_over_room
     from faceset.render.raster import rasterize
@@ -479,34 +482,62 @@ def test_the_back_of_a_short_haired_head_turned_into_view_is_drawn_not_the_room(
     camera = Camera(width=128, height=128, focal=128 * 100 / 30, distance=100)
     mean, triangles = synthetic.mean, synthetic.triangles
 
-    def silhouette(pose):
+    def raster(pose):
         p = view(mean, pose, camera)
-        return rasterize(p.xy, p.depth, triangles, 128, 128, False, cull_back=True).mask
+        return rasterize(p.xy, p.depth, triangles, 128, 128, True, cull_back=True)
 
     fitted, turned = Pose(), Pose(yaw=40.0)
-    head = silhouette(fitted).astype(np.float32)
-    mesh = ImageMesh.of(mean, triangles, fitted, camera, head, head)
-    marks = view(mean[synthetic.landmarks], turned, camera)
-    landmarks = ViewLandmarks(marks.xy, marks.depth, mean[synthetic.landmarks])
-    room = room_behind(mesh.head_at(turned), landmarks, camera)
-    drawn = silhouette(turned)
-    carried = mesh.head_at(turned)
-    chin = marks.xy[8, 1]
+    silhouette = raster(fitted).mask
+    wall = np.full((128, 128, 3), 0.8, np.float32)
+    # the head region a little wider than the head and softened (the segmentation's margin)
+    grown = cv2.dilate(silhouette.astype(np.uint8), np.ones((5, 5), np.uint8))
+    region = cv2.GaussianBlur(grown.astype(np.float32), (0, 0), 3.0)
+    frame = ImageMesh.of(mean, triangles, fitted, camera, region, region).turned(turned)
+    neck = NeckPlane.of(mean, synthetic.landmarks)
+    assert neck is not None
+    drawn = raster(turned)
+    scene = Scene(pose=turned, camera=camera, lighting=Lighting())
+
+    def room_before(dark: np.ndarray) -> np.ndarray:
+        """The room's share behind the turned head of a photo dark (hair, skin) on ``dark``."""
+        photo = np.where(dark[..., None], np.float32(0.15), wall)
+        matte = head_matte(frame.warp(photo, wall), frame.head_share(), frame.region_share())
+        return room_behind(matte, neck, drawn.depth, scene, camera)
+
+    room = room_before(silhouette)
+    # the truth: the head's own pixels turned with the frame, the wall behind the rest
+    carried = frame.warp(silhouette.astype(np.float32), np.zeros((128, 128), np.float32))
+    wall_behind = cv2.erode((carried < 0.05).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    marks = view(mean[synthetic.landmarks], turned, camera).xy
     rows = np.arange(128)[:, None]
-    uncovered = drawn & (carried < 0.05) & (rows < chin - 2)
+    uncovered = drawn.mask & wall_behind & (rows < marks[27, 1])  # above the nose bridge
     assert uncovered.sum() > 50  # the back of the head, in view
-    assert room[uncovered].min() > 0.9
-    inner = cv2.convexHull(marks.xy[17:].astype(np.int32))  # brows, eyes, nose, mouth
+    assert room[uncovered].mean() > 0.95
+    # the region's share alone, stretched across the gap, would leave it half seen through
+    assert (1.0 - frame.head_share())[uncovered].mean() < 0.7
+    # with hair over the region's margin the turned frame holds hair there, and it shows
+    assert room_before(grown > 0)[uncovered].mean() < 0.85
+    inner = cv2.convexHull(marks[17:].astype(np.int32))  # brows, eyes, nose, mouth
     face = cv2.fillConvexPoly(np.zeros((128, 128), np.uint8), inner, 1)
-    face = (cv2.erode(face, np.ones((5, 5), np.uint8)) > 0) & drawn
-    assert room[face & (rows < chin - 2)].max() < 0.1
-    assert room[rows[:, 0] > chin + 1].max() == 0.0
+    face = (cv2.erode(face, np.ones((5, 5), np.uint8)) > 0) & drawn.mask
+    assert room[face].max() < 0.1
+    assert room[rows[:, 0] > marks[8, 1] + 1].max() == 0.0  # below the chin: the neck
+    # and behind the jaw, where the surface point (the raster's barycentrics on the mesh)
+    # lies below the plane through the chin and the nape
+    points = np.einsum("hwk,hwkc->hwc", drawn.barycentric, mean[triangles[drawn.triangle]])
+    height = (points - neck.point) @ neck.normal
+    below = drawn.mask & wall_behind & (height < -0.2)
+    assert below.sum() > 20 and room[below].max() == 0.0
+    above = neck.above(drawn.depth, scene)  # its unprojection of the depth buffer
+    ramp = np.clip(height / NECK_RAMP, 0, 1)
+    assert np.abs(above - ramp)[drawn.mask].mean() < 0.05
     # drawn whole where the room is behind, with the lit opacity (here 0) elsewhere: one
     # render with the floored opacity, its shaded colour 0.5
     floor = np.float32(OPACITY_FLOOR)
-    rendered = (floor * 0.5 * np.dstack([drawn] * 3).astype(np.float32), floor * drawn)
+    mask = drawn.mask.astype(np.float32)
+    rendered = (floor * 0.5 * np.dstack([mask] * 3), floor * mask)
     colour, coverage = drawn_over_room(*rendered, room)
-    assert coverage[uncovered].min() > 0.9 and coverage[face].max() < 0.1
+    assert coverage[uncovered].mean() > 0.95 and coverage[face].max() < 0.1
     assert np.allclose(colour[..., 0], 0.5 * coverage)
 
 
