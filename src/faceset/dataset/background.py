@@ -131,9 +131,9 @@ def head_matte(frame: np.ndarray, head: np.ndarray | None, region: np.ndarray) -
     """(H, W) float32: the share m of each pixel of the photo's ``frame`` (H, W, 3 float, the
     frame turned with the head) that is the head, not the room behind it: what
     :func:`relit` lights as the head. ``head`` is the pixel's share h of the head itself
-    (meshing.ImageMesh.head_at, softened; None: 1, the head's outline continued everywhere),
+    (meshing.TurnedFrame.head_share, softened; None: 1, the head's outline continued everywhere),
     ``region`` the share of the head region with the plate's margin turned the same way
-    (meshing.ImageMesh.region_at): a pixel below ``ROOM_SHARE`` of it is the room as
+    (meshing.TurnedFrame.region_share): a pixel below ``ROOM_SHARE`` of it is the room as
     photographed.
 
     The head's share is only as sharp as its segmentation, softened: the wall just beside the

@@ -106,7 +106,8 @@ class ImageMesh:
         its ``fitted`` pose by ``camera`` (the output frame); ``head`` (H, W) float in [0, 1]
         on the camera's grid: the share h of each pixel in the photo's head region
         (:func:`head_share`; None: everything within the reach turns with the head); ``core``
-        the same of the head itself, the plate's margin left out (:func:`head_at`)."""
+        the same of the head itself, the plate's margin left out
+        (:meth:`TurnedFrame.head_share`)."""
         projected = view(vertices, fitted, camera)
         raster = rasterize(
             projected.xy,
@@ -193,14 +194,6 @@ class ImageMesh:
         map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
         source_maps(raster.triangle, raster.barycentric, self.triangles, self.source, map_x, map_y)
         return TurnedFrame((h, w), map_x, map_y, raster.triangle < 0, self.head, self.core)
-
-    def head_at(self, pose: Pose) -> np.ndarray | None:
-        """:meth:`TurnedFrame.head_share` at ``pose``."""
-        return self.turned(pose).head_share()
-
-    def region_at(self, pose: Pose) -> np.ndarray:
-        """:meth:`TurnedFrame.region_share` at ``pose``."""
-        return self.turned(pose).region_share()
 
     def warp(self, frame: np.ndarray, pose: Pose, fill: np.ndarray | None = None) -> np.ndarray:
         """:meth:`TurnedFrame.warp` at ``pose``."""
