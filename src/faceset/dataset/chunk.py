@@ -51,6 +51,7 @@ VISIBLE_TOLERANCE_CM = 0.5
 LAMP_AMBIENT_SHARE = 0.1
 NAPE_BAND = 1.5  # cm: the nape is sought this close to the nose base's height and mid-plane
 NECK_RAMP = 1.0  # cm above the chin-nape plane over which the head takes over from the neck
+ROOM_LEAST = 1.0 / 512.0  # a smaller share of the room behind changes no output level
 
 
 @dataclass(frozen=True)
@@ -366,16 +367,20 @@ class NeckPlane:
             normal = -normal
         return cls(chin, normal)
 
-    def above(self, zbuffer: np.ndarray, scene: Scene) -> np.ndarray:
+    def above(
+        self, zbuffer: np.ndarray, scene: Scene, where: np.ndarray | None = None
+    ) -> np.ndarray:
         """(H, W) float32: per pixel of a render at ``scene`` (its ``zbuffer``, depth along
         the viewing axis; +inf where empty), how far its surface point lies above the
         plane, as a ramp from 0 at the plane to 1 ``NECK_RAMP`` cm above it (0 where
-        empty). The point: the pixel unprojected by the scene's camera (projection.py's
-        eq 3.8-3.10 inverted: p_x = (x - cx) d / f for the perspective camera, d its
-        depth; p_z = D - d), taken to the model's frame by the pose's inverse."""
+        empty, and outside ``where`` when given). The point: the pixel unprojected by the
+        scene's camera (projection.py's eq 3.8-3.10 inverted: p_x = (x - cx) d / f for the
+        perspective camera, d its depth; p_z = D - d), taken to the model's frame by the
+        pose's inverse."""
         camera, pose = scene.camera, scene.pose
         h, w = zbuffer.shape
-        rows, cols = np.nonzero(np.isfinite(zbuffer))
+        wanted = np.isfinite(zbuffer) if where is None else np.isfinite(zbuffer) & where
+        rows, cols = np.nonzero(wanted)
         depth = zbuffer[rows, cols].astype(np.float64)
         cx, cy = camera.center
         distance = float(camera.distance)
@@ -415,7 +420,8 @@ def room_behind(
     if matte is None or neck is None:
         return None
     room = cv2.resize(1.0 - matte, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
-    return room * neck.above(zbuffer, scene)
+    room[room < ROOM_LEAST] = 0.0  # the matte's softened tail inside the head
+    return room * neck.above(zbuffer, scene, room > 0)
 
 
 def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
