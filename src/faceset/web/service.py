@@ -14,7 +14,14 @@ from pathlib import Path
 import numpy as np
 
 from ..dataset.asset import ASSET_FILE, FaceAsset
-from ..dataset.chunk import RenderSettings, meshed_photo
+from ..dataset.chunk import (
+    NeckPlane,
+    RenderSettings,
+    carried_texture,
+    meshed_photo,
+    room_behind,
+    turned_frame,
+)
 from ..dataset.reader import open_dataset
 from ..dataset.spec import DatasetSpec
 from ..dataset.views import View
@@ -25,7 +32,8 @@ from ..image.landmarks import read_landmarks, write_landmarks
 from ..image.registry import landmarker
 from ..image.working import find_face_working, landmarks_working
 from ..model.morphable import MorphableModel
-from ..render import Renderer, make_renderer
+from ..render import Renderer, make_renderer, over
+from ..render.composite import drawn_over_room
 from .store import DataStore, NotFoundError, new_id
 
 MAX_UPLOAD = 25 * 1024 * 1024
@@ -295,11 +303,21 @@ class Service:
         # the photo's frame meshed on the head as in a dataset, on the neutral head: a dataset
         # meshes it per expression, which would more than double an expression slider's step
         room = asset.plate_at(PREVIEW_SIZE)  # what the head uncovers at a frame edge
-        behind = meshed_photo(asset, camera, camera, ()).warp(frame, scene.pose, room)
-        out = renderer.render(
-            vertices, scene, texture=asset.texture_over("original"), background=behind
+        meshed = meshed_photo(asset, camera, camera, ())
+        behind, matte = turned_frame(meshed, scene.pose, frame, room, True)
+        texture = asset.texture_over("original")
+        if texture.shape[2] < 4:  # an asset without the opacity: the head drawn whole
+            out = renderer.render(vertices, scene, texture=texture, background=behind)
+            return encode_image(out.image, ".png")
+        # the head with its opacity, drawn whole over the room the turned frame uncovers
+        # behind it (dataset/chunk.py render_chunk: one render with the floored opacity)
+        out = renderer.render(vertices, scene, texture=carried_texture(asset, "original", False))
+        neck = NeckPlane.of(asset.vertices(weights), asset.contour.fixed)
+        share = room_behind(
+            matte if meshed.head is not None else None, neck, out.raster.depth, scene, camera
         )
-        return encode_image(out.image, ".png")
+        image, alpha = drawn_over_room(out.image, out.alpha, share)
+        return encode_image(over(image, alpha, behind), ".png")
 
     # -- datasets ------------------------------------------------------------------------------
 
