@@ -741,8 +741,9 @@ def test_an_original_background_turns_its_surroundings_with_the_head(
 
 def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     """With the texture's opacity, a turned view over the photo as photographed draws the
-    model only where the photo saw it (the mask is fractional where the frame shows through:
-    the unseen back and sides of the head); over a solid colour the whole head is drawn, over
+    model where the photo saw it and where the frame behind is the room (the mask is
+    fractional where the frame's head shows through: the unseen back and sides of the
+    head); over a solid colour the whole head is drawn, over
     a relit original all of it but the photo's own neck and the unseen scalp (its opacity
     under a given light), and an asset saved before the opacities existed draws it whole
     over the original too."""
@@ -766,7 +767,9 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     head = whole > 0.99
     assert head.sum() > 300
     assert np.all(over_photo <= whole + 1 / 255)
-    assert (over_photo[head] < 0.5).mean() > 0.05  # the head's unseen side is the photo's
+    # the head's unseen side is the photo's where the frame turned with it holds the head;
+    # where it uncovers the room the head is drawn (tests/test_realism.py)
+    assert (over_photo[head] < 0.5).mean() > 0.01
     assert (over_photo[head] > 0.99).mean() > 0.5  # its face the model's
     relit = mask("original", asset, relit=True)
     assert np.all(relit <= whole + 1 / 255)
@@ -779,6 +782,64 @@ def test_over_the_original_what_the_photo_did_not_see_shows_the_photo(made):
     legacy = dataclasses.replace(asset, opacity=None, lit_opacity=None)
     assert np.array_equal(mask("original", legacy), whole)
     assert np.array_equal(mask("original", legacy, relit=True), whole)
+
+
+def test_one_render_with_the_floored_opacity_is_the_lit_and_the_whole_head_renders(made):
+    """The head drawn whole over the room behind it comes from the same render as the head
+    with its opacity (render.composite.drawn_over_room on the floored texture): per pixel it
+    equals the blend (1 - q) lit + q whole of a render with the texture's own opacity and a
+    second render with the albedo alone, for the opacity as photographed and under a given
+    light, at poses where much of the head is see-through: with no room the first, with all
+    room the second."""
+    from faceset.dataset.chunk import carried_texture, coarse_mesh, render_texture
+    from faceset.render import make_renderer
+    from faceset.render.composite import drawn_over_room
+
+    out, _ = made
+    asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
+    camera = asset.camera(64).scaled(2)
+    lod, occluders = coarse_mesh(asset, camera)
+    renderer = make_renderer(lod.triangles, lod.corner_uv, occluders=occluders)
+    vertices = asset.vertices()[asset.keep[lod.representatives]]
+    light = Lighting(ambient=(0.3,) * 3, lights=(DirectionalLight(azimuth=40.0, elevation=20.0),))
+    scenes = [
+        asset.scene.replace(pose=Pose(yaw=y, pitch=p), camera=camera, lighting=light)
+        for y, p in ((0.0, 0.0), (45.0, 20.0), (-60.0, -15.0))
+    ]
+    # the room's share: none on the left, all on the right, a ramp between
+    room = np.broadcast_to(
+        np.clip(np.linspace(-0.5, 1.5, camera.width), 0, 1), (camera.height, camera.width)
+    )
+    room = np.ascontiguousarray(room, np.float32)
+    for relit_frame in (False, True):
+        floored = renderer.render_batch(
+            vertices, scenes, texture=carried_texture(asset, "original", relit_frame)
+        )
+        lit = renderer.render_batch(
+            vertices, scenes, texture=render_texture(asset, "original", relit_frame)
+        )
+        whole = renderer.render_batch(vertices, scenes, texture=asset.albedo)
+        see_through = 0
+        for k in range(len(scenes)):
+            image, carried = floored[0][k], floored[1][k]
+            # no room behind: the render with the texture's opacity, exactly where it is 0
+            # or 1 (a uint8 opacity is carried within half a step, 1 / 510, elsewhere)
+            colour, coverage = drawn_over_room(image, carried)
+            sure = (lit[1][k] < 1e-6) | (lit[1][k] > 1 - 1e-6)
+            assert np.allclose(coverage, lit[1][k], atol=1 / 500)
+            assert np.allclose(colour, lit[0][k], atol=1 / 500)
+            assert np.allclose(coverage[sure], lit[1][k][sure], atol=1e-5)
+            assert np.allclose(colour[sure], lit[0][k][sure], atol=1e-5)
+            # all room: the albedo's render, the head drawn whole
+            colour, coverage = drawn_over_room(image, carried, np.ones_like(room))
+            assert np.allclose(colour, whole[0][k], atol=1e-5)
+            assert np.array_equal(coverage, whole[1][k])
+            colour, coverage = drawn_over_room(image, carried, room)
+            blend = room[..., None] * whole[0][k] + (1 - room[..., None]) * lit[0][k]
+            assert np.allclose(colour, blend, atol=1 / 500)
+            assert np.allclose(coverage, room * whole[1][k] + (1 - room) * lit[1][k], atol=1 / 500)
+            see_through += int(((whole[1][k] > 0) & (lit[1][k] < 0.5) & (room > 0.5)).sum())
+        assert see_through > 200  # the two renders differ where the room is behind
 
 
 @pytest.mark.parametrize("older", ["unrecorded", "previous"])

@@ -17,10 +17,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from ..geometry.projection import pose_matrix
 from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
+from ..render.composite import drawn_over_room, floored_opacity
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
 from ..render.texture import UINT8_VALUES
@@ -47,6 +49,9 @@ LOD_CELL_PIXELS = 1.5  # the coarse mesh's grid cell, in pixels of the rendering
 VISIBLE_TOLERANCE_CM = 0.5
 # lights.ambient_share auto: the ambient share of a view under a given light (one lamp)
 LAMP_AMBIENT_SHARE = 0.1
+NAPE_BAND = 1.5  # cm: the nape is sought this close to the nose base's height and mid-plane
+NECK_RAMP = 1.0  # cm above the chin-nape plane over which the head takes over from the neck
+ROOM_LEAST = 1.0 / 512.0  # a smaller share of the room behind changes no output level
 
 
 @dataclass(frozen=True)
@@ -198,6 +203,13 @@ def render_texture(asset: FaceAsset, background: str, relit: bool) -> np.ndarray
 
 
 @functools.lru_cache(maxsize=8)
+def carried_texture(asset: FaceAsset, background: str, relit: bool) -> np.ndarray:
+    """:func:`render_texture` with its opacity floored (render.composite.floored_opacity):
+    one render then gives the head with its opacity and drawn whole. Made once per worker."""
+    return floored_opacity(render_texture(asset, background, relit))
+
+
+@functools.lru_cache(maxsize=8)
 def meshed_photo(
     asset: FaceAsset, camera, fine, weights: tuple, photographed: bool = False
 ) -> ImageMesh:
@@ -308,6 +320,110 @@ class ViewLandmarks:
     model: np.ndarray
 
 
+def turned_frame(
+    meshed: ImageMesh, pose: Pose, frame: np.ndarray, room: np.ndarray, with_matte: bool
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The photo's ``frame`` turned with the head to ``pose`` (what the head uncovers at a
+    frame edge it reached: ``room``, the head-removed plate) and, ``with_matte``, its head
+    matte (background.head_matte: the share of each pixel that is the head, not the room
+    behind it), from one drawing of the frame's mesh."""
+    turned = meshed.turned(pose)
+    back = turned.warp(frame, room)
+    if not with_matte:
+        return back, None
+    return back, head_matte(back, turned.head_share(), turned.region_share())
+
+
+@dataclass(frozen=True)
+class NeckPlane:
+    """The plane through the chin and the nape, along the head's left-right axis, in the
+    model's frame: ``point`` on it (the chin, cm) and its unit ``normal`` toward the crown.
+    Below it lies the neck, whose frame behind is the body's (throat, collar and the
+    photo's own neck, not in the head region)."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+    @classmethod
+    def of(cls, vertices: np.ndarray, landmarks: np.ndarray) -> NeckPlane | None:
+        """From the model's ``vertices`` (N, 3; x to the head's left-right, y up, z forward)
+        and its 68 fixed landmark vertices' ids: the nape is the vertex farthest back among
+        those within ``NAPE_BAND`` cm of the height of the nose's base (landmark 33) and of
+        the mid-plane (the nose bridge's x, landmark 27); None where the mesh has none
+        there (a face without the back of its head)."""
+        v = np.asarray(vertices, np.float64)
+        chin, nose_base, bridge = v[landmarks[8]], v[landmarks[33]], v[landmarks[27]]
+        near = (np.abs(v[:, 1] - nose_base[1]) < NAPE_BAND) & (
+            np.abs(v[:, 0] - bridge[0]) < NAPE_BAND
+        )
+        if not near.any():
+            return None
+        nape = v[near][np.argmin(v[near, 2])]
+        if nape[2] >= chin[2] - NAPE_BAND:  # nothing behind the face
+            return None
+        normal = np.cross(nape - chin, (1.0, 0.0, 0.0))
+        normal /= np.linalg.norm(normal)
+        if normal @ (bridge - chin) < 0:
+            normal = -normal
+        return cls(chin, normal)
+
+    def above(
+        self, zbuffer: np.ndarray, scene: Scene, where: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(H, W) float32: per pixel of a render at ``scene`` (its ``zbuffer``, depth along
+        the viewing axis; +inf where empty), how far its surface point lies above the
+        plane, as a ramp from 0 at the plane to 1 ``NECK_RAMP`` cm above it (0 where
+        empty, and outside ``where`` when given). The point: the pixel unprojected by the
+        scene's camera (projection.py's eq 3.8-3.10 inverted: p_x = (x - cx) d / f for the
+        perspective camera, d its depth; p_z = D - d), taken to the model's frame by the
+        pose's inverse."""
+        camera, pose = scene.camera, scene.pose
+        h, w = zbuffer.shape
+        wanted = np.isfinite(zbuffer) if where is None else np.isfinite(zbuffer) & where
+        rows, cols = np.nonzero(wanted)
+        depth = zbuffer[rows, cols].astype(np.float64)
+        cx, cy = camera.center
+        distance = float(camera.distance)
+        if camera.projection == "perspective":
+            per_pixel = depth / camera.focal
+        elif camera.projection == "weak_perspective":
+            per_pixel = np.full_like(depth, (distance - pose.translation[2]) / camera.focal)
+        else:
+            per_pixel = np.full_like(depth, distance / camera.focal)
+        world = np.stack(
+            [(cols - cx) * per_pixel, (cy - rows) * per_pixel, distance - depth], axis=1
+        )
+        model = (world - np.asarray(pose.translation)) @ np.linalg.inv(pose_matrix(pose)).T
+        out = np.zeros((h, w), np.float32)
+        out[rows, cols] = np.clip((model - self.point) @ self.normal / NECK_RAMP, 0.0, 1.0)
+        return out
+
+
+def room_behind(
+    matte: np.ndarray | None, neck: NeckPlane | None, zbuffer: np.ndarray, scene: Scene, fine
+) -> np.ndarray | None:
+    """(H, W) float32 on the ``fine`` grid (the render's; ``zbuffer`` and ``scene`` its
+    own): the share q of each pixel of the frame turned with the head that is the room
+    rather than the head, 1 - m with m the turned frame's head ``matte`` on the output grid
+    (background.head_matte), above the ``neck`` plane and 0 below it, where the frame behind
+    is the body (throat and collar, the photo's own neck: so the neck keeps the photo's
+    width); None without a head region or a neck plane. Where q is 1 the head is drawn
+    whole (render.composite.drawn_over_room): the back of a head of short hair, which the
+    photo did not see and the turned frame does not cover, is the model's, not the room; so
+    is room the photo showed inside the fitted outline (a model wider than the person), as
+    under a given light (texture/opacity.py: texels that saw the room are drawn).
+
+    The matte, not the head region's share: turned with the head, the share is only as
+    sharp as the frame's anchor mesh, whose triangles stretch across the gap the head
+    uncovers with shares between 1 and 0, and the back of the head was drawn half seen
+    through over the wall (a grey helmet); the matte lets the colour decide there."""
+    if matte is None or neck is None:
+        return None
+    room = cv2.resize(1.0 - matte, (fine.width, fine.height), interpolation=cv2.INTER_LINEAR)
+    room[room < ROOM_LEAST] = 0.0  # the matte's softened tail inside the head
+    return room * neck.above(zbuffer, scene, room > 0)
+
+
 def view_landmarks(asset: FaceAsset, vertices: np.ndarray, scene: Scene) -> ViewLandmarks:
     """The 68 landmarks of a render, the jaw on the visible outline (the markup's
     convention) for turned heads."""
@@ -388,49 +504,71 @@ def render_chunk(
         coarse = vertices[rendered_vertices]
         marks_of_pose: dict[tuple, dict] = {}  # the grid repeats each pose per light
         maps_of_pose: dict[tuple, tuple] = {}  # depth and normals: the same under every light
-        normals_of_pose: dict[tuple, tuple] = {}  # behind a relit original: normals, matte
-        meshed_of_pose: dict[tuple, np.ndarray] = {}  # an original turned with the head
+        normals_of_pose: dict[tuple, np.ndarray] = {}  # behind a relit original: normals
+        frames_of_pose: dict[tuple, tuple] = {}  # an original turned with the head, its matte
         glasses_of_pose: dict[tuple, Layer | None] = {}  # the worn glasses' frame
+        rooms_of_pose: dict[tuple, np.ndarray | None] = {}  # the room behind the turned head
         scenes = [settings.scene(asset, v, camera) for _, v in members]
         meshed = None  # the photo's frame turned with the head (background original)
         if settings.background == "original":
             meshed = meshed_photo(asset, camera, fine, weights, photographed)
+        texture = render_texture(asset, settings.background, background_relit)
+        # over the meshed photo the texture's opacity lets the frame show; its floored copy
+        # gives the head drawn whole from the same render, for the room the turned frame
+        # uncovers behind the head (render.composite.drawn_over_room)
+        carried = meshed is not None and texture.shape[2] == 4
+        neck = NeckPlane.of(vertices, asset.contour.fixed) if carried else None
         images, coverage, depths = renderer.render_batch(
             coarse,
             [s.replace(camera=fine) for s in scenes],
-            texture=render_texture(asset, settings.background, background_relit),
+            texture=carried_texture(asset, settings.background, background_relit)
+            if carried
+            else texture,
             with_depth=True,
         )
         for (index, v), scene, image, alpha, zbuffer in zip(
             members, scenes, images, coverage, depths, strict=True
         ):
             rng = image_rng(settings.seed, asset.identity, index) if settings.random else None
+            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
+            if pose_key not in marks_of_pose:  # the grid repeats each pose per light
+                marks = view_landmarks(asset, vertices, scene)
+                seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
+                marks_of_pose[pose_key] = pose_labels(marks, seen, scene.pose)
+            if meshed is not None and pose_key not in frames_of_pose:
+                frames_of_pose[pose_key] = turned_frame(
+                    meshed, scene.pose, plate, room, carried or relit_original
+                )
+            if carried:
+                if pose_key not in rooms_of_pose:
+                    matte = frames_of_pose[pose_key][1] if meshed.head is not None else None
+                    rooms_of_pose[pose_key] = room_behind(
+                        matte, neck, zbuffer, scene.replace(camera=fine), fine
+                    )
+                image, alpha = drawn_over_room(image, alpha, rooms_of_pose[pose_key])
             if glasses is not None:
-                key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-                if key not in glasses_of_pose:  # the grid repeats each pose per light
-                    glasses_of_pose[key] = glasses.layer(
+                if pose_key not in glasses_of_pose:
+                    glasses_of_pose[pose_key] = glasses.layer(
                         photo_fine, zbuffer, asset.pose, scene.pose, fine
                     )
-                if glasses_of_pose[key] is not None:
-                    glasses_of_pose[key].over(image, alpha)
+                if glasses_of_pose[pose_key] is not None:
+                    glasses_of_pose[pose_key].over(image, alpha)
             image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]
                 alpha = soft
-            back = background(
-                settings.background,
-                (camera.height, camera.width),
-                rng,
-                plate,
-                settings.colour,
-                settings.background_images,
-            )
-            pose_key = (scene.pose.yaw, scene.pose.pitch, scene.pose.roll)
-            if meshed is not None:  # the grid repeats each pose per light
-                if pose_key not in meshed_of_pose:
-                    meshed_of_pose[pose_key] = meshed.warp(back, scene.pose, room)
-                back = meshed_of_pose[pose_key]
+            if meshed is not None:  # the photo's frame turned with the head
+                back = frames_of_pose[pose_key][0]
+            else:
+                back = background(
+                    settings.background,
+                    (camera.height, camera.width),
+                    rng,
+                    plate,
+                    settings.colour,
+                    settings.background_images,
+                )
             if (relit_original or wants_maps) and pose_key not in maps_of_pose:
                 maps_of_pose[pose_key] = _maps(renderer, coarse, scene, ss)
             if background_relit:
@@ -438,13 +576,8 @@ def render_chunk(
                 if relit_original:  # the photo's head beyond the model
                     if pose_key not in normals_of_pose:
                         depth, rgb = maps_of_pose[pose_key]
-                        normals_of_pose[pose_key] = (
-                            outline_normals(rgb * 2.0 - 1.0, depth > 0),
-                            head_matte(
-                                back, meshed.head_at(scene.pose), meshed.region_at(scene.pose)
-                            ),
-                        )
-                    normals, matte = normals_of_pose[pose_key]
+                        normals_of_pose[pose_key] = outline_normals(rgb * 2.0 - 1.0, depth > 0)
+                    normals, matte = normals_of_pose[pose_key], frames_of_pose[pose_key][1]
                 back = relit(back, scene.lighting, photo_direction, normals, photo_share, matte)
             image = over(image, alpha, back)
             applied = Applied()
@@ -453,10 +586,6 @@ def render_chunk(
                 image = degrade(image, applied, rng)
             name = image_name(asset.identity, index, settings.format)
             files[name] = encode_image(image, "." + settings.format, settings.jpeg_quality)
-            if pose_key not in marks_of_pose:
-                marks = view_landmarks(asset, vertices, scene)
-                seen = landmarks_visible(marks.xy, marks.depth, zbuffer, ss)
-                marks_of_pose[pose_key] = pose_labels(marks, seen, scene.pose)
             row = label_row(
                 name, asset, index, v, scene, marks_of_pose[pose_key], applied, settings.seed
             )
