@@ -371,7 +371,7 @@ def test_expression_changes_the_mouth(made):
 def test_shadows_darken_only_where_the_light_is_blocked(made):
     """lights.shadows: a side light casts shadows (some pixels darker, none brighter); a light
     from the camera's direction casts none that the camera can see (but along occluding
-    edges, where the map's 2 x 2 filter mixes in the occluder)."""
+    edges, where the map's filter over the penumbra mixes in the occluder)."""
     out, _ = made
     asset = FaceAsset.load(next((out / "fits").rglob(ASSET_FILE)))
     base = RenderSettings(size=96, supersample=1, background="colour")
@@ -385,8 +385,8 @@ def test_shadows_darken_only_where_the_light_is_blocked(made):
     side = pixels(shadowed, 75.0) - pixels(base, 75.0)
     assert (side < -10).any(axis=2).sum() > 20 and side.max() <= 1
     frontal = pixels(shadowed, 0.0) - pixels(base, 0.0)
-    # only the filtered (1 texel) edges of the shadow map can differ: a handful of pixels
-    assert (np.abs(frontal).max(axis=2) > 2).mean() < 0.002
+    # only the filtered edges of the shadow map (the penumbra's width) can differ: a handful
+    assert (np.abs(frontal).max(axis=2) > 2).mean() < 0.004
 
 
 def test_a_given_light_is_one_lamp_and_the_photos_light_keeps_the_fitted_split(made):
