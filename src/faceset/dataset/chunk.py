@@ -57,6 +57,7 @@ class RenderSettings:
     format: str = "png"
     jpeg_quality: int = 95
     supersample: int = 2
+    antialiasing: str = "supersample"  # or "edge": the supersample grid at the outline only
     projection: str | None = None
     distance: float | None = None
     background: str = "original"
@@ -132,6 +133,7 @@ class RenderSettings:
             format=d["format"],
             jpeg_quality=d["jpeg_quality"],
             supersample=d["supersample"],
+            antialiasing=d["antialiasing"],
             projection=d["camera"]["projection"],
             distance=d["camera"]["distance"],
             background=d["background"]["type"],
@@ -291,6 +293,24 @@ def view_scene(
     return asset.scene.replace(pose=pose, camera=camera, lighting=lighting)
 
 
+def shrunk_over(layer: Layer, image: np.ndarray, alpha: np.ndarray, factor: int) -> None:
+    """A layer drawn on the grid ``factor`` times finer (the worn glasses' frame) over an
+    image at the output grid (an edge-antialiased render; ``image`` and ``alpha`` changed in
+    place): the layer's opacity o and premultiplied colour o c box filtered to the output
+    grid, image = (1 - o) image + o c, alpha = max(alpha, o). Where the image is the same
+    over a pixel's fine samples this is the box filter of :meth:`Layer.over` on the fine
+    grid."""
+    fine = layer.shown.shape
+    opacity = np.zeros(fine, np.float32)
+    opacity[layer.shown] = layer.opacity
+    premultiplied = np.zeros(fine + (3,), np.float32)
+    premultiplied[layer.shown] = layer.opacity[:, None] * layer.colour
+    opacity, premultiplied = downsample(opacity, factor), downsample(premultiplied, factor)
+    image *= 1.0 - opacity[..., None]
+    image += premultiplied
+    np.maximum(alpha, opacity, out=alpha)
+
+
 def feathered(alpha: np.ndarray) -> np.ndarray:
     """Coverage softened one pixel inward (coverage times its 3x3 box blur): the silhouette
     blends into the background instead of a hard stair-stepped edge."""
@@ -353,6 +373,8 @@ def render_chunk(
 ) -> ChunkResult:
     """Render ``views`` (image index, view) of ``asset``."""
     size, ss = settings.size, settings.supersample
+    # edge antialiasing: the kernel resolves the fine grid itself, shading it at the outline
+    edges = ss if ss > 1 and settings.antialiasing == "edge" else 1
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
     lod, occluders = coarse_mesh(asset, fine)
@@ -400,6 +422,7 @@ def render_chunk(
             [s.replace(camera=fine) for s in scenes],
             texture=render_texture(asset, settings.background, background_relit),
             with_depth=True,
+            edge_antialiasing=edges,
         )
         for (index, v), scene, image, alpha, zbuffer in zip(
             members, scenes, images, coverage, depths, strict=True
@@ -411,9 +434,12 @@ def render_chunk(
                     glasses_of_pose[key] = glasses.layer(
                         photo_fine, zbuffer, asset.pose, scene.pose, fine
                     )
-                if glasses_of_pose[key] is not None:
+                if glasses_of_pose[key] is not None and edges > 1:
+                    shrunk_over(glasses_of_pose[key], image, alpha, ss)
+                elif glasses_of_pose[key] is not None:
                     glasses_of_pose[key].over(image, alpha)
-            image, alpha = downsample(image, ss), downsample(alpha, ss)
+            if edges == 1:
+                image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]

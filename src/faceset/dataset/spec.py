@@ -40,6 +40,10 @@ EXTRA_OUTPUTS = ("mask", "depth", "normals")
 LAYOUTS = ("files", "parquet")
 PROJECTIONS = ("weak_perspective", "perspective", "orthographic")
 GLASSES = ("removed", "worn")
+ANTIALIASING = (
+    "supersample",
+    "edge",
+)  # chunk.render_chunk: every pixel's samples, or the outline's
 AUTO = "auto"  # shadows, relit, framing, ambient_share: decided per view or per photo
 MAX_FITS = 16
 # Bounds on the work a spec asks for, checked before any view is made or any work starts.
@@ -74,6 +78,7 @@ DEFAULTS: dict = {
     "format": "png",
     "jpeg_quality": 95,
     "supersample": 2,
+    "antialiasing": "supersample",  # edge: supersample's samples at the outline only
     "framing": "auto",  # a tight crop: "photo" (its frame); else 2.0 (asset.face_frame)
     "camera": {"projection": None, "distance": None},  # None: as fitted
     "background": {
@@ -433,6 +438,12 @@ class DatasetSpec:
         _choice(merged["layout"], "layout", LAYOUTS)
         _int(merged["jpeg_quality"], "jpeg_quality", 1, 100)
         _int(merged["supersample"], "supersample", 1, 4)
+        _choice(merged["antialiasing"], "antialiasing", ANTIALIASING)
+        if merged["antialiasing"] == "edge" and merged["supersample"] == 1:
+            raise ParameterError(
+                "spec: antialiasing edge samples the outline supersample x supersample times: "
+                "it needs supersample 2 or more"
+            )
         _int(merged["seed"], "seed", 0, 2**32 - 1)
         _int(merged["fits"], "fits", 1, MAX_FITS)
         if not (

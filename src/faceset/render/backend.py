@@ -11,9 +11,12 @@ lit, coloured or textured. What the interface promises, whatever draws the pixel
   filtered, optionally composited over a background. The :class:`Rendering` carries the
   image, the coverage and the raster buffers (depth, triangle id, barycentric coordinates)
   that masks, depth maps and per-pixel normals are made from.
-- ``render_batch(vertices, scenes, colours, texture, with_depth)``: many scenes sharing one
-  camera in one call (the optimizer's populations, a dataset chunk's views), the same pixels
-  as one ``render`` each.
+- ``render_batch(vertices, scenes, colours, texture, with_depth, edge_antialiasing)``: many
+  scenes sharing one camera in one call (the optimizer's populations, a dataset chunk's
+  views), the same pixels as one ``render`` each; or, with ``edge_antialiasing`` f > 1, the
+  images at 1/f of the camera's grid by edge antialiasing (one sample at each pixel's centre,
+  the f x f samples of the camera's grid averaged only where the silhouette crosses the pixel:
+  supersampling's edges at a fraction of its shading).
 - back-face culling (``cull_back``) and the occlusion order (``occluders``: the triangles after
   the first ``occluders`` are inner parts, drawn only where the outer surface leaves them
   visible; a backend may ignore the hint, the images are the same).
@@ -197,6 +200,7 @@ class Renderer(ABC):
         colours: np.ndarray | None = None,
         texture: np.ndarray | None = None,
         with_depth: bool = False,
+        edge_antialiasing: int = 1,
     ) -> tuple[np.ndarray, ...]:
         """Render B parameter sets at once: vertices (B, N, 3) or (N, 3) shared, one scene
         each (all with the same camera, :func:`batch_camera`), colours (B, N, 3) or (N, 3)
@@ -205,6 +209,13 @@ class Renderer(ABC):
         Returns premultiplied images (B, H, W, 3) in [0, 1] and coverage masks (B, H, W);
         ``with_depth`` adds the z-buffers (B, H, W), the nearest depth per pixel (+inf where
         empty). Each member equals :meth:`render` of its scene.
+
+        ``edge_antialiasing`` f > 1 (:func:`edge_factor`): the camera's grid is the sample
+        grid of images f times coarser, (B, H / f, W / f, 3) and (B, H / f, W / f), each
+        pixel shaded once at its centre (the coarse grid's own raster) unless its centre
+        and its f x f samples disagree on coverage: there (the silhouette) it is the mean of
+        its samples shaded, as :func:`~faceset.render.composite.downsample` of the fine
+        render gives it. The z-buffers stay on the sample grid.
         """
 
 
@@ -214,6 +225,17 @@ def batch_camera(scenes: Sequence[Scene]) -> Camera:
     if any(s.camera != camera for s in scenes):
         raise ValueError("all scenes of a batch must share one camera")
     return camera
+
+
+def edge_factor(camera: Camera, edge_antialiasing: int) -> int:
+    """The checked factor of :meth:`Renderer.render_batch`'s ``edge_antialiasing``: a whole
+    number >= 1 that divides the camera's grid."""
+    factor = int(edge_antialiasing)
+    if factor < 1 or factor != edge_antialiasing:
+        raise ValueError("edge_antialiasing must be a whole number >= 1")
+    if camera.width % factor or camera.height % factor:
+        raise ValueError("edge_antialiasing must divide the camera's width and height")
+    return factor
 
 
 def backends() -> tuple[str, ...]:
