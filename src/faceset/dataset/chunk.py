@@ -21,8 +21,10 @@ from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
+from ..render.backend import pixel_normals as surface_normals
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
+from ..render.raster import Raster
 from ..render.texture import UINT8_VALUES
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
@@ -355,14 +357,16 @@ def landmarks_visible(
 
 def _maps(renderer: Renderer, vertices: np.ndarray, scene: Scene, ss: int):
     """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size, from
-    the mesh the image was rendered with (so they share its silhouette)."""
+    the mesh the image was rendered with (so they share its silhouette): its raster alone on
+    the rendering grid, nothing shaded."""
     fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
-    out = renderer.render(vertices, fine)
-    depth = np.where(out.raster.mask, out.raster.depth, 0.0)
-    pixel_normals = out.pixel_normals(renderer.triangles)
+    raster = renderer.raster(vertices, fine)
     # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
     pick = (slice(ss // 2, None, ss), slice(ss // 2, None, ss))
-    depth, pixel_normals = depth[pick], pixel_normals[pick]
+    raster = Raster(raster.depth[pick], raster.triangle[pick], raster.barycentric[pick])
+    world = project_view(vertices, fine.pose, fine.camera).world
+    depth = np.where(raster.mask, raster.depth, 0.0)
+    pixel_normals = surface_normals(raster, world, renderer.triangles)
     depth16 = np.clip(np.rint(depth * DEPTH_UNITS_PER_CM), 0, 65535).astype(np.uint16)
     normal_rgb = np.where((depth > 0)[..., None], pixel_normals * 0.5 + 0.5, 0.0)
     return depth16, normal_rgb.astype(np.float32)

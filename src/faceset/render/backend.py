@@ -60,17 +60,23 @@ class Rendering:
     projected: Projected  # the vertices as seen at the output resolution
 
     def pixel_normals(self, triangles: np.ndarray) -> np.ndarray:
-        """(H, W, 3) unit camera-space normals at the raster's resolution, zero where empty:
-        the vertex normals of ``triangles`` interpolated with the rasterizer's barycentric
-        coordinates, n = sum_k b_k n_k / |sum_k b_k n_k| (Phong's per-pixel normal)."""
-        covered = self.raster.mask
-        normals = vertex_normals(self.projected.world, triangles)
-        triangle = np.where(covered, self.raster.triangle, 0)
-        weights = np.where(covered[..., None], self.raster.barycentric, 0.0)
-        pixel = np.einsum("hwk,hwkc->hwc", weights, normals[triangles[triangle]])
-        pixel /= np.maximum(np.linalg.norm(pixel, axis=2, keepdims=True), 1e-9)
-        pixel[~covered] = 0.0
-        return pixel
+        """:func:`pixel_normals` of this rendering's raster and posed vertices."""
+        return pixel_normals(self.raster, self.projected.world, triangles)
+
+
+def pixel_normals(raster: Raster, world: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(H, W, 3) unit camera-space normals at the raster's resolution, zero where empty:
+    the vertex normals of ``triangles`` at the posed vertices ``world`` interpolated with the
+    rasterizer's barycentric coordinates, n = sum_k b_k n_k / |sum_k b_k n_k| (Phong's
+    per-pixel normal)."""
+    covered = raster.mask
+    normals = vertex_normals(world, triangles)
+    triangle = np.where(covered, raster.triangle, 0)
+    weights = np.where(covered[..., None], raster.barycentric, 0.0)
+    pixel = np.einsum("hwk,hwkc->hwc", weights, normals[triangles[triangle]])
+    pixel /= np.maximum(np.linalg.norm(pixel, axis=2, keepdims=True), 1e-9)
+    pixel[~covered] = 0.0
+    return pixel
 
 
 @dataclass(frozen=True)
