@@ -31,12 +31,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..atomic import atomic_path, write_text
+from ..atomic import atomic_path, write_bytes, write_text
 from ..dataset.asset import ASSET_FILE, ASSET_FORMAT, FaceAsset
 from ..errors import FacesetError
 from ..fitting.report import learning_curves, overlay, stages_image
 from ..fitting.result import FIT_JSON, FIT_NPZ, FitResult
-from ..image.io import write_image
+from ..image.io import encode_image, write_image
 from ..image.landmarks import FORMATS, write_landmarks
 from ..image.observation import Observation, markup_of
 from ..model.morphable import MorphableModel
@@ -80,7 +80,8 @@ def _save_texture(
     from ..texture.gltf import write_glb
 
     write_image(out / "texture.png", maps.texture)
-    write_image(out / "albedo.png", maps.albedo)
+    albedo_png = encode_image(maps.albedo, ".png")  # albedo.png, and face.glb's texture
+    write_bytes(out / "albedo.png", albedo_png)
     write_image(out / "visibility.png", maps.visibility)
     if maps.opacity is not None:
         write_image(out / "opacity.png", maps.opacity)
@@ -98,7 +99,7 @@ def _save_texture(
         material_library="textured.mtl",
         material="face",
     )
-    write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, maps.albedo)
+    write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, albedo_png)
     return fidelity(
         photo, model, result.vertices, result.scene, maps, result.landmarks, own_descriptor
     )

@@ -26,25 +26,39 @@ def _pad(data: bytes, fill: bytes = b"\x00") -> bytes:
     return data + fill * (-len(data) % 4)
 
 
+def corner_vertices(triangles: np.ndarray, corner_uv: np.ndarray):
+    """The distinct (vertex, corner UV rounded to 6 decimals) pairs of a mesh's corners, as
+    rows (vertex, u, v) in lexicographic order, and the row of each corner (T * 3,): what
+    ``np.unique(rows, axis=0, return_inverse=True)`` gives, by one lexsort of the three
+    columns (``unique`` with an axis sorts the rows as opaque records, several times slower)."""
+    vertex = triangles.reshape(-1).astype(np.float64)
+    uv = np.round(corner_uv.reshape(-1, 2), 6)
+    order = np.lexsort((uv[:, 1], uv[:, 0], vertex))
+    keys = np.column_stack([vertex, uv])[order]
+    first = np.ones(len(keys), bool)
+    first[1:] = np.any(keys[1:] != keys[:-1], axis=1)
+    inverse = np.empty(len(keys), np.int64)
+    inverse[order] = np.cumsum(first) - 1
+    return keys[first], inverse
+
+
 def write_glb(
     path: str | os.PathLike,
     vertices: np.ndarray,
     triangles: np.ndarray,
     corner_uv: np.ndarray,
-    texture: np.ndarray,
+    texture: np.ndarray | bytes,
 ) -> Path:
-    """Write a mesh with per-corner UVs (T, 3, 2) and an RGB float texture as a .glb."""
+    """Write a mesh with per-corner UVs (T, 3, 2) and an RGB float texture (or its PNG
+    bytes, where they are already encoded) as a .glb."""
     normals = vertex_normals(vertices, triangles)
-    keys = np.concatenate(
-        [triangles.reshape(-1, 1).astype(np.float64), np.round(corner_uv.reshape(-1, 2), 6)], axis=1
-    )
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    unique, inverse = corner_vertices(triangles, corner_uv)
     source = unique[:, 0].astype(np.int64)
     positions = (vertices[source] * 0.01).astype(np.float32)
     normal = normals[source].astype(np.float32)
     uv = np.stack([unique[:, 1], 1.0 - unique[:, 2]], axis=1).astype(np.float32)
     indices = inverse.reshape(-1).astype(np.uint32)
-    png = encode_image(texture, ".png")
+    png = texture if isinstance(texture, bytes) else encode_image(texture, ".png")
     chunks, views, offset = [], [], 0
     array, element = 34962, 34963  # glTF buffer-view targets
     blobs = (
