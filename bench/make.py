@@ -13,6 +13,8 @@ and the time a 100,000-image run would take (start-up plus 100,000 images at the
                          [--settings 128:1:png,128:1:jpg,128:2:png,256:2:png] [--no-memory]
                          [--backgrounds photo,original,original+relit] [--base DIR]
 
+``--settings``: size:supersample:format, with ``:edge`` for edge antialiasing (spec
+``antialiasing: edge``; printed as supersample ``2e``; not run from a base tree).
 ``--backgrounds``: the background types to measure side by side (``+relit``: relit by each
 view's light; every random view has its own pose, the worst case for a relit original's one
 normal render per pose).
@@ -51,11 +53,18 @@ print(json.dumps({"images": report.rendered, "seconds": report.render_seconds,
 
 
 def spec_for(
-    size: int, images: int, supersample: int, fmt: str = "png", background: str = "photo"
+    size: int,
+    images: int,
+    supersample: int,
+    fmt: str = "png",
+    background: str = "photo",
+    antialiasing: str = "supersample",
 ) -> dict:
     # random views: as many as asked, every one a different pose and light
     kind, _, relit = background.partition("+")
+    edge = {"antialiasing": "edge"} if antialiasing == "edge" else {}  # a base may not know it
     return {
+        **edge,
         "size": size,
         "supersample": supersample,
         "format": fmt,
@@ -95,7 +104,7 @@ def main() -> None:
     parser.add_argument(
         "--settings",
         default="128:1:png,128:1:jpg,128:2:png,256:2:png",
-        help="size:supersample:format, comma-separated",
+        help="size:supersample:format[:edge], comma-separated (edge: edge antialiasing)",
     )
     parser.add_argument(
         "--backgrounds",
@@ -137,18 +146,22 @@ def main() -> None:
         for e in chosen
     ]
     for setting, background, name in runs:
-        size, supersample, fmt = setting.split(":")
-        spec = spec_for(int(size), args.images, int(supersample), fmt, background)
+        size, supersample, fmt, *edge = setting.split(":")
+        antialiasing = "edge" if edge == ["edge"] else "supersample"
+        spec = spec_for(int(size), args.images, int(supersample), fmt, background, antialiasing)
         engine, workers = engines[name]
         for tree_name, tree in trees:
+            if edge and tree_name == "base":
+                continue  # the base tree may have no edge antialiasing
             r = run(photo, first, spec, engine, workers, tree)
             rate, steady = r["images"] / r["seconds"], r["steady"]
             startup = max(r["seconds"] - r["images"] / steady, 0.0)
             hundred_k = (startup + 100_000 / steady) / 60
             # CPU time an image in the steady state: this process's, so in process only
             cpu = f"{r['steady_cpu_ms']:>7.2f}" if workers == 1 and engine == "local" else "      -"
+            shown = supersample + "e" * bool(edge)
             print(
-                f"{size:>5} {supersample:>3} {fmt:>6} {background:>15} {name:>10} "
+                f"{size:>5} {shown:>3} {fmt:>6} {background:>15} {name:>10} "
                 f"{tree_name:>5} {r['images']:>7} {rate:>8.0f} {steady:>8.0f} {cpu} "
                 f"{r['peak_mb']:>8.0f} {hundred_k:>9.1f} min",
                 flush=True,
