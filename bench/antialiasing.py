@@ -1,6 +1,6 @@
 """Edge antialiasing against supersampling: PSNR and kernel CPU time on a face asset.
 
-The views are the default spec's grid (poses x lights, 63) of one face asset (``--asset``:
+The views are the default spec's (315: 21 poses x 15 lights) of one face asset (``--asset``:
 a ``face_asset.npz`` that ``faceset make`` wrote), rendered as ``faceset make`` renders them
 (the coarse mesh of the sampled grid, the asset's texture over the meshed original's
 backing, cast shadows where a view gives its light) by ``Renderer.render_batch`` alone, one
@@ -12,6 +12,7 @@ with supersample 2 (the default) and supersample 4 (the 4 x 4 reference). CPU mi
 image: the median of ``--rounds`` alternating rounds.
 
     python bench/antialiasing.py --asset OUT/fits/NAME/face_asset.npz [--sizes 128,256]
+                                 [--rounds 3] [--views N]
 """
 
 from __future__ import annotations
@@ -29,11 +30,11 @@ from faceset.image.quality import psnr
 from faceset.render import downsample, make_renderer, over
 
 
-def variants(asset: FaceAsset, size: int):
-    """name -> a function rendering the default grid's views at ``size``: (B, size, size, 3)
-    over mid grey."""
+def variants(asset: FaceAsset, size: int, count: int | None = None):
+    """name -> a function rendering the default grid's views (the first ``count``; None:
+    all) at ``size``: (B, size, size, 3) over mid grey."""
     settings = RenderSettings.of(DatasetSpec.parse({"size": size}))
-    views = DatasetSpec.parse({"size": size}).views()
+    views = DatasetSpec.parse({"size": size}).views()[:count]
     camera = asset.camera(size, settings.projection, settings.distance)
     scenes = [settings.scene(asset, v, camera) for v in views]
     vertices = asset.vertices({}, False)
@@ -73,11 +74,16 @@ def main() -> None:
     parser.add_argument("--asset", required=True)
     parser.add_argument("--sizes", default="128,256")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--views",
+        type=int,
+        help="the first this many views (supersample 4 at 256 px holds about 20 MB a view)",
+    )
     args = parser.parse_args()
     asset = FaceAsset.load(args.asset)
     print(f"{'size':>5} {'variant':>14} {'CPU ms':>7} {'vs ss2 dB':>14} {'vs ss4 dB':>14}")
     for size in (int(s) for s in args.sizes.split(",")):
-        runs = variants(asset, size)
+        runs = variants(asset, size, args.views)
         images = {name: run() for name, run in runs.items()}  # compiles, and the images
         times = {name: [] for name in runs}
         for _ in range(args.rounds):
