@@ -8,8 +8,8 @@ eq 3.7 (``shading.shading_terms_into``). A texture with a fourth channel gives e
 opacity o: coverage o and colour o * shaded (premultiplied, like a supersampled edge). The
 batched kernel runs many parameter sets over one topology in parallel (``prange``), for the
 optimizer's populations, and with edge antialiasing (``_render_edges_into``) shades the
-silhouette's pixels from a finer grid and every other pixel once. Both kernels shade a sample
-by the one function ``_shade_sample``.
+silhouette's pixels from a finer grid and every other pixel once. Both kernels shade by the
+one loop ``_shade_into``.
 """
 
 from __future__ import annotations
@@ -31,11 +31,44 @@ from .texture import bilinear_into
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def _shadow_maps(world, triangles, occluders, directions, shadow_size):
-    """The lights' depth maps for cast shadows (render/shadow.py), one a light of
-    ``shadow_size`` texels a side (none when it is 0), with the vertices as each light sees
-    them: (light_xy, light_depth, maps, texels)."""
+def _shade_into(
+    world,
+    normals,
+    triangles,
+    occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    shadow_size,
+    image,
+    coverage,
+    tri_buf,
+    bary_buf,
+):
+    """Shade every covered sample of the raster buffers (``tri_buf`` >= 0) into ``image``
+    (premultiplied colour, clipped to [0, 1]) and ``coverage``, both cleared first: the
+    interpolated normal (Phong shading), albedo (per-vertex colour or a bilinear UV texture
+    lookup) and, for the perspective camera, view direction, lit by eq 3.7
+    (``shading.shading_terms_into``); ``shadow_size`` > 0: the lights cast shadows, from depth
+    maps of that many texels a side. The one shading loop of both kernels."""
+    image[:] = 0.0
+    coverage[:] = 0.0
+    height, width = tri_buf.shape
+    albedo = np.empty(4, dtype=np.float32)  # RGB and, with a 4-channel texture, opacity
+    diffuse = np.empty(3, dtype=np.float32)
+    specular = np.empty(3, dtype=np.float32)
     n_lights = directions.shape[0] if shadow_size > 0 else 0
+    lit = np.ones(directions.shape[0], dtype=np.float32)
     side = max(shadow_size, 1)
     shadow_maps = np.empty((n_lights, side, side), dtype=np.float32)
     light_xy = np.empty((n_lights, world.shape[0], 2), dtype=np.float32)
@@ -58,110 +91,103 @@ def _shadow_maps(world, triangles, occluders, directions, shadow_size):
                 map_triangles,
                 map_bary,
             )
-    return light_xy, light_depth, shadow_maps, texels
-
-
-@numba.njit(cache=True, **KERNEL_OPTIONS)
-def _shade_sample(t, b0, b1, b2, surface, light, shadows, scratch, rgb):
-    """Shade one sample of triangle ``t`` at barycentrics (b0, b1, b2): the interpolated
-    normal (Phong shading), albedo (per-vertex colour or bilinear texture lookup) and, for the
-    perspective camera, view direction, lit by eq 3.7 (``shading.shading_terms_into``) with
-    each light's shadow test. Writes the premultiplied colour o * clip(albedo * diffuse +
-    specular, 0, 1) into ``rgb`` and returns the opacity o (the texture's fourth channel, else
-    1). ``surface``, ``light``, ``shadows`` and ``scratch`` are the kernels' argument groups
-    (:func:`_render_into`)."""
-    normals, world, triangles, corner_uv, texture, colours, use_texture, perspective, camera_z = (
-        surface
-    )
-    ambient, directions, intensities, ks, shininess, sh, use_sh = light
-    light_xy, light_depth, shadow_maps, texels = shadows
-    albedo, diffuse, specular, lit = scratch
-    i0 = triangles[t, 0]
-    i1 = triangles[t, 1]
-    i2 = triangles[t, 2]
-    nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
-    ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
-    nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
-    length = np.sqrt(nx * nx + ny * ny + nz * nz)
-    if length > 0.0:
-        nx /= length
-        ny /= length
-        nz /= length
-    vx = 0.0
-    vy = 0.0
-    vz = 1.0
-    opacity = 1.0
-    if perspective:
-        vx = -(b0 * world[i0, 0] + b1 * world[i1, 0] + b2 * world[i2, 0])
-        vy = -(b0 * world[i0, 1] + b1 * world[i1, 1] + b2 * world[i2, 1])
-        vz = camera_z - (b0 * world[i0, 2] + b1 * world[i1, 2] + b2 * world[i2, 2])
-        length = np.sqrt(vx * vx + vy * vy + vz * vz)
-        vx /= length
-        vy /= length
-        vz /= length
-    if use_texture:
-        u = b0 * corner_uv[t, 0, 0] + b1 * corner_uv[t, 1, 0] + b2 * corner_uv[t, 2, 0]
-        v = b0 * corner_uv[t, 0, 1] + b1 * corner_uv[t, 1, 1] + b2 * corner_uv[t, 2, 1]
-        bilinear_into(texture, u, v, albedo)
-        if texture.shape[2] > 3:
-            opacity = min(max(albedo[3], 0.0), 1.0)
-    else:
-        for k in range(3):
-            albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
-    for j in range(shadow_maps.shape[0]):
-        cos_to_light = nx * directions[j, 0] + ny * directions[j, 1] + nz * directions[j, 2]
-        if cos_to_light > 0.0:
-            lit[j] = lit_fraction(
-                b0 * light_xy[j, i0, 0] + b1 * light_xy[j, i1, 0] + b2 * light_xy[j, i2, 0],
-                b0 * light_xy[j, i0, 1] + b1 * light_xy[j, i1, 1] + b2 * light_xy[j, i2, 1],
-                b0 * light_depth[j, i0] + b1 * light_depth[j, i1] + b2 * light_depth[j, i2],
-                cos_to_light,
-                shadow_maps[j],
-                texels[j],
+    for row in range(height):
+        for col in range(width):
+            t = tri_buf[row, col]
+            if t < 0:
+                continue
+            b0 = bary_buf[row, col, 0]
+            b1 = bary_buf[row, col, 1]
+            b2 = bary_buf[row, col, 2]
+            i0 = triangles[t, 0]
+            i1 = triangles[t, 1]
+            i2 = triangles[t, 2]
+            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
+            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
+            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
+            length = np.sqrt(nx * nx + ny * ny + nz * nz)
+            if length > 0.0:
+                nx /= length
+                ny /= length
+                nz /= length
+            vx = 0.0
+            vy = 0.0
+            vz = 1.0
+            opacity = 1.0
+            if perspective:
+                vx = -(b0 * world[i0, 0] + b1 * world[i1, 0] + b2 * world[i2, 0])
+                vy = -(b0 * world[i0, 1] + b1 * world[i1, 1] + b2 * world[i2, 1])
+                vz = camera_z - (b0 * world[i0, 2] + b1 * world[i1, 2] + b2 * world[i2, 2])
+                length = np.sqrt(vx * vx + vy * vy + vz * vz)
+                vx /= length
+                vy /= length
+                vz /= length
+            if use_texture:
+                u = b0 * corner_uv[t, 0, 0] + b1 * corner_uv[t, 1, 0] + b2 * corner_uv[t, 2, 0]
+                v = b0 * corner_uv[t, 0, 1] + b1 * corner_uv[t, 1, 1] + b2 * corner_uv[t, 2, 1]
+                bilinear_into(texture, u, v, albedo)
+                if texture.shape[2] > 3:
+                    opacity = min(max(albedo[3], 0.0), 1.0)
+            else:
+                for k in range(3):
+                    albedo[k] = b0 * colours[i0, k] + b1 * colours[i1, k] + b2 * colours[i2, k]
+            for j in range(n_lights):
+                cos_to_light = nx * directions[j, 0] + ny * directions[j, 1] + nz * directions[j, 2]
+                if cos_to_light > 0.0:
+                    lit[j] = lit_fraction(
+                        b0 * light_xy[j, i0, 0] + b1 * light_xy[j, i1, 0] + b2 * light_xy[j, i2, 0],
+                        b0 * light_xy[j, i0, 1] + b1 * light_xy[j, i1, 1] + b2 * light_xy[j, i2, 1],
+                        b0 * light_depth[j, i0] + b1 * light_depth[j, i1] + b2 * light_depth[j, i2],
+                        cos_to_light,
+                        shadow_maps[j],
+                        texels[j],
+                    )
+            shading_terms_into(
+                nx,
+                ny,
+                nz,
+                vx,
+                vy,
+                vz,
+                ambient,
+                directions,
+                intensities,
+                ks,
+                shininess,
+                sh,
+                use_sh,
+                lit,
+                diffuse,
+                specular,
             )
-    shading_terms_into(
-        nx,
-        ny,
-        nz,
-        vx,
-        vy,
-        vz,
-        ambient,
-        directions,
-        intensities,
-        ks,
-        shininess,
-        sh,
-        use_sh,
-        lit,
-        diffuse,
-        specular,
-    )
-    for k in range(3):
-        shaded = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
-        rgb[k] = opacity * shaded
-    return opacity
-
-
-@numba.njit(cache=True, **KERNEL_OPTIONS)
-def _scratch(n_lights):
-    """The per-sample scratch of :func:`_shade_sample`: albedo (RGB and, with a 4-channel
-    texture, opacity), diffuse, specular, and each light's lit fraction (1 without shadows)."""
-    albedo = np.empty(4, dtype=np.float32)
-    diffuse = np.empty(3, dtype=np.float32)
-    specular = np.empty(3, dtype=np.float32)
-    lit = np.ones(n_lights, dtype=np.float32)
-    return albedo, diffuse, specular, lit
+            coverage[row, col] = opacity
+            for k in range(3):
+                shaded = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
+                image[row, col, k] = opacity * shaded
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def _render_into(
     xy,
     depth,
-    surface,
-    light,
+    world,
+    normals,
+    triangles,
     occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
     cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
     shadow_size,
     image,
     coverage,
@@ -169,45 +195,36 @@ def _render_into(
     tri_buf,
     bary_buf,
 ):
-    """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1]).
-
-    The argument groups: ``surface`` = (normals, world, triangles, corner_uv, texture,
-    colours, use_texture, perspective, camera_z), the mesh as posed and its albedo;
-    ``light`` = (ambient, directions, intensities, ks, shininess, sh, use_sh), eq 3.7's
-    terms; ``shadow_size`` > 0: the lights cast shadows, from depth maps of that many texels
-    a side."""
-    triangles = surface[2]
-    perspective = surface[7]
+    """Clear the buffers, rasterize, and shade every covered pixel (:func:`_shade_into`)."""
     depth_buf[:] = np.inf
     tri_buf[:] = -1
-    image[:] = 0.0
-    coverage[:] = 0.0
     rasterize_into(
         xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
     )
-    directions = light[1]
-    shadows = _shadow_maps(surface[1], triangles, occluders, directions, shadow_size)
-    scratch = _scratch(directions.shape[0])
-    rgb = np.empty(3, dtype=np.float32)
-    height, width = tri_buf.shape
-    for row in range(height):
-        for col in range(width):
-            t = tri_buf[row, col]
-            if t < 0:
-                continue
-            coverage[row, col] = _shade_sample(
-                t,
-                bary_buf[row, col, 0],
-                bary_buf[row, col, 1],
-                bary_buf[row, col, 2],
-                surface,
-                light,
-                shadows,
-                scratch,
-                rgb,
-            )
-            for k in range(3):
-                image[row, col, k] = rgb[k]
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        image,
+        coverage,
+        tri_buf,
+        bary_buf,
+    )
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -215,10 +232,24 @@ def _render_edges_into(
     xy,
     depth,
     factor,
-    surface,
-    light,
+    world,
+    normals,
+    triangles,
     occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
     cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
     shadow_size,
     image,
     coverage,
@@ -231,14 +262,10 @@ def _render_edges_into(
     each output pixel whose centre sample and ``factor`` x ``factor`` fine samples all agree
     on coverage is shaded once, at its centre; the others (the silhouette's pixels) are the
     mean of their fine samples, shaded, as supersampling would give them. The output grid's
-    pixel centres lie at x = (x_fine + 1/2) / factor - 1/2 (``Camera.scaled``). Arguments as
-    :func:`_render_into`'s."""
-    triangles = surface[2]
-    perspective = surface[7]
+    pixel centres lie at x = (x_fine + 1/2) / factor - 1/2 (``Camera.scaled``). Both passes
+    shade by :func:`_shade_into`, each sample it does not need hidden from it."""
     depth_buf[:] = np.inf
     tri_buf[:] = -1
-    image[:] = 0.0
-    coverage[:] = 0.0
     rasterize_into(
         xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
     )
@@ -262,12 +289,9 @@ def _render_edges_into(
         centre_tri,
         centre_bary,
     )
-    directions = light[1]
-    shadows = _shadow_maps(surface[1], triangles, occluders, directions, shadow_size)
-    scratch = _scratch(directions.shape[0])
-    rgb = np.empty(3, dtype=np.float32)
     samples = factor * factor
-    inv_samples = 1.0 / samples
+    outline = np.zeros((height, width), dtype=np.bool_)
+    fine_tri = tri_buf.copy()  # the fine samples shaded: those of the outline's pixels
     for row in range(height):
         for col in range(width):
             covered = 0
@@ -276,50 +300,79 @@ def _render_edges_into(
                     if tri_buf[row * factor + i, col * factor + j] >= 0:
                         covered += 1
             t = centre_tri[row, col]
-            if covered == samples and t >= 0:
-                coverage[row, col] = _shade_sample(
-                    t,
-                    centre_bary[row, col, 0],
-                    centre_bary[row, col, 1],
-                    centre_bary[row, col, 2],
-                    surface,
-                    light,
-                    shadows,
-                    scratch,
-                    rgb,
-                )
-                for k in range(3):
-                    image[row, col, k] = rgb[k]
-            elif covered > 0 or t >= 0:
-                opacity = 0.0
-                red = 0.0
-                green = 0.0
-                blue = 0.0
+            if (covered == samples and t >= 0) or (covered == 0 and t < 0):
+                for i in range(factor):
+                    for j in range(factor):
+                        fine_tri[row * factor + i, col * factor + j] = -1
+            else:
+                outline[row, col] = True
+                centre_tri[row, col] = -1
+    fine_image = np.empty(tri_buf.shape + (3,), dtype=np.float32)
+    fine_coverage = np.empty(tri_buf.shape, dtype=np.float32)
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        fine_image,
+        fine_coverage,
+        fine_tri,
+        bary_buf,
+    )
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        image,
+        coverage,
+        centre_tri,
+        centre_bary,
+    )
+    inv_samples = 1.0 / samples
+    for row in range(height):
+        for col in range(width):
+            if not outline[row, col]:
+                continue
+            for k in range(4):
+                total = 0.0
                 for i in range(factor):
                     for j in range(factor):
                         r = row * factor + i
                         c = col * factor + j
-                        s = tri_buf[r, c]
-                        if s < 0:
-                            continue
-                        opacity += _shade_sample(
-                            s,
-                            bary_buf[r, c, 0],
-                            bary_buf[r, c, 1],
-                            bary_buf[r, c, 2],
-                            surface,
-                            light,
-                            shadows,
-                            scratch,
-                            rgb,
-                        )
-                        red += rgb[0]
-                        green += rgb[1]
-                        blue += rgb[2]
-                coverage[row, col] = opacity * inv_samples
-                image[row, col, 0] = red * inv_samples
-                image[row, col, 1] = green * inv_samples
-                image[row, col, 2] = blue * inv_samples
+                        total += fine_coverage[r, c] if k == 3 else fine_image[r, c, k]
+                if k == 3:
+                    coverage[row, col] = total * inv_samples
+                else:
+                    image[row, col, k] = total * inv_samples
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -402,35 +455,29 @@ def _render_batch_into(
             _transform_normals_into(model_normals, normal_maps[b], normals[b])
         else:
             _vertex_normals_into(world[b], triangles, normals[b])
-        surface = (
-            normals[b],
-            world[b],
-            triangles,
-            corner_uv,
-            texture,
-            colours[b],
-            use_texture,
-            projection_code == 2,
-            camera_z,
-        )
-        light = (
-            ambient[b],
-            directions[b],
-            intensities[b],
-            ks[b],
-            shininess[b],
-            sh[b],
-            use_sh[b],
-        )
         if edge_factor > 1:
             _render_edges_into(
                 xy[b],
                 depth[b],
                 edge_factor,
-                surface,
-                light,
+                world[b],
+                normals[b],
+                triangles,
                 occluders,
+                corner_uv,
+                texture,
+                colours[b],
+                use_texture,
+                projection_code == 2,
                 cull_back,
+                camera_z,
+                ambient[b],
+                directions[b],
+                intensities[b],
+                ks[b],
+                shininess[b],
+                sh[b],
+                use_sh[b],
                 shadow_size[b],
                 image[b],
                 coverage[b],
@@ -442,10 +489,24 @@ def _render_batch_into(
             _render_into(
                 xy[b],
                 depth[b],
-                surface,
-                light,
+                world[b],
+                normals[b],
+                triangles,
                 occluders,
+                corner_uv,
+                texture,
+                colours[b],
+                use_texture,
+                projection_code == 2,
                 cull_back,
+                camera_z,
+                ambient[b],
+                directions[b],
+                intensities[b],
+                ks[b],
+                shininess[b],
+                sh[b],
+                use_sh[b],
                 shadow_size[b],
                 image[b],
                 coverage[b],
@@ -482,18 +543,20 @@ class MeshRenderer(Renderer):
         image = np.empty((camera.height, camera.width, 3), dtype=np.float32)
         coverage = np.empty((camera.height, camera.width), dtype=np.float32)
         depth_buf, tri_buf, bary_buf = empty_buffers(camera.height, camera.width)
-        surface = (
-            normals,
+        _render_into(
+            projected.xy,
+            projected.depth,
             projected.world,
+            normals,
             self.triangles,
+            self.occluders,
             self.corner_uv,
             texture_arr,
             colour_arr,
             use_texture,
             camera.projection == "perspective",
+            self.cull_back,
             np.float32(camera.distance),
-        )
-        terms = (
             light.ambient,
             light.directions,
             light.intensities,
@@ -501,14 +564,6 @@ class MeshRenderer(Renderer):
             light.shininess,
             light.sh,
             light.use_sh,
-        )
-        _render_into(
-            projected.xy,
-            projected.depth,
-            surface,
-            terms,
-            self.occluders,
-            self.cull_back,
             _shadow_size(light, camera),
             image,
             coverage,
