@@ -22,9 +22,11 @@ from ..geometry.projection import view as project_view
 from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
+from ..render.backend import pixel_normals as surface_normals
 from ..render.composite import drawn_over_room, floored_opacity
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
+from ..render.raster import Raster
 from ..render.texture import UINT8_VALUES
 from ..scene import DirectionalLight, Pose, Scene
 from .asset import FaceAsset
@@ -62,6 +64,7 @@ class RenderSettings:
     format: str = "png"
     jpeg_quality: int = 95
     supersample: int = 2
+    antialiasing: str = "supersample"  # or "edge": the supersample grid at the outline only
     projection: str | None = None
     distance: float | None = None
     background: str = "original"
@@ -137,6 +140,7 @@ class RenderSettings:
             format=d["format"],
             jpeg_quality=d["jpeg_quality"],
             supersample=d["supersample"],
+            antialiasing=d["antialiasing"],
             projection=d["camera"]["projection"],
             distance=d["camera"]["distance"],
             background=d["background"]["type"],
@@ -303,6 +307,24 @@ def view_scene(
     return asset.scene.replace(pose=pose, camera=camera, lighting=lighting)
 
 
+def shrunk_over(layer: Layer, image: np.ndarray, alpha: np.ndarray, factor: int) -> None:
+    """A layer drawn on the grid ``factor`` times finer (the worn glasses' frame) over an
+    image at the output grid (an edge-antialiased render; ``image`` and ``alpha`` changed in
+    place): the layer's opacity o and premultiplied colour o c box filtered to the output
+    grid, image = (1 - o) image + o c, alpha = max(alpha, o). Where the image is the same
+    over a pixel's fine samples this is the box filter of :meth:`Layer.over` on the fine
+    grid."""
+    fine = layer.shown.shape
+    opacity = np.zeros(fine, np.float32)
+    opacity[layer.shown] = layer.opacity
+    premultiplied = np.zeros(fine + (3,), np.float32)
+    premultiplied[layer.shown] = layer.opacity[:, None] * layer.colour
+    opacity, premultiplied = downsample(opacity, factor), downsample(premultiplied, factor)
+    image *= 1.0 - opacity[..., None]
+    image += premultiplied
+    np.maximum(alpha, opacity, out=alpha)
+
+
 def feathered(alpha: np.ndarray) -> np.ndarray:
     """Coverage softened one pixel inward (coverage times its 3x3 box blur): the silhouette
     blends into the background instead of a hard stair-stepped edge."""
@@ -451,14 +473,16 @@ def landmarks_visible(
 
 def _maps(renderer: Renderer, vertices: np.ndarray, scene: Scene, ss: int):
     """Depth (uint16, 1/100 cm) and normal (RGB, n * 0.5 + 0.5) maps at the output size, from
-    the mesh the image was rendered with (so they share its silhouette)."""
+    the mesh the image was rendered with (so they share its silhouette): its raster alone on
+    the rendering grid, nothing shaded."""
     fine = scene.replace(camera=scene.camera.scaled(ss)) if ss > 1 else scene
-    out = renderer.render(vertices, fine)
-    depth = np.where(out.raster.mask, out.raster.depth, 0.0)
-    pixel_normals = out.pixel_normals(renderer.triangles)
+    raster = renderer.raster(vertices, fine)
     # nearest-sample downsampling: averaged depths and normals across an edge mean nothing
     pick = (slice(ss // 2, None, ss), slice(ss // 2, None, ss))
-    depth, pixel_normals = depth[pick], pixel_normals[pick]
+    raster = Raster(raster.depth[pick], raster.triangle[pick], raster.barycentric[pick])
+    world = project_view(vertices, fine.pose, fine.camera).world
+    depth = np.where(raster.mask, raster.depth, 0.0)
+    pixel_normals = surface_normals(raster, world, renderer.triangles)
     depth16 = np.clip(np.rint(depth * DEPTH_UNITS_PER_CM), 0, 65535).astype(np.uint16)
     normal_rgb = np.where((depth > 0)[..., None], pixel_normals * 0.5 + 0.5, 0.0)
     return depth16, normal_rgb.astype(np.float32)
@@ -469,6 +493,8 @@ def render_chunk(
 ) -> ChunkResult:
     """Render ``views`` (image index, view) of ``asset``."""
     size, ss = settings.size, settings.supersample
+    # edge antialiasing: the kernel resolves the fine grid itself, shading it at the outline
+    edges = ss if ss > 1 and settings.antialiasing == "edge" else 1
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
     lod, occluders = coarse_mesh(asset, fine)
@@ -525,6 +551,7 @@ def render_chunk(
             if carried
             else texture,
             with_depth=True,
+            edge_antialiasing=edges,
         )
         for (index, v), scene, image, alpha, zbuffer in zip(
             members, scenes, images, coverage, depths, strict=True
@@ -542,18 +569,22 @@ def render_chunk(
             if carried:
                 if pose_key not in rooms_of_pose:
                     matte = frames_of_pose[pose_key][1] if meshed.head is not None else None
-                    rooms_of_pose[pose_key] = room_behind(
-                        matte, neck, zbuffer, scene.replace(camera=fine), fine
-                    )
+                    room = room_behind(matte, neck, zbuffer, scene.replace(camera=fine), fine)
+                    if room is not None and edges > 1:  # the render is on the output grid
+                        room = downsample(room, ss)
+                    rooms_of_pose[pose_key] = room
                 image, alpha = drawn_over_room(image, alpha, rooms_of_pose[pose_key])
             if glasses is not None:
                 if pose_key not in glasses_of_pose:
                     glasses_of_pose[pose_key] = glasses.layer(
                         photo_fine, zbuffer, asset.pose, scene.pose, fine
                     )
-                if glasses_of_pose[pose_key] is not None:
+                if glasses_of_pose[pose_key] is not None and edges > 1:
+                    shrunk_over(glasses_of_pose[pose_key], image, alpha, ss)
+                elif glasses_of_pose[pose_key] is not None:
                     glasses_of_pose[pose_key].over(image, alpha)
-            image, alpha = downsample(image, ss), downsample(alpha, ss)
+            if edges == 1:
+                image, alpha = downsample(image, ss), downsample(alpha, ss)
             if ss == 1:
                 soft = feathered(alpha)
                 image *= (soft / np.maximum(alpha, 1e-6))[..., None]

@@ -7,7 +7,9 @@ bilinear UV texture lookup) and, for the perspective camera, the view direction,
 eq 3.7 (``shading.shading_terms_into``). A texture with a fourth channel gives each pixel its
 opacity o: coverage o and colour o * shaded (premultiplied, like a supersampled edge). The
 batched kernel runs many parameter sets over one topology in parallel (``prange``), for the
-optimizer's populations.
+optimizer's populations, and with edge antialiasing (``_render_edges_into``) shades the
+silhouette's pixels from a finer grid and every other pixel once. Both kernels shade by the
+one loop ``_shade_into``.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from ..geometry.normals import _vertex_normals_into, vertex_normals
 from ..geometry.projection import PROJECTION_CODES, pose_matrix, project_into, view
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
-from .backend import Albedo, Drawing, Renderer, batch_camera
+from .backend import Albedo, Drawing, Renderer, batch_camera, edge_factor
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
 from .shadow import lit_fraction, shadow_map_into
@@ -29,9 +31,7 @@ from .texture import bilinear_into
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
-def _render_into(
-    xy,
-    depth,
+def _shade_into(
     world,
     normals,
     triangles,
@@ -41,7 +41,6 @@ def _render_into(
     colours,
     use_texture,
     perspective,
-    cull_back,
     camera_z,
     ambient,
     directions,
@@ -53,19 +52,17 @@ def _render_into(
     shadow_size,
     image,
     coverage,
-    depth_buf,
     tri_buf,
     bary_buf,
 ):
-    """Clear the buffers, rasterize, and shade every covered pixel (clipped to [0, 1]);
-    ``shadow_size`` > 0: the lights cast shadows, from depth maps of that many texels a side."""
-    depth_buf[:] = np.inf
-    tri_buf[:] = -1
+    """Shade every covered sample of the raster buffers (``tri_buf`` >= 0) into ``image``
+    (premultiplied colour, clipped to [0, 1]) and ``coverage``, both cleared first: the
+    interpolated normal (Phong shading), albedo (per-vertex colour or a bilinear UV texture
+    lookup) and, for the perspective camera, view direction, lit by eq 3.7
+    (``shading.shading_terms_into``); ``shadow_size`` > 0: the lights cast shadows, from depth
+    maps of that many texels a side. The one shading loop of both kernels."""
     image[:] = 0.0
     coverage[:] = 0.0
-    rasterize_into(
-        xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
-    )
     height, width = tri_buf.shape
     albedo = np.empty(4, dtype=np.float32)  # RGB and, with a 4-channel texture, opacity
     diffuse = np.empty(3, dtype=np.float32)
@@ -74,8 +71,8 @@ def _render_into(
     lit = np.ones(directions.shape[0], dtype=np.float32)
     side = max(shadow_size, 1)
     shadow_maps = np.empty((n_lights, side, side), dtype=np.float32)
-    light_xy = np.empty((n_lights, xy.shape[0], 2), dtype=np.float32)
-    light_depth = np.empty((n_lights, xy.shape[0]), dtype=np.float32)
+    light_xy = np.empty((n_lights, world.shape[0], 2), dtype=np.float32)
+    light_depth = np.empty((n_lights, world.shape[0]), dtype=np.float32)
     texels = np.empty(n_lights, dtype=np.float64)
     if n_lights:
         map_triangles = np.empty((side, side), dtype=np.int32)
@@ -170,6 +167,215 @@ def _render_into(
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
+def _render_into(
+    xy,
+    depth,
+    world,
+    normals,
+    triangles,
+    occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    shadow_size,
+    image,
+    coverage,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
+    """Clear the buffers, rasterize, and shade every covered pixel (:func:`_shade_into`)."""
+    depth_buf[:] = np.inf
+    tri_buf[:] = -1
+    rasterize_into(
+        xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
+    )
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        image,
+        coverage,
+        tri_buf,
+        bary_buf,
+    )
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
+def _render_edges_into(
+    xy,
+    depth,
+    factor,
+    world,
+    normals,
+    triangles,
+    occluders,
+    corner_uv,
+    texture,
+    colours,
+    use_texture,
+    perspective,
+    cull_back,
+    camera_z,
+    ambient,
+    directions,
+    intensities,
+    ks,
+    shininess,
+    sh,
+    use_sh,
+    shadow_size,
+    image,
+    coverage,
+    depth_buf,
+    tri_buf,
+    bary_buf,
+):
+    """Edge antialiasing: the mesh rasterized on the sample grid (``xy``, ``depth`` and the
+    buffers, ``factor`` times finer than ``image`` and ``coverage``) and on the output grid;
+    each output pixel whose centre sample and ``factor`` x ``factor`` fine samples all agree
+    on coverage is shaded once, at its centre; the others (the silhouette's pixels) are the
+    mean of their fine samples, shaded, as supersampling would give them. The output grid's
+    pixel centres lie at x = (x_fine + 1/2) / factor - 1/2 (``Camera.scaled``). Both passes
+    shade by :func:`_shade_into`, each sample it does not need hidden from it."""
+    depth_buf[:] = np.inf
+    tri_buf[:] = -1
+    rasterize_into(
+        xy, depth, triangles, occluders, perspective, cull_back, depth_buf, tri_buf, bary_buf
+    )
+    height, width = coverage.shape
+    centre_xy = np.empty_like(xy)
+    inv = np.float32(1.0 / factor)
+    for i in range(xy.shape[0]):
+        centre_xy[i, 0] = (xy[i, 0] + np.float32(0.5)) * inv - np.float32(0.5)
+        centre_xy[i, 1] = (xy[i, 1] + np.float32(0.5)) * inv - np.float32(0.5)
+    centre_depth = np.full((height, width), np.inf, dtype=np.float32)
+    centre_tri = np.full((height, width), -1, dtype=np.int32)
+    centre_bary = np.empty((height, width, 3), dtype=np.float32)
+    rasterize_into(
+        centre_xy,
+        depth,
+        triangles,
+        occluders,
+        perspective,
+        cull_back,
+        centre_depth,
+        centre_tri,
+        centre_bary,
+    )
+    samples = factor * factor
+    outline = np.zeros((height, width), dtype=np.bool_)
+    fine_tri = tri_buf.copy()  # the fine samples shaded: those of the outline's pixels
+    for row in range(height):
+        for col in range(width):
+            covered = 0
+            for i in range(factor):
+                for j in range(factor):
+                    if tri_buf[row * factor + i, col * factor + j] >= 0:
+                        covered += 1
+            t = centre_tri[row, col]
+            if (covered == samples and t >= 0) or (covered == 0 and t < 0):
+                for i in range(factor):
+                    for j in range(factor):
+                        fine_tri[row * factor + i, col * factor + j] = -1
+            else:
+                outline[row, col] = True
+                centre_tri[row, col] = -1
+    fine_image = np.empty(tri_buf.shape + (3,), dtype=np.float32)
+    fine_coverage = np.empty(tri_buf.shape, dtype=np.float32)
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        fine_image,
+        fine_coverage,
+        fine_tri,
+        bary_buf,
+    )
+    _shade_into(
+        world,
+        normals,
+        triangles,
+        occluders,
+        corner_uv,
+        texture,
+        colours,
+        use_texture,
+        perspective,
+        camera_z,
+        ambient,
+        directions,
+        intensities,
+        ks,
+        shininess,
+        sh,
+        use_sh,
+        shadow_size,
+        image,
+        coverage,
+        centre_tri,
+        centre_bary,
+    )
+    inv_samples = 1.0 / samples
+    for row in range(height):
+        for col in range(width):
+            if not outline[row, col]:
+                continue
+            for k in range(4):
+                total = 0.0
+                for i in range(factor):
+                    for j in range(factor):
+                        r = row * factor + i
+                        c = col * factor + j
+                        total += fine_coverage[r, c] if k == 3 else fine_image[r, c, k]
+                if k == 3:
+                    coverage[row, col] = total * inv_samples
+                else:
+                    image[row, col, k] = total * inv_samples
+
+
+@numba.njit(cache=True, **KERNEL_OPTIONS)
 def _transform_normals_into(model_normals, M, out):
     """Unit normals M n (M = R S^-1, the inverse transpose of the pose's linear part)."""
     for i in range(model_normals.shape[0]):
@@ -217,10 +423,14 @@ def _render_batch_into(
     depth,
     world,
     normals,
+    edge_factor,
     image,
     coverage,
     depth_buf,
 ):
+    """Render each member of a batch (``render_batch``); ``edge_factor`` > 1: with edge
+    antialiasing (:func:`_render_edges_into`), ``image`` and ``coverage`` that many times
+    coarser than ``depth_buf``."""
     height, width = depth_buf.shape[1:]
     for b in numba.prange(vertices.shape[0]):
         # a member's triangle ids and barycentrics are its own (not returned): a buffer of
@@ -245,34 +455,65 @@ def _render_batch_into(
             _transform_normals_into(model_normals, normal_maps[b], normals[b])
         else:
             _vertex_normals_into(world[b], triangles, normals[b])
-        _render_into(
-            xy[b],
-            depth[b],
-            world[b],
-            normals[b],
-            triangles,
-            occluders,
-            corner_uv,
-            texture,
-            colours[b],
-            use_texture,
-            projection_code == 2,
-            cull_back,
-            camera_z,
-            ambient[b],
-            directions[b],
-            intensities[b],
-            ks[b],
-            shininess[b],
-            sh[b],
-            use_sh[b],
-            shadow_size[b],
-            image[b],
-            coverage[b],
-            depth_buf[b],
-            tri_buf,
-            bary_buf,
-        )
+        if edge_factor > 1:
+            _render_edges_into(
+                xy[b],
+                depth[b],
+                edge_factor,
+                world[b],
+                normals[b],
+                triangles,
+                occluders,
+                corner_uv,
+                texture,
+                colours[b],
+                use_texture,
+                projection_code == 2,
+                cull_back,
+                camera_z,
+                ambient[b],
+                directions[b],
+                intensities[b],
+                ks[b],
+                shininess[b],
+                sh[b],
+                use_sh[b],
+                shadow_size[b],
+                image[b],
+                coverage[b],
+                depth_buf[b],
+                tri_buf,
+                bary_buf,
+            )
+        else:
+            _render_into(
+                xy[b],
+                depth[b],
+                world[b],
+                normals[b],
+                triangles,
+                occluders,
+                corner_uv,
+                texture,
+                colours[b],
+                use_texture,
+                projection_code == 2,
+                cull_back,
+                camera_z,
+                ambient[b],
+                directions[b],
+                intensities[b],
+                ks[b],
+                shininess[b],
+                sh[b],
+                use_sh[b],
+                shadow_size[b],
+                image[b],
+                coverage[b],
+                depth_buf[b],
+                tri_buf,
+                bary_buf,
+            )
 
 
 def _shadow_size(light: LightingArrays, camera: Camera) -> int:
@@ -340,12 +581,14 @@ class MeshRenderer(Renderer):
         colours: np.ndarray | None = None,
         texture: np.ndarray | None = None,
         with_depth: bool = False,
+        edge_antialiasing: int = 1,
     ) -> tuple[np.ndarray, ...]:
         """:meth:`Renderer.render_batch`; the batch is split over numba's threads
         (``NUMBA_NUM_THREADS``)."""
         scenes = list(scenes)
         batch = len(scenes)
         camera = batch_camera(scenes)
+        factor = edge_factor(camera, edge_antialiasing)
         vertices = np.asarray(vertices, dtype=np.float32)
         R = np.stack([pose_matrix(s.pose) for s in scenes]).astype(np.float32)
         if vertices.ndim == 2:
@@ -383,8 +626,9 @@ class MeshRenderer(Renderer):
         use_sh = np.array([a.use_sh for a in lights])
         shadow_size = np.array([_shadow_size(a, camera) for a in lights], np.int64)
         normals = np.empty_like(world)
-        image = np.empty((batch, camera.height, camera.width, 3), np.float32)
-        coverage = np.empty((batch, camera.height, camera.width), np.float32)
+        out_h, out_w = camera.height // factor, camera.width // factor
+        image = np.empty((batch, out_h, out_w, 3), np.float32)
+        coverage = np.empty((batch, out_h, out_w), np.float32)
         depth_buf = np.empty((batch, camera.height, camera.width), np.float32)
         cx, cy = camera.center
         _render_batch_into(
@@ -418,6 +662,7 @@ class MeshRenderer(Renderer):
             depth,
             world,
             normals,
+            factor,
             image,
             coverage,
             depth_buf,
