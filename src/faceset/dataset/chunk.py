@@ -569,10 +569,10 @@ def render_chunk(
             if carried:
                 if pose_key not in rooms_of_pose:
                     matte = frames_of_pose[pose_key][1] if meshed.head is not None else None
-                    room = room_behind(matte, neck, zbuffer, scene.replace(camera=fine), fine)
-                    if room is not None and edges > 1:  # the render is on the output grid
-                        room = downsample(room, ss)
-                    rooms_of_pose[pose_key] = room
+                    behind = room_behind(matte, neck, zbuffer, scene.replace(camera=fine), fine)
+                    if behind is not None and edges > 1:  # the render is on the output grid
+                        behind = downsample(behind, ss)
+                    rooms_of_pose[pose_key] = behind
                 image, alpha = drawn_over_room(image, alpha, rooms_of_pose[pose_key])
             if glasses is not None:
                 if pose_key not in glasses_of_pose:
