@@ -891,6 +891,23 @@ def test_a_new_asset_format_re_textures_the_saved_fit_and_renders_again(
     assert json.loads((other / "fits/ada/make.json").read_text())["framing"] == "photo"
 
 
+def test_a_folder_saved_before_a_key_existed_resumes(made, photo_dir, synthetic, tmp_path):
+    """A spec.yaml without a key added since (its default the old behaviour) is the same
+    spec: the run resumes (nothing to render) instead of refusing the folder; a saved value
+    off today's default is still another spec."""
+    out = tmp_path / "out"
+    shutil.copytree(made[0], out)
+    saved = yaml.safe_load((out / "spec.yaml").read_text())
+    del saved["antialiasing"]
+    (out / "spec.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
+    spec = DatasetSpec.parse({**SMALL, "outputs": ["mask", "depth", "normals"]})
+    assert make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True).rendered == 0
+    saved["supersample"] = 1
+    (out / "spec.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
+    with pytest.raises(FacesetError, match="another spec"):
+        make_dataset(photo_dir / "ada.png", out, spec, synthetic, quiet=True)
+
+
 def test_rerun_skips_everything_and_changes_nothing(made, photo_dir, synthetic):
     out, _ = made
     before = {p: p.read_bytes() for p in (out / "images").rglob("*.png")}

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+import yaml
 
 from ..atomic import atomic_path, write_bytes, write_text
 from ..errors import FacesetError
@@ -141,6 +142,19 @@ def check_folder_size(spec: DatasetSpec, views_per_identity: int) -> None:
 IMAGE_TYPE = pa.struct([("bytes", pa.binary()), ("path", pa.string())])  # HF Image
 
 
+def _same_spec(saved: str, text: str) -> bool:
+    """Does a folder's saved spec.yaml describe the dataset of ``text`` (a complete spec)?
+    The saved one is completed with today's defaults first: a folder made before a key was
+    added (its default the old behaviour) resumes instead of being refused; a saved spec
+    that no longer parses is another spec."""
+    if saved == text:
+        return True
+    try:
+        return DatasetSpec.parse(yaml.safe_load(saved)).to_yaml() == text
+    except (FacesetError, yaml.YAMLError, TypeError, ValueError):
+        return False
+
+
 class DatasetWriter:
     """Writes one dataset folder; refuses a folder that holds a dataset of another spec."""
 
@@ -153,7 +167,7 @@ class DatasetWriter:
         saved = self.out / SPEC_FILE
         text = spec.to_yaml()
         if saved.exists():
-            if saved.read_text() != text:
+            if not _same_spec(saved.read_text(), text):
                 raise FacesetError(
                     f"{self.out} holds a dataset made with another spec (see its spec.yaml): "
                     "use a new output folder, or the same spec to resume"
