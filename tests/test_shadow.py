@@ -91,3 +91,24 @@ def test_a_shadow_edge_fades_over_the_penumbra(backend):
     share = (profile - low) / (high - low)
     width = (np.argmax(share > 0.9) - np.argmax(share > 0.1)) / pixels_a_cm
     assert 0.6 * SHADOW_PENUMBRA <= width <= 1.6 * SHADOW_PENUMBRA
+
+
+@EVERY_BACKEND
+def test_the_bounced_light_draws_no_highlight(backend):
+    """A specular lobe: in the ball's shadow on the plane the image is what a matte render
+    gives there (the bounce is diffuse light), while the lit plane shows the highlight."""
+    vertices, triangles = _ball_over_plane()
+    renderer = make_renderer(triangles, backend=backend)
+
+    def render(specular):
+        lighting = Lighting(
+            ambient=(0.2, 0.2, 0.2), lights=(LIGHT,), specular=specular, shadows=True
+        )
+        return renderer.render(vertices, Scene(camera=CAMERA, lighting=lighting)).image[..., 0]
+
+    glossy, matte = render(0.5), render(0.0)
+    rows = slice(44, 52)
+    in_shadow = (rows, slice(_column(7.0), _column(9.0)))
+    assert np.allclose(glossy[in_shadow], matte[in_shadow], atol=1e-6)
+    lit = (slice(10, 20), slice(_column(-18.0), _column(-10.0)))
+    assert (glossy[lit] - matte[lit]).min() > 1e-4  # the highlight (0.4% of the pixel here)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Lighting
+from .shadow import SHADOW_BOUNCE
 
 
 def light_vector(azimuth: float, elevation: float) -> np.ndarray:
@@ -117,8 +118,11 @@ def shading_terms_into(
     diffuse,
     specular,
 ):
-    """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V; light j's
-    terms are scaled by ``lit[j]`` (1 unshadowed, 0 in its cast shadow: render/shadow.py)."""
+    """Diffuse factor and specular term (3,) of eq 3.7 at unit normal N and view V. ``lit[j]``
+    is how much of light j reaches the point (1 unshadowed, 0 in its cast shadow:
+    render/shadow.py): its specular term is scaled by it, its diffuse one by
+    lit + b (1 - lit), b = ``SHADOW_BOUNCE`` the share the lit skin around bounces into a
+    shadow (bounced light is diffuse: it draws no highlight)."""
     for c in range(3):
         diffuse[c] = max(sh_irradiance(nx, ny, nz, sh, c), 0.0) if use_sh else ambient[c]
         specular[c] = 0.0
@@ -127,12 +131,13 @@ def shading_terms_into(
         ly = directions[j, 1]
         lz = directions[j, 2]
         ndl = nx * lx + ny * ly + nz * lz
-        if ndl <= 0.0 or lit[j] <= 0.0:
+        if ndl <= 0.0:
             continue
         if not use_sh:
+            reached = lit[j] + SHADOW_BOUNCE * (1.0 - lit[j])
             for c in range(3):
-                diffuse[c] += intensities[j, c] * ndl * lit[j]
-        if ks > 0.0:
+                diffuse[c] += intensities[j, c] * ndl * reached
+        if ks > 0.0 and lit[j] > 0.0:
             # F . V with the reflected direction F = 2 (N . L) N - L
             fv = (2.0 * ndl * nx - lx) * vx + (2.0 * ndl * ny - ly) * vy
             fv += (2.0 * ndl * nz - lz) * vz

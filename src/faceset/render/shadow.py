@@ -13,11 +13,12 @@ few millimetres before it leaves (the diffuse mean free path of skin, Jensen et 
 a few millimetres, and the lit skin around a cast shadow (the cheek beside the nose's shadow)
 bounces part of the light into it. A hard, ambient-only shadow map drew the nose's shadow
 as a black, stair-stepped wedge across the cheek under a lamp 20-35 degrees to the side,
-where photographs (Extended Yale B) show a soft grey one. So the share is
-b + (1 - b) f: f the percentage-closer filtering (Reeves et al. 1987) of the map over a
-3 x 3 grid of taps spanning the penumbra P (:data:`SHADOW_PENUMBRA`, in model units: cm),
-each tap the bilinear share of its 2 x 2 texels holding nothing nearer to the light, and b
-the share of the direct light bounced into the shadow (:data:`SHADOW_BOUNCE`). A
+where photographs (Extended Yale B) show a soft grey one. So the share f is
+the percentage-closer filtering (Reeves et al. 1987) of the map over a 3 x 3 grid of taps
+spanning the penumbra P (:data:`SHADOW_PENUMBRA`, in model units: cm), each tap the bilinear
+share of its 2 x 2 texels holding nothing nearer to the light; the diffuse term is lit by
+f + b (1 - f), b the share of the direct light bounced into the shadow
+(:data:`SHADOW_BOUNCE`), the specular one by f alone (shading.shading_terms_into). A
 slope-scaled depth bias, grown with each tap's offset, keeps lit surfaces from shadowing
 themselves.
 
@@ -37,7 +38,7 @@ from .raster import rasterize_into
 SHADOW_BIAS_TEXELS = 1.5  # constant depth bias, in texels
 SHADOW_MAX_SLOPE = 4.0  # the slope-scaled bias saturates at this tan(angle to the light)
 SHADOW_PENUMBRA = 0.4  # cm (model units) over which a shadow's edge fades
-SHADOW_BOUNCE = 0.15  # share of a light's direct term that still reaches its cast shadow
+SHADOW_BOUNCE = 0.15  # share of a light's diffuse term that still reaches its cast shadow
 
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
@@ -116,11 +117,10 @@ def _closer_fraction(x, y, threshold, depth_map):
 
 @numba.njit(cache=True, **KERNEL_OPTIONS)
 def lit_fraction(x, y, depth, cos_to_light, depth_map, texel):
-    """How much of a light reaches the surface point at map position (x, y) and ``depth``:
-    b + (1 - b) f, with f the percentage-closer share over a 3 x 3 grid of taps spanning
-    the penumbra P (:data:`SHADOW_PENUMBRA`, each tap's bias grown by its offset times the
-    surface's slope to the light, so that the wider footprint does not shadow a lit
-    slope) and b the bounce share (:data:`SHADOW_BOUNCE`)."""
+    """How much of a light reaches the surface point at map position (x, y) and ``depth``
+    directly: the percentage-closer share f over a 3 x 3 grid of taps spanning the penumbra
+    P (:data:`SHADOW_PENUMBRA`, each tap's bias grown by its offset times the surface's
+    slope to the light, so that the wider footprint does not shadow a lit slope)."""
     slope = min(
         np.sqrt(max(1.0 - cos_to_light * cos_to_light, 0.0)) / max(cos_to_light, 1e-3),
         SHADOW_MAX_SLOPE,
@@ -134,4 +134,4 @@ def lit_fraction(x, y, depth, cos_to_light, depth_map, texel):
             lit += _closer_fraction(
                 x + i * step, y + j * step, depth - bias - offset * texel * slope, depth_map
             )
-    return SHADOW_BOUNCE + (1.0 - SHADOW_BOUNCE) * lit / 9.0
+    return lit / 9.0
