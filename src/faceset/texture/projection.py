@@ -2,8 +2,9 @@
 the photo sees it.
 
 For texel t with surface point X_t on the fitted mesh: its image position x_t = proj(R X_t +
-t) (the fitted camera), visible when its depth is within ``DEPTH_TOLERANCE`` of the photo's
-z-buffer there, and its weight the facing term: the cosine between the surface normal and the
+t) (the fitted camera), visible when its depth is within a tolerance of the photo's
+z-buffer there (``DEPTH_TOLERANCE`` plus what the z-buffer's nearest pixel can differ on a
+surface seen at that angle: depth_tolerance), and its weight the facing term: the cosine between the surface normal and the
 direction to the camera, ramped from 0 at ``MIN_FACING`` to 1 at ``FULL_FACING``, so texels
 seen edge-on (stretched) count little and the mirrored side can win there.
 
@@ -37,7 +38,8 @@ from ..render import Raster
 from ..scene import Scene
 from .atlas import TexelMap
 
-DEPTH_TOLERANCE = 0.4  # cm
+DEPTH_TOLERANCE = 0.4  # cm, beyond the z-buffer's own error (depth_tolerance)
+SUBPIXEL_REACH = 0.5 * np.sqrt(2.0)  # px: the farthest a point lies from its nearest pixel centre
 MIN_FACING = 0.03
 FULL_FACING = 0.15
 
@@ -87,7 +89,14 @@ def sample_photo(
     col = np.clip(np.rint(xy[:, 0]).astype(int), 0, w - 1)
     row = np.clip(np.rint(xy[:, 1]).astype(int), 0, h - 1)
     inside = (xy[:, 0] >= 0) & (xy[:, 0] <= w - 1) & (xy[:, 1] >= 0) & (xy[:, 1] <= h - 1)
-    visible = inside & (depth <= raster.depth[row, col] + DEPTH_TOLERANCE)
+    if camera.projection == "perspective":
+        to_camera = np.array([0.0, 0.0, camera.distance]) - world
+        to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
+        facing = np.einsum("mc,mc->m", n, to_camera)
+    else:
+        facing = n[:, 2]
+    tolerance = depth_tolerance(facing, camera.focal / (camera.distance - pose.translation[2]))
+    visible = inside & (depth <= raster.depth[row, col] + tolerance)
     if region is not None:
         visible &= region[row, col]
     excluded = None
@@ -96,12 +105,6 @@ def sample_photo(
         visible &= ~hit
         excluded = np.zeros(texels.shape, bool)
         excluded[rows[hit], cols[hit]] = True
-    if camera.projection == "perspective":
-        to_camera = np.array([0.0, 0.0, camera.distance]) - world
-        to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
-        facing = np.einsum("mc,mc->m", n, to_camera)
-    else:
-        facing = n[:, 2]
     weight = np.clip((facing - MIN_FACING) / (FULL_FACING - MIN_FACING), 0.0, 1.0) * visible
     sampled = bicubic(photo, xy)
     colour = np.zeros(texels.shape + (3,), np.float32)
@@ -113,6 +116,21 @@ def sample_photo(
     facing_map = np.zeros(texels.shape, np.float32)
     facing_map[rows, cols] = np.where(visible, facing, 0.0)
     return PhotoSample(colour, weights, normal_map, facing_map, excluded)
+
+
+def depth_tolerance(facing: np.ndarray, pixels_per_cm: float) -> np.ndarray:
+    """(M,) cm: how far behind the z-buffer a texel of cosine ``facing`` to the camera may lie
+    and still count as seen. The z-buffer is read at the pixel nearest the texel's image
+    position, up to half a pixel's diagonal (0.71 px) away, and a surface seen at angle theta
+    to the view changes its depth by tan(theta) per unit of image distance:
+    tolerance = DEPTH_TOLERANCE + 0.71 tan(theta) / pixels_per_cm, tan(theta) =
+    sqrt(1 - f^2) / f (f at least MIN_FACING). With a fixed tolerance every other texel of a
+    surface seen at a grazing angle (under the jaw, behind the ears) failed the test against
+    its own surface, and the seen half of that stipple, next to texels the mirror filled,
+    drew a lace of dashes across the neck."""
+    f = np.clip(facing, MIN_FACING, 1.0)
+    slope = np.sqrt(1.0 - f * f) / f
+    return DEPTH_TOLERANCE + SUBPIXEL_REACH * slope / pixels_per_cm
 
 
 def bicubic(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
