@@ -4,9 +4,10 @@ the photo sees it.
 For texel t with surface point X_t on the fitted mesh: its image position x_t = proj(R X_t +
 t) (the fitted camera), visible when its depth is within a tolerance of the photo's
 z-buffer there (``DEPTH_TOLERANCE`` plus what the z-buffer's nearest pixel can differ on a
-surface seen at that angle: depth_tolerance), and its weight the facing term: the cosine between the surface normal and the
-direction to the camera, ramped from 0 at ``MIN_FACING`` to 1 at ``FULL_FACING``, so texels
-seen edge-on (stretched) count little and the mirrored side can win there.
+surface seen at that angle: depth_tolerance), and its weight the facing term: the cosine
+between the surface normal and the direction to the camera, ramped from 0 at ``MIN_FACING``
+to 1 at ``FULL_FACING``, so texels seen edge-on (stretched) count little and the mirrored
+side can win there.
 
 The ramp is low on purpose: the photo's own sample is this person's skin under this light,
 the mirror only a guess (faces are not exactly symmetric), so the direct view is trusted fully
