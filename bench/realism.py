@@ -33,7 +33,11 @@ then over all images:
   ``skin`` (the share of the face inside the jaw and under the brows, eyes and mouth left
   out, that is not skin; at |yaw| >= 20, where the unseen cheek shows) and ``edge`` (the
   mean Delta E across the rendered head's outline, two pixels inside against two outside: a
-  hard cut shows as a large step). "Not skin":
+  hard cut shows as a large step) and ``mouth`` (views with an open mouth: the share of the
+  rendered pixels inside the inner lips, landmarks 60-67, whose colour no real mouth has,
+  :func:`mouth_audit`; ``mouth_blue`` and ``mouth_dark`` its two
+  parts, ``mouth_photo`` the same figure on the input photo where it shows an open mouth;
+  ``--expressions open_mouth,photo`` renders views that open the mouth). "Not skin":
   farther than ``SKIN_SIGMAS`` robust standard deviations in Lab chroma (a, b) from the
   view's own cheeks, or darker by more than ``DARK_SIGMAS`` in lightness; the cheeks are lit
   as the rest of the face, so shading is mostly normalised away.
@@ -75,6 +79,9 @@ VIEW_FIGURES = (  # one value a view; "ears" is one a person (the texture's, not
     "backdrop",
     "halo",
     "edge",
+    "mouth",
+    "mouth_blue",
+    "mouth_dark",
 )
 CHOSEN = "chosen.txt"  # beside a kept fit: the photo make chose
 
@@ -111,9 +118,12 @@ def view_rows(count: int) -> list[dict]:
     return rows
 
 
-def make(out: Path, fits: Path, folders: list[Path], count: int) -> None:
+def make(
+    out: Path, fits: Path, folders: list[Path], count: int, expressions: list[str] | None = None
+) -> None:
     """The dataset of every person in ``out/dataset``, from the fits kept in ``fits``: a kept
-    fit is copied in without its face asset, so that make re-textures it."""
+    fit is copied in without its face asset, so that make re-textures it; ``expressions``:
+    the spec's (default: the default spec's)."""
     from faceset.dataset.asset import ASSET_FILE
     from faceset.dataset.make import make_dataset
     from faceset.dataset.reader import fit_folder
@@ -142,7 +152,10 @@ def make(out: Path, fits: Path, folders: list[Path], count: int) -> None:
             return next(p for p in identity.photos if p.name == chosen[identity.name].read_text())
 
         make_module.choose_photo = kept_choice
-    spec = DatasetSpec.parse({"views": view_rows(count), "outputs": ["mask"]})
+    spec = {"views": view_rows(count), "outputs": ["mask"]}
+    if expressions:
+        spec["expressions"] = expressions
+    spec = DatasetSpec.parse(spec)
     start = time.perf_counter()
     make_dataset(inputs, dataset, spec, load_model("ict"), workers=1)
     print(f"make: {time.perf_counter() - start:.1f} s", file=sys.stderr)
@@ -414,6 +427,48 @@ def halo_change(view: np.ndarray, frame: np.ndarray, near: np.ndarray, far: np.n
     return float(np.mean(np.abs(r[near] - np.median(r[far]))))
 
 
+MOUTH_MIN_PIXELS = 20  # rendered pixels inside the inner lips: fewer, too few to judge
+MOUTH_OPEN = 0.02  # of the squared inter-ocular distance: a smaller inner-lip area is closed
+MOUTH_HUE = (-30.0, 100.0)  # degrees of CIE Lab hue, red (about 20-40) to ivory (about 90)
+MOUTH_CHROMA = 6.0  # Lab chroma below which a colour has no hue to be off
+MOUTH_BLUE = 0.0  # Lab b*: below it a colour is cooler than neutral grey (blue-grey)
+MOUTH_DARK = 0.3  # of the lips' median lightness: darker, a mouth's interior is black
+
+
+def mouth_audit(lab: np.ndarray, marks: np.ndarray, covered: np.ndarray) -> dict | None:
+    """The share of an open mouth's pixels whose colour is implausible for a mouth, in an
+    image's CIE Lab ``lab`` (H, W, 3) with its 68 landmarks ``marks``, over the ``covered``
+    pixels (the rendered head) inside the inner lips (landmarks 60-67); None where the mouth
+    is closed (the inner lips enclose less than ``MOUTH_OPEN`` of the squared outer-eye-corner
+    distance, or fewer than ``MOUTH_MIN_PIXELS`` pixels). A mouth's colours run from the red of the
+    lips, gums and tongue to the ivory of teeth, all warmer than grey, and its interior is
+    dark but lit by what enters it: a pixel is
+
+    - ``blue`` where it is off that range: b* < ``MOUTH_BLUE``, or chroma C* = sqrt(a*^2 +
+      b*^2) at least ``MOUTH_CHROMA`` with hue atan2(b*, a*) outside ``MOUTH_HUE``;
+    - ``dark`` where L* < ``MOUTH_DARK`` L_lips, L_lips the median lightness of the lips
+      (between the outer lips, 48-59, and the inner ones) lit by the same light;
+
+    and ``mouth`` is the share that is either."""
+    inner = _poly(lab.shape[:2], marks[60:68]) & covered
+    iod = float(np.linalg.norm(marks[36] - marks[45]))
+    if inner.sum() < max(MOUTH_MIN_PIXELS, MOUTH_OPEN * iod**2):
+        return None
+    lips = _poly(lab.shape[:2], marks[48:60]) & ~_poly(lab.shape[:2], marks[60:68]) & covered
+    if lips.sum() < MOUTH_MIN_PIXELS:
+        return None
+    lightness, a, b = lab[..., 0][inner], lab[..., 1][inner], lab[..., 2][inner]
+    hue = np.degrees(np.arctan2(b, a))
+    off_hue = (np.hypot(a, b) >= MOUTH_CHROMA) & ((hue < MOUTH_HUE[0]) | (hue > MOUTH_HUE[1]))
+    blue = off_hue | (b < MOUTH_BLUE)
+    dark = lightness < MOUTH_DARK * float(np.median(lab[..., 0][lips]))
+    return {
+        "mouth": float((blue | dark).mean()),
+        "mouth_blue": float(blue.mean()),
+        "mouth_dark": float(dark.mean()),
+    }
+
+
 def ear_and_cheek_texels(asset):
     """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
     atlas (ICT)."""
@@ -491,6 +546,8 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 if glasses and band.any():
                     per["glasses"].append(float(bad[band].mean()))
             per["edge"].append(outline_step(lab, alpha))
+            for k, v in (mouth_audit(lab, marks, alpha > 0.5) or {}).items():
+                per[k].append(v)
             if selfie is not None:
                 with _Quiet():
                     seg = selfie.process(np.ascontiguousarray(img)).segmentation_mask
@@ -530,10 +587,22 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
             tiles.append(tile)
         per["ears"] = [ear_delta(asset, ears, cheeks)]
         per["glasses_found"] = [glasses]
+        per["mouth_photo"] = photo_mouth(folder / source, dataset.fit_folder(name))
         persons[name] = {"source": source, "references": len(identity.others), **per}
         _sheet(sheets / f"{name}.png", read_image(folder / source), tiles)
         print(_line(name, per), flush=True)
     return persons
+
+
+def photo_mouth(photo: Path, fit: Path) -> list[float]:
+    """:func:`mouth_audit`'s ``mouth`` on the input photo with its fitted landmarks (a real
+    mouth's figure), [] where the photo's mouth is closed."""
+    from faceset.image.io import read_image
+
+    marks = np.asarray(json.loads((fit / "landmarks.json").read_text())["landmarks"], float)
+    rgb = read_image(photo)
+    found = mouth_audit(_lab(rgb.astype(np.float32) / 255.0), marks, np.ones(rgb.shape[:2], bool))
+    return [] if found is None else [found["mouth"]]
 
 
 def _sheet(path: Path, photo: np.ndarray, tiles: list[np.ndarray]) -> None:
@@ -571,13 +640,14 @@ def _line(name: str, per: dict) -> str:
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
         f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
-        f"  edge dE {m['edge']:.1f}"
+        f"  edge dE {m['edge']:.1f}  mouth {m['mouth']:.3f} (blue {m['mouth_blue']:.3f},"
+        f" dark {m['mouth_dark']:.3f}; photo {m['mouth_photo']:.3f})"
     )
 
 
 def summary(persons: dict) -> dict:
     """Over all images, and mean +- standard deviation of the per-person means."""
-    keys = (*VIEW_FIGURES, "ears")
+    keys = (*VIEW_FIGURES, "ears", "mouth_photo")
     out = {}
     for k in keys:
         pooled = [v for p in persons.values() for v in p[k]]
@@ -602,13 +672,19 @@ def main() -> None:
     parser.add_argument("--views", type=int, default=12)
     parser.add_argument("--persons", help="comma-separated person folders (default: all)")
     parser.add_argument("--measure-only", action="store_true", help="measure OUT/dataset as it is")
+    parser.add_argument(
+        "--expressions",
+        help="comma-separated expressions of the spec (default: its default, neutral), e.g."
+        " open_mouth,photo for the mouth figure",
+    )
     args = parser.parse_args()
     data = shared_dir() / "data" / "photos-dev"
     folders = person_folders(data, args.persons.split(",") if args.persons else None)
     args.out.mkdir(parents=True, exist_ok=True)
     args.fits.mkdir(parents=True, exist_ok=True)
     if not args.measure_only:
-        make(args.out, args.fits, folders, args.views)
+        expressions = args.expressions.split(",") if args.expressions else None
+        make(args.out, args.fits, folders, args.views, expressions)
     refs = references(args.fits.parent / "references.npz", folders)
     persons = measure(args.out, folders, refs)
     figures = summary(persons)
