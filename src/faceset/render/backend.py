@@ -107,7 +107,9 @@ class Renderer(ABC):
     camera (right for closed, outward-oriented meshes; it also hides the inside of open ones).
     ``occluders``: the triangles after the first ``occluders`` are inner parts, drawn only
     where the outer surface leaves them visible (occlusion culling, ``render/occlusion.py``;
-    the same images, faster); None draws every triangle.
+    the same images, faster); None draws every triangle. ``cavity`` (T, 3): the cavity depth
+    of each triangle's corners, in [0, 1], for the mouth's interior lit through its opening
+    (``render/cavity.py``); None: every point lit by its own normal.
     """
 
     def __init__(
@@ -116,6 +118,7 @@ class Renderer(ABC):
         corner_uv: np.ndarray | None = None,
         cull_back: bool = True,
         occluders: int | None = None,
+        cavity: np.ndarray | None = None,
     ):
         self.triangles = np.ascontiguousarray(triangles, dtype=np.int32)
         self.occluders = len(self.triangles) if occluders is None else int(occluders)
@@ -126,6 +129,12 @@ class Renderer(ABC):
             if self.corner_uv.shape != (len(self.triangles), 3, 2):
                 raise ValueError("corner_uv must have shape (triangles, 3, 2)")
         self.cull_back = cull_back
+        if cavity is None:
+            self.cavity = np.zeros((0, 3), dtype=np.float32)
+        else:
+            self.cavity = np.ascontiguousarray(cavity, dtype=np.float32)
+            if self.cavity.shape != (len(self.triangles), 3):
+                raise ValueError("cavity must have shape (triangles, 3)")
 
     def albedo(self, n_vertices: int, colours, texture) -> Albedo:
         """The albedo source of a render: ``texture`` (RGB or RGBA) if given (uint8 kept as it
@@ -255,6 +264,7 @@ def make_renderer(
     *,
     cull_back: bool = True,
     occluders: int | None = None,
+    cavity: np.ndarray | None = None,
     backend: str = DEFAULT_BACKEND,
 ) -> Renderer:
     """A renderer of one mesh topology by the backend named ``backend`` (:func:`backends`);
@@ -265,4 +275,4 @@ def make_renderer(
         )
     module, name = BACKENDS[backend].split(":")
     cls = getattr(importlib.import_module(module), name)
-    return cls(triangles, corner_uv, cull_back=cull_back, occluders=occluders)
+    return cls(triangles, corner_uv, cull_back=cull_back, occluders=occluders, cavity=cavity)

@@ -24,6 +24,7 @@ from ..geometry.projection import PROJECTION_CODES, pose_matrix, project_into, v
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
 from .backend import Albedo, Drawing, Renderer, batch_camera, edge_factor
+from .cavity import CAVITY_LIGHT
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
 from .shadow import lit_fraction, shadow_map_into
@@ -37,6 +38,7 @@ def _shade_into(
     triangles,
     occluders,
     corner_uv,
+    cavity,
     texture,
     colours,
     use_texture,
@@ -60,7 +62,9 @@ def _shade_into(
     interpolated normal (Phong shading), albedo (per-vertex colour or a bilinear UV texture
     lookup) and, for the perspective camera, view direction, lit by eq 3.7
     (``shading.shading_terms_into``); ``shadow_size`` > 0: the lights cast shadows, from depth
-    maps of that many texels a side. The one shading loop of both kernels."""
+    maps of that many texels a side; ``cavity`` (T, 3), the cavity depth of each triangle's
+    corners (none: shape (0, 3)), lights the mouth's interior through its opening
+    (render/cavity.py). The one shading loop of both kernels."""
     image[:] = 0.0
     coverage[:] = 0.0
     height, width = tri_buf.shape
@@ -74,6 +78,10 @@ def _shade_into(
     light_xy = np.empty((n_lights, world.shape[0], 2), dtype=np.float32)
     light_depth = np.empty((n_lights, world.shape[0]), dtype=np.float32)
     texels = np.empty(n_lights, dtype=np.float64)
+    has_cavity = cavity.shape[0] > 0
+    unshadowed = np.ones(directions.shape[0], dtype=np.float32)
+    opening = np.empty(3, dtype=np.float32)  # the light through the mouth's opening
+    opening_specular = np.empty(3, dtype=np.float32)
     if n_lights:
         map_triangles = np.empty((side, side), dtype=np.int32)
         map_bary = np.empty((side, side, 3), dtype=np.float32)
@@ -160,6 +168,31 @@ def _shade_into(
                 diffuse,
                 specular,
             )
+            if has_cavity:
+                w = b0 * cavity[t, 0] + b1 * cavity[t, 1] + b2 * cavity[t, 2]
+                if w > 0.0:
+                    # inside the mouth: lit through its opening, seen along V (cavity.py)
+                    shading_terms_into(
+                        vx,
+                        vy,
+                        vz,
+                        vx,
+                        vy,
+                        vz,
+                        ambient,
+                        directions,
+                        intensities,
+                        ks,
+                        shininess,
+                        sh,
+                        use_sh,
+                        unshadowed,
+                        opening,
+                        opening_specular,
+                    )
+                    for k in range(3):
+                        diffuse[k] = (1.0 - w) * diffuse[k] + w * CAVITY_LIGHT * opening[k]
+                        specular[k] *= 1.0 - w
             coverage[row, col] = opacity
             for k in range(3):
                 shaded = min(max(albedo[k] * diffuse[k] + specular[k], 0.0), 1.0)
@@ -175,6 +208,7 @@ def _render_into(
     triangles,
     occluders,
     corner_uv,
+    cavity,
     texture,
     colours,
     use_texture,
@@ -207,6 +241,7 @@ def _render_into(
         triangles,
         occluders,
         corner_uv,
+        cavity,
         texture,
         colours,
         use_texture,
@@ -237,6 +272,7 @@ def _render_edges_into(
     triangles,
     occluders,
     corner_uv,
+    cavity,
     texture,
     colours,
     use_texture,
@@ -315,6 +351,7 @@ def _render_edges_into(
         triangles,
         occluders,
         corner_uv,
+        cavity,
         texture,
         colours,
         use_texture,
@@ -339,6 +376,7 @@ def _render_edges_into(
         triangles,
         occluders,
         corner_uv,
+        cavity,
         texture,
         colours,
         use_texture,
@@ -404,6 +442,7 @@ def _render_batch_into(
     triangles,
     occluders,
     corner_uv,
+    cavity,
     texture,
     colours,
     use_texture,
@@ -465,6 +504,7 @@ def _render_batch_into(
                 triangles,
                 occluders,
                 corner_uv,
+                cavity,
                 texture,
                 colours[b],
                 use_texture,
@@ -494,6 +534,7 @@ def _render_batch_into(
                 triangles,
                 occluders,
                 corner_uv,
+                cavity,
                 texture,
                 colours[b],
                 use_texture,
@@ -551,6 +592,7 @@ class MeshRenderer(Renderer):
             self.triangles,
             self.occluders,
             self.corner_uv,
+            self.cavity,
             texture_arr,
             colour_arr,
             use_texture,
@@ -643,6 +685,7 @@ class MeshRenderer(Renderer):
             self.triangles,
             self.occluders,
             self.corner_uv,
+            self.cavity,
             texture_arr,
             colour_arr,
             use_texture,
