@@ -23,6 +23,7 @@ from ..geometry.rotation import rotation_matrix
 from ..image.io import encode_image, to_uint8
 from ..render import Renderer, downsample, make_renderer, over
 from ..render.backend import pixel_normals as surface_normals
+from ..render.cavity import cavity_depth
 from ..render.composite import drawn_over_room, floored_opacity
 from ..render.lod import LevelOfDetail, cluster
 from ..render.occlusion import occlusion_order
@@ -193,6 +194,20 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
         source=lod.source[order],
     )
     return lod, occluders
+
+
+def mouth_cavity(asset: FaceAsset, lod: LevelOfDetail) -> np.ndarray | None:
+    """(T, 3) cavity depth of the coarse mesh's triangle corners (render/cavity.py: the
+    mouth's interior lit through its opening), from the asset's neutral head; None without
+    inner parts."""
+    if asset.inner is None:
+        return None
+    local = np.full(len(asset.neutral), -1, np.int64)
+    local[asset.keep] = np.arange(len(asset.keep))
+    depth = cavity_depth(
+        asset.neutral[asset.keep], asset.triangles, asset.inner, local[asset.contour.fixed]
+    )
+    return depth[lod.representatives][lod.triangles]
 
 
 @functools.lru_cache(maxsize=8)
@@ -498,7 +513,9 @@ def render_chunk(
     camera = asset.camera(size, settings.projection, settings.distance)
     fine = camera.scaled(ss) if ss > 1 else camera
     lod, occluders = coarse_mesh(asset, fine)
-    renderer = make_renderer(lod.triangles, lod.corner_uv, occluders=occluders)
+    renderer = make_renderer(
+        lod.triangles, lod.corner_uv, occluders=occluders, cavity=mouth_cavity(asset, lod)
+    )
     rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
     plate = None  # the photo's frame behind the head: removed from it, or as photographed
     if settings.background == "photo":

@@ -16,6 +16,8 @@ to a model): a new model is a loader plus such a file.
     overlay_parts       region-name prefixes of overlay shells, left out of renders
     inner_parts         region-name prefixes of the parts seen only through the skin's
                         openings (render/occlusion.py)
+    mouth_parts         the mouth's interior: "teeth", "gums" (gums and tongue) and "socket"
+                        -> region-name prefix (texture/mouth.py; optional, default none)
     landmark_vertices   surface markup -> the model vertex of each of its 68 points (markups
                         whose points never slide: image/registry.py)
 
@@ -60,6 +62,7 @@ class ModelData:
     overlay_parts: tuple[str, ...]
     inner_parts: tuple[str, ...]
     markups: dict[str, np.ndarray]
+    mouth_parts: dict[str, str]
 
     @classmethod
     def parse(cls, data: dict, where: str) -> ModelData:
@@ -75,6 +78,7 @@ class ModelData:
                 overlay_parts=tuple(data["overlay_parts"]),
                 inner_parts=tuple(data["inner_parts"]),
                 markups={k: np.asarray(v, np.int64) for k, v in data["landmark_vertices"].items()},
+                mouth_parts={str(k): str(v) for k, v in data.get("mouth_parts", {}).items()},
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFormatError(f"{where}: not a model data file ({exc!r})") from None

@@ -17,11 +17,12 @@ is lit by
     D_c = (1 - w) D_c(N, shadowed) + w CAVITY_LIGHT D_c(V, unshadowed)
 
 with D_c(X) the ambient + diffuse factor of eq 3.7 at the unit direction X, and its specular
-term scaled by (1 - w). The depth w grows from 0 at the inner lips (the front teeth are lit
-as any surface) to 1 at ``CAVITY_DEPTH`` behind them: w = clip((z_lips - z) / CAVITY_DEPTH,
-0, 1) on the neutral head, z_lips the mean depth of the inner-lip landmarks (60-67), for the
-vertices of the inner parts below the nose's base (the mouth's: teeth, gums, tongue and
-socket; the eyes' inner parts lie above it). ``CAVITY_LIGHT`` is the share of the opening's
+term scaled by (1 - w). The depth w grows from 0 at ``CAVITY_FRONT`` behind the inner
+lips (the front teeth and the lips' inner side are lit as any surface) to 1 ``CAVITY_DEPTH``
+further back: w = clip((z_lips - z - CAVITY_FRONT) / CAVITY_DEPTH, 0, 1) on the neutral head,
+z_lips the mean depth of the inner-lip landmarks (60-67), for the vertices of the inner
+parts below the nose's base (the mouth's: teeth, gums, tongue and socket; the eyes' inner
+parts lie above it). ``CAVITY_LIGHT`` is the share of the opening's
 light a point deep inside receives; the texture de-lights the photo's own mouth by the same
 factor (texture/mouth.py), so that a view at the photo's light gives the photo back.
 """
@@ -33,7 +34,8 @@ import numpy as np
 from ..scene import Lighting
 from .shading import shading_terms
 
-CAVITY_DEPTH = 2.0  # cm behind the inner lips at which a point of the mouth is fully inside
+CAVITY_FRONT = 0.8  # cm behind the inner lips: the front teeth, lit as any surface
+CAVITY_DEPTH = 2.0  # cm further back, a point of the mouth is fully inside
 CAVITY_LIGHT = 0.5  # of the light through the opening that reaches a point deep inside
 NOSE_BASE = 33  # landmark: the mouth's inner parts lie below it, the eyes' above
 INNER_LIPS = slice(60, 68)  # landmarks of the inner lips
@@ -43,16 +45,16 @@ def cavity_depth(
     vertices: np.ndarray, triangles: np.ndarray, inner: np.ndarray, landmarks: np.ndarray
 ) -> np.ndarray:
     """(N,) float32 cavity depth w of each vertex (module docstring): 0 off the mouth's inner
-    parts, else clip((z_lips - z) / CAVITY_DEPTH, 0, 1); ``vertices`` (N, 3) the neutral head,
-    ``inner`` (T,) bool the inner parts' ``triangles`` (T, 3), ``landmarks`` (68,) the
-    landmarks' vertices."""
+    parts, else clip((z_lips - z - CAVITY_FRONT) / CAVITY_DEPTH, 0, 1); ``vertices`` (N, 3)
+    the neutral head, ``inner`` (T,) bool the inner parts' ``triangles`` (T, 3),
+    ``landmarks`` (68,) the landmarks' vertices."""
     vertices = np.asarray(vertices, np.float64)
     marks = vertices[np.asarray(landmarks)]
     in_mouth = np.zeros(len(vertices), bool)
     in_mouth[np.unique(np.asarray(triangles)[np.asarray(inner, bool)])] = True
     in_mouth &= vertices[:, 1] < marks[NOSE_BASE, 1]
     z_lips = marks[INNER_LIPS, 2].mean()
-    depth = np.clip((z_lips - vertices[:, 2]) / CAVITY_DEPTH, 0.0, 1.0)
+    depth = np.clip((z_lips - vertices[:, 2] - CAVITY_FRONT) / CAVITY_DEPTH, 0.0, 1.0)
     return np.where(in_mouth, depth, 0.0).astype(np.float32)
 
 

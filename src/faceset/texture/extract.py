@@ -9,7 +9,8 @@ skin (hair.py); clothing seen on the neck counts as unseen (clothing.py). ``mls`
 dissertation's chapter 6 mapping, a Moving Least Squares warp from the landmarks' texture
 positions to the photo's landmarks (mls.py), sampled by backward mapping. Either way the parts
 that are not skin (eyeballs, teeth, mouth) take the photo where it saw them and keep the
-model's painted colours where it did not.
+model's painted colours where it did not; the mouth's interior where it did not is coloured
+from the person's lips (mouth.py).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import beyond_outline, hair_beyond, hair_texels, scalp_and_cheeks
 from .mls import mls_warp
+from .mouth import mouth_interior, mouth_labels, texel_cavity
 from .opacity import face_texels, lit_opacity, neck_fade, texture_opacity
 from .person import FALLBACK, NETWORK, person_probability
 from .projection import sample_photo
@@ -84,6 +86,8 @@ class PreparedAtlas:
     fade: np.ndarray  # the neck's fade toward its border (opacity.py)
     under_jaw: np.ndarray  # the jaw's lower edge, its underside and the throat (clothing.py)
     ears: np.ndarray  # the ears (ears.py)
+    mouth: np.ndarray  # the mouth's parts and the lips, labelled (mouth.py)
+    cavity: np.ndarray  # the mouth's cavity depth (render/cavity.py)
 
 
 # the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
@@ -95,6 +99,8 @@ ATLAS_MODULES = (
     "faceset.texture.clothing",
     "faceset.texture.ears",
     "faceset.texture.opacity",
+    "faceset.texture.mouth",
+    "faceset.render.cavity",
     "faceset.render.lod",
     "faceset.render.raster",
 )
@@ -133,6 +139,8 @@ PREPARED_MASKS = (
     "fade",
     "under_jaw",
     "ears",
+    "mouth",
+    "cavity",
 )
 
 
@@ -161,6 +169,8 @@ def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
         "fade": neck_fade(texels, surfaces, points),
         "under_jaw": under_jaw_texels(texels, surfaces, points) & ~part,
         "ears": ear_texels(texels, surfaces, points) & ~scalp & ~part,
+        "mouth": mouth_labels(surfaces, texels, points),
+        "cavity": texel_cavity(surfaces, texels),
     }
 
 
@@ -328,6 +338,10 @@ def extract_texture(
         maps[unseen_part] = push_pull(maps, part_known)[unseen_part]
     else:
         maps[unseen_part] = np.tile(atlas.painted[unseen_part], 2)
+    # the mouth's interior: its own seen colours, else the person's (mouth.py)
+    maps = mouth_interior(
+        maps, known, atlas.mouth, atlas.cavity, sample.normal, lighting, MIN_SHADING * light_scale
+    )
     if sample.excluded is not None and sample.excluded.any():
         # the glasses frame: painted in from the texels around it, so that a brow crossed by
         # the frame's top bar carries on across it (fill.inpaint)
