@@ -428,7 +428,7 @@ def halo_change(view: np.ndarray, frame: np.ndarray, near: np.ndarray, far: np.n
 
 
 MOUTH_MIN_PIXELS = 20  # rendered pixels inside the inner lips: fewer, too few to judge
-MOUTH_OPEN = 0.02  # of the squared inter-ocular distance: a smaller inner-lip area is closed
+MOUTH_OPEN = 0.04  # of the squared inter-ocular distance: a smaller inner-lip area is closed
 MOUTH_HUE = (-30.0, 100.0)  # degrees of CIE Lab hue, red (about 20-40) to ivory (about 90)
 MOUTH_CHROMA = 6.0  # Lab chroma below which a colour has no hue to be off
 MOUTH_BLUE = 0.0  # Lab b*: below it a colour is cooler than neutral grey (blue-grey)
