@@ -7,18 +7,23 @@ parts are (from the texels the photo saw of any of them: mostly the eyes' whites
 the teeth came out blue-grey and the socket grey, and an open-mouth view was a dark blob with
 fragments of teeth. So, for each of the three parts of the model data's ``mouth_parts``:
 
-1. **The photo's own** where it shows the part: a part with at least ``MIN_SEEN`` trusted
-   seen texels (at 512 px a tile) fills its unseen texels from those alone (push-pull,
-   fill.py), so a smile's teeth continue as the person's teeth. Seen teeth are trusted
-   where their albedo is lighter than the lips' (a closed mouth fitted slightly open puts
-   lip texels on the teeth); the gums', tongue's and socket's seen texels are trusted as
-   seen.
-2. **Derived** where it does not (albedo, per channel; ``lips`` the median albedo of the
-   seen lips, the outer-lip landmarks' region of the face):
-   - teeth: a warm off-white, ``TEETH`` scaled so that its lightness is ``TEETH_OVER_LIPS``
-     times the lips' (the photo's exposure, as de-lit; at most ``TEETH_MAX``);
+1. **The photo's own** where it shows the part: every seen texel keeps its sample, and
+   teeth with at least ``MIN_SEEN`` trusted seen texels (at 512 px a tile) fill their
+   unseen texels from those alone (push-pull within the teeth's bounding box, fill.py), so a
+   smile's teeth continue as the person's teeth. Seen teeth are trusted where their albedo
+   is lighter than the lips' (a closed mouth fitted slightly open puts lip texels on the
+   teeth).
+2. **Derived** where the photo does not show it (albedo, per channel; ``lips`` the median
+   albedo of the seen lips, the outer-lip landmarks' region of the face):
+   - teeth (fewer trusted seen texels than ``MIN_SEEN``): a warm off-white, ``TEETH`` scaled
+     so that its lightness is ``TEETH_OVER_LIPS`` times the lips' (the photo's exposure, as
+     de-lit; at most ``TEETH_MAX``);
    - gums and tongue: the lips darkened, ``GUMS`` x lips;
    - socket: the lips darkened to a red-brown, ``SOCKET`` x lips.
+   The gums' and the socket's unseen texels are never continued from their seen ones: what a
+   photo shows of them is the lips' inner edge (a closed mouth) or the front of a shadowed
+   interior (an open one), and continued, a closed mouth's lip line coloured the whole
+   socket the lips' pink.
    The texture (the photo's lighting) of a derived texel is its albedo lit as the lips were.
 3. **De-lit as drawn**: a seen texel inside the cavity (render/cavity.py: depth w > 0) is
    divided by the cavity's shading (its own normal's and the light through the opening's,
@@ -41,12 +46,12 @@ from .fill import push_pull
 
 PARTS = ("teeth", "gums", "socket")  # the label of part k is k + 1; the lips are LIPS
 LIPS = len(PARTS) + 1
-MIN_SEEN = 200  # trusted seen texels of a part (at 512 px a tile) to continue its own colours
+MIN_SEEN = 200  # trusted seen teeth texels (at 512 px a tile) to continue the photo's teeth
 TEETH = (0.93, 0.88, 0.78)  # warm off-white (its chroma; the lightness follows the lips)
 TEETH_OVER_LIPS = 1.5  # the teeth's lightness over the lips' (Rec. 601 luma of the albedo)
 TEETH_MAX = 0.92  # the teeth's luma at most this
-GUMS = 0.8  # gums and tongue: the lips' albedo times this
-SOCKET = 0.45  # the socket: the lips' albedo times this
+GUMS = (0.8, 0.8, 0.8)  # gums and tongue: the lips' albedo times this
+SOCKET = (0.5, 0.4, 0.35)  # the socket: the lips' albedo times this (darker, browner)
 MIN_LIP_TEXELS = 20  # seen lip texels needed to take the lips' colour (else the painted one)
 LIP_FRONT = 1.0  # cm: lip texels lie at most this far behind the mouth's corners
 LUMA = np.array([0.299, 0.587, 0.114], np.float32)
@@ -157,8 +162,8 @@ def mouth_interior(
         "teeth": np.asarray(TEETH, np.float32)
         * min(TEETH_MAX, TEETH_OVER_LIPS * float(LUMA @ lips))
         / float(LUMA @ np.asarray(TEETH, np.float32)),
-        "gums": GUMS * lips,
-        "socket": SOCKET * lips,
+        "gums": np.asarray(GUMS, np.float32) * lips,
+        "socket": np.asarray(SOCKET, np.float32) * lips,
     }
     for k, role in enumerate(PARTS):
         part = labels == k + 1
@@ -168,7 +173,7 @@ def mouth_interior(
         unseen = part & ~trusted
         if not unseen.any():
             continue
-        if trusted.sum() >= min_seen:
+        if role == "teeth" and trusted.sum() >= min_seen:
             maps[unseen] = _filled_within(maps, trusted, part)[unseen[_box(part)]]
         else:
             albedo = np.clip(derived[role], 0.0, 1.0).astype(np.float32)
