@@ -136,8 +136,9 @@ def _photo(ict, atlas, texture, vertices, lighting):
 
 
 def _corner_cavity(ict, atlas):
-    s = atlas.surfaces
-    return cavity_depth(s.mean, s.triangles, s.inner_triangles(), s.landmarks)[s.triangles]
+    from faceset.texture.mouth import model_cavity
+
+    return model_cavity(atlas.surfaces)[atlas.surfaces.triangles]
 
 
 def _view(ict, atlas, albedo, vertices, lighting):

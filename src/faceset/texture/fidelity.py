@@ -18,6 +18,7 @@ from ..model.morphable import MorphableModel
 from ..render import make_renderer
 from ..scene import Scene
 from .extract import FaceTexture
+from .mouth import model_cavity
 
 RENDER_MARGIN = 2  # px around the projected vertices: the re-rendered window holds every edge
 BAND_PIXELS = 1 << 19  # photo pixels of one band of the re-render (four samples each)
@@ -36,7 +37,9 @@ def rerender(
     pixels as one render of the window)."""
     surfaces = model.surfaces()
     window = _head_window(model, vertices, scene, photo.shape[:2], 0.0)
-    renderer = make_renderer(surfaces.triangles, maps.texels.corner_uv)
+    # the mouth's interior lit through its opening, as the views light it (render/cavity.py)
+    cavity = model_cavity(surfaces)[surfaces.triangles]
+    renderer = make_renderer(surfaces.triangles, maps.texels.corner_uv, cavity=cavity)
     posed = vertices[model.surface_indices()]
     image = np.empty((window.y1 - window.y0, window.x1 - window.x0, 3), np.float32)
     rows = max(1, BAND_PIXELS // (window.x1 - window.x0))

@@ -118,12 +118,18 @@ def _filled_within(maps: np.ndarray, known: np.ndarray, region: np.ndarray) -> n
     return np.concatenate([push_pull(m, known[box]) for m in channels], axis=2)
 
 
+def model_cavity(model: MorphableModel) -> np.ndarray:
+    """(N,) float32 cavity depth of each vertex of ``model`` (render/cavity.py) on its mean
+    head; 0 everywhere without landmarks."""
+    if model.landmarks is None:
+        return np.zeros(model.n_vertices, np.float32)
+    return cavity_depth(model.mean, model.triangles, model.inner_triangles(), model.landmarks)
+
+
 def texel_cavity(model: MorphableModel, texels: TexelMap) -> np.ndarray:
     """(H, W) float32 cavity depth of each texel (render/cavity.py) on the mean head."""
     out = np.zeros(texels.shape, np.float32)
-    if model.landmarks is None:
-        return out
-    depth = cavity_depth(model.mean, model.triangles, model.inner_triangles(), model.landmarks)
+    depth = model_cavity(model)
     rows, cols = np.nonzero(texels.covered)
     corners = model.triangles[texels.triangle[rows, cols]]
     out[rows, cols] = np.einsum("mk,mk->m", texels.barycentric[rows, cols], depth[corners])
