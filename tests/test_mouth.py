@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from faceset.render import backends, light_vector, make_renderer
-from faceset.render.cavity import CAVITY_LIGHT, cavity_depth, cavity_shading
+from faceset.render.cavity import cavity_depth, cavity_shading
 from faceset.scene import Camera, DirectionalLight, Lighting, Scene
 
 from .meshes import grid_plane
@@ -23,8 +23,8 @@ SIDE_LAMP = Lighting(
 @EVERY_BACKEND
 def test_a_cavity_is_lit_through_its_opening_not_by_its_normal(backend):
     """A plane turned away from a lamp at 60 degrees gets the ambient light alone; as a
-    cavity (depth 1) it gets CAVITY_LIGHT of the light through an opening facing the camera,
-    (0.1 + 0.9 cos 60) / 2, whatever its normal; at depth 0 it is drawn as before, and half
+    cavity (depth 1) it gets the light through an opening facing the camera, unshadowed,
+    0.1 + 0.9 cos 60, whatever its normal; at depth 0 it is drawn as before, and half
     way it is the blend of the two."""
     size = 32
     camera = Camera(width=size, height=size, focal=100.0, distance=100.0, projection="orthographic")
@@ -38,7 +38,7 @@ def test_a_cavity_is_lit_through_its_opening_not_by_its_normal(backend):
     scene = Scene(camera=camera, lighting=SIDE_LAMP)
     albedo = np.full((len(vertices), 3), 0.8, np.float32)
     opening = 0.1 + 0.9 * np.cos(np.radians(60.0))
-    for depth, expected in ((0.0, 0.1), (1.0, CAVITY_LIGHT * opening)):
+    for depth, expected in ((0.0, 0.1), (1.0, opening)):
         cavity = np.full((len(triangles), 3), depth, np.float32)
         renderer = make_renderer(triangles, cavity=cavity, backend=backend)
         out = renderer.render(vertices, scene, colours=albedo)
@@ -49,11 +49,11 @@ def test_a_cavity_is_lit_through_its_opening_not_by_its_normal(backend):
         assert np.abs(images[0] - out.image).max() < 1e-6
     half = make_renderer(triangles, cavity=np.full((len(triangles), 3), 0.5, np.float32))
     out = half.render(vertices, scene, colours=albedo)
-    blend = 0.8 * (0.5 * 0.1 + 0.5 * CAVITY_LIGHT * opening)
+    blend = 0.8 * (0.5 * 0.1 + 0.5 * opening)
     assert np.abs(out.image[out.raster.mask] - blend).max() < 1e-4
     # the texture's de-lighting divides by the same factor
     d, s = cavity_shading(normal[None], np.array([0.5]), SIDE_LAMP.replace(shadows=False))
-    assert d[0] == pytest.approx(np.full(3, 0.5 * 0.1 + 0.5 * CAVITY_LIGHT * opening), abs=1e-5)
+    assert d[0] == pytest.approx(np.full(3, 0.5 * 0.1 + 0.5 * opening), abs=1e-5)
     assert np.all(s == 0)
 
 
@@ -196,10 +196,11 @@ def test_a_closed_mouth_photo_opens_to_warm_teeth_and_a_dark_red_socket(ict, ict
 
 def test_a_photo_showing_teeth_keeps_its_own_teeth(ict, ict_mouth):
     """An open-mouth photo with yellowish teeth: the teeth the photo saw keep their colour and
-    the unseen ones continue it, as light as the seen ones (not darkened by the empty tiles
-    of the atlas), instead of the off-white derived for a closed mouth."""
+    the unseen ones continue it, as light as the seen ones but for their occlusion (not
+    darkened by the empty tiles of the atlas), instead of the off-white derived for a closed
+    mouth."""
     from faceset.texture.extract import extract_texture
-    from faceset.texture.mouth import TEETH
+    from faceset.texture.mouth import OCCLUDED, TEETH
 
     atlas, texture, opened = ict_mouth
     own = np.float32((0.80, 0.68, 0.42))
@@ -213,9 +214,11 @@ def test_a_photo_showing_teeth_keeps_its_own_teeth(ict, ict_mouth):
     seen = teeth & (maps.visibility > 0)
     assert seen.sum() > 200 and (teeth & (maps.visibility == 0)).sum() > 200
     rendered_own = own * _luma(np.median(maps.albedo[seen], axis=0)) / _luma(own)
-    assert np.abs(np.median(maps.albedo[teeth], axis=0) - rendered_own).max() < 0.06
-    ratio = np.median(maps.albedo[teeth & (maps.visibility == 0)], axis=0)
-    assert ratio[2] / ratio[0] < 0.65 < TEETH[2] / TEETH[0]
+    unseen = teeth & (maps.visibility == 0)
+    occlusion = 1 - OCCLUDED * atlas.cavity[unseen]
+    continued = np.median(maps.albedo[unseen] / occlusion[:, None], axis=0)
+    assert np.abs(continued - rendered_own).max() < 0.06
+    assert continued[2] / continued[0] < 0.65 < TEETH[2] / TEETH[0]
 
 
 def test_the_photo_s_own_mouth_comes_back_at_its_own_light(ict, ict_mouth):

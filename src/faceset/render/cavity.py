@@ -14,7 +14,7 @@ Every visible point of the interior is seen through the opening, so the opening'
 is the view direction V (to within the head's yaw), and a point at cavity depth w in [0, 1]
 is lit by
 
-    D_c = (1 - w) D_c(N, shadowed) + w CAVITY_LIGHT D_c(V, unshadowed)
+    D_c = (1 - w) D_c(N, shadowed) + w D_c(V, unshadowed)
 
 with D_c(X) the ambient + diffuse factor of eq 3.7 at the unit direction X, and its specular
 term scaled by (1 - w). The depth w grows from 0 at ``CAVITY_FRONT`` behind the inner
@@ -22,9 +22,16 @@ lips (the front teeth and the lips' inner side are lit as any surface) to 1 ``CA
 further back: w = clip((z_lips - z - CAVITY_FRONT) / CAVITY_DEPTH, 0, 1) on the neutral head,
 z_lips the mean depth of the inner-lip landmarks (60-67), for the vertices of the inner
 parts below the nose's base (the mouth's: teeth, gums, tongue and socket; the eyes' inner
-parts lie above it). ``CAVITY_LIGHT`` is the share of the opening's
-light a point deep inside receives; the texture de-lights the photo's own mouth by the same
-factor (texture/mouth.py), so that a view at the photo's light gives the photo back.
+parts lie above it). The texture de-lights the photo's own mouth by the same light
+(texture/mouth.py), so that a view at the photo's light gives the photo back.
+
+How little of the outside a point inside sees (its occlusion) is in the albedo, not in this
+light: the photo's own interior carries it as photographed, and the interior the photo did
+not show is coloured darker (texture/mouth.py). A visibility factor V < 1 in the light would
+have to be divided out of the photo's interior again, and where the photo shows the
+interior well lit (the teeth behind the canines of a broad smile) the quotient exceeds 1 and
+clips, each channel on its own: the round trip of a smile's mouth came out darker than the
+photo and its teeth blue-grey (docs/realism.md).
 """
 
 from __future__ import annotations
@@ -36,7 +43,6 @@ from .shading import shading_terms
 
 CAVITY_FRONT = 0.8  # cm behind the inner lips: the front teeth, lit as any surface
 CAVITY_DEPTH = 2.0  # cm further back, a point of the mouth is fully inside
-CAVITY_LIGHT = 0.5  # of the light through the opening that reaches a point deep inside
 NOSE_BASE = 33  # landmark: the mouth's inner parts lie below it, the eyes' above
 INNER_LIPS = slice(60, 68)  # landmarks of the inner lips
 
@@ -70,4 +76,4 @@ def cavity_shading(
     diffuse, specular = shading_terms(normals, lighting, views)
     opening, _ = shading_terms(views, lighting, views)
     w = np.asarray(depth, np.float32).reshape(-1, 1)
-    return (1 - w) * diffuse + w * CAVITY_LIGHT * opening, (1 - w) * specular
+    return (1 - w) * diffuse + w * opening, (1 - w) * specular

@@ -24,7 +24,6 @@ from ..geometry.projection import PROJECTION_CODES, pose_matrix, project_into, v
 from ..kernels import KERNEL_OPTIONS
 from ..scene import Camera, Scene
 from .backend import Albedo, Drawing, Renderer, batch_camera, edge_factor
-from .cavity import CAVITY_LIGHT
 from .raster import Raster, empty_buffers, rasterize_into
 from .shading import LightingArrays, shading_terms_into
 from .shadow import lit_fraction, shadow_map_into
@@ -191,7 +190,7 @@ def _shade_into(
                         opening_specular,
                     )
                     for k in range(3):
-                        diffuse[k] = (1.0 - w) * diffuse[k] + w * CAVITY_LIGHT * opening[k]
+                        diffuse[k] = (1.0 - w) * diffuse[k] + w * opening[k]
                         specular[k] *= 1.0 - w
             coverage[row, col] = opacity
             for k in range(3):

@@ -7,12 +7,13 @@ parts are (from the texels the photo saw of any of them: mostly the eyes' whites
 the teeth came out blue-grey and the socket grey, and an open-mouth view was a dark blob with
 fragments of teeth. So, for each of the three parts of the model data's ``mouth_parts``:
 
-1. **The photo's own** where it shows the part: every seen texel keeps its sample, and
-   teeth with at least ``MIN_SEEN`` trusted seen texels (at 512 px a tile) fill their
-   unseen texels from those alone (push-pull within the teeth's bounding box, fill.py), so a
-   smile's teeth continue as the person's teeth. Seen teeth are trusted where their albedo
-   is lighter than the lips' (a closed mouth fitted slightly open puts lip texels on the
-   teeth).
+1. **The photo's own** where it shows the part: every seen texel keeps its sample (what the
+   photo's own pose and expression draw of the mouth, the lips' gap of a closed mouth
+   included, stays the photo's), and teeth with at least ``MIN_SEEN`` trusted seen texels
+   (at 512 px a tile) fill their unseen texels from those alone (push-pull within the
+   teeth's bounding box, fill.py), so a smile's teeth continue as the person's teeth. Seen
+   teeth are trusted where their albedo is lighter than the lips' (a closed mouth fitted
+   slightly open puts lip texels on the teeth, and a smile's dark gaps between them).
 2. **Derived** where the photo does not show it (albedo, per channel; ``lips`` the median
    albedo of the seen lips, the outer-lip landmarks' region of the face):
    - teeth (fewer trusted seen texels than ``MIN_SEEN``): a warm off-white, ``TEETH`` scaled
@@ -25,6 +26,10 @@ fragments of teeth. So, for each of the three parts of the model data's ``mouth_
    interior (an open one), and continued, a closed mouth's lip line coloured the whole
    socket the lips' pink.
    The texture (the photo's lighting) of a derived texel is its albedo lit as the lips were.
+   Every unseen texel of the three parts, derived or continued, is darkened by its cavity
+   depth w (render/cavity.py), times 1 - ``OCCLUDED`` w: the views light the interior
+   through its opening without a visibility factor (the photo's seen interior carries its
+   own occlusion), so the occlusion of what the photo did not show is in its albedo.
 3. **De-lit as drawn**: a seen texel inside the cavity (render/cavity.py: depth w > 0) is
    divided by the cavity's shading (its own normal's and the light through the opening's,
    blended by w) instead of by its own normal's alone, so that a view at the photo's light
@@ -52,6 +57,7 @@ TEETH_OVER_LIPS = 1.5  # the teeth's lightness over the lips' (Rec. 601 luma of 
 TEETH_MAX = 0.92  # the teeth's luma at most this
 GUMS = (0.8, 0.8, 0.8)  # gums and tongue: the lips' albedo times this
 SOCKET = (0.5, 0.4, 0.35)  # the socket: the lips' albedo times this (darker, browner)
+OCCLUDED = 0.5  # an unseen texel deep in the mouth (w = 1) keeps 1 - this of its colour
 MIN_LIP_TEXELS = 20  # seen lip texels needed to take the lips' colour (else the painted one)
 LIP_FRONT = 1.0  # cm: lip texels lie at most this far behind the mouth's corners
 LUMA = np.array([0.299, 0.587, 0.114], np.float32)
@@ -176,7 +182,7 @@ def mouth_interior(
         trusted = known & part
         if role == "teeth":
             trusted &= maps[..., 3:] @ LUMA > float(LUMA @ lips)
-        unseen = part & ~trusted
+        unseen = part & ~known
         if not unseen.any():
             continue
         if role == "teeth" and trusted.sum() >= min_seen:
@@ -184,4 +190,5 @@ def mouth_interior(
         else:
             albedo = np.clip(derived[role], 0.0, 1.0).astype(np.float32)
             maps[unseen] = np.concatenate([albedo * lit_as_lips, albedo])
+        maps[unseen] *= (1.0 - OCCLUDED * cavity[unseen])[:, None]
     return maps
