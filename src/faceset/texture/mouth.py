@@ -26,6 +26,10 @@ fragments of teeth. So, for each of the three parts of the model data's ``mouth_
    interior (an open one), and continued, a closed mouth's lip line coloured the whole
    socket the lips' pink.
    The texture (the photo's lighting) of a derived texel is its albedo lit as the lips were.
+   Beside the part's seen texels a derived texel takes their colour by exp(-d / ``NEAR_SEEN``),
+   d its distance from them in texels: the model's closed lips leave a gap through which a
+   closed-mouth photo shows the dark line between the lips, and the texels just beyond what
+   it saw there, drawn at the photo's own pose, were a dotted white line of derived teeth.
    Every unseen texel of the three parts, derived or continued, is darkened by its cavity
    depth w (render/cavity.py), times 1 - ``OCCLUDED`` w: the views light the interior
    through its opening without a visibility factor (the photo's seen interior carries its
@@ -57,6 +61,8 @@ TEETH_OVER_LIPS = 1.5  # the teeth's lightness over the lips' (Rec. 601 luma of 
 TEETH_MAX = 0.92  # the teeth's luma at most this
 GUMS = (0.8, 0.8, 0.8)  # gums and tongue: the lips' albedo times this
 SOCKET = (0.5, 0.4, 0.35)  # the socket: the lips' albedo times this (darker, browner)
+NEAR_SEEN = 4.0  # texels (at 512 px a tile): a derived texel this near a seen one keeps 1/e
+# of the seen colour
 OCCLUDED = 0.5  # an unseen texel deep in the mouth (w = 1) keeps 1 - this of its colour
 MIN_LIP_TEXELS = 20  # seen lip texels needed to take the lips' colour (else the painted one)
 LIP_FRONT = 1.0  # cm: lip texels lie at most this far behind the mouth's corners
@@ -185,10 +191,21 @@ def mouth_interior(
         unseen = part & ~known
         if not unseen.any():
             continue
+        box = _box(part)
         if role == "teeth" and trusted.sum() >= min_seen:
-            maps[unseen] = _filled_within(maps, trusted, part)[unseen[_box(part)]]
+            maps[unseen] = _filled_within(maps, trusted, part)[unseen[box]]
         else:
             albedo = np.clip(derived[role], 0.0, 1.0).astype(np.float32)
-            maps[unseen] = np.concatenate([albedo * lit_as_lips, albedo])
+            colour = np.concatenate([albedo * lit_as_lips, albedo])
+            seen = known & part
+            if seen.any():
+                # beside what the photo saw, its colour (a closed mouth's lip gap, drawn at
+                # the photo's own pose, stays the photo's dark line, not a row of teeth)
+                gap = cv2.distanceTransform((~seen[box]).astype(np.uint8), cv2.DIST_L2, 3)
+                near = np.exp(-gap / (NEAR_SEEN * size / 512))[unseen[box]][:, None]
+                own = _filled_within(maps, seen, part)[unseen[box]]
+                maps[unseen] = near * own + (1.0 - near) * colour
+            else:
+                maps[unseen] = colour
         maps[unseen] *= (1.0 - OCCLUDED * cavity[unseen])[:, None]
     return maps
