@@ -64,7 +64,7 @@ SOCKET = (0.5, 0.4, 0.35)  # the socket: the lips' albedo times this (darker, br
 NEAR_SEEN = 4.0  # texels (at 512 px a tile): a derived texel this near a seen one keeps 1/e
 # of the seen colour
 OCCLUDED = 0.5  # an unseen texel deep in the mouth (w = 1) keeps 1 - this of its colour
-MIN_LIP_TEXELS = 20  # seen lip texels needed to take the lips' colour (else the painted one)
+MIN_LIP_TEXELS = 20  # seen lip texels needed to derive from the lips (else the inner parts' fill)
 LIP_FRONT = 1.0  # cm: lip texels lie at most this far behind the mouth's corners
 LUMA = np.array([0.299, 0.587, 0.114], np.float32)
 
