@@ -27,7 +27,7 @@ from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
-from .ears import ear_texels
+from .ears import ear_colour, ear_texels, ear_trust, ear_weight
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import beyond_outline, hair_beyond, hair_texels, scalp_and_cheeks
@@ -84,6 +84,7 @@ class PreparedAtlas:
     fade: np.ndarray  # the neck's fade toward its border (opacity.py)
     under_jaw: np.ndarray  # the jaw's lower edge, its underside and the throat (clothing.py)
     ears: np.ndarray  # the ears (ears.py)
+    ear_weight: np.ndarray  # the whole ear's weight, for its colour (ears.py)
 
 
 # the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
@@ -133,6 +134,7 @@ PREPARED_MASKS = (
     "fade",
     "under_jaw",
     "ears",
+    "ear_weight",
 )
 
 
@@ -161,6 +163,7 @@ def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
         "fade": neck_fade(texels, surfaces, points),
         "under_jaw": under_jaw_texels(texels, surfaces, points) & ~part,
         "ears": ear_texels(texels, surfaces, points) & ~scalp & ~part,
+        "ear_weight": np.where(texels.covered & ~scalp & ~part, ear_weight(surfaces, points), 0.0),
     }
 
 
@@ -336,6 +339,9 @@ def extract_texture(
         frame = cv2.dilate(sample.excluded.astype(np.uint8), np.ones((grow, grow), np.uint8))
         maps = inpaint(maps, frame.astype(bool) & covered & ~part, INPAINT_RADIUS * scale)
     texture, albedo = maps[..., :3], maps[..., 3:]
+    # the ears in the cheeks' colour where the photo did not see them squarely (ears.py)
+    trust = ear_trust(texels, sample.facing, (weight > 0) & ~unknown & ~part, atlas.mirror)
+    albedo = ear_colour(albedo, texels, atlas.ear_weight, trust, skin_known & atlas.cheeks)
     return FaceTexture(
         texture=np.clip(texture, 0, 1),
         albedo=np.clip(albedo, 0, 1),
