@@ -102,8 +102,9 @@ def test_an_ear_hidden_by_the_background_takes_the_cheeks_colour(eared):
 def test_an_ear_seen_squarely_keeps_the_photos_colour(eared, monkeypatch):
     """A head turned nearly to profile, so that the photo faces its near ear: where the photo
     is trusted fully on the ear (t = 1: seen squarely) the texels keep the photo's pink ear,
-    far from the cheeks' colour, and so does the far ear through their mirror. Only the texels off the front of the ear count (there the hair test of step 2 would take
-    the pink for hair: ears.on_ears)."""
+    far from the cheeks' colour, and so does the far ear through their mirror. Only the
+    texels off the front of the ear count (there the hair test of step 2 would take the pink
+    for hair: ears.on_ears)."""
     from faceset.texture.ears import ear_texels
 
     trusts = []
