@@ -37,9 +37,9 @@ cheeks, rimmed with the wall, and a turned view shows it as a pale, pink ear.
    with c_cheek the median of the seen cheeks' albedo (lightness and chroma: the smear's own
    detail is streaks, not the ear's folds), w the weight of step 3 and t how far the photo is
    trusted on the ear: the facing cosine of a texel the photo saw as skin (itself or through
-   the mirror), ramped from ``TRUST_FROM`` to ``TRUST_FULL`` and softened. An ear the photo saw squarely (a profile) keeps the photo's;
-   one seen edge-on, hidden by hair or not seen takes the cheeks' colour, and the shading of
-   the model's ear draws its folds.
+   the mirror), ramped from ``TRUST_FROM`` to ``TRUST_FULL`` and softened. An ear the photo
+   saw squarely (a profile) keeps the photo's; one seen edge-on, hidden by hair or not seen
+   takes the cheeks' colour, and the shading of the model's ear draws its folds.
 """
 
 from __future__ import annotations
