@@ -20,8 +20,8 @@ then over all images:
   frontal;
 - the **artefact audit**, one figure per artefact class where one can be defined:
   ``glasses`` (views of persons whose glasses were found: the share of the band from the brows
-  to the lower eyelids that is not skin), ``ears`` (the CIE Lab distance Delta E between the
-  ears' and the cheeks' albedo texels, weighted by how much the views draw of each),
+  to the lower eyelids that is not skin), ``ears`` and ``ears_lightness`` (:func:`ear_figures`:
+  the Delta E and the lightness difference between the whole ears' and the cheeks' albedo),
   ``collar`` (the share of the rendered head's pixels within half an inter-ocular distance
   under the jaw line that are off the skin's hue or lighter than it: a collar, not the jaw's
   shadow), ``ghost`` (MediaPipe's person mask on the view,
@@ -61,7 +61,7 @@ MIN_SIGMA = 1.5  # Lab units
 FRONTAL = 10.0  # degrees: "within 10 degrees of frontal" (yaw and pitch combined)
 TURNED = 20.0  # |yaw| from which the unseen cheek shows
 SEED = 27
-VIEW_FIGURES = (  # one value a view; "ears" is one a person (the texture's, not a view's)
+VIEW_FIGURES = (  # one value a view (EAR_FIGURES: one a person)
     "detected",
     "nme",
     "ratio",
@@ -415,22 +415,29 @@ def halo_change(view: np.ndarray, frame: np.ndarray, near: np.ndarray, far: np.n
 
 
 def ear_and_cheek_texels(asset):
-    """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
-    atlas (ICT)."""
+    """(H, W) bool masks of the whole ears' (texture/ears.py ``ear_weight`` 1: the ear and
+    the temple in front of it) and the cheeks' texels of an asset's atlas (ICT)."""
     from faceset.model import load_model
     from faceset.texture.extract import prepared_atlas
 
     atlas = prepared_atlas(load_model("ict"), asset.albedo.shape[0])
-    return atlas.ears, atlas.cheeks
+    return atlas.ear_weight >= 1.0, atlas.cheeks
 
 
-def ear_delta(asset, ears, cheeks) -> float:
-    """Delta E (Lab) of the opacity-weighted mean albedo of the ears against the cheeks'."""
+def ear_figures(asset, ears, cheeks) -> dict[str, float]:
+    """The ears' colour against the cheeks': ``ears`` the Delta E (Lab) of the ears' mean
+    albedo, weighted by how much the views draw of each texel (the opacity under a given light,
+    the default views'; else as photographed), against the cheeks' mean albedo, and
+    ``ears_lightness`` the difference of their L (positive: ears lighter than the cheeks)."""
     lab = _lab(asset.albedo)
-    weight = np.ones(asset.albedo.shape[:2], np.float32) if asset.opacity is None else asset.opacity
+    drawn = asset.lit_opacity if asset.lit_opacity is not None else asset.opacity
+    weight = np.ones(asset.albedo.shape[:2], np.float32) if drawn is None else drawn
     e = (lab[ears] * weight[ears][:, None]).sum(0) / max(weight[ears].sum(), 1e-6)
     c = lab[cheeks].mean(0)
-    return float(np.linalg.norm(e - c))
+    return {"ears": float(np.linalg.norm(e - c)), "ears_lightness": float(e[0] - c[0])}
+
+
+EAR_FIGURES = ("ears", "ears_lightness")  # one value a person (the texture's, not a view's)
 
 
 def measure(out: Path, folders: list[Path], refs) -> dict:
@@ -528,7 +535,7 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 1,
             )
             tiles.append(tile)
-        per["ears"] = [ear_delta(asset, ears, cheeks)]
+        per.update((k, [v]) for k, v in ear_figures(asset, ears, cheeks).items())
         per["glasses_found"] = [glasses]
         persons[name] = {"source": source, "references": len(identity.others), **per}
         _sheet(sheets / f"{name}.png", read_image(folder / source), tiles)
@@ -570,14 +577,14 @@ def _line(name: str, per: dict) -> str:
         f" at the views' scale {m['ratio_matched']:.3f})"
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
-        f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
+        f"  ears dE {m['ears']:.1f} (L {m['ears_lightness']:+.1f})  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
         f"  edge dE {m['edge']:.1f}"
     )
 
 
 def summary(persons: dict) -> dict:
     """Over all images, and mean +- standard deviation of the per-person means."""
-    keys = (*VIEW_FIGURES, "ears")
+    keys = (*VIEW_FIGURES, *EAR_FIGURES)
     out = {}
     for k in keys:
         pooled = [v for p in persons.values() for v in p[k]]
