@@ -577,7 +577,8 @@ def _line(name: str, per: dict) -> str:
         f" at the views' scale {m['ratio_matched']:.3f})"
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
-        f"  ears dE {m['ears']:.1f} (L {m['ears_lightness']:+.1f})  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
+        f"  ears dE {m['ears']:.1f} (L {m['ears_lightness']:+.1f})"
+        f"  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
         f"  edge dE {m['edge']:.1f}"
     )
 
