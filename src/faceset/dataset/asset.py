@@ -29,6 +29,7 @@ from ..image.io import to_uint8
 from ..model.morphable import LinearShape, MorphableModel, evaluate_shape
 from ..render import make_renderer
 from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
+from ..texture.ear_shape import tucked
 from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
@@ -513,11 +514,14 @@ def build_asset(
         raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
     index = [model.expression_names.index(b) for b in blendshapes]
     coefficients = result.scene.coefficients
-    neutral = evaluate_shape(model, coefficients.shape)
+    tuck = maps.ear_tuck  # the ears as the texture sampled them (texture/ear_shape.py)
+    neutral = tucked(model, evaluate_shape(model, coefficients.shape), tuck)
     deltas = model.expression_basis[np.asarray(index, np.int64)]
     face, fitted_weights = None, ()
     if photographed:  # the fit's own shape (fitting/pipeline.py), to the bit
-        face = evaluate_shape(model, coefficients.shape, coefficients.expression)
+        face = tucked(
+            model, evaluate_shape(model, coefficients.shape, coefficients.expression), tuck
+        )
         fitted = coefficients.expression
         fitted_weights = tuple(
             (model.expression_names[i], round(float(w), 4)) for i, w in enumerate(fitted) if w != 0
@@ -529,7 +533,8 @@ def build_asset(
         glasses = WornGlasses.of(
             maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
         )
-    silhouette = make_renderer(model.triangles).render(result.vertices, scene).alpha > 0
+    fitted = tucked(model, result.vertices, tuck)
+    silhouette = make_renderer(model.triangles).render(fitted, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(

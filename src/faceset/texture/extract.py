@@ -27,6 +27,7 @@ from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
+from .ear_shape import EarTuck, measure_tuck, tucked
 from .ears import ear_colour, ear_texels, ear_trust, ear_weight
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
@@ -65,6 +66,8 @@ class FaceTexture:
     # colour model) or person.FALLBACK (the colour model alone); None: not segmented
     lit_opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the frame
     # relit (opacity.lit_opacity); None: opaque everywhere
+    ear_tuck: EarTuck | None = None  # the ears' protrusion the maps were sampled on
+    # (ear_shape.py: the fitted vertices less it are the textured head); None: the fit's
 
 
 @dataclass(frozen=True)
@@ -249,6 +252,14 @@ def extract_texture(
         segmentation = FALLBACK if person is None else NETWORK
         region = head_region(photo8, np.asarray(landmarks, float), raster.mask, person)
     del person  # photo-sized, done with
+    tuck = None
+    if region is not None:
+        # the ears no wider than the photo shows them (ear_shape.py): sampled where they are
+        tuck = measure_tuck(model, vertices, scene, region, raster.mask)
+        vertices = tucked(model, vertices, tuck)
+        if tuck.scale < 1.0:
+            verts = vertices[keep]
+            raster = make_renderer(surfaces.triangles).raster(verts, scene)
     exclude = frames.mask if frames is not None and frames.detected else None
     sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region, exclude)
     colour_seen, weight = sample.colour, sample.weight
@@ -353,6 +364,7 @@ def extract_texture(
         opacity=opacity,
         segmentation=segmentation,
         lit_opacity=lit,
+        ear_tuck=tuck,
     )
 
 
