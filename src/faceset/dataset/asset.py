@@ -533,8 +533,8 @@ def build_asset(
         glasses = WornGlasses.of(
             maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
         )
-    fitted = tucked(model, result.vertices, tuck)
-    silhouette = make_renderer(model.triangles).render(fitted, scene).alpha > 0
+    # the head region as the texture found it: seeded by the fitted outline, ears untucked
+    silhouette = make_renderer(model.triangles).render(result.vertices, scene).alpha > 0
     head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(
