@@ -533,9 +533,12 @@ def build_asset(
         glasses = WornGlasses.of(
             maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
         )
-    # the head region as the texture found it: seeded by the fitted outline, ears untucked
-    silhouette = make_renderer(model.triangles).render(result.vertices, scene).alpha > 0
-    head = head_region(photo8, result.landmarks, silhouette) | silhouette
+    # the head region seeded by the fitted outline as the texture's is (ears untucked), and
+    # with the head drawn (ears tucked: the wall the model's ear covered is the room's)
+    renderer = make_renderer(model.triangles)
+    silhouette = renderer.render(result.vertices, scene).alpha > 0
+    drawn = renderer.render(tucked(model, result.vertices, tuck), scene).alpha > 0
+    head = head_region(photo8, result.landmarks, silhouette) | drawn
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(
         identity=identity,
