@@ -97,3 +97,30 @@ def test_the_texture_samples_a_person_with_closer_ears_on_tucked_ears(eared):
     assert abs(maps.ear_tuck.scale - 0.5) < 0.15
     photo, _, scene, landmarks = _photo(eared, _skin_texture(5), Pose(yaw=3))
     assert _extract(eared, photo, scene, landmarks, glasses=False).ear_tuck.scale > 0.9
+
+
+def test_the_face_asset_is_the_tucked_head_with_its_landmarks_unmoved(eared):
+    """Fitted, textured and baked from a photo of a person with closer ears: the face asset's
+    neutral face is the fit's shape with the texture's tuck, its 68 landmark vertices (the
+    views' labels) exactly the fit's, and the ears the tucked ones."""
+    from dataclasses import replace
+
+    from faceset import reconstruct as rc
+    from faceset.fitting.pipeline import FitOptions
+    from faceset.image.observation import Observation
+    from faceset.model.morphable import evaluate_shape
+
+    from .test_realism import _photo, _skin_texture
+
+    person = replace(eared, mean=tucked(eared, eared.mean, EarTuck(0.5)))
+    photo, _, _, landmarks = _photo(person, _skin_texture(6), Pose(yaw=3))
+    fitted = rc.fit(Observation.given(photo, landmarks), eared, FitOptions(optimizer="lm"))
+    made = rc.bake(
+        rc.texture(fitted, size=128), identity="ada", source="a.png", blendshapes=[], framing=2.0
+    )
+    tuck = made.texture.ear_tuck
+    assert tuck.scale < 0.85
+    shape = evaluate_shape(eared, fitted.fit.scene.coefficients.shape)
+    assert np.array_equal(made.asset.neutral, tucked(eared, shape, tuck))
+    assert not np.array_equal(made.asset.neutral, shape)
+    assert np.array_equal(made.asset.neutral[eared.landmarks], shape[eared.landmarks])
