@@ -62,8 +62,8 @@ EAR_FRONT_RADIUS = 0.6  # its half axis in front of the centre: to the jaw's end
 EAR_BLEND = 1.4  # the colour rule fades out between r = 1 and this
 EAR_INSIDE = 0.85  # times the jaw's |x|: the whole ear lies beyond
 EAR_INSIDE_RAMP = 0.1  # times the jaw's |x|: its weight ramps up over this below EAR_INSIDE
-TRUST_FROM = 0.5  # facing cosine from which the photo's ear starts to count
-TRUST_FULL = 0.8  # facing cosine from which it counts fully
+TRUST_FROM = 0.2  # facing cosine from which the photo's ear starts to count
+TRUST_FULL = 0.45  # facing cosine from which it counts fully
 TRUST_SIGMA = 3.0  # texels of a 512 px tile: the trust is softened by this Gaussian
 
 
