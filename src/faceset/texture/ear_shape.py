@@ -1,7 +1,7 @@
 """The ears' protrusion kept to what the photo shows.
 
 No landmark lies on the ears, so the fit leaves them at the model's mean: where the person's
-ears lie closer to the skull than the model's (most of the dev photos), a frontal photo shows
+ears lie closer to the skull than the model's, a frontal photo shows
 the wall past the model's ears and every turned view a wide, stuck-out ear. Seen against the
 background, the person's ears bound the head region (texture/segment.py) at the ears' height;
 the model's ears are pulled toward the skull until their outline is no wider than it.

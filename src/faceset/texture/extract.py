@@ -66,8 +66,8 @@ class FaceTexture:
     # colour model) or person.FALLBACK (the colour model alone); None: not segmented
     lit_opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the frame
     # relit (opacity.lit_opacity); None: opaque everywhere
-    ear_tuck: EarTuck | None = None  # the ears' protrusion the maps were sampled on
-    # (ear_shape.py: the fitted vertices less it are the textured head); None: the fit's
+    ear_tuck: EarTuck | None = None  # the ears' tuck the maps were sampled on: the textured
+    # head is ear_shape.tucked(model, fitted vertices, ear_tuck); None: the fit's own head
 
 
 @dataclass(frozen=True)
@@ -231,7 +231,9 @@ def extract_texture(
     ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``. With
     ``segment`` (and landmarks) only the photo's head region is sampled (segment.py). With
     ``glasses`` (and landmarks) a frame of glasses found in the photo is not sampled: its
-    texels fill from the mirrored side and the surrounding skin (glasses.py). ``reading``:
+    texels fill from the mirrored side and the surrounding skin (glasses.py). With the head
+    region, the ears are first tucked to the photo's outline (ear_shape.py; the maps'
+    ``ear_tuck``) and sampled there. ``reading``:
     :func:`read_photo_alone` of this photo, landmarks and settings, made for an earlier fit
     of it (read here where None).
     """
