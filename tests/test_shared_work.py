@@ -75,7 +75,8 @@ def test_the_shared_work_of_another_observation_is_refused(synthetic, observatio
 def test_three_fits_in_make_segment_the_photo_once(synthetic, tmp_path, monkeypatch):
     """``faceset make`` with spec fits 3: the person segmentation, the glasses search and the
     photo's own face descriptor run once for the photo, the re-render's descriptor once a fit;
-    one fit (fits 1) runs each once."""
+    one fit (fits 1) runs each once. ``workers`` 1: the fits one after the other in this
+    process (with more, fit_processes.py spreads them, each process sharing its own)."""
     import faceset.texture.extract as extract
     import faceset.texture.fidelity as fidelity
     from faceset.dataset.make import make_dataset
@@ -100,7 +101,9 @@ def test_three_fits_in_make_segment_the_photo_once(synthetic, tmp_path, monkeypa
                 "fits": fits,
             }
         )
-        report = make_dataset(tmp_path / "ada.png", tmp_path / f"out{fits}", spec, synthetic)
+        report = make_dataset(
+            tmp_path / "ada.png", tmp_path / f"out{fits}", spec, synthetic, workers=1
+        )
         assert report.images == 3
         assert (len(person), len(glasses), len(descriptors)) == (1, 1, 1 + fits)
         person.clear(), glasses.clear(), descriptors.clear()

@@ -20,6 +20,7 @@ Ctrl-C (or a kill) loses at most the chunks in flight; the same command resumes.
 from __future__ import annotations
 
 import functools
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -108,6 +109,25 @@ def choose_photo(model, identity: Identity, options, quiet: bool) -> Path:
     return best
 
 
+@dataclass(frozen=True)
+class FitJob:
+    """One fit of an identity to make: its index (the seed's offset), folder and make key,
+    whether it is fitted (else its saved fit is textured and baked again) and the fit folder
+    given for it (fit 0 only)."""
+
+    fit: int
+    fit_dir: Path
+    key: dict
+    refit: bool
+    given: Path | None = None
+
+
+def fit_processes(workers: int | None, fits: int) -> int:
+    """How many processes fit an identity's ``fits``: ``workers`` (None: every CPU), at most
+    one a fit; ``--workers 1`` keeps it to this process."""
+    return max(1, min(workers or os.cpu_count() or 1, fits))
+
+
 def prepare_assets(
     model: MorphableModel,
     identity: Identity,
@@ -118,6 +138,7 @@ def prepare_assets(
     photographed: bool = False,
     given: Path | None = None,
     steps=None,
+    processes: int = 1,
 ) -> tuple[list[Path], bool]:
     """Fit one identity spec ``fits`` times (the k-th with the fit options' seed + k), or
     reuse those fits, and return their face assets' paths and whether any asset was made
@@ -125,9 +146,10 @@ def prepare_assets(
     an asset is missing. ``photographed``: the assets keep the fitted expression (a spec with
     expression ``photo``). ``given``: a fit folder of the photo (store.check_reuse) that is
     fit 0, textured and baked here, its key the given fit's digest instead of the spec's fit
-    settings. ``steps(step, stage)`` hears of each fit's progress (progress.PhotoProgress)."""
-    paths, photo_path, made = [], None, False
-    shared = None  # the chosen photo's observation and the work on it: the same for every fit
+    settings. ``steps(step, stage)`` hears of this process's fits' progress
+    (progress.PhotoProgress). ``processes`` > 1: the fits to make are spread over that many
+    processes once the photo is observed (fit_processes.py), with the same files."""
+    paths, jobs = [], []
     for fit in range(spec.data["fits"]):
         fit_dir = fit_folder(out, identity.name, fit)
         reused = given if fit == 0 else None
@@ -140,30 +162,83 @@ def prepare_assets(
             restart=fit,
             photographed=photographed,
         )
-        asset_path = fit_dir / ASSET_FILE
         todo = store.state(fit_dir, key)
         if todo != "current":
-            if photo_path is None:
-                photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
-            shared = _fit_asset(
-                model,
-                identity,
-                spec,
-                photo_path,
-                fit,
-                fit_dir,
-                blendshapes,
-                quiet,
-                photographed,
-                refit=todo == "fit",
-                given=reused,
-                steps=steps,
-                shared=shared,
-            )
-            store.write_key(fit_dir, key)
-            made = True
-        paths.append(asset_path)
-    return paths, made
+            jobs.append(FitJob(fit, fit_dir, key, refit=todo == "fit", given=reused))
+        paths.append(fit_dir / ASSET_FILE)
+    if not jobs:
+        return paths, False
+    photo_path = choose_photo(model, identity, spec.fit_options()[0], quiet)
+    make = functools.partial(
+        _make_fit, model, identity, spec, photo_path, blendshapes, quiet, photographed
+    )
+    processes = min(processes, len(jobs))
+    if processes == 1:
+        shared = None
+        for job in jobs:
+            shared = make(job, shared, steps=steps) or shared
+        return paths, True
+    from ..fitting import plausibility
+    from ..progress import PhotoProgress
+    from ..reconstruct import SharedWork
+    from .fit_processes import spread
+
+    shared = None
+    if any(job.refit and job.given is None for job in jobs):
+        with PhotoProgress(quiet, identity.name, ("detecting",), report=steps) as progress:
+            progress.step("detecting")
+            shared = SharedWork(_observe(photo_path, spec.fit_options()[0]))
+    spread(
+        jobs,
+        processes,
+        own=functools.partial(make, steps=steps),
+        helper=functools.partial(make, bars=False, implausible=plausibility.is_allowed()),
+        shared=shared,
+        describe=lambda job: f"fit {job.fit} of {identity.name}",
+    )
+    return paths, True
+
+
+def _make_fit(
+    model: MorphableModel,
+    identity: Identity,
+    spec: DatasetSpec,
+    photo_path: Path,
+    blendshapes: list[str],
+    quiet: bool,
+    photographed: bool,
+    job: FitJob,
+    shared=None,
+    steps=None,
+    bars: bool = True,
+    implausible: bool | None = None,
+):
+    """Make one fit's folder (:func:`_fit_asset`) and then its key, which marks it done.
+    ``bars`` False: no progress bar (a helper process's); ``implausible``: whether an
+    implausible fit is allowed, where not this process's own setting (plausibility.allowed).
+    Returns the shared work for the next fit of the photo, or None."""
+    from ..fitting import plausibility
+
+    allowed = plausibility.is_allowed() if implausible is None else implausible
+    with plausibility.allowed(allowed):
+        shared = _fit_asset(
+            model,
+            identity,
+            spec,
+            photo_path,
+            job.fit,
+            job.fit_dir,
+            blendshapes,
+            quiet,
+            photographed,
+            refit=job.refit,
+            given=job.given,
+            steps=steps,
+            shared=shared,
+            bars=bars,
+        )
+    store.write_key(job.fit_dir, job.key)
+    return shared
 
 
 def _fit_asset(
@@ -180,20 +255,21 @@ def _fit_asset(
     given: Path | None = None,
     steps=None,
     shared=None,
+    bars: bool = True,
 ):
     """Fit ``photo_path`` with the fit options' seed + ``fit`` (or read the fit folder
     ``given``, or, without ``refit``, the fit ``fit_dir`` holds) and write the fit, its texture
     and its face asset into ``fit_dir``. ``shared``: the photo's observation (its box and
     landmarks do not depend on the seed) and the work on it (reconstruct/shared.py) from an
-    earlier fit of it, else made here. Returns that shared work (None when nothing was
-    fitted), for the next fit of the photo."""
+    earlier fit of it, else made here. ``bars`` False: the notes but no progress bar. Returns
+    that shared work (None when nothing was fitted), for the next fit of the photo."""
     from .. import reconstruct as rc
     from ..fitting import plausibility
     from ..progress import PhotoProgress
 
     options, method, texture_size = spec.fit_options()
     options = replace(options, seed=options.seed + fit)
-    progress = PhotoProgress(quiet, identity.name, report=steps)
+    progress = PhotoProgress(quiet or not bars, identity.name, report=steps)
     if refit and given is not None:
         result = rc.store.load(given, model, rc.read_photo(photo_path))
         plausibility.enforce(result.observation.photo, result.fit, f"the fit in {given}")
@@ -307,13 +383,14 @@ def make_dataset(
     writer = DatasetWriter(out, spec)
     report = MakeReport(out)
     fits = spec.data["fits"]
+    processes = fit_processes(workers, fits)
     assets: dict[str, Path] = {}  # engines.asset_key(identity, fit) -> face asset
     for ident in tqdm(
         identities, desc="fitting", unit="photo", disable=quiet or len(identities) == 1, leave=False
     ):
         try:
             paths, made = prepare_assets(
-                model, ident, spec, out, blendshapes, quiet, photographed, given, steps
+                model, ident, spec, out, blendshapes, quiet, photographed, given, steps, processes
             )
             if made and writer.forget(ident.name):
                 _note(

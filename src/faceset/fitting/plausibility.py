@@ -157,6 +157,11 @@ def allowed(allow: bool = True):
         _ALLOWED.reset(token)
 
 
+def is_allowed() -> bool:
+    """Whether this code runs within :func:`allowed` (an implausible fit only warns)."""
+    return _ALLOWED.get()
+
+
 def warn(rgb: np.ndarray, result, name: str) -> Plausibility:
     """Check a fit and emit an :class:`ImplausibleFitWarning` when it is implausible."""
     check = check_fit(rgb, result)
