@@ -8,7 +8,9 @@
    ``OUT/fits/<identity>/fit<k>``): one photo leaves the 3D shape open, and fits that explain
    it within a few percent of each other's image error differ in the cheeks and the nose, so
    the views sample them (view i from fit i mod n; the labels' ``fit`` column); a fit
-   folder ``faceset fit`` wrote for the photo (``--fit DIR``) stands for fit 0;
+   folder ``faceset fit`` wrote for the photo (``--fit DIR``) stands for fit 0; the fits of a
+   photo run side by side in min(workers, n) processes (fit_processes.py; ``--workers 1``:
+   one after the other here), with the same files;
 3. split each identity's views (spec.py, views.py) into chunks (per fit), skip the finished
    ones and render the rest on an engine (engines.py, chunk.py), writing each chunk as it
    arrives (writer.py);
