@@ -72,7 +72,7 @@ Progress = Callable[[str, int, float], None]
 # pixels of the working view (render/lod.py; 0: the fit's own mesh): at the working size most
 # of the face's triangles are smaller than a pixel, and a member's render time is in its
 # vertices and triangles more than in its pixels.
-SHAPE_CELL_PIXELS = 1.0
+SHAPE_CELL_PIXELS = 2.0
 
 
 def shape_mesh(
