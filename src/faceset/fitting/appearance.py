@@ -342,11 +342,10 @@ def linear_light(g: GBuffer, colours: np.ndarray, known: KnownLight | None = Non
 
 
 class BatchAppearance:
-    """E_I of many shapes at once (the shape stage): one batched render per population of
-    the mesh ``triangles`` (the fit's own, or a coarser one of its vertices: pipeline.py)."""
+    """E_I of many shapes at once (the shape stage): one batched render per population."""
 
-    def __init__(self, triangles: np.ndarray):
-        self.renderer = make_renderer(triangles)
+    def __init__(self, model: MorphableModel):
+        self.renderer = make_renderer(model.triangles)
 
     def __call__(self, vertices, colours, scene: Scene, view_: WorkingView) -> np.ndarray:
         images, coverage = self.renderer.render_batch(

@@ -41,7 +41,6 @@ from ..image.observation import Observation
 from ..image.preprocess import DEFAULT_ITERATIONS
 from ..image.registry import check_detector, check_landmarker
 from ..model.morphable import MorphableModel, evaluate_shape
-from ..render.lod import cluster
 from ..scene import Camera, Coefficients, ColourTransform, Lighting, Pose, Scene
 from . import appearance as ap
 from .landmarks import (
@@ -68,33 +67,6 @@ POOR_FIT_NME = 0.12  # above this landmark NME the fit is flagged as poor
 # within a few dozen generations (its learning curve stays flat), a local one does.
 SHAPE_SPREAD = 0.3
 Progress = Callable[[str, int, float], None]
-# The shape stage renders its populations from the fit's mesh clustered on a grid of this many
-# pixels of the working view (render/lod.py; 0: the fit's own mesh): at the working size most
-# of the face's triangles are smaller than a pixel, and a member's render time is in its
-# vertices and triangles more than in its pixels.
-SHAPE_CELL_PIXELS = 2.0
-
-
-def shape_mesh(
-    model: MorphableModel, vertices: np.ndarray, scene: Scene, expressions: np.ndarray
-) -> tuple[np.ndarray | None, np.ndarray]:
-    """The mesh the shape stage renders: (the model vertices it keeps, or None for all; its
-    triangles into them). ``vertices`` (N, 3) is the fit's shape so far, clustered on a grid
-    of :data:`SHAPE_CELL_PIXELS` at ``scene``'s scale (a pixel is z / (f s) model units, z
-    the face's depth, f the focal length and s the pose's mean scale), cells apart wherever
-    one of ``expressions`` (the stage's free blendshapes) would move the vertices apart."""
-    if SHAPE_CELL_PIXELS <= 0:
-        return None, model.triangles
-    camera, pose = scene.camera, scene.pose
-    pixel = (camera.distance - pose.translation[2]) / camera.focal / float(np.mean(pose.scale))
-    cell = SHAPE_CELL_PIXELS * pixel
-    deltas = model.expression_basis[np.asarray(expressions, int)]
-    # offsets under half a cell move a vertex within its cell: they do not part it from its
-    # neighbours (a tiny offset's sign would put it on either side of the grid's origin)
-    deltas = np.where(np.abs(deltas) < cell / 2, 0.0, deltas)
-    no_uv = np.zeros((len(model.triangles), 3, 2), np.float32)
-    lod = cluster(vertices, model.triangles, no_uv, cell, deltas=deltas)
-    return lod.representatives, lod.triangles
 
 
 @dataclass(frozen=True)
@@ -270,6 +242,7 @@ class Fitter:
         self.outline = None  # the silhouette term's model and outline, made on first use
         lm = model.mean[model.landmarks]
         self.model_iod = float(np.linalg.norm(lm[36] - lm[45]))
+        self.batch = None
 
     # --- the whole fit ---------------------------------------------------------------
     def fit(
@@ -602,18 +575,17 @@ class Fitter:
     def _shape(self, state: _State, work, rng, clock, progress) -> StageRecord:
         t0 = time.perf_counter()
         m, k, expr = self.fit_model, self.k_modes, self.expressions
-        scene = state.scene(work.camera)
-        drawn, triangles = shape_mesh(m, state.vertices, scene, expr)
-        batch = ap.BatchAppearance(triangles)
+        if self.batch is None:
+            self.batch = ap.BatchAppearance(m)
         colours = ap.transformed_colours(self.base_colours, state.colour)
-        colours = colours if drawn is None else colours[drawn]
+        scene = state.scene(work.camera)
         corr = state.corr
 
         def cost(pop):
             pop32 = pop.astype(np.float32)
             alpha, weights = pop32[:, :k], pop32[:, k:]
-            verts = evaluate_shape(m, alpha, weights, vertices=drawn, expressions=expr)
-            e_image = batch(verts, colours, scene, work)
+            verts = evaluate_shape(m, alpha, weights, expressions=expr)
+            e_image = self.batch(verts, colours, scene, work)
             points = evaluate_shape(m, alpha, weights, vertices=corr.vertices, expressions=expr)
             e_marks = (
                 np.array(
