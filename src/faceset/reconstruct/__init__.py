@@ -144,11 +144,19 @@ def fit(
     """Fit ``model`` to an observed photo, from the affine start or from ``initial`` (a
     scene at the photo's resolution); ``prepared`` reuses a fitter of ``model``; ``shared``:
     the :class:`SharedWork` of ``observation`` its other fits use (its texture and fidelity
-    then read the photo once for all of them)."""
+    then read the photo once for all of them).
+
+    The fit runs on one BLAS thread whatever the process's setting: its matrix products (a
+    population's shapes, the landmark solves) are small, OpenBLAS's extra threads spin
+    between them on the cores the renders and other processes need, and one thread makes the
+    fit's arithmetic the same on a machine of any number of cores."""
+    from threadpoolctl import threadpool_limits
+
     if shared is not None:
         shared.check(observation)
     engine = prepared or fitter(model, options)
-    result = engine.fit(observation, initial, progress)
+    with threadpool_limits(1, user_api="blas"):
+        result = engine.fit(observation, initial, progress)
     return Reconstruction(model, observation, result, shared=shared)
 
 
