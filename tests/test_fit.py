@@ -185,3 +185,32 @@ def test_picture_labels_read_on_light_and_dark_photos():
     draw_legend(legend, 2)
     lower = legend[200:]
     assert (lower == GREEN).all(axis=2).any() and (lower == RED).all(axis=2).any()
+
+
+def _blas_threads() -> int:
+    from threadpoolctl import threadpool_info
+
+    return max(pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas")
+
+
+def test_the_fit_runs_on_one_blas_thread_and_restores_the_processs(synthetic):
+    """Whatever the process's BLAS threads, a fit multiplies on one (its arithmetic then does
+    not depend on the machine's cores); the process's own count is back afterwards."""
+    from threadpoolctl import threadpool_limits
+
+    photo = synthetic_photo(synthetic, np.random.default_rng(1), size=128)
+    observation = Observation.given(photo.image, photo.landmarks)
+    engine = rc.fitter(synthetic, FitOptions(optimizer="lm", shape_modes=10))
+    during = []
+    fit = engine.fit
+
+    def recorded(*args, **kwargs):
+        during.append(_blas_threads())
+        return fit(*args, **kwargs)
+
+    engine.fit = recorded
+    with threadpool_limits(2, user_api="blas"):
+        assert _blas_threads() == 2
+        rc.fit(observation, synthetic, prepared=engine)
+        assert during == [1]
+        assert _blas_threads() == 2
