@@ -5,9 +5,9 @@ Differential Evolution seed, and each one's fit, texture and face asset is a fun
 seed and the observation alone. So with p processes the parent takes the jobs 0, p, 2p, ...
 (fit 0 first: its progress is the one shown) and spawned helper i the jobs i, i + p, ...;
 the files are those the jobs one after the other write, wherever each ran. While they run side
-by side every process renders on one numba thread and multiplies matrices on one BLAS thread
-(p processes on p cores, none oversubscribed); the parent's thread counts are restored
-afterwards.
+by side every process renders on one numba thread (p processes on p cores, none
+oversubscribed; make's fit jobs multiply on one BLAS thread wherever they run, make.py); the
+parent's thread count is restored afterwards.
 
 A helper
 - ignores Ctrl-C (a terminal sends it to the whole process group): the parent, interrupted or
@@ -59,12 +59,10 @@ def _helper(conn, work: Callable, jobs: Sequence, shared) -> None:
     """A spawned helper's main: ``work(job, shared)`` for each job, answering on ``conn``
     ("done", warnings) or ("error", exception) after each."""
     import numba
-    from threadpoolctl import threadpool_limits
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
     numba.set_num_threads(1)
-    threadpool_limits(1, user_api="blas")
     try:
         for job in jobs:
             try:
@@ -108,7 +106,6 @@ def spread(
     helpers, each process chaining the ``shared`` its jobs return (None: keep the last);
     ``shared`` (picklable) starts every chain. ``describe(job)`` names a job in an error."""
     import numba
-    from threadpoolctl import threadpool_limits
 
     lanes = [list(jobs[i::processes]) for i in range(max(1, processes))]
     context = get_context("spawn")  # numba's thread pool is not fork-safe
@@ -126,9 +123,8 @@ def spread(
             theirs.close()
             helpers.append((process, mine, lane))
         numba.set_num_threads(1)
-        with threadpool_limits(1, user_api="blas"):
-            for job in lanes[0]:
-                shared = own(job, shared) or shared
+        for job in lanes[0]:
+            shared = own(job, shared) or shared
         for process, conn, lane in helpers:
             _answers(conn, lane, describe)
             process.join()

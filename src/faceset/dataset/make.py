@@ -215,14 +215,18 @@ def _make_fit(
     bars: bool = True,
     implausible: bool | None = None,
 ):
-    """Make one fit's folder (:func:`_fit_asset`) and then its key, which marks it done.
+    """Make one fit's folder (:func:`_fit_asset`) and then its key, which marks it done, on
+    one BLAS thread (as the fit itself runs, reconstruct.fit): the texture and the face asset
+    then have the same arithmetic in whichever process the job runs (fit_processes.py).
     ``bars`` False: no progress bar (a helper process's); ``implausible``: whether an
     implausible fit is allowed, where not this process's own setting (plausibility.allowed).
     Returns the shared work for the next fit of the photo, or None."""
+    from threadpoolctl import threadpool_limits
+
     from ..fitting import plausibility
 
     allowed = plausibility.is_allowed() if implausible is None else implausible
-    with plausibility.allowed(allowed):
+    with plausibility.allowed(allowed), threadpool_limits(1, user_api="blas"):
         shared = _fit_asset(
             model,
             identity,
