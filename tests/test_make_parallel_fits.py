@@ -138,3 +138,37 @@ def test_an_interrupted_run_stops_its_helper_and_resumes_to_the_same_files(
     monkeypatch.setattr(make, "_fit_asset", real)
     make_dataset(photo, out, spec, synthetic, workers=2, quiet=True)
     assert _files(out) == sequential
+
+
+def test_a_killed_helper_is_one_line_and_the_run_resumes(synthetic, photo, sequential, tmp_path):
+    import signal
+    import time
+
+    from .test_worker_death import _workers_of
+
+    model = save_npz(synthetic, tmp_path / "synthetic.npz")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(json.dumps({**SPEC, "model": str(model)}))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "faceset.cli", "-q", "make", str(photo), "-o", str(out)]
+    command += ["--spec", str(spec), "--workers", "2"]
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
+    run = subprocess.Popen(command, env=env, stderr=subprocess.PIPE, text=True)
+    killed, deadline = None, time.time() + 300
+    while killed is None and run.poll() is None and time.time() < deadline:
+        helpers = _workers_of(run.pid)  # the first spawned child is the fit helper
+        if helpers:
+            os.kill(helpers[0], signal.SIGKILL)
+            killed = helpers[0]
+        time.sleep(0.05)
+    _, err = run.communicate(timeout=600)
+    assert killed is not None, err
+    assert run.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "the process fitting fit 1 of face died" in lines[0], err
+    assert "run the same command again" in lines[0]
+    again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    named = {"spec.yaml", "README.md"}  # they name the model file, which the reference had not
+    resumed = {name: data for name, data in _files(out).items() if name not in named}
+    assert resumed == {name: data for name, data in sequential.items() if name not in named}

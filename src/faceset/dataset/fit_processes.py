@@ -55,15 +55,19 @@ def _portable(exc: BaseException) -> BaseException:
     return exc
 
 
-def _helper(conn, work: Callable, jobs: Sequence, shared) -> None:
-    """A spawned helper's main: ``work(job, shared)`` for each job, answering on ``conn``
-    ("done", warnings) or ("error", exception) after each."""
+def _helper(conn) -> None:
+    """A spawned helper's main: receive (work, jobs, shared) on ``conn``, then
+    ``work(job, shared)`` for each job, answering ("done", warnings) or ("error", exception)
+    after each. (The work comes over ``conn``, not as the process's arguments: the parent
+    writes those while it still holds the pipe's other end, and would wait forever on a
+    helper killed while reading them.)"""
     import numba
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
     numba.set_num_threads(1)
     try:
+        work, jobs, shared = conn.recv()
         for job in jobs:
             try:
                 with warnings.catch_warnings(record=True) as caught:
@@ -77,16 +81,20 @@ def _helper(conn, work: Callable, jobs: Sequence, shared) -> None:
         conn.close()
 
 
+def _died(job, describe: Callable) -> FitProcessDiedError:
+    return FitProcessDiedError(
+        f"the process fitting {describe(job)} died (killed, or out of memory); the fits "
+        "written are kept: run the same command again to make the rest"
+    )
+
+
 def _answers(conn, jobs: Sequence, describe: Callable) -> None:
     """Wait for a helper's answer to each of ``jobs``: re-issue its warnings, raise its error."""
     for job in jobs:
         try:
             kind, payload = conn.recv()
-        except EOFError:
-            raise FitProcessDiedError(
-                f"the process fitting {describe(job)} died (killed, or out of memory); the fits "
-                "written are kept: run the same command again to make the rest"
-            ) from None
+        except (EOFError, OSError):
+            raise _died(job, describe) from None
         if kind == "error":
             raise payload
         for message, category in payload:
@@ -115,13 +123,15 @@ def spread(
         for lane in lanes[1:]:
             if not lane:
                 continue
-            mine, theirs = context.Pipe(duplex=False)
-            process = context.Process(
-                target=_helper, args=(theirs, helper, lane, shared), daemon=True
-            )
+            mine, theirs = context.Pipe()
+            process = context.Process(target=_helper, args=(theirs,), daemon=True)
             process.start()
             theirs.close()
             helpers.append((process, mine, lane))
+            try:
+                mine.send((helper, lane, shared))
+            except OSError:  # it died before it read them
+                raise _died(lane[0], describe) from None
         numba.set_num_threads(1)
         for job in lanes[0]:
             shared = own(job, shared) or shared
