@@ -125,11 +125,14 @@ def depth_tolerance(facing: np.ndarray, pixels_per_cm: float) -> np.ndarray:
     position, up to half a pixel's diagonal (0.71 px) away, and a surface seen at angle theta
     to the view changes its depth by tan(theta) per unit of image distance:
     tolerance = DEPTH_TOLERANCE + 0.71 tan(theta) / pixels_per_cm, tan(theta) =
-    sqrt(1 - f^2) / f (f at least MIN_FACING). With a fixed tolerance every other texel of a
-    surface seen at a grazing angle (under the jaw, behind the ears) failed the test against
-    its own surface, and the seen half of that stipple, next to texels the mirror filled,
-    drew a lace of dashes across the neck."""
-    f = np.clip(facing, MIN_FACING, 1.0)
+    sqrt(1 - f^2) / f with f at least ``FULL_FACING`` (the cosine below which a texel's weight
+    falls off anyway). With a fixed tolerance every other texel of a surface seen at a grazing
+    angle (under the jaw, behind the ears) failed the test against its own surface, and the
+    seen half of that stipple, next to texels the mirror filled, drew a lace of dashes across
+    the neck. Grown without that floor (to tan(theta) of 33 at cos 0.03), it let through the
+    grazing surfaces up to 2 cm behind an occluder: the tops of the teeth behind closed lips
+    took the lips' colour for the teeth's."""
+    f = np.clip(facing, FULL_FACING, 1.0)
     slope = np.sqrt(1.0 - f * f) / f
     return DEPTH_TOLERANCE + SUBPIXEL_REACH * slope / pixels_per_cm
 
