@@ -14,10 +14,11 @@ A helper
   failing, ends every helper (SIGTERM) and waits for it before the error goes on;
 - on SIGTERM raises SystemExit, so that a file being written is removed (atomic.py); a fit
   folder whose key is not yet written is fitted again by the next run (store.state);
-- hands back each job's warnings, which the parent issues again (the command line prints them
-  as its own), and the error a job raised, which the parent raises (a FacesetError stays a
-  one-line error); a helper that dies without an answer (killed, out of memory) is a
-  :class:`FitProcessDiedError`.
+- writes nothing to the terminal (its standard error is the null device: native libraries
+  print there past the parent's one-line messages) and hands back each job's warnings, which
+  the parent issues again (the command line prints them as its own), and the error a job
+  raised, which the parent raises (a FacesetError stays a one-line error); a helper that dies
+  without an answer (killed, out of memory) is a :class:`FitProcessDiedError`.
 """
 
 from __future__ import annotations
@@ -61,8 +62,15 @@ def _helper(conn) -> None:
     after each. (The work comes over ``conn``, not as the process's arguments: the parent
     writes those while it still holds the pipe's other end, and would wait forever on a
     helper killed while reading them.)"""
+    import os
+
     import numba
 
+    # what native libraries print (MediaPipe's delegate INFO lines) would reach the user's
+    # terminal past the parent's one-line messages: a helper's words go back over ``conn``
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    os.close(null)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
     numba.set_num_threads(1)
