@@ -20,9 +20,8 @@ then over all images:
   frontal;
 - the **artefact audit**, one figure per artefact class where one can be defined:
   ``glasses`` (views of persons whose glasses were found: the share of the band from the brows
-  to the lower eyelids that is not skin), ``ears``, ``ears_lightness`` and ``ears_out``
-  (:func:`ear_figures`: the Delta E and the lightness difference between the whole ears' and
-  the cheeks' albedo, and how far the ears stand out of the skull),
+  to the lower eyelids that is not skin), ``ears`` (the CIE Lab distance Delta E between the
+  ears' and the cheeks' albedo texels, weighted by how much the views draw of each),
   ``collar`` (the share of the rendered head's pixels within half an inter-ocular distance
   under the jaw line that are off the skin's hue or lighter than it: a collar, not the jaw's
   shadow), ``ghost`` (MediaPipe's person mask on the view,
@@ -66,7 +65,7 @@ MIN_SIGMA = 1.5  # Lab units
 FRONTAL = 10.0  # degrees: "within 10 degrees of frontal" (yaw and pitch combined)
 TURNED = 20.0  # |yaw| from which the unseen cheek shows
 SEED = 27
-VIEW_FIGURES = (  # one value a view (EAR_FIGURES: one a person)
+VIEW_FIGURES = (  # one value a view; "ears" is one a person (the texture's, not a view's)
     "detected",
     "nme",
     "ratio",
@@ -471,51 +470,22 @@ def mouth_audit(lab: np.ndarray, marks: np.ndarray, covered: np.ndarray) -> dict
 
 
 def ear_and_cheek_texels(asset):
-    """(H, W) bool masks of the whole ears' (texture/ears.py ``ear_weight`` 1: the ear and
-    the temple in front of it) and the cheeks' texels of an asset's atlas (ICT)."""
+    """(H, W) bool masks of the ears' (texture/ears.py) and the cheeks' texels of an asset's
+    atlas (ICT)."""
     from faceset.model import load_model
     from faceset.texture.extract import prepared_atlas
 
     atlas = prepared_atlas(load_model("ict"), asset.albedo.shape[0])
-    return atlas.ear_weight >= 1.0, atlas.cheeks
+    return atlas.ears, atlas.cheeks
 
 
-def ear_figures(asset, ears, cheeks) -> dict[str, float]:
-    """The ears against the face: ``ears`` the Delta E (Lab) of the ears' mean albedo,
-    weighted by how much the views draw of each texel (the opacity under a given light, the
-    default views'; else as photographed), against the cheeks' mean albedo;
-    ``ears_lightness`` the difference of their L (positive: ears lighter than the cheeks);
-    ``ears_out`` how far the asset's ears stand out of the skull's side (the outermost whole-ear
-    vertex's |x| less texture/ear_shape.py's X_0, the two sides' mean) over the brow-to-nose-
-    base height."""
-    from faceset.model import load_model
-    from faceset.texture.ear_shape import SKULL_SIDE
-    from faceset.texture.ears import ear_weight
-
+def ear_delta(asset, ears, cheeks) -> float:
+    """Delta E (Lab) of the opacity-weighted mean albedo of the ears against the cheeks'."""
     lab = _lab(asset.albedo)
-    drawn = asset.lit_opacity if asset.lit_opacity is not None else asset.opacity
-    weight = np.ones(asset.albedo.shape[:2], np.float32) if drawn is None else drawn
+    weight = np.ones(asset.albedo.shape[:2], np.float32) if asset.opacity is None else asset.opacity
     e = (lab[ears] * weight[ears][:, None]).sum(0) / max(weight[ears].sum(), 1e-6)
     c = lab[cheeks].mean(0)
-    model = load_model("ict")
-    v = asset.neutral.astype(np.float64)
-    marks = v[model.landmarks]
-    height = marks[17:27, 1].mean() - marks[33, 1]
-    skull = SKULL_SIDE * np.abs(marks[[0, 16], 0]).mean()
-    whole = ear_weight(model, model.mean.astype(np.float64)) >= 1.0
-    out = [(side * v[whole & (side * v[:, 0] > 0), 0]).max() - skull for side in (-1.0, 1.0)]
-    return {
-        "ears": float(np.linalg.norm(e - c)),
-        "ears_lightness": float(e[0] - c[0]),
-        "ears_out": float(np.mean(out) / height),
-    }
-
-
-EAR_FIGURES = (
-    "ears",
-    "ears_lightness",
-    "ears_out",
-)  # one value a person (the texture's, not a view's)
+    return float(np.linalg.norm(e - c))
 
 
 def measure(out: Path, folders: list[Path], refs) -> dict:
@@ -615,7 +585,7 @@ def measure(out: Path, folders: list[Path], refs) -> dict:
                 1,
             )
             tiles.append(tile)
-        per.update((k, [v]) for k, v in ear_figures(asset, ears, cheeks).items())
+        per["ears"] = [ear_delta(asset, ears, cheeks)]
         per["glasses_found"] = [glasses]
         per["mouth_photo"] = photo_mouth(folder / source, dataset.fit_folder(name))
         persons[name] = {"source": source, "references": len(identity.others), **per}
@@ -669,8 +639,7 @@ def _line(name: str, per: dict) -> str:
         f" at the views' scale {m['ratio_matched']:.3f})"
         f"  skin {m['skin']:.3f} turned {m['skin_turned']:.3f}"
         f"  collar {m['collar']:.3f}  glasses {m['glasses']:.3f}"
-        f"  ears dE {m['ears']:.1f} (L {m['ears_lightness']:+.1f}, out {m['ears_out']:.3f})"
-        f"  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
+        f"  ears dE {m['ears']:.1f}  ghost {m['ghost']:.3f}  backdrop {m['backdrop']:.3f}"
         f"  edge dE {m['edge']:.1f}  mouth {m['mouth']:.3f} (blue {m['mouth_blue']:.3f},"
         f" dark {m['mouth_dark']:.3f}; photo {m['mouth_photo']:.3f})"
     )
@@ -678,7 +647,7 @@ def _line(name: str, per: dict) -> str:
 
 def summary(persons: dict) -> dict:
     """Over all images, and mean +- standard deviation of the per-person means."""
-    keys = (*VIEW_FIGURES, *EAR_FIGURES, "mouth_photo")
+    keys = (*VIEW_FIGURES, "ears", "mouth_photo")
     out = {}
     for k in keys:
         pooled = [v for p in persons.values() for v in p[k]]

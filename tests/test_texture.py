@@ -75,7 +75,6 @@ def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
     FULL_FACING) the albedo is that sample, not a blend with the other side's texel."""
     from faceset.geometry.normals import vertex_normals
     from faceset.geometry.projection import view
-    from faceset.texture.ears import ear_weight
 
     v, u = np.mgrid[0:SIZE, 0:SIZE] / (SIZE - 1)
     asymmetric = texture.copy()
@@ -91,9 +90,7 @@ def test_direct_view_wins_over_the_mirror_where_seen(synthetic, texture):
     facing = np.zeros(texels.shape)
     t, b = texels.triangle[texels.covered], texels.barycentric[texels.covered]
     facing[texels.covered] = np.einsum("mk,mk->m", b, normals[synthetic.triangles[t], 2])
-    # off the ears, which take the cheeks' colour where the photo does not face them (ears.py)
-    off_ears = ear_weight(synthetic, texels.surface_points(synthetic.mean, synthetic.triangles))
-    seen = (maps.visibility > 0) & (facing > 0.3) & (facing < 0.6) & (off_ears == 0)
+    seen = (maps.visibility > 0) & (facing > 0.3) & (facing < 0.6)
     assert seen.mean() > 0.1
     assert psnr(maps.albedo, asymmetric, seen) >= 35.0  # 29.7 dB with the mirror blended
 

@@ -29,7 +29,6 @@ from ..image.io import to_uint8
 from ..model.morphable import LinearShape, MorphableModel, evaluate_shape
 from ..render import make_renderer
 from ..scene import Camera, Lighting, Pose, Scene, scene_from_dict, scene_to_dict
-from ..texture.ear_shape import tucked
 from ..texture.segment import head_region
 from .worn_glasses import WornGlasses
 
@@ -514,14 +513,11 @@ def build_asset(
         raise FacesetError(f"model {model.name} has no blendshape(s) {', '.join(missing)}")
     index = [model.expression_names.index(b) for b in blendshapes]
     coefficients = result.scene.coefficients
-    tuck = maps.ear_tuck  # the ears as the texture sampled them (texture/ear_shape.py)
-    neutral = tucked(model, evaluate_shape(model, coefficients.shape), tuck)
+    neutral = evaluate_shape(model, coefficients.shape)
     deltas = model.expression_basis[np.asarray(index, np.int64)]
     face, fitted_weights = None, ()
     if photographed:  # the fit's own shape (fitting/pipeline.py), to the bit
-        face = tucked(
-            model, evaluate_shape(model, coefficients.shape, coefficients.expression), tuck
-        )
+        face = evaluate_shape(model, coefficients.shape, coefficients.expression)
         fitted = coefficients.expression
         fitted_weights = tuple(
             (model.expression_names[i], round(float(w), 4)) for i, w in enumerate(fitted) if w != 0
@@ -533,12 +529,8 @@ def build_asset(
         glasses = WornGlasses.of(
             maps.glasses, photo8, neutral, model.landmarks, scene.pose, scene.camera
         )
-    # the head region seeded by the fitted outline as the texture's is (ears untucked), and
-    # with the head drawn (ears tucked: the wall the model's ear covered is the room's)
-    renderer = make_renderer(model.triangles)
-    silhouette = renderer.render(result.vertices, scene).alpha > 0
-    drawn = renderer.render(tucked(model, result.vertices, tuck), scene).alpha > 0
-    head = head_region(photo8, result.landmarks, silhouette) | drawn
+    silhouette = make_renderer(model.triangles).render(result.vertices, scene).alpha > 0
+    head = head_region(photo8, result.landmarks, silhouette) | silhouette
     centre, frame_size = face_frame(result.reprojected, framing, photo.shape[:2])
     return FaceAsset(
         identity=identity,

@@ -42,7 +42,6 @@ from ..image.observation import Observation, markup_of
 from ..model.morphable import MorphableModel
 from ..model.obj import write_obj
 from ..scene import scene_to_dict
-from ..texture.ear_shape import tucked
 
 if TYPE_CHECKING:
     from . import Reconstruction
@@ -90,8 +89,7 @@ def _save_texture(
     atlas_uv = maps.texels.corner_uv.reshape(-1, 2)
     corners = np.arange(len(atlas_uv)).reshape(-1, 3)
     write_text(out / "textured.mtl", "newmtl face\nKa 1 1 1\nKd 1 1 1\nmap_Kd albedo.png\n")
-    textured = tucked(model, result.vertices, maps.ear_tuck)  # the ears the maps were made on
-    vertices = textured[model.surface_indices()]
+    vertices = result.vertices[model.surface_indices()]
     write_obj(
         out / "textured.obj",
         vertices,
@@ -102,7 +100,9 @@ def _save_texture(
         material="face",
     )
     write_glb(out / "face.glb", vertices, surfaces.triangles, maps.texels.corner_uv, albedo_png)
-    return fidelity(photo, model, textured, result.scene, maps, result.landmarks, own_descriptor)
+    return fidelity(
+        photo, model, result.vertices, result.scene, maps, result.landmarks, own_descriptor
+    )
 
 
 def save(reconstruction: Reconstruction, out_dir: str | os.PathLike) -> Path:

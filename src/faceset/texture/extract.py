@@ -28,8 +28,7 @@ from ..render import make_renderer, shading_terms
 from ..scene import Lighting, Scene
 from .atlas import TexelMap, texel_map
 from .clothing import clothing_texels, collar_texels, neck_texels, under_jaw_texels
-from .ear_shape import EarTuck, measure_tuck, tucked
-from .ears import ear_colour, ear_texels, ear_trust, ear_weight
+from .ears import ear_texels
 from .fill import inpaint, mirror_texels, push_pull, symmetric_merge
 from .glasses import Glasses, find_glasses
 from .hair import beyond_outline, hair_beyond, hair_texels, scalp_and_cheeks
@@ -68,8 +67,6 @@ class FaceTexture:
     # colour model) or person.FALLBACK (the colour model alone); None: not segmented
     lit_opacity: np.ndarray | None = None  # (H, W) float32: the model's share over the frame
     # relit (opacity.lit_opacity); None: opaque everywhere
-    ear_tuck: EarTuck | None = None  # the ears' tuck the maps were sampled on: the textured
-    # head is ear_shape.tucked(model, fitted vertices, ear_tuck); None: the fit's own head
 
 
 @dataclass(frozen=True)
@@ -91,7 +88,6 @@ class PreparedAtlas:
     ears: np.ndarray  # the ears (ears.py)
     mouth: np.ndarray  # the mouth's parts and the lips, labelled (mouth.py)
     cavity: np.ndarray  # the mouth's cavity depth (render/cavity.py)
-    ear_weight: np.ndarray  # the whole ear's weight, for its colour (ears.py)
 
 
 # the modules whose code computes a prepared atlas: a change to any rebuilds the disk cache
@@ -145,7 +141,6 @@ PREPARED_MASKS = (
     "ears",
     "mouth",
     "cavity",
-    "ear_weight",
 )
 
 
@@ -176,7 +171,6 @@ def _atlas_arrays(surfaces: MorphableModel, size: int) -> dict[str, np.ndarray]:
         "ears": ear_texels(texels, surfaces, points) & ~scalp & ~part,
         "mouth": mouth_labels(surfaces, texels, points),
         "cavity": texel_cavity(surfaces, texels),
-        "ear_weight": np.where(texels.covered & ~scalp & ~part, ear_weight(surfaces, points), 0.0),
     }
 
 
@@ -241,9 +235,7 @@ def extract_texture(
     ``mls`` needs the image ``landmarks`` and their model ``landmark_vertices``. With
     ``segment`` (and landmarks) only the photo's head region is sampled (segment.py). With
     ``glasses`` (and landmarks) a frame of glasses found in the photo is not sampled: its
-    texels fill from the mirrored side and the surrounding skin (glasses.py). With the head
-    region, the ears are first tucked to the photo's outline (ear_shape.py; the maps'
-    ``ear_tuck``) and sampled there. ``reading``:
+    texels fill from the mirrored side and the surrounding skin (glasses.py). ``reading``:
     :func:`read_photo_alone` of this photo, landmarks and settings, made for an earlier fit
     of it (read here where None).
     """
@@ -264,14 +256,6 @@ def extract_texture(
         segmentation = FALLBACK if person is None else NETWORK
         region = head_region(photo8, np.asarray(landmarks, float), raster.mask, person)
     del person  # photo-sized, done with
-    tuck = None
-    if region is not None:
-        # the ears no wider than the photo shows them (ear_shape.py): sampled where they are
-        tuck = measure_tuck(model, vertices, scene, region, raster.mask)
-        vertices = tucked(model, vertices, tuck)
-        if tuck.scale < 1.0:
-            verts = vertices[keep]
-            raster = make_renderer(surfaces.triangles).raster(verts, scene)
     exclude = frames.mask if frames is not None and frames.detected else None
     sample = sample_photo(photo, texels, surfaces.triangles, verts, scene, raster, region, exclude)
     colour_seen, weight = sample.colour, sample.weight
@@ -366,9 +350,6 @@ def extract_texture(
         frame = cv2.dilate(sample.excluded.astype(np.uint8), np.ones((grow, grow), np.uint8))
         maps = inpaint(maps, frame.astype(bool) & covered & ~part, INPAINT_RADIUS * scale)
     texture, albedo = maps[..., :3], maps[..., 3:]
-    # the ears in the cheeks' colour where the photo did not see them squarely (ears.py)
-    trust = ear_trust(texels, sample.facing, (weight > 0) & ~unknown & ~part, atlas.mirror)
-    albedo = ear_colour(albedo, texels, atlas.ear_weight, trust, skin_known & atlas.cheeks)
     return FaceTexture(
         texture=np.clip(texture, 0, 1),
         albedo=np.clip(albedo, 0, 1),
@@ -380,7 +361,6 @@ def extract_texture(
         opacity=opacity,
         segmentation=segmentation,
         lit_opacity=lit,
-        ear_tuck=tuck,
     )
 
 
