@@ -196,12 +196,15 @@ def coarse_mesh(asset: FaceAsset, camera) -> tuple[LevelOfDetail, int]:
     return lod, occluders
 
 
-def mouth_cavity(asset: FaceAsset, lod: LevelOfDetail) -> np.ndarray | None:
-    """(T, 3) cavity depth of the coarse mesh's triangle corners (render/cavity.py: the
-    mouth's interior lit through its opening), from the asset's neutral head; None without
-    inner parts."""
+@functools.lru_cache(maxsize=8)
+def mouth_cavity(asset: FaceAsset, camera) -> np.ndarray | None:
+    """(T, 3) cavity depth of the triangle corners of the coarse mesh for ``camera``
+    (:func:`coarse_mesh`; render/cavity.py: the mouth's interior lit through its opening),
+    from the asset's neutral head; None without inner parts. Made once per asset and camera,
+    as the coarse mesh is, not per chunk."""
     if asset.inner is None:
         return None
+    lod = coarse_mesh(asset, camera)[0]
     local = np.full(len(asset.neutral), -1, np.int64)
     local[asset.keep] = np.arange(len(asset.keep))
     depth = cavity_depth(
@@ -514,7 +517,7 @@ def render_chunk(
     fine = camera.scaled(ss) if ss > 1 else camera
     lod, occluders = coarse_mesh(asset, fine)
     renderer = make_renderer(
-        lod.triangles, lod.corner_uv, occluders=occluders, cavity=mouth_cavity(asset, lod)
+        lod.triangles, lod.corner_uv, occluders=occluders, cavity=mouth_cavity(asset, fine)
     )
     rendered_vertices = asset.keep[lod.representatives]  # the coarse mesh in the full model
     plate = None  # the photo's frame behind the head: removed from it, or as photographed
